@@ -1,0 +1,1 @@
+"""Lane-change planning on a diamond resistance network (road, network, smoothing, path)."""

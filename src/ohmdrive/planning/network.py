@@ -1,0 +1,495 @@
+"""The diamond resistance network planner (the paper's reference [8]).
+
+Lattice: stations ``x_k`` along the road, lateral offsets ``y_j`` across it, each node
+``(k, j)`` joined forward to ``(k+1, j-1)``, ``(k+1, j)`` and ``(k+1, j+1)``. Each branch has
+resistance ``R = length * exp(beta * U)`` with ``U`` a potential field of road edges, lane
+lines, target-lane preference and obstacles; branches that touch an inflated obstacle are
+open circuits (removed). The lattice is pruned to the nodes reachable from the start *and*
+able to reach the goal (every node of the target lane at the last station). A unit current
+is injected at the start, the goal nodes are grounded, the nodal equations are solved
+(banded Cholesky, station-major order) and the path follows the largest outgoing branch
+current from the start to the goal. See ``docs/planner.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from contextlib import AbstractContextManager, nullcontext
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import solveh_banded
+
+from ohmdrive.errors import NoPathError, ScenarioError
+from ohmdrive.planning._bits import ints_to_rows, rows_to_ints
+from ohmdrive.planning.road import (
+    Ego,
+    InflatedBoxes,
+    Obstacle,
+    Road,
+    inflate,
+    segments_hit_box,
+    validate_layout,
+)
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
+
+Method = Literal["current", "min-resistance"]
+Smoothing = Literal["paper", "g2"]
+
+#: Branch offsets ``j -> j + d`` of the three forward branches, in the last axis' order.
+DIRECTIONS = (-1, 0, 1)
+#: Obstacle potential is truncated beyond this many ``obstacle_scale`` from the box.
+_OBSTACLE_CUTOFF = 8.0
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Options of the resistance-network planner.
+
+    Parameters
+    ----------
+    start_y
+        Lateral position of the ego centre at ``x = 0`` [m]; snapped to the nearest lattice
+        offset.
+    target_lane
+        Lane index the plan must end in (0 = rightmost).
+    station_step
+        Longitudinal spacing of the stations [m]; the effective step is
+        ``length / ceil(length / station_step)`` so that the last station is the road's end.
+    lateral_step
+        Lateral spacing of the offsets [m]; offsets are the multiples of it that keep the ego
+        on the road (``lane_width / 2`` a multiple of it keeps lane centres on the lattice).
+    method
+        ``"current"`` (the paper's largest-branch-current walk) or ``"min-resistance"``
+        (shortest path by resistance on the same network).
+    smoothing
+        ``"g2"`` (quintic, curvature-continuous; default) or ``"paper"`` (eq. 7, corrected).
+    beta
+        Exponent of the resistance law ``R = length * exp(beta * U)`` [-].
+    edge_weight, edge_scale
+        Road-edge potential ``edge_weight * exp(-d / edge_scale)``; ``d`` [m] is the distance
+        of the ego centre from its outermost allowed position at each edge.
+    line_weight, line_scale
+        Lane-line potential ``line_weight * exp(-(y - y_line)^2 / (2 line_scale^2))`` [-, m].
+    target_weight
+        Target-lane pull ``target_weight * ((y - y_target) / lane_width)^2`` [-].
+    obstacle_weight, obstacle_scale
+        Obstacle potential ``obstacle_weight * exp(-d / obstacle_scale)`` [-, m] with ``d``
+        the distance from the inflated obstacle.
+    """
+
+    start_y: float
+    target_lane: int
+    station_step: float = 1.0
+    lateral_step: float = 0.25
+    method: Method = "current"
+    smoothing: Smoothing = "g2"
+    beta: float = 3.0
+    edge_weight: float = 1.0
+    edge_scale: float = 0.15
+    line_weight: float = 0.2
+    line_scale: float = 0.3
+    target_weight: float = 2.0
+    obstacle_weight: float = 1.0
+    obstacle_scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        for key in ("start_y", "station_step", "lateral_step", "beta"):
+            value = getattr(self, key)
+            if not math.isfinite(value) or (key != "start_y" and value <= 0.0):
+                raise ScenarioError(f"must be a positive finite number, got {value!r}", key=key)
+        for key in ("edge_weight", "line_weight", "target_weight", "obstacle_weight"):
+            if not getattr(self, key) >= 0.0:
+                raise ScenarioError(f"must be non-negative, got {getattr(self, key)!r}", key=key)
+        for key in ("edge_scale", "line_scale", "obstacle_scale"):
+            if not getattr(self, key) > 0.0:
+                raise ScenarioError(f"must be positive, got {getattr(self, key)!r}", key=key)
+        if isinstance(self.target_lane, bool) or not isinstance(self.target_lane, int):
+            raise ScenarioError(f"must be an integer, got {self.target_lane!r}", key="target_lane")
+        if self.method not in ("current", "min-resistance"):
+            raise ScenarioError(
+                f"unknown method {self.method!r} (use 'current' or 'min-resistance')", key="method"
+            )
+        if self.smoothing not in ("paper", "g2"):
+            raise ScenarioError(
+                f"unknown smoothing {self.smoothing!r} (use 'paper' or 'g2')", key="smoothing"
+            )
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A raw lattice path and the (pruned) network it was found on.
+
+    Attributes
+    ----------
+    x, y
+        Raw path at the stations [m].
+    method
+        The extraction method used.
+    resistance
+        Total resistance of the path (sum of its branch resistances) [m].
+    stations
+        Station positions ``x_k`` [m], shape ``(K,)``.
+    offsets
+        Lateral offsets ``y_j`` [m], shape ``(J,)``.
+    edge_from
+        Flat index ``k * J + j`` of each branch's rear node (pruned network only).
+    edge_dir
+        Lateral step ``d`` in {-1, 0, 1} of each branch: it ends at ``(k + 1, j + d)``.
+    edge_resistance
+        Branch resistances [m].
+    edge_current
+        Branch currents for a unit source [A], forward positive (``None`` for
+        ``"min-resistance"``, which does not solve the network).
+    goal
+        Flat indices of the goal (grounded) nodes.
+    """
+
+    x: FloatArray
+    y: FloatArray
+    method: Method
+    resistance: float
+    stations: FloatArray
+    offsets: FloatArray
+    edge_from: NDArray[np.int32]
+    edge_dir: NDArray[np.int8]
+    edge_resistance: FloatArray
+    edge_current: FloatArray | None
+    goal: IntArray
+
+    def edge_endpoints(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Branch end coordinates ``(x0, y0, x1, y1)`` [m]."""
+        n_off = self.offsets.size
+        k, j = np.divmod(self.edge_from.astype(np.int64), n_off)
+        j1 = j + self.edge_dir
+        return self.stations[k], self.offsets[j], self.stations[k + 1], self.offsets[j1]
+
+
+@dataclass(frozen=True)
+class _Lattice:
+    stations: FloatArray  # (K,)
+    offsets: FloatArray  # (J,)
+    start: int  # lateral index of the start node at station 0
+    goal_mask: BoolArray  # (J,) goal nodes at the last station
+    alive: BoolArray  # (K-1, J, 3) collision-free branches inside the lattice
+    length: FloatArray  # (K-1, 3) branch lengths
+
+
+def plan(road: Road, obstacles: Sequence[Obstacle], config: PlannerConfig, ego: Ego) -> Plan:
+    """Plan a lane change on the diamond resistance network.
+
+    Parameters
+    ----------
+    road
+        The road.
+    obstacles
+        Obstacles (static or moving at constant ``vx``).
+    config
+        Planner options; ``config.method`` selects the extraction.
+    ego
+        Ego footprint, speed and margin.
+
+    Returns
+    -------
+    Plan
+        The raw path at the stations and the network data.
+
+    Raises
+    ------
+    ScenarioError
+        If the layout is invalid (see :func:`ohmdrive.planning.road.validate_layout`).
+    NoPathError
+        If no collision-free lattice path reaches the target lane; ``key="obstacles"`` and
+        the message names the blocking obstacles and where they block.
+    """
+    validate_layout(road, obstacles, config, ego)
+    boxes = inflate(obstacles, ego)
+    lat = _build_lattice(road, boxes, config, ego)
+    active, pruned = _prune(lat)
+    if not active[0, lat.start]:
+        raise _no_path_error(lat, boxes, road)
+    potential = _potential(lat, road, boxes, config, ego)
+    conductance = _conductance(lat, potential, pruned, config.beta)
+    if config.method == "current":
+        with _one_blas_thread():
+            current = _branch_currents(lat, active, conductance)
+        path_j = _max_current_walk(lat, pruned, current)
+    else:
+        current = None
+        path_j = _min_resistance_walk(lat, conductance)
+    return _make_plan(lat, config.method, path_j, pruned, conductance, current)
+
+
+def _one_blas_thread() -> AbstractContextManager[Any]:
+    """Limit BLAS to one thread if threadpoolctl is installed (banded solves gain nothing)."""
+    try:
+        from threadpoolctl import threadpool_limits  # type: ignore[import-not-found]
+    except ImportError:  # pragma: no cover - optional
+        return nullcontext()
+    limits: AbstractContextManager[Any] = threadpool_limits(limits=1, user_api="blas")
+    return limits
+
+
+def _build_lattice(road: Road, boxes: InflatedBoxes, config: PlannerConfig, ego: Ego) -> _Lattice:
+    n_int = max(1, math.ceil(road.length / config.station_step - 1e-9))
+    stations = np.linspace(0.0, road.length, n_int + 1)
+    dy = config.lateral_step
+    half = 0.5 * ego.width
+    j_lo = math.ceil(half / dy - 1e-9)
+    j_hi = math.floor((road.width - half) / dy + 1e-9)
+    offsets = np.arange(j_lo, j_hi + 1, dtype=np.float64) * dy
+    n_off = offsets.size
+    start = int(np.argmin(np.abs(offsets - config.start_y)))
+    center = road.lane_center(config.target_lane)
+    goal_mask = np.abs(offsets - center) <= 0.5 * (road.lane_width - ego.width) + 1e-9
+    goal_mask[int(np.argmin(np.abs(offsets - center)))] = True
+    dx = np.diff(stations)
+    dirs = np.asarray(DIRECTIONS)
+    length = np.hypot(dx[:, None], dirs[None, :] * dy)
+    j = np.arange(n_off)
+    inside = (j[:, None] + dirs[None, :] >= 0) & (j[:, None] + dirs[None, :] < n_off)
+    alive = np.broadcast_to(inside, (n_int, n_off, 3)).copy()
+    _cut_obstacles(alive, stations, offsets, boxes)
+    return _Lattice(stations, offsets, start, goal_mask, alive, length)
+
+
+def _cut_obstacles(
+    alive: BoolArray, stations: FloatArray, offsets: FloatArray, boxes: InflatedBoxes
+) -> None:
+    """Open-circuit every branch whose segment touches an inflated obstacle (in place)."""
+    n_off = offsets.size
+    dirs = np.asarray(DIRECTIONS)
+    j1 = np.clip(np.arange(n_off)[:, None] + dirs[None, :], 0, n_off - 1)
+    for i in range(boxes.count):
+        u = stations * boxes.rate[i] - boxes.x0[i]
+        hl = boxes.half_length[i]
+        near = (np.minimum(u[:-1], u[1:]) <= hl) & (np.maximum(u[:-1], u[1:]) >= -hl)
+        ks = np.flatnonzero(near)
+        if ks.size == 0:
+            continue
+        xa = stations[ks][:, None, None]
+        xb = stations[ks + 1][:, None, None]
+        ya = offsets[:, None][None, :, :]
+        yb = offsets[j1][None, :, :]
+        hit = segments_hit_box(xa, ya, xb, yb, boxes, i)
+        alive[ks] &= ~hit
+
+
+def _prune(lat: _Lattice) -> tuple[BoolArray, BoolArray]:
+    """Nodes reachable from the start and able to reach the goal; branches between them.
+
+    Returns the active-node mask ``(K, J)`` and the pruned-branch mask ``(K-1, J, 3)``.
+    Bitset sweeps over the stations (one Python int per station) keep this cheap.
+    """
+    down = rows_to_ints(lat.alive[:, :, 0])
+    stay = rows_to_ints(lat.alive[:, :, 1])
+    up = rows_to_ints(lat.alive[:, :, 2])
+    n_st = lat.stations.size
+    fwd = [0] * n_st
+    fwd[0] = 1 << lat.start
+    for k in range(n_st - 1):
+        r = fwd[k]
+        fwd[k + 1] = ((r & up[k]) << 1) | (r & stay[k]) | ((r & down[k]) >> 1)
+    back = [0] * n_st
+    back[-1] = rows_to_ints(lat.goal_mask[None, :])[0] & fwd[-1]
+    for k in range(n_st - 2, -1, -1):
+        c = back[k + 1]
+        back[k] = fwd[k] & ((up[k] & (c >> 1)) | (stay[k] & c) | (down[k] & (c << 1)))
+    active = ints_to_rows(back, lat.offsets.size)
+    n_off = lat.offsets.size
+    pruned = lat.alive & active[:-1, :, None]
+    for d_index, d in enumerate(DIRECTIONS):
+        target = np.zeros((n_st - 1, n_off), dtype=bool)
+        lo, hi = max(0, -d), min(n_off, n_off - d)
+        target[:, lo:hi] = active[1:, lo + d : hi + d]
+        pruned[:, :, d_index] &= target
+    return active, pruned
+
+
+def _potential(
+    lat: _Lattice, road: Road, boxes: InflatedBoxes, config: PlannerConfig, ego: Ego
+) -> FloatArray:
+    """Potential ``U`` [-] at every node, shape ``(K, J)``; see :class:`PlannerConfig`."""
+    y = lat.offsets
+    half = 0.5 * ego.width
+    u_lat = config.edge_weight * (
+        np.exp(-(y - half) / config.edge_scale) + np.exp(-(road.width - half - y) / config.edge_scale)
+    )
+    for line in road.lane_lines():
+        u_lat = u_lat + config.line_weight * np.exp(-0.5 * ((y - line) / config.line_scale) ** 2)
+    center = road.lane_center(config.target_lane)
+    u_lat = u_lat + config.target_weight * ((y - center) / road.lane_width) ** 2
+    potential = np.broadcast_to(u_lat, (lat.stations.size, y.size)).copy()
+    reach = _OBSTACLE_CUTOFF * config.obstacle_scale
+    for i in range(boxes.count):
+        u = lat.stations * boxes.rate[i] - boxes.x0[i]
+        ks = np.flatnonzero(np.abs(u) <= boxes.half_length[i] + reach)
+        if ks.size == 0:
+            continue
+        du = np.maximum(np.abs(u[ks]) - boxes.half_length[i], 0.0)[:, None]
+        dv = np.maximum(np.abs(y - boxes.y0[i]) - boxes.half_width[i], 0.0)[None, :]
+        dist = np.hypot(du, dv)
+        potential[ks] += config.obstacle_weight * np.exp(-dist / config.obstacle_scale)
+    return potential
+
+
+def _conductance(lat: _Lattice, potential: FloatArray, pruned: BoolArray, beta: float) -> FloatArray:
+    """Branch conductances ``1 / R`` with ``R = length * exp(beta * U_mid)`` (0 if pruned)."""
+    n_off = lat.offsets.size
+    u_mid = np.empty(pruned.shape)
+    for d_index, d in enumerate(DIRECTIONS):
+        j1 = np.clip(np.arange(n_off) + d, 0, n_off - 1)
+        u_mid[:, :, d_index] = 0.5 * (potential[:-1] + potential[1:, j1])
+    g = np.exp(-beta * u_mid) / lat.length[:, None, :]
+    result: FloatArray = np.where(pruned, g, 0.0)
+    return result
+
+
+def _branch_currents(lat: _Lattice, active: BoolArray, g: FloatArray) -> FloatArray:
+    """Nodal analysis: unit source at the start, goal nodes grounded; branch currents.
+
+    Unknowns are all ``K * J`` nodes in station-major order (inactive and goal nodes get an
+    identity row), so the reduced Laplacian has ``J + 1`` super-diagonals and is solved by
+    banded Cholesky (``scipy.linalg.solveh_banded``).
+    """
+    n_st, n_off = active.shape
+    n = n_st * n_off
+    unknown = active.copy()
+    unknown[-1] &= ~lat.goal_mask
+    u = n_off + 1
+    ab = np.zeros((u + 1, n))
+    diag = np.zeros((n_st, n_off))
+    diag[:-1] += g.sum(axis=2)
+    for d_index, d in enumerate(DIRECTIONS):
+        lo, hi = max(0, -d), min(n_off, n_off - d)
+        diag[1:, lo + d : hi + d] += g[:, lo:hi, d_index]
+        coupled = g[:, :, d_index] * unknown[:-1]
+        shifted = np.zeros((n_st - 1, n_off))
+        shifted[:, lo:hi] = unknown[1:, lo + d : hi + d]
+        coupled = coupled * shifted
+        # entry (p, q), q = p + J + d, stored at ab[u - (q - p), q] = ab[1 - d, q]
+        start = n_off + d
+        stop = min(n, start + (n_st - 1) * n_off)
+        ab[1 - d, start:stop] = -coupled.ravel()[: stop - start]
+    ab[u] = np.where(unknown, diag, 1.0).ravel()
+    rhs = np.zeros(n)
+    rhs[lat.start] = 1.0
+    volts = solveh_banded(ab, rhs, overwrite_ab=True, overwrite_b=True, check_finite=False)
+    v = np.where(unknown, volts.reshape(n_st, n_off), 0.0)
+    current = np.empty_like(g)
+    for d_index, d in enumerate(DIRECTIONS):
+        j1 = np.clip(np.arange(n_off) + d, 0, n_off - 1)
+        current[:, :, d_index] = g[:, :, d_index] * (v[:-1] - v[1:, j1])
+    return current
+
+
+def _max_current_walk(lat: _Lattice, pruned: BoolArray, current: FloatArray) -> list[int]:
+    """Follow the largest outgoing branch current from the start to the last station."""
+    best = np.argmax(np.where(pruned, current, -np.inf), axis=2) - 1
+    steps: list[list[int]] = best.tolist()
+    j = lat.start
+    path = [j]
+    for row in steps:
+        j += row[j]
+        path.append(j)
+    return path
+
+
+def _min_resistance_walk(lat: _Lattice, g: FloatArray) -> list[int]:
+    """Minimum-resistance path: a dynamic programme over stations (the lattice is a DAG)."""
+    n_st, n_off = lat.stations.size, lat.offsets.size
+    with np.errstate(divide="ignore"):
+        r = 1.0 / g
+    cost = np.full(n_off, np.inf)
+    cost[lat.start] = 0.0
+    choice = np.zeros((n_st - 1, n_off), dtype=np.int64)
+    for k in range(n_st - 1):
+        cand = np.full((3, n_off), np.inf)
+        for d_index, d in enumerate(DIRECTIONS):
+            lo, hi = max(0, -d), min(n_off, n_off - d)
+            cand[d_index, lo + d : hi + d] = cost[lo:hi] + r[k, lo:hi, d_index]
+        choice[k] = np.argmin(cand, axis=0)
+        cost = cand[choice[k], np.arange(n_off)]
+    j = int(np.argmin(np.where(lat.goal_mask, cost, np.inf)))
+    path = [j]
+    for k in range(n_st - 2, -1, -1):
+        j -= DIRECTIONS[int(choice[k, j])]
+        path.append(j)
+    path.reverse()
+    return path
+
+
+def _make_plan(
+    lat: _Lattice,
+    method: Method,
+    path_j: list[int],
+    pruned: BoolArray,
+    g: FloatArray,
+    current: FloatArray | None,
+) -> Plan:
+    n_off = lat.offsets.size
+    idx = np.asarray(path_j)
+    dirs = np.diff(idx) + 1
+    resistance = float(np.sum(1.0 / g[np.arange(idx.size - 1), idx[:-1], dirs]))
+    flat = np.flatnonzero(pruned)
+    node, d_index = np.divmod(flat, 3)
+    goal = (lat.stations.size - 1) * n_off + np.flatnonzero(lat.goal_mask)
+    return Plan(
+        x=lat.stations.copy(),
+        y=lat.offsets[idx],
+        method=method,
+        resistance=resistance,
+        stations=lat.stations,
+        offsets=lat.offsets,
+        edge_from=node.astype(np.int32),
+        edge_dir=(d_index - 1).astype(np.int8),
+        edge_resistance=1.0 / g.reshape(-1)[flat],
+        edge_current=None if current is None else current.reshape(-1)[flat],
+        goal=goal.astype(np.int64),
+    )
+
+
+def _no_path_error(lat: _Lattice, boxes: InflatedBoxes, road: Road) -> NoPathError:
+    """Name the obstacles that close the road where the forward sweep dies."""
+    down = rows_to_ints(lat.alive[:, :, 0])
+    stay = rows_to_ints(lat.alive[:, :, 1])
+    up = rows_to_ints(lat.alive[:, :, 2])
+    r = 1 << lat.start
+    x = lat.stations
+    k_front = 0
+    for k in range(x.size - 1):
+        r = ((r & up[k]) << 1) | (r & stay[k]) | ((r & down[k]) >> 1)
+        if r == 0:
+            break
+        k_front = k + 1
+    lo, hi = (x[k_front], x[min(k_front + 1, x.size - 1)])
+    if k_front == x.size - 1:
+        lo = x[-2]
+    blockers: list[int] = []
+    spans: list[tuple[float, float]] = []
+    for i in range(boxes.count):
+        span = boxes.x_interval(i)
+        if span is not None and span[0] <= hi and span[1] >= lo:
+            blockers.append(i)
+            spans.append((max(span[0], 0.0), min(span[1], road.length)))
+    if not blockers:
+        return NoPathError(
+            "no collision-free path on the lattice to the target lane "
+            "(try a smaller lateral_step or station_step)",
+            key="planner",
+        )
+    names = ", ".join(str(i) for i in blockers)
+    a = min(s[0] for s in spans)
+    b = max(s[1] for s in spans)
+    noun = "obstacle" if len(blockers) == 1 else "obstacles"
+    verb = "blocks" if len(blockers) == 1 else "block"
+    return NoPathError(
+        f"no collision-free path: {noun} {names} {verb} the road between x={a:.3g} m and x={b:.3g} m",
+        key="obstacles",
+    )

@@ -1,0 +1,313 @@
+"""Road, obstacles and ego footprint for the lane-change planner.
+
+Coordinates: ``x`` [m] along the road from its start, ``y`` [m] from the right road edge,
+positive to the left. Lane ``i`` spans ``[i * lane_width, (i + 1) * lane_width]``; lane 0 is
+the rightmost. Obstacles are axis-aligned rectangles; each one is *inflated* by half the ego
+length/width plus the ego margin, so that the ego becomes a point (its centre) on the lattice.
+
+A moving obstacle (``vx != 0``) is placed where it will be when the ego, moving at
+``ego.speed`` from ``x = 0`` at ``t = 0``, reaches station ``x``: its centre is then at
+``obstacle.x + obstacle.vx * x / ego.speed``. In the *relative* coordinate
+``u = x * (1 - vx / speed) - obstacle.x`` the obstacle is at rest, so every collision test
+below is exact for straight segments (``u`` is affine in ``x``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ohmdrive.errors import ScenarioError
+
+if TYPE_CHECKING:
+    from ohmdrive.planning.network import PlannerConfig
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+#: Collision tolerance [m]: boxes are grown by this much so that the planner is never on the
+#: wrong side of a floating-point tie with an independent geometric check.
+COLLISION_TOL = 1e-9
+
+
+def _check(value: float, key: str, *, positive: bool = True, allow_zero: bool = False) -> None:
+    if not math.isfinite(value):
+        raise ScenarioError(f"must be a finite number, got {value!r}", key=key)
+    if positive and (value < 0.0 or (value == 0.0 and not allow_zero)):
+        bound = "non-negative" if allow_zero else "positive"
+        raise ScenarioError(f"must be {bound}, got {value!r}", key=key)
+
+
+@dataclass(frozen=True)
+class Road:
+    """A straight multi-lane road.
+
+    Parameters
+    ----------
+    lanes
+        Number of lanes (>= 1). Lane 0 is the rightmost.
+    lane_width
+        Width of one lane [m] (> 0).
+    length
+        Length of the planned stretch [m] (> 0).
+    """
+
+    lanes: int
+    lane_width: float
+    length: float
+
+    def __post_init__(self) -> None:
+        if isinstance(self.lanes, bool) or not isinstance(self.lanes, int) or self.lanes < 1:
+            raise ScenarioError(f"must be an integer >= 1, got {self.lanes!r}", key="lanes")
+        _check(self.lane_width, "lane_width")
+        _check(self.length, "length")
+
+    @property
+    def width(self) -> float:
+        """Total road width [m]."""
+        return self.lanes * self.lane_width
+
+    def lane_center(self, lane: int) -> float:
+        """Lateral position [m] of the centre line of ``lane``."""
+        return (lane + 0.5) * self.lane_width
+
+    def lane_lines(self) -> FloatArray:
+        """Lateral positions [m] of the interior lane lines (``lanes - 1`` of them)."""
+        return np.arange(1, self.lanes, dtype=np.float64) * self.lane_width
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """An axis-aligned rectangular obstacle.
+
+    Parameters
+    ----------
+    x
+        Centre position along the road at ``t = 0`` [m].
+    y
+        Centre lateral position [m] (must lie on the road).
+    length
+        Extent along the road [m] (> 0).
+    width
+        Extent across the road [m] (> 0).
+    vx
+        Constant velocity along the road [m/s] (default 0, a stopped vehicle).
+    """
+
+    x: float
+    y: float
+    length: float
+    width: float
+    vx: float = 0.0
+
+    def __post_init__(self) -> None:
+        _check(self.x, "x", positive=False)
+        _check(self.y, "y", positive=False)
+        _check(self.length, "length")
+        _check(self.width, "width")
+        _check(self.vx, "vx", positive=False)
+
+
+@dataclass(frozen=True)
+class Ego:
+    """The ego vehicle's footprint, speed and safety margin.
+
+    Parameters
+    ----------
+    length
+        Ego length [m] (> 0).
+    width
+        Ego width [m] (> 0).
+    speed
+        Constant longitudinal speed [m/s] (> 0), used to place moving obstacles.
+    margin
+        Safety margin [m] (>= 0) added around every obstacle.
+    """
+
+    length: float
+    width: float
+    speed: float
+    margin: float
+
+    def __post_init__(self) -> None:
+        _check(self.length, "length")
+        _check(self.width, "width")
+        _check(self.speed, "speed")
+        _check(self.margin, "margin", allow_zero=True)
+
+
+@dataclass(frozen=True)
+class InflatedBoxes:
+    """Obstacles inflated by the ego footprint and margin, in relative coordinates.
+
+    For obstacle ``i`` and an ego position ``(x, y)`` the ego collides iff
+    ``|x * rate[i] - x0[i]| <= half_length[i]`` and ``|y - y0[i]| <= half_width[i]``,
+    with ``rate = 1 - vx / ego.speed``.
+    """
+
+    x0: FloatArray
+    y0: FloatArray
+    half_length: FloatArray
+    half_width: FloatArray
+    rate: FloatArray
+
+    @property
+    def count(self) -> int:
+        """Number of obstacles."""
+        return int(self.x0.size)
+
+    def x_interval(self, i: int) -> tuple[float, float] | None:
+        """Ego positions ``x`` [m] at which obstacle ``i`` overlaps it along the road."""
+        r, hl, x0 = float(self.rate[i]), float(self.half_length[i]), float(self.x0[i])
+        if abs(r) < 1e-12:
+            return (-math.inf, math.inf) if abs(x0) <= hl else None
+        a, b = (x0 - hl) / r, (x0 + hl) / r
+        return (min(a, b), max(a, b))
+
+
+def inflate(obstacles: Sequence[Obstacle], ego: Ego) -> InflatedBoxes:
+    """Inflate ``obstacles`` by half the ego length/width plus ``ego.margin``.
+
+    Parameters
+    ----------
+    obstacles
+        The obstacles.
+    ego
+        The ego footprint and margin.
+
+    Returns
+    -------
+    InflatedBoxes
+        The inflated boxes in relative coordinates (see the module docstring).
+    """
+
+    def arr(values: list[float]) -> FloatArray:
+        return np.asarray(values, dtype=np.float64)
+
+    grow_l = 0.5 * ego.length + ego.margin + COLLISION_TOL
+    grow_w = 0.5 * ego.width + ego.margin + COLLISION_TOL
+    return InflatedBoxes(
+        x0=arr([o.x for o in obstacles]),
+        y0=arr([o.y for o in obstacles]),
+        half_length=arr([0.5 * o.length + grow_l for o in obstacles]),
+        half_width=arr([0.5 * o.width + grow_w for o in obstacles]),
+        rate=arr([1.0 - o.vx / ego.speed for o in obstacles]),
+    )
+
+
+def segments_hit_box(
+    xa: FloatArray,
+    ya: FloatArray,
+    xb: FloatArray,
+    yb: FloatArray,
+    boxes: InflatedBoxes,
+    i: int,
+) -> BoolArray:
+    """Whether straight segments ``(xa, ya) -> (xb, yb)`` [m] hit inflated obstacle ``i``.
+
+    A slab (Liang-Barsky) test in the obstacle's relative frame, exact for segments; closed
+    boxes, so touching counts as a hit. Arrays broadcast together.
+    """
+    r = boxes.rate[i]
+    ua, ub = xa * r - boxes.x0[i], xb * r - boxes.x0[i]
+    va, vb = ya - boxes.y0[i], yb - boxes.y0[i]
+    lo, hi = _slab(ua, ub - ua, boxes.half_length[i])
+    lo2, hi2 = _slab(va, vb - va, boxes.half_width[i])
+    result: BoolArray = np.maximum(lo, lo2) <= np.minimum(hi, hi2)
+    return result
+
+
+def _slab(p: FloatArray, dp: FloatArray, half: float) -> tuple[FloatArray, FloatArray]:
+    """Parameter interval ``t`` in [0, 1] where ``|p + t dp| <= half`` (empty: lo > hi)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t1 = (-half - p) / dp
+        t2 = (half - p) / dp
+    moving = dp != 0.0
+    inside = np.abs(p) <= half
+    lo = np.where(moving, np.maximum(np.minimum(t1, t2), 0.0), np.where(inside, 0.0, 2.0))
+    hi = np.where(moving, np.minimum(np.maximum(t1, t2), 1.0), np.where(inside, 1.0, -1.0))
+    return lo, hi
+
+
+def points_in_box(x: FloatArray, y: FloatArray, boxes: InflatedBoxes, i: int) -> BoolArray:
+    """Whether ego centre points ``(x, y)`` [m] lie in inflated obstacle ``i`` (closed)."""
+    u = np.abs(x * boxes.rate[i] - boxes.x0[i])
+    result: BoolArray = (u <= boxes.half_length[i]) & (np.abs(y - boxes.y0[i]) <= boxes.half_width[i])
+    return result
+
+
+def polyline_hits(x: FloatArray, y: FloatArray, boxes: InflatedBoxes) -> list[int]:
+    """Indices of the inflated obstacles that the polyline ``(x, y)`` [m] touches."""
+    return [
+        i
+        for i in range(boxes.count)
+        if bool(np.any(segments_hit_box(x[:-1], y[:-1], x[1:], y[1:], boxes, i)))
+    ]
+
+
+def validate_layout(
+    road: Road, obstacles: Sequence[Obstacle], planner_config: PlannerConfig, ego: Ego
+) -> None:
+    """Check that a planning problem is well posed.
+
+    Parameters
+    ----------
+    road, obstacles, planner_config, ego
+        The planning problem.
+
+    Raises
+    ------
+    ScenarioError
+        With key ``obstacles[i].y`` (obstacle off the road), ``ego.width`` (ego wider than a
+        lane), ``planner.target_lane`` (no such lane), ``planner.station_step`` (longer than
+        the road), ``planner.lateral_step`` (no lattice offset fits on the road) or
+        ``planner.start_y`` (start off the road, or inside an inflated obstacle).
+    """
+    width = road.width
+    for i, obstacle in enumerate(obstacles):
+        if not 0.0 <= obstacle.y <= width:
+            raise ScenarioError(
+                f"y = {obstacle.y:g} m is outside the road (0 to {width:g} m)",
+                key=f"obstacles[{i}].y",
+            )
+    if ego.width >= road.lane_width:
+        raise ScenarioError(
+            f"ego width {ego.width:g} m does not fit in a {road.lane_width:g} m lane",
+            key="ego.width",
+        )
+    cfg = planner_config
+    if not 0 <= cfg.target_lane < road.lanes:
+        raise ScenarioError(
+            f"lane {cfg.target_lane} does not exist: the road has {road.lanes} lanes",
+            key="planner.target_lane",
+        )
+    if cfg.station_step > road.length:
+        raise ScenarioError(
+            f"{cfg.station_step:g} m is larger than the road length {road.length:g} m",
+            key="planner.station_step",
+        )
+    half = 0.5 * ego.width
+    if cfg.lateral_step > width - ego.width:
+        raise ScenarioError(
+            f"{cfg.lateral_step:g} m is larger than the free road width {width - ego.width:g} m",
+            key="planner.lateral_step",
+        )
+    if not half <= cfg.start_y <= width - half:
+        raise ScenarioError(
+            f"start y = {cfg.start_y:g} m puts the ego outside the road "
+            f"(its centre must lie in [{half:g}, {width - half:g}] m)",
+            key="planner.start_y",
+        )
+    boxes = inflate(obstacles, ego)
+    x0, y0 = np.zeros(1), np.full(1, cfg.start_y)
+    for i in range(boxes.count):
+        if bool(points_in_box(x0, y0, boxes, i)[0]):
+            raise ScenarioError(
+                f"start is inside obstacle {i} (inflated by the ego footprint and margin)",
+                key="planner.start_y",
+            )
