@@ -1,0 +1,58 @@
+"""Classic (model-based) backstepping, the paper's comparison controller.
+
+``v = (nu - f1) / g1`` with the nominal, fault-free ``f1`` and ``g1`` of the plant model,
+so that ``e2' = -k2 e2 - e1`` and ``V = e1^2/2 + e2^2/2`` decreases as
+``-k1 e1^2 - k2 e2^2`` when the model is exact. It knows nothing of the fault.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from ohmdrive.control.base import Controller, FloatArray, no_state, tracking_errors
+from ohmdrive.errors import ScenarioError
+from ohmdrive.reference import ReferenceSample
+from ohmdrive.vehicle.base import Measurement
+
+NominalDrift = Callable[[Measurement], tuple[float, float]]
+
+
+@dataclass(frozen=True)
+class BacksteppingGains:
+    """Backstepping gains.
+
+    Attributes
+    ----------
+    k1 : float
+        Position-error gain [1/s], > 0.
+    k2 : float
+        Velocity-error gain [1/s], > 0.
+    """
+
+    k1: float = 5.0
+    k2: float = 10.0
+
+    def __post_init__(self) -> None:
+        for key in ("k1", "k2"):
+            value = getattr(self, key)
+            if not math.isfinite(value) or value <= 0:
+                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+
+
+class BacksteppingController(Controller):
+    """Classic backstepping on the nominal model ``x2' = f1 + g1 delta``."""
+
+    kind = "backstepping"
+
+    def __init__(self, gains: BacksteppingGains, nominal: NominalDrift) -> None:
+        self.gains = gains
+        self.nominal = nominal
+
+    def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
+                 ) -> tuple[float, FloatArray]:
+        assert ref is not None, "backstepping needs a trajectory reference"
+        err = tracking_errors(m, ref, self.gains.k1, self.gains.k2)
+        f1, g1 = self.nominal(m)
+        return (err.nu - f1) / g1, no_state()

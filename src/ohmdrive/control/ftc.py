@@ -1,0 +1,144 @@
+"""Adaptive RBF fault-tolerant backstepping controller (eqs. 13-18, corrected).
+
+Plant under fault (eq. 12): ``x2' = f1(x) + theta_f v + h_f`` with ``theta_f = g1 p`` and
+``h_f = g1 d``. The RBF network approximates ``f1`` as ``w^T h(x)`` on the inputs
+``[x2, r]`` (eq. 8-9). With ``e1 = x1 - x_d``, ``alpha = -k1 e1 + x_d'``, ``e2 = x2 - alpha``:
+
+- control law, eq. (18) corrected with the ``-e1`` term (paper-notes section 3)::
+
+      v = (-k2 e2 - e1 - w^T h(x) - h^ - k1 e1' + x_d'') / theta^
+
+- adaptation, eqs. (15)-(17), with eq. (17)'s ``1/r2`` corrected to ``1/r3``::
+
+      theta^' = Proj(e2 v / r1),   h^' = e2 / r2,   w^' = e2 h(x) / r3
+
+- ``Proj`` keeps ``theta^`` in ``[theta_min, theta_max]`` with ``theta_min > 0``: without it
+  ``theta^`` can cross zero and the loop diverges.
+
+Then ``V' = -k1 e1^2 - k2 e2^2 + e2 eps`` with ``eps = f1 - w*^T h`` (``tests/test_lyapunov.py``):
+the errors are uniformly ultimately bounded, not asymptotically zero.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ohmdrive.control.base import Controller, FloatArray, tracking_errors
+from ohmdrive.errors import ScenarioError
+from ohmdrive.rbf import RBFNetwork
+from ohmdrive.reference import ReferenceSample
+from ohmdrive.vehicle.base import Measurement
+
+
+@dataclass(frozen=True)
+class RBFFTCGains:
+    """Gains of the adaptive RBF fault-tolerant controller.
+
+    Attributes
+    ----------
+    k1, k2 : float
+        Backstepping gains [1/s], > 0.
+    r1, r2, r3 : float
+        Lyapunov weights of the theta, h and w estimation errors (eq. 13); the adaptation
+        rates are their inverses. > 0.
+    theta0_ratio : float
+        Initial ``theta^`` as a fraction of the nominal ``g1 = Cf/m``.
+    theta_min_ratio, theta_max_ratio : float
+        Projection bounds of ``theta^`` as fractions of the nominal ``g1``;
+        ``0 < theta_min_ratio <= theta0_ratio <= theta_max_ratio``.
+    rbf_lower, rbf_upper : float
+        Range of the centre grid on each RBF input (``[x2, r]``).
+    rbf_points : int
+        Centres per input (``rbf_points^2`` neurons).
+    rbf_width : float
+        Width ``b`` of every neuron.
+    """
+
+    k1: float = 5.0
+    k2: float = 10.0
+    r1: float = 1e-2
+    r2: float = 2e-3
+    r3: float = 2e-3
+    theta0_ratio: float = 1.0
+    theta_min_ratio: float = 0.1
+    theta_max_ratio: float = 2.0
+    rbf_lower: float = -6.0
+    rbf_upper: float = 6.0
+    rbf_points: int = 7
+    rbf_width: float = 2.0
+
+    def __post_init__(self) -> None:
+        for key in ("k1", "k2", "r1", "r2", "r3", "theta0_ratio", "theta_min_ratio",
+                    "theta_max_ratio", "rbf_width"):
+            value = getattr(self, key)
+            if not math.isfinite(value) or value <= 0:
+                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+        if not self.theta_min_ratio <= self.theta0_ratio <= self.theta_max_ratio:
+            raise ScenarioError(
+                "need theta_min_ratio <= theta0_ratio <= theta_max_ratio, got "
+                f"{self.theta_min_ratio} <= {self.theta0_ratio} <= {self.theta_max_ratio}",
+                key="theta0_ratio",
+            )
+        if self.rbf_points < 1:
+            raise ScenarioError(f"must be >= 1, got {self.rbf_points}", key="rbf_points")
+
+    def network(self) -> RBFNetwork:
+        """The RBF layer these gains describe."""
+        return RBFNetwork.grid(self.rbf_lower, self.rbf_upper, self.rbf_points, self.rbf_width)
+
+
+class RBFFaultTolerantController(Controller):
+    """Adaptive RBF backstepping that estimates ``theta_f``, ``h_f`` and the RBF weights.
+
+    Parameters
+    ----------
+    gains
+        Controller gains.
+    g1_nominal
+        Nominal input gain ``Cf/m`` [m/(s^2 rad)], used only to scale ``theta^``'s initial
+        value and bounds.
+    """
+
+    kind = "rbf-ftc"
+
+    def __init__(self, gains: RBFFTCGains, g1_nominal: float) -> None:
+        self.gains = gains
+        self.net = gains.network()
+        self.theta_min = gains.theta_min_ratio * g1_nominal
+        self.theta_max = gains.theta_max_ratio * g1_nominal
+        self.theta0 = gains.theta0_ratio * g1_nominal
+        self.state_names = ("theta_hat", "h_hat", *(f"w{j}" for j in range(self.net.size)))
+
+    def initial_state(self) -> FloatArray:
+        z = np.zeros(len(self.state_names))
+        z[0] = self.theta0
+        return z
+
+    def features(self, m: Measurement) -> FloatArray:
+        """RBF inputs ``[x2, r]`` and hidden-layer outputs ``h(x)`` (eq. 8)."""
+        return self.net.activations(np.array([m.vel, m.yaw_rate]))
+
+    def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
+                 ) -> tuple[float, FloatArray]:
+        assert ref is not None, "rbf-ftc needs a trajectory reference"
+        g = self.gains
+        theta_hat = min(max(float(z[0]), self.theta_min), self.theta_max)
+        h_hat = float(z[1])
+        w_hat = z[2:]
+        h = self.features(m)
+        err = tracking_errors(m, ref, g.k1, g.k2)
+        v = (err.nu - float(w_hat @ h) - h_hat) / theta_hat  # eq. (18), corrected
+        dz = np.empty_like(z)
+        dz[0] = self._project(theta_hat, err.e2 * v / g.r1)  # eq. (15) with projection
+        dz[1] = err.e2 / g.r2  # eq. (16)
+        dz[2:] = (err.e2 / g.r3) * h  # eq. (17), corrected: 1/r3
+        return v, dz
+
+    def _project(self, theta_hat: float, rate: float) -> float:
+        """Stop ``theta^`` at its bounds when the update points outward."""
+        if (theta_hat <= self.theta_min and rate < 0) or (theta_hat >= self.theta_max and rate > 0):
+            return 0.0
+        return rate

@@ -1,0 +1,115 @@
+"""The steering actuator: fault model (eq. 10), saturation and rate limit.
+
+``delta_f = p v + d`` (eq. 10) from the fault instant ``t`` on, with effectiveness
+``p`` in (0, 1] and bias ``d`` [rad]. Before the fault ``p = 1`` and ``d = 0``.
+
+With limits on, the road-wheel angle is a state driven by a high-gain servo:
+``delta' = clip(bandwidth * (sat(p v + d) - delta), -rate_max, rate_max)``, the
+continuous-time form of a saturated, rate-limited actuator (as ``bandwidth`` grows it tends
+to a pure rate limiter). The fault sits in the actuator's command path, before the physical
+angle and rate limits of the rack.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ohmdrive.errors import ScenarioError
+
+
+@dataclass(frozen=True)
+class ActuatorFault:
+    """An actuator fault switched on at time ``t`` (eq. 10).
+
+    Attributes
+    ----------
+    t : float
+        Fault instant [s], >= 0.
+    p : float
+        Steering effectiveness in (0, 1] (1 = healthy).
+    d : float
+        Steering bias [rad].
+    """
+
+    t: float
+    p: float
+    d: float
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.t) or self.t < 0:
+            raise ScenarioError(f"must be a finite time >= 0 s, got {self.t!r}", key="t")
+        if not math.isfinite(self.p) or not 0.0 < self.p <= 1.0:
+            raise ScenarioError(f"must be in (0, 1], got {self.p!r}", key="p")
+        if not math.isfinite(self.d):
+            raise ScenarioError(f"must be finite, got {self.d!r}", key="d")
+
+    def at(self, time: float) -> tuple[float, float]:
+        """Effectiveness and bias ``(p, d)`` in force at ``time`` [s]."""
+        return (self.p, self.d) if time >= self.t else (1.0, 0.0)
+
+
+NO_FAULT = ActuatorFault(t=0.0, p=1.0, d=0.0)
+
+
+@dataclass(frozen=True)
+class SteeringLimits:
+    """Physical limits of the steering actuator.
+
+    Attributes
+    ----------
+    steer_max : float
+        Road-wheel angle limit [rad].
+    rate_max : float
+        Road-wheel rate limit [rad/s].
+    bandwidth : float
+        Servo gain [1/s] of the rate-limited position loop (default 100 1/s, i.e. a 10 ms
+        time constant when the rate limit is not active).
+    """
+
+    steer_max: float
+    rate_max: float
+    bandwidth: float = 100.0
+
+    def __post_init__(self) -> None:
+        for key in ("steer_max", "rate_max", "bandwidth"):
+            value = getattr(self, key)
+            if not math.isfinite(value) or value <= 0:
+                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """Steering actuator: fault (eq. 10) and optional limits.
+
+    Without limits the road-wheel angle is algebraic, ``delta = p v + d`` (the paper).
+    With limits it is the state ``delta`` described in the module docstring.
+    """
+
+    fault: ActuatorFault = NO_FAULT
+    limits: SteeringLimits | None = None
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """``("delta",)`` with limits (the angle is a state), else ``()``."""
+        return ("delta",) if self.limits is not None else ()
+
+    def target(self, t: float, v: float) -> float:
+        """Angle the actuator drives toward for command ``v``: ``sat(p v + d)``."""
+        p, d = self.fault.at(t)
+        angle = p * v + d  # eq. (10)
+        if self.limits is None:
+            return angle
+        return min(max(angle, -self.limits.steer_max), self.limits.steer_max)
+
+    def angle(self, t: float, v: float, state: float) -> float:
+        """Road-wheel angle [rad] applied to the vehicle."""
+        return self.target(t, v) if self.limits is None else state
+
+    def derivative(self, t: float, v: float, state: float) -> float:
+        """Time derivative of the actuator state (only meaningful with limits)."""
+        if self.limits is None:
+            return 0.0
+        lim = self.limits
+        rate = lim.bandwidth * (self.target(t, v) - state)
+        return min(max(rate, -lim.rate_max), lim.rate_max)

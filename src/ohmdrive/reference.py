@@ -1,0 +1,71 @@
+"""Reference signals: what the lateral position should do.
+
+A trajectory reference gives ``x_d``, ``x_d'`` and ``x_d''`` (the backstepping design needs
+all three). ``StepSteer`` is not a trajectory but an open-loop steering input.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+from ohmdrive.errors import ScenarioError
+from ohmdrive.vehicle.base import Measurement
+
+
+@dataclass(frozen=True, slots=True)
+class ReferenceSample:
+    """Desired lateral position [m], velocity [m/s] and acceleration [m/s^2]."""
+
+    pos: float
+    vel: float
+    acc: float
+
+
+class Reference(ABC):
+    """A lateral-position reference, evaluated at time ``t`` and the current measurement."""
+
+    @abstractmethod
+    def sample(self, t: float, m: Measurement) -> ReferenceSample:
+        """The desired position and its first two time derivatives."""
+
+
+@dataclass(frozen=True)
+class SineReference(Reference):
+    """``x_d = amplitude sin(omega t)`` (the paper's ``4 sin t``)."""
+
+    amplitude: float
+    omega: float
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.amplitude):
+            raise ScenarioError(f"must be finite, got {self.amplitude!r}", key="amplitude")
+        if not math.isfinite(self.omega) or self.omega <= 0:
+            raise ScenarioError(f"must be finite and > 0 rad/s, got {self.omega!r}", key="omega")
+
+    def sample(self, t: float, m: Measurement) -> ReferenceSample:
+        s, c = math.sin(self.omega * t), math.cos(self.omega * t)
+        a, w = self.amplitude, self.omega
+        return ReferenceSample(a * s, a * w * c, -a * w * w * s)
+
+
+@dataclass(frozen=True)
+class StepSteer:
+    """Open-loop road-wheel step of ``steer`` [rad] at ``t0`` [s] (ISO 7401 style).
+
+    Through a rate-limited actuator the step becomes a ramp at the rate limit.
+    """
+
+    steer: float
+    t0: float
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.steer):
+            raise ScenarioError(f"must be finite, got {self.steer!r}", key="steer")
+        if not math.isfinite(self.t0) or self.t0 < 0:
+            raise ScenarioError(f"must be finite and >= 0 s, got {self.t0!r}", key="t0")
+
+    def steer_at(self, t: float) -> float:
+        """Commanded road-wheel angle [rad] at ``t``."""
+        return self.steer if t >= self.t0 else 0.0

@@ -1,0 +1,274 @@
+"""Scenario files (TOML): parse and validate once into a frozen :class:`Scenario`.
+
+This module is where input errors are raised: every problem becomes a
+:class:`~ohmdrive.errors.ScenarioError` naming the file and the dotted key. The schema is a
+public contract (``docs/scenarios.md``); extend it, don't rename it.
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Literal
+
+from ohmdrive.control import (
+    BacksteppingController,
+    BacksteppingGains,
+    Controller,
+    OpenLoopController,
+    RBFFaultTolerantController,
+    RBFFTCGains,
+)
+from ohmdrive.errors import OhmdriveError, ScenarioError
+from ohmdrive.faults import NO_FAULT, Actuator, ActuatorFault, SteeringLimits
+from ohmdrive.params import VehicleParams, preset
+from ohmdrive.reference import Reference, SineReference, StepSteer
+from ohmdrive.schema import Table, build
+from ohmdrive.sim.simulate import ClosedLoop, check_grid
+from ohmdrive.vehicle import BicycleModel, PaperModel, SpeedProfile, VehicleModel
+from ohmdrive.vehicle.base import lateral_coefficients
+
+ModelKind = Literal["paper", "bicycle"]
+ControllerKind = Literal["backstepping", "rbf-ftc", "open-loop"]
+MODELS: dict[str, type[VehicleModel]] = {"paper": PaperModel, "bicycle": BicycleModel}
+CONTROLLER_KINDS: tuple[str, ...] = ("backstepping", "rbf-ftc", "open-loop")
+REFERENCE_KINDS: tuple[str, ...] = ("sine", "step-steer")
+_GAINS: dict[str, type[Any]] = {"backstepping": BacksteppingGains, "rbf-ftc": RBFFTCGains}
+_PARAM_FIELDS = tuple(f.name for f in fields(VehicleParams) if f.name != "source")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A validated scenario.
+
+    Attributes
+    ----------
+    name : str
+        Scenario name.
+    source : str
+        File it was read from (``"<inline>"`` for a mapping).
+    params : VehicleParams
+        Vehicle parameters (preset plus overrides).
+    model : {"paper", "bicycle"}
+        Plant model.
+    speed : SpeedProfile
+        Longitudinal speed schedule.
+    reference : SineReference or StepSteer
+        What to track (or the open-loop manoeuvre).
+    controller : {"backstepping", "rbf-ftc", "open-loop"}
+        Controller kind.
+    gains : BacksteppingGains or RBFFTCGains or None
+        Gains of the controller (None for open loop).
+    fault : ActuatorFault or None
+        Injected actuator fault.
+    limits : SteeringLimits or None
+        Steering limits (None: unlimited, the paper's assumption).
+    duration, dt : float
+        Simulated time and RK4 step [s].
+    settle_time : float
+        Start of the metrics window [s]: the initial transient before it is excluded.
+    start : {"rest", "on-reference"}
+        Initial state.
+    """
+
+    name: str
+    source: str
+    params: VehicleParams
+    model: ModelKind
+    speed: SpeedProfile
+    reference: SineReference | StepSteer
+    controller: ControllerKind
+    gains: BacksteppingGains | RBFFTCGains | None
+    fault: ActuatorFault | None
+    limits: SteeringLimits | None
+    duration: float
+    dt: float
+    settle_time: float
+    start: Literal["rest", "on-reference"]
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file; a missing or malformed file is a :class:`ScenarioError`."""
+    p = Path(path)
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except FileNotFoundError:
+        raise ScenarioError("no such file", file=str(p)) from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"cannot read file: {exc}", file=str(p)) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"malformed TOML: {exc}", file=str(p)) from None
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """Return a deep copy of ``data`` with dotted keys (``"fault.p"``) set to new values."""
+    out = copy.deepcopy(dict(data))
+    for dotted, value in overrides.items():
+        node = out
+        *path, last = dotted.split(".")
+        for part in path:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ScenarioError("is not a table", key=part)
+            node = child
+        node[last] = value
+    return out
+
+
+def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) -> Scenario:
+    """Read and validate a scenario file.
+
+    Parameters
+    ----------
+    path
+        TOML scenario file.
+    overrides
+        Dotted keys to set before validation, e.g. ``{"controller.kind": "backstepping"}``.
+
+    Raises
+    ------
+    ScenarioError
+        With the file and key of the first problem found.
+    """
+    data = read_toml(path)
+    try:
+        return parse_scenario(apply_overrides(data, overrides or {}), source=str(path))
+    except OhmdriveError as exc:
+        raise exc.in_file(str(path)) from None
+
+
+def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenario:
+    """Validate a scenario given as a mapping (the parsed TOML)."""
+    root = Table(data, "")
+    name = root.string("name")
+    vehicle = root.table("vehicle")
+    model = vehicle.choice("model", MODELS, "paper")
+    params = _vehicle_params(vehicle)
+    speed = _speed(vehicle)
+    vehicle.done()
+    reference = _reference(root.table("reference"))
+    controller, gains = _controller(root.table("controller"), reference)
+    fault = _fault(root.table("fault", None)) if root.has("fault") else None
+    limits = _limits(root.table("actuator", None), params, model)
+    sim = root.table("simulation")
+    duration = sim.number("duration")
+    dt = sim.number("dt")
+    try:
+        check_grid(duration, dt)
+    except ScenarioError as exc:
+        assert exc.key is not None
+        exc.key = exc.key.replace("simulation.", "")
+        raise exc.under("simulation") from None
+    settle = sim.number("settle_time", 2.0, nonnegative=True)
+    if settle >= duration:
+        raise ScenarioError(f"must be shorter than the duration {duration} s, got {settle}",
+                            key="simulation.settle_time")
+    start = sim.choice("start", ("rest", "on-reference"),
+                       "rest" if model == "paper" else "on-reference")
+    sim.done()
+    root.done()
+    if fault is not None and fault.t >= duration:
+        raise ScenarioError(f"fault at {fault.t} s is after the end of the run ({duration} s)",
+                            key="fault.t")
+    return Scenario(name=name, source=source, params=params, model=model,  # type: ignore[arg-type]
+                    speed=speed, reference=reference, controller=controller,  # type: ignore[arg-type]
+                    gains=gains, fault=fault, limits=limits, duration=duration, dt=dt,
+                    settle_time=settle, start=start)  # type: ignore[arg-type]
+
+
+def _vehicle_params(vehicle: Table) -> VehicleParams:
+    base = build(preset, "vehicle", name=vehicle.string("preset", "dyna"))
+    overrides = {k: vehicle.number(k, positive=True) for k in _PARAM_FIELDS if vehicle.has(k)}
+    return build(base.with_overrides, "vehicle", **overrides)
+
+
+def _speed(vehicle: Table) -> SpeedProfile:
+    if vehicle.has("vx_profile"):
+        if vehicle.has("vx"):
+            raise ScenarioError("give either vx or vx_profile, not both", key="vehicle.vx")
+        prof = vehicle.table("vx_profile")
+        times, speeds = prof.numbers("t"), prof.numbers("vx")
+        prof.done()
+        return build(SpeedProfile, "vehicle", times=times, speeds=speeds)
+    vx = vehicle.number("vx", 10.0, positive=True)
+    return SpeedProfile.constant(vx)
+
+
+def _reference(ref: Table) -> SineReference | StepSteer:
+    kind = ref.choice("kind", REFERENCE_KINDS)
+    result: SineReference | StepSteer
+    if kind == "sine":
+        result = build(SineReference, "reference", amplitude=ref.number("amplitude"),
+                       omega=ref.number("omega", positive=True))
+    else:
+        result = build(StepSteer, "reference", steer=ref.number("steer"),
+                       t0=ref.number("t0", 0.0, nonnegative=True))
+    ref.done()
+    return result
+
+
+def _controller(ctrl: Table, reference: SineReference | StepSteer
+                ) -> tuple[str, BacksteppingGains | RBFFTCGains | None]:
+    kind = ctrl.choice("kind", CONTROLLER_KINDS)
+    if (kind == "open-loop") != isinstance(reference, StepSteer):
+        need = "open-loop" if isinstance(reference, StepSteer) else "a closed-loop controller"
+        raise ScenarioError(f"{kind!r} does not fit reference kind "
+                            f"{'step-steer' if isinstance(reference, StepSteer) else 'sine'}: "
+                            f"needs {need}", key="controller.kind")
+    # Gains of every controller kind may stand in the table, so one file serves a comparison;
+    # those of the chosen kind are used, a key that belongs to no kind is an error.
+    known = {f.name for cls in _GAINS.values() for f in fields(cls)}
+    gains = None
+    if kind in _GAINS:
+        cls = _GAINS[kind]
+        kwargs: dict[str, Any] = {}
+        for f in fields(cls):
+            if ctrl.has(f.name):
+                kwargs[f.name] = (ctrl.integer(f.name, minimum=1) if f.type in ("int", int)
+                                  else ctrl.number(f.name))
+        gains = build(cls, "controller", **kwargs)
+    ctrl.done(allowed_extra=known)
+    return kind, gains
+
+
+def _fault(table: Table) -> ActuatorFault:
+    fault = build(ActuatorFault, "fault", t=table.number("t"), p=table.number("p", 1.0),
+                  d=table.number("d", 0.0))
+    table.done()
+    return fault
+
+
+def _limits(table: Table, params: VehicleParams, model: str) -> SteeringLimits | None:
+    on = table.boolean("limits", model != "paper")
+    limits = build(SteeringLimits, "actuator",
+                   steer_max=table.number("steer_max", params.steer_max),
+                   rate_max=table.number("rate_max", params.steer_rate_max),
+                   bandwidth=table.number("bandwidth", 100.0))
+    table.done()
+    return limits if on else None
+
+
+def build_closed_loop(s: Scenario) -> ClosedLoop:
+    """Assemble the plant, actuator, controller and reference a scenario describes."""
+    model = MODELS[s.model](s.params)
+    actuator = Actuator(fault=s.fault or NO_FAULT, limits=s.limits)
+    controller: Controller
+    reference: Reference | None
+    if isinstance(s.reference, StepSteer):
+        controller, reference = OpenLoopController(s.reference), None
+    else:
+        reference = s.reference
+        if isinstance(s.gains, RBFFTCGains):
+            g1 = lateral_coefficients(s.params, s.speed.speeds[0]).g1
+            controller = RBFFaultTolerantController(s.gains, g1)
+        else:
+            assert isinstance(s.gains, BacksteppingGains)
+            controller = BacksteppingController(s.gains, model.nominal_drift)
+    return ClosedLoop(model=model, actuator=actuator, controller=controller,
+                      reference=reference, speed=s.speed, start=s.start)
+

@@ -1,0 +1,124 @@
+"""Typed reading of one TOML table: the one mechanism behind every input check.
+
+A :class:`Table` hands out values by key with their type and range checked, and at the end
+(:meth:`Table.done`) refuses any key that was not asked for, so a mistyped key fails.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Mapping
+from typing import Any, TypeVar
+
+from ohmdrive.errors import ScenarioError
+
+T = TypeVar("T")
+_MISSING: Any = object()
+
+
+def _describe(value: object) -> str:
+    return f"{type(value).__name__} {value!r}"
+
+
+class Table:
+    """A view of one table of the scenario file, addressed by dotted ``prefix``."""
+
+    def __init__(self, data: object, prefix: str) -> None:
+        if not isinstance(data, Mapping):
+            raise ScenarioError(f"must be a table, got {_describe(data)}", key=prefix)
+        self.data: Mapping[str, Any] = data
+        self.prefix = prefix
+        self.used: set[str] = set()
+
+    def key(self, name: str) -> str:
+        """Full dotted key of ``name``."""
+        return f"{self.prefix}.{name}" if self.prefix else name
+
+    def has(self, name: str) -> bool:
+        """Whether the table sets ``name``."""
+        return name in self.data
+
+    def _raw(self, name: str, default: Any) -> Any:
+        self.used.add(name)
+        if name in self.data:
+            return self.data[name]
+        if default is _MISSING:
+            raise ScenarioError("is required", key=self.key(name))
+        return default
+
+    def number(self, name: str, default: float = _MISSING, *, positive: bool = False,
+               nonnegative: bool = False) -> float:
+        """A finite float (an integer is accepted); optional sign checks."""
+        value = self._raw(name, default)
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise ScenarioError(f"must be a number, got {_describe(value)}", key=self.key(name))
+        value = float(value)
+        if not math.isfinite(value):
+            raise ScenarioError(f"must be finite, got {value}", key=self.key(name))
+        if positive and value <= 0:
+            raise ScenarioError(f"must be > 0, got {value}", key=self.key(name))
+        if nonnegative and value < 0:
+            raise ScenarioError(f"must be >= 0, got {value}", key=self.key(name))
+        return value
+
+    def integer(self, name: str, default: int = _MISSING, *, minimum: int | None = None) -> int:
+        """An integer, optionally at least ``minimum``."""
+        value = self._raw(name, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(f"must be an integer, got {_describe(value)}", key=self.key(name))
+        if minimum is not None and value < minimum:
+            raise ScenarioError(f"must be >= {minimum}, got {value}", key=self.key(name))
+        return value
+
+    def boolean(self, name: str, default: bool = _MISSING) -> bool:
+        """A TOML boolean."""
+        value = self._raw(name, default)
+        if not isinstance(value, bool):
+            raise ScenarioError(f"must be true or false, got {_describe(value)}",
+                                key=self.key(name))
+        return value
+
+    def string(self, name: str, default: str = _MISSING) -> str:
+        """A string."""
+        value = self._raw(name, default)
+        if not isinstance(value, str):
+            raise ScenarioError(f"must be a string, got {_describe(value)}", key=self.key(name))
+        return value
+
+    def choice(self, name: str, choices: Iterable[str], default: str = _MISSING) -> str:
+        """A string from ``choices``."""
+        options = tuple(choices)
+        value = self.string(name, default)
+        if value not in options:
+            raise ScenarioError(f"must be one of {', '.join(map(repr, options))}, got {value!r}",
+                                key=self.key(name))
+        return value
+
+    def numbers(self, name: str) -> tuple[float, ...]:
+        """A non-empty array of finite numbers."""
+        value = self._raw(name, _MISSING)
+        if not isinstance(value, list) or not value:
+            raise ScenarioError(f"must be a non-empty array of numbers, got {_describe(value)}",
+                                key=self.key(name))
+        sub = Table({str(i): v for i, v in enumerate(value)}, self.key(name))
+        return tuple(sub.number(str(i)) for i in range(len(value)))
+
+    def table(self, name: str, default: Mapping[str, Any] | None = _MISSING) -> Table:
+        """A sub-table."""
+        value = self._raw(name, default)
+        return Table({} if value is None else value, self.key(name))
+
+    def done(self, allowed_extra: Iterable[str] = ()) -> None:
+        """Refuse keys nobody asked for (``allowed_extra`` are known but unused here)."""
+        extra = set(allowed_extra)
+        for name in self.data:
+            if name not in self.used and name not in extra:
+                raise ScenarioError("unknown key", key=self.key(name))
+
+
+def build(factory: Callable[..., T], prefix: str, **kwargs: Any) -> T:
+    """Call a validating constructor, prefixing the key of any :class:`ScenarioError`."""
+    try:
+        return factory(**kwargs)
+    except ScenarioError as exc:
+        raise exc.under(prefix) from None

@@ -1,0 +1,181 @@
+"""Fixed-step RK4 on the augmented state: plant, actuator and controller states together.
+
+The controller is continuous-time: it is evaluated at every RK4 stage, so the adaptation
+laws are integrated with the plant to fourth order. Runs are deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from ohmdrive.control.base import Controller, FloatArray
+from ohmdrive.errors import ScenarioError
+from ohmdrive.faults import Actuator
+from ohmdrive.reference import Reference, ReferenceSample
+from ohmdrive.sim.result import SimulationResult
+from ohmdrive.vehicle.base import VehicleModel, lateral_coefficients
+from ohmdrive.vehicle.speed import SpeedProfile
+
+ProgressCallback = Callable[[int, int], None]
+_NAN_REF = ReferenceSample(math.nan, math.nan, math.nan)
+
+
+@dataclass(frozen=True)
+class ClosedLoop:
+    """A plant, its actuator, a controller and what the controller should track.
+
+    ``reference`` is None for open-loop manoeuvres.
+    """
+
+    model: VehicleModel
+    actuator: Actuator
+    controller: Controller
+    reference: Reference | None
+    speed: SpeedProfile
+    start: Literal["rest", "on-reference"] = "rest"
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """Names of the augmented state: plant, then actuator, then controller."""
+        return (*self.model.state_names, *self.actuator.state_names,
+                *self.controller.state_names)
+
+    def initial_state(self) -> FloatArray:
+        """Augmented initial state: the plant at rest, or on the reference at t = 0."""
+        plant = self.model.initial_state()
+        if self.start == "on-reference" and self.reference is not None:
+            vx, ax = self.speed.at(0.0)
+            m0 = self.model.measure(plant, vx, ax, 0.0)
+            ref = self.reference.sample(0.0, m0)
+            plant = self.model.state_on_reference(ref.pos, ref.vel, vx)
+        return np.concatenate([plant, np.zeros(len(self.actuator.state_names)),
+                               self.controller.initial_state()])
+
+
+@dataclass(frozen=True, slots=True)
+class _Stage:
+    dz: FloatArray
+    v: float
+    delta: float
+    ref: ReferenceSample
+    pos: float
+    vel: float
+    vx: float
+
+
+class _Dynamics:
+    """The right-hand side of the augmented system, with the state layout resolved once."""
+
+    def __init__(self, loop: ClosedLoop) -> None:
+        self.loop = loop
+        self.n_plant = len(loop.model.state_names)
+        self.n_act = len(loop.actuator.state_names)
+        self.speed_constant = loop.speed.is_constant
+        self.vx0 = loop.speed.speeds[0]
+
+    def __call__(self, t: float, z: FloatArray) -> _Stage:
+        loop = self.loop
+        xp = z[: self.n_plant]
+        xc = z[self.n_plant + self.n_act:]
+        if self.speed_constant:
+            vx, ax, station = self.vx0, 0.0, self.vx0 * t
+        else:
+            (vx, ax), station = loop.speed.at(t), loop.speed.distance(t)
+        m = loop.model.measure(xp, vx, ax, station)
+        ref = loop.reference.sample(t, m) if loop.reference is not None else None
+        v, dxc = loop.controller.evaluate(t, xc, m, ref)
+        act_state = float(z[self.n_plant]) if self.n_act else 0.0
+        delta = loop.actuator.angle(t, v, act_state)
+        dxp = loop.model.derivatives(xp, delta, vx, station)
+        parts = [dxp, dxc]
+        if self.n_act:
+            parts.insert(1, np.array([loop.actuator.derivative(t, v, act_state)]))
+        return _Stage(np.concatenate(parts), v, delta, ref or _NAN_REF, m.pos, m.vel, vx)
+
+
+def check_grid(duration: float, dt: float) -> int:
+    """Number of steps; ``duration`` must be a positive multiple of ``dt > 0``."""
+    if not math.isfinite(dt) or dt <= 0:
+        raise ScenarioError(f"must be finite and > 0 s, got {dt!r}", key="simulation.dt")
+    if not math.isfinite(duration) or duration <= 0:
+        raise ScenarioError(f"must be finite and > 0 s, got {duration!r}",
+                            key="simulation.duration")
+    steps = round(duration / dt)
+    if steps < 1 or abs(steps * dt - duration) > 1e-9 * max(1.0, duration):
+        raise ScenarioError(f"{duration} s is not a whole number of steps of dt = {dt} s",
+                            key="simulation.duration")
+    return steps
+
+
+def simulate(loop: ClosedLoop, duration: float, dt: float,
+             progress: ProgressCallback | None = None) -> SimulationResult:
+    """Integrate the closed loop from rest with fixed-step RK4.
+
+    Parameters
+    ----------
+    loop
+        The closed-loop system.
+    duration
+        Simulated time [s]; a whole multiple of ``dt``.
+    dt
+        Step [s].
+    progress
+        Called as ``progress(step, steps)`` every 1 % of the run.
+
+    Returns
+    -------
+    SimulationResult
+        Signals sampled at every step, ``t = 0, dt, ..., duration``.
+    """
+    steps = check_grid(duration, dt)
+    f = _Dynamics(loop)
+    z = loop.initial_state()
+    states = np.empty((steps + 1, z.size))
+    rec = np.empty((steps + 1, 8))
+    every = max(1, steps // 100)
+    for k in range(steps + 1):
+        t = k * dt
+        s1 = f(t, z)
+        states[k] = z
+        rec[k] = (s1.v, s1.delta, s1.ref.pos, s1.ref.vel, s1.ref.acc, s1.pos, s1.vel, s1.vx)
+        if k == steps:
+            break
+        s2 = f(t + 0.5 * dt, z + (0.5 * dt) * s1.dz)
+        s3 = f(t + 0.5 * dt, z + (0.5 * dt) * s2.dz)
+        s4 = f(t + dt, z + dt * s3.dz)
+        z = z + (dt / 6.0) * (s1.dz + 2.0 * s2.dz + 2.0 * s3.dz + s4.dz)
+        if progress is not None and (k + 1) % every == 0:
+            progress(k + 1, steps)
+    return _result(loop, np.arange(steps + 1) * dt, states, rec)
+
+
+def _result(loop: ClosedLoop, t: FloatArray, states: FloatArray, rec: FloatArray
+            ) -> SimulationResult:
+    names = loop.state_names
+    sig: dict[str, FloatArray] = {"t": t, "y_ref": rec[:, 2], "y_ref_dot": rec[:, 3],
+                                  "y_ref_ddot": rec[:, 4], "y": rec[:, 5], "y_dot": rec[:, 6],
+                                  "error": rec[:, 5] - rec[:, 2]}
+    for name in loop.model.state_names:
+        sig[name] = states[:, names.index(name)]
+    sig["vx"] = rec[:, 7]
+    sig["delta_cmd"] = rec[:, 0]
+    sig["delta"] = rec[:, 1]
+    ctrl = loop.controller.state_names
+    if "theta_hat" in ctrl:
+        sig["theta_hat"] = states[:, names.index("theta_hat")]
+        sig["h_hat"] = states[:, names.index("h_hat")]
+        w_cols = [names.index(n) for n in ctrl if n.startswith("w")]
+        sig["w_norm"] = np.linalg.norm(states[:, w_cols], axis=1)
+    fault = loop.actuator.fault
+    pd_ = np.array([fault.at(float(tk)) for tk in t])
+    g1 = np.array([lateral_coefficients(loop.model.params, float(v)).g1 for v in rec[:, 7]])
+    sig["p"], sig["d"] = pd_[:, 0], pd_[:, 1]
+    sig["theta_f"], sig["h_f"] = g1 * pd_[:, 0], g1 * pd_[:, 1]  # eq. (12)
+    has_fault = fault.p != 1.0 or fault.d != 0.0
+    return SimulationResult(signals=sig, model=loop.model.name, controller=loop.controller.kind,
+                            fault=fault if has_fault else None, states=states, state_names=names)

@@ -1,0 +1,133 @@
+"""What every vehicle model shares: the linear tyre coefficients and the model interface."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from functools import lru_cache
+
+import control
+import numpy as np
+from numpy.typing import NDArray
+
+
+from ohmdrive.params import VehicleParams
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class LateralCoefficients:
+    """Coefficients of eqs. (1)-(2) at one speed.
+
+    ``vy' = a22 vy + a24 r + g1 delta`` and ``r' = a42 vy + a44 r + g2 delta``
+    (units: a22, a44 [1/s]; a24 [m/s]; a42 [1/(m s)]; g1 [m/(s^2 rad)]; g2 [1/(s^2 rad)]).
+    """
+
+    a22: float
+    a24: float
+    a42: float
+    a44: float
+    g1: float
+    g2: float
+
+
+@lru_cache(maxsize=256)
+def lateral_coefficients(p: VehicleParams, vx: float) -> LateralCoefficients:
+    """Linear single-track coefficients at longitudinal speed ``vx`` [m/s].
+
+    Eqs. (1)-(2) of the paper, with whole-axle cornering stiffnesses.
+    """
+    return LateralCoefficients(
+        a22=-(p.cf + p.cr) / (p.m * vx),  # eq. (1)
+        a24=-((p.lf * p.cf - p.lr * p.cr) / (p.m * vx) + vx),  # eq. (1)
+        a42=-(p.lf * p.cf - p.lr * p.cr) / (p.iz * vx),  # eq. (2)
+        a44=-(p.lf**2 * p.cf + p.lr**2 * p.cr) / (p.iz * vx),  # eq. (2)
+        g1=p.cf / p.m,  # eq. (1)
+        g2=p.lf * p.cf / p.iz,  # eq. (2)
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class Measurement:
+    """What a controller sees of the vehicle.
+
+    Attributes
+    ----------
+    pos : float
+        The tracked lateral position x1 [m]: ``y`` in ``paper`` mode, global ``Y`` otherwise.
+    vel : float
+        Its time derivative x2 [m/s].
+    yaw : float
+        Yaw angle psi [rad].
+    yaw_rate : float
+        Yaw rate r [rad/s].
+    vy : float
+        Body lateral velocity [m/s].
+    station : float
+        Longitudinal position X along the road [m].
+    station_rate : float
+        dX/dt [m/s].
+    vx : float
+        Longitudinal (body) speed [m/s].
+    ax : float
+        Longitudinal acceleration dVx/dt [m/s^2].
+    """
+
+    pos: float
+    vel: float
+    yaw: float
+    yaw_rate: float
+    vy: float
+    station: float
+    station_rate: float
+    vx: float
+    ax: float
+
+
+class VehicleModel(ABC):
+    """Interface of a lateral vehicle model with named states.
+
+    A model integrates its own state vector; outside this class states are addressed by name
+    (:attr:`state_names`, :meth:`index`).
+    """
+
+    name: str
+    state_names: tuple[str, ...]
+
+    def __init__(self, params: VehicleParams) -> None:
+        self.params = params
+
+    def index(self, state: str) -> int:
+        """Position of ``state`` in the state vector."""
+        return self.state_names.index(state)
+
+    def initial_state(self) -> FloatArray:
+        """The state at rest on the road's reference line (all zeros)."""
+        return np.zeros(len(self.state_names))
+
+    @abstractmethod
+    def state_on_reference(self, pos: float, vel: float, vx: float) -> FloatArray:
+        """A state with lateral position ``pos`` [m] and rate ``vel`` [m/s], yaw rate zero."""
+
+    @abstractmethod
+    def derivatives(self, x: FloatArray, delta: float, vx: float, station: float) -> FloatArray:
+        """Time derivative of the state for road-wheel angle ``delta`` [rad] at speed ``vx``.
+
+        ``station`` is the distance travelled [m], used by models without a global X state.
+        """
+
+    @abstractmethod
+    def measure(self, x: FloatArray, vx: float, ax: float, station: float) -> Measurement:
+        """The measurement a controller sees at speed ``vx`` and acceleration ``ax``."""
+
+    @abstractmethod
+    def nominal_drift(self, m: Measurement) -> tuple[float, float]:
+        """Nominal ``(f1, g1)`` with ``x2' = f1 + g1 delta`` (eqs. 4 and 11) at measurement ``m``.
+
+        This is the model knowledge of a model-based controller: fault-free parameters.
+        """
+
+    @abstractmethod
+    def linearize(self, vx: float) -> control.StateSpace:
+        """The LTI model at constant ``vx`` as a python-control ``StateSpace`` with named signals."""
