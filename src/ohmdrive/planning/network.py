@@ -319,7 +319,8 @@ def _potential(
     y = lat.offsets
     half = 0.5 * ego.width
     u_lat = config.edge_weight * (
-        np.exp(-(y - half) / config.edge_scale) + np.exp(-(road.width - half - y) / config.edge_scale)
+        np.exp(-(y - half) / config.edge_scale)
+        + np.exp(-(road.width - half - y) / config.edge_scale)
     )
     for line in road.lane_lines():
         u_lat = u_lat + config.line_weight * np.exp(-0.5 * ((y - line) / config.line_scale) ** 2)
@@ -339,7 +340,9 @@ def _potential(
     return potential
 
 
-def _conductance(lat: _Lattice, potential: FloatArray, pruned: BoolArray, beta: float) -> FloatArray:
+def _conductance(
+    lat: _Lattice, potential: FloatArray, pruned: BoolArray, beta: float
+) -> FloatArray:
     """Branch conductances ``1 / R`` with ``R = length * exp(beta * U_mid)`` (0 if pruned)."""
     n_off = lat.offsets.size
     u_mid = np.empty(pruned.shape)
@@ -490,6 +493,7 @@ def _no_path_error(lat: _Lattice, boxes: InflatedBoxes, road: Road) -> NoPathErr
     noun = "obstacle" if len(blockers) == 1 else "obstacles"
     verb = "blocks" if len(blockers) == 1 else "block"
     return NoPathError(
-        f"no collision-free path: {noun} {names} {verb} the road between x={a:.3g} m and x={b:.3g} m",
+        f"no collision-free path: {noun} {names} {verb} the road "
+        f"between x={a:.3g} m and x={b:.3g} m",
         key="obstacles",
     )

@@ -237,7 +237,8 @@ def _slab(p: FloatArray, dp: FloatArray, half: float) -> tuple[FloatArray, Float
 def points_in_box(x: FloatArray, y: FloatArray, boxes: InflatedBoxes, i: int) -> BoolArray:
     """Whether ego centre points ``(x, y)`` [m] lie in inflated obstacle ``i`` (closed)."""
     u = np.abs(x * boxes.rate[i] - boxes.x0[i])
-    result: BoolArray = (u <= boxes.half_length[i]) & (np.abs(y - boxes.y0[i]) <= boxes.half_width[i])
+    v = np.abs(y - boxes.y0[i])
+    result: BoolArray = (u <= boxes.half_length[i]) & (v <= boxes.half_width[i])
     return result
 
 

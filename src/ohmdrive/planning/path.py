@@ -1,0 +1,128 @@
+"""A smoothed lane-change path: piecewise flat, with analytic blends for each transition."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+Blend = Literal["paper", "g2"]
+
+
+def blend(method: Blend, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Unit blend ``b(s)`` on ``s`` in [0, 1] and its first two derivatives.
+
+    ``"paper"``: ``(1 + sin(pi (s - 1/2))) / 2`` -- eq. (7), corrected: see docs/planner.md.
+    ``"g2"``: the quintic ``10 s^3 - 15 s^4 + 6 s^5`` (zero slope and curvature at both ends).
+    """
+    if method == "paper":
+        # eq. (7), corrected: see docs/planner.md
+        phase = math.pi * (s - 0.5)
+        b = 0.5 * (1.0 + np.sin(phase))
+        db = 0.5 * math.pi * np.cos(phase)
+        d2b = -0.5 * math.pi**2 * np.sin(phase)
+        return b, db, d2b
+    s2 = s * s
+    b = s2 * s * (10.0 - 15.0 * s + 6.0 * s2)
+    db = 30.0 * s2 * (1.0 - 2.0 * s + s2)
+    d2b = 60.0 * s * (1.0 - 3.0 * s + 2.0 * s2)
+    return b, db, d2b
+
+
+@dataclass(frozen=True)
+class Path:
+    """A smoothed path ``y(x)`` with heading and curvature samples.
+
+    Outside the transitions the path is flat; transition ``i`` blends from
+    ``(x_start[i], y_start[i])`` to ``(x_end[i], y_end[i])``.
+
+    Attributes
+    ----------
+    x, y
+        Sample positions [m].
+    psi
+        Heading ``atan(dy/dx)`` at the samples [rad].
+    kappa
+        Curvature ``y'' / (1 + y'^2)^1.5`` at the samples [1/m].
+    method
+        Blend used: ``"paper"`` (eq. 7 corrected) or ``"g2"``.
+    y0
+        Lateral position before the first transition [m].
+    x_start, x_end, y_start, y_end
+        Transition end points [m], sorted and non-overlapping.
+    """
+
+    x: FloatArray
+    y: FloatArray
+    psi: FloatArray
+    kappa: FloatArray
+    method: Blend
+    y0: float
+    x_start: FloatArray
+    x_end: FloatArray
+    y_start: FloatArray
+    y_end: FloatArray
+
+    def evaluate(self, x: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Analytic ``y``, ``dy/dx`` and ``d2y/dx2`` at ``x`` [m] (vectorized).
+
+        Parameters
+        ----------
+        x
+            Positions along the road [m]; before the first sample the path holds ``y0``,
+            after the last transition it holds the final ``y``.
+
+        Returns
+        -------
+        y, dy, d2y
+            Lateral position [m], slope [-] and second derivative [1/m], shaped like ``x``.
+        """
+        return evaluate_transitions(
+            np.asarray(x, dtype=np.float64),
+            self.method,
+            self.y0,
+            self.x_start,
+            self.x_end,
+            self.y_start,
+            self.y_end,
+        )
+
+    @property
+    def length(self) -> float:
+        """Extent of the path along the road [m]."""
+        return float(self.x[-1] - self.x[0])
+
+
+def evaluate_transitions(
+    x: FloatArray,
+    method: Blend,
+    y0: float,
+    x_start: FloatArray,
+    x_end: FloatArray,
+    y_start: FloatArray,
+    y_end: FloatArray,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Evaluate a piecewise flat/blended path; see :meth:`Path.evaluate`."""
+    levels = np.concatenate(([y0], y_end))
+    idx = np.searchsorted(x_start, x, side="right") - 1
+    y = levels[idx + 1]
+    dy = np.zeros_like(x)
+    d2y = np.zeros_like(x)
+    if x_start.size == 0:
+        return np.asarray(y, dtype=np.float64), dy, d2y
+    safe = np.maximum(idx, 0)
+    inside = (idx >= 0) & (x < x_end[safe])
+    if np.any(inside):
+        i = safe[inside]
+        span = x_end[i] - x_start[i]
+        rise = y_end[i] - y_start[i]
+        b, db, d2b = blend(method, (x[inside] - x_start[i]) / span)
+        y = np.array(y, dtype=np.float64)
+        y[inside] = y_start[i] + rise * b
+        dy[inside] = rise * db / span
+        d2y[inside] = rise * d2b / span**2
+    return np.asarray(y, dtype=np.float64), dy, d2y
