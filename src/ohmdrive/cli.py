@@ -1,0 +1,120 @@
+"""Command-line interface: parse arguments, call the library, map errors to exit status 2."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tomllib
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from ohmdrive import __version__
+from ohmdrive.errors import OhmdriveError, ScenarioError
+from ohmdrive.outputs import ensure_writable_dir, write_text_atomic
+from ohmdrive.report import CONTROLLERS, reproduce, run_scenario
+from ohmdrive.scenario import CONTROLLER_KINDS, load_scenario
+
+EXIT_USAGE = 2
+
+
+def _parse_set(items: Sequence[str]) -> dict[str, Any]:
+    """``KEY=VALUE`` pairs; VALUE is read as a TOML value, else as a plain string."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, raw = item.partition("=")
+        if not sep or not key:
+            raise ScenarioError(f"--set takes KEY=VALUE, got {item!r}", key="--set")
+        try:
+            value = tomllib.loads(f"v = {raw}")["v"]
+        except tomllib.TOMLDecodeError:
+            value = raw
+        out[key.strip()] = value
+    return out
+
+
+def _progress(desc: str) -> Callable[[int], Callable[[int], None]]:
+    def factory(total: int) -> Callable[[int], None]:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, desc=desc, unit="step", unit_scale=True, leave=False,
+                   disable=None, mininterval=0.5, file=sys.stderr)
+        return bar.update
+
+    return factory
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    overrides = _parse_set(args.set)
+    if args.controller:
+        overrides["controller.kind"] = args.controller
+    scenario = load_scenario(args.scenario, overrides)
+    out = ensure_writable_dir(args.out)
+    total = round(scenario.duration / scenario.dt)
+    run = run_scenario(scenario, _progress(scenario.name)(total))
+    run.result.to_csv(out / "trace.csv")
+    write_text_atomic(out / "metrics.json", json.dumps(run.metrics, indent=2) + "\n")
+    print(f"{scenario.name} ({scenario.model}, {scenario.controller}): "
+          + ", ".join(f"{k}={v:.4g}" for k, v in run.metrics.items() if v is not None))
+    print(f"wrote {out / 'trace.csv'} and {out / 'metrics.json'}")
+    return 0
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    runs = reproduce(args.out, _progress("reproduce"))
+    for name, per in runs.items():
+        for ctrl, run in per.items():
+            m = run.metrics
+            after = m["rms_error_after_fault"]
+            print(f"{name:18s} {ctrl:13s} rms_error={m['rms_error']:.4g} m"
+                  + (f"  rms_error_after_fault={after:.4g} m" if after is not None else ""))
+    print(f"wrote figures, metrics.json and report.md to {Path(args.out)}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ohmdrive",
+        description="Resistance-network lane-change planning and fault-tolerant lateral control.")
+    parser.add_argument("--version", action="version", version=f"ohmdrive {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("simulate", help="simulate one scenario file",
+                       description="Simulate a scenario; write DIR/trace.csv and "
+                                   "DIR/metrics.json.")
+    p.add_argument("scenario", type=Path, help="scenario TOML file")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--controller", choices=CONTROLLER_KINDS,
+                   help="override the scenario's controller.kind")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override any scenario value, e.g. --set fault.p=0.5 "
+                        "--set vehicle.model=bicycle (repeatable)")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("reproduce", help="reproduce the paper's figures and metrics",
+                       description="Run the paper's scenarios with "
+                                   f"{' and '.join(CONTROLLERS)}; write the figures, "
+                                   "metrics.json and report.md.")
+    p.add_argument("--out", type=Path, default=Path("results"),
+                   help="output folder (default: results/)")
+    p.set_defaults(func=cmd_reproduce)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``ohmdrive`` command."""
+    args = build_parser().parse_args(argv)
+    try:
+        code: int = args.func(args)
+    except OhmdriveError as exc:
+        print(f"ohmdrive: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("ohmdrive: interrupted", file=sys.stderr)
+        return 130
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())

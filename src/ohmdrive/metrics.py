@@ -1,0 +1,57 @@
+"""Scalar metrics of a simulation (defined in ``docs/metrics.md``).
+
+All metrics are over the *evaluation window* ``t >= settle_time``, which excludes the
+initial transient, except ``rms_error_after_fault`` (over ``t >= t_fault``, the fault
+transient included). Errors are ``e = y - y_ref`` of the tracked lateral position.
+Metrics that do not apply (tracking errors of an open-loop run, the after-fault RMS of a run
+without fault) are ``None``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ohmdrive.sim.result import FloatArray, SimulationResult
+
+METRIC_NAMES = ("rms_error", "max_error", "rms_error_after_fault", "peak_steer",
+                "peak_steer_cmd", "peak_steer_rate")
+
+
+def _rms(x: FloatArray) -> float:
+    return float(np.sqrt(np.mean(x**2)))
+
+
+def _or_none(x: float) -> float | None:
+    return x if math.isfinite(x) else None
+
+
+def compute_metrics(result: SimulationResult, settle_time: float) -> dict[str, float | None]:
+    """Metrics of ``result`` with the initial transient ``t < settle_time`` excluded.
+
+    Returns
+    -------
+    dict
+        ``rms_error`` [m], ``max_error`` [m] (largest ``|e|``), ``rms_error_after_fault`` [m],
+        ``peak_steer`` [rad] (largest applied road-wheel ``|delta|``), ``peak_steer_cmd``
+        [rad] (largest commanded ``|v|``), ``peak_steer_rate`` [rad/s] (largest
+        ``|d delta/dt|`` by forward differences between samples).
+    """
+    t = result.t
+    window = t >= settle_time - 1e-12
+    err = result["error"]
+    closed_loop = bool(np.all(np.isfinite(result["y_ref"])))
+    delta = result["delta"]
+    rate = np.abs(np.diff(delta)) / np.diff(t)
+    out: dict[str, float | None] = {
+        "rms_error": _rms(err[window]) if closed_loop else None,
+        "max_error": float(np.max(np.abs(err[window]))) if closed_loop else None,
+        "rms_error_after_fault": None,
+        "peak_steer": float(np.max(np.abs(delta[window]))),
+        "peak_steer_cmd": float(np.max(np.abs(result["delta_cmd"][window]))),
+        "peak_steer_rate": float(np.max(rate[window[1:]])) if np.any(window[1:]) else 0.0,
+    }
+    if result.fault is not None and closed_loop:
+        out["rms_error_after_fault"] = _rms(err[t >= result.fault.t - 1e-12])
+    return {k: (None if v is None else _or_none(v)) for k, v in out.items()}

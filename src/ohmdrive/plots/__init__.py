@@ -1,0 +1,1 @@
+"""Figures. Only the CLI and the report layer import this package; the core never does."""

@@ -1,0 +1,87 @@
+"""Tracking figures: the paper's Figs. 6-9 and the adaptive estimates it lacks."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Mapping
+
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+
+from ohmdrive.sim.result import SimulationResult
+
+_STYLE = {"backstepping": {"color": "tab:red", "ls": "-"},
+          "rbf-ftc": {"color": "tab:blue", "ls": "--"}}
+_LABEL = {"backstepping": "classic backstepping", "rbf-ftc": "RBF fault-tolerant"}
+
+
+def _mark_fault(ax: Axes, results: Mapping[str, SimulationResult]) -> None:
+    faults = {r.fault.t for r in results.values() if r.fault is not None}
+    for i, tf in enumerate(sorted(faults)):
+        ax.axvline(tf, color="0.3", ls=":", lw=1.2, label="fault onset" if i == 0 else None)
+
+
+def _position_label(results: Mapping[str, SimulationResult]) -> str:
+    model = next(iter(results.values())).model
+    return "lateral position y [m] (paper model)" if model == "paper" else "lateral position Y [m]"
+
+
+def tracking_figure(results: Mapping[str, SimulationResult], title: str) -> Figure:
+    """Reference and actual lateral position of each controller (Figs. 6 and 8)."""
+    fig = Figure(figsize=(8, 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    first = next(iter(results.values()))
+    ax.plot(first.t, first["y_ref"], color="k", lw=2.5, alpha=0.35, label="reference")
+    for kind, res in results.items():
+        ax.plot(res.t, res["y"], lw=1.3, label=_LABEL.get(kind, kind), **_STYLE.get(kind, {}))
+    _mark_fault(ax, results)
+    ax.set(xlabel="time t [s]", ylabel=_position_label(results), title=title)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    return fig
+
+
+def error_figure(results: Mapping[str, SimulationResult], title: str) -> Figure:
+    """Tracking error ``y - y_ref`` of each controller (Figs. 7 and 9), with a zoomed panel."""
+    fig = Figure(figsize=(8, 5.5), layout="constrained")
+    ax_full, ax_zoom = fig.subplots(2, 1, sharex=True)
+    for kind, res in results.items():
+        for ax in (ax_full, ax_zoom):
+            ax.plot(res.t, res["error"], lw=1.2, label=_LABEL.get(kind, kind),
+                    **_STYLE.get(kind, {}))
+    for ax in (ax_full, ax_zoom):
+        _mark_fault(ax, results)
+        ax.grid(alpha=0.3)
+        ax.set_ylabel("tracking error [m]")
+    ax_zoom.set_ylim(-0.1, 0.1)
+    ax_zoom.set_title("zoom: |error| <= 0.1 m", fontsize=9)
+    ax_full.set_title(title)
+    ax_full.legend(loc="upper right", fontsize=8)
+    ax_zoom.set_xlabel("time t [s]")
+    return fig
+
+
+def estimates_figure(result: SimulationResult, title: str) -> Figure:
+    """Adaptive estimates ``theta^``, ``h^`` against the true ``theta_f = g1 p``, ``h_f = g1 d``."""
+    fig = Figure(figsize=(8, 5.5), layout="constrained")
+    ax_th, ax_h = fig.subplots(2, 1, sharex=True)
+    ax_th.plot(result.t, result["theta_f"], "k", lw=2, alpha=0.5, label="true theta_f = g1 p")
+    ax_th.plot(result.t, result["theta_hat"], "tab:blue", lw=1.3, label="estimate theta^")
+    ax_th.set_ylabel("input gain [m/(s^2 rad)]")
+    ax_h.plot(result.t, result["h_f"], "k", lw=2, alpha=0.5, label="true h_f = g1 d")
+    ax_h.plot(result.t, result["h_hat"], "tab:blue", lw=1.3, label="estimate h^")
+    ax_h.set_ylabel("bias term [m/s^2]")
+    ax_h.set_xlabel("time t [s]")
+    for ax in (ax_th, ax_h):
+        _mark_fault(ax, {"r": result})
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    ax_th.set_title(title)
+    return fig
+
+
+def png_bytes(fig: Figure, dpi: int = 120) -> bytes:
+    """Render a figure to PNG bytes (written atomically by the caller)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()

@@ -1,0 +1,126 @@
+"""``ohmdrive reproduce``: the paper's simulations, figures, metrics table and report.
+
+A layer above the core (it imports :mod:`ohmdrive.plots`); the core never imports it.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+from matplotlib.figure import Figure
+
+from ohmdrive.metrics import METRIC_NAMES, compute_metrics
+from ohmdrive.outputs import ensure_writable_dir, write_bytes_atomic, write_text_atomic
+from ohmdrive.plots.tracking import error_figure, estimates_figure, png_bytes, tracking_figure
+from ohmdrive.scenario import Scenario, build_closed_loop, load_scenario
+from ohmdrive.sim import SimulationResult, simulate
+
+CONTROLLERS = ("backstepping", "rbf-ftc")
+Progress = Callable[[int], None]
+
+
+@dataclass(frozen=True)
+class Run:
+    """One simulated scenario-controller pair."""
+
+    scenario: Scenario
+    result: SimulationResult
+    metrics: dict[str, float | None]
+
+
+def scenario_path(name: str) -> Path:
+    """Path of a scenario shipped with ohmdrive."""
+    return Path(str(resources.files("ohmdrive") / "scenarios" / f"{name}.toml"))
+
+
+def run_scenario(scenario: Scenario, progress: Progress | None = None) -> Run:
+    """Simulate one scenario and compute its metrics."""
+    last = [0]
+
+    def tick(step: int, steps: int) -> None:
+        if progress is not None:
+            progress(step - last[0])
+            last[0] = step
+
+    result = simulate(build_closed_loop(scenario), scenario.duration, scenario.dt, tick)
+    return Run(scenario, result, compute_metrics(result, scenario.settle_time))
+
+
+def _steps(s: Scenario) -> int:
+    return round(s.duration / s.dt)
+
+
+def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | None = None
+              ) -> dict[str, dict[str, Run]]:
+    """Run the paper's scenarios with both controllers and write figures, metrics and report.
+
+    Writes ``fig6_tracking.png`` ... ``fig9_error_fault.png``, ``fig_estimates.png``,
+    ``metrics.json`` (``{"scenarios": {scenario: {controller: metrics}}}``) and ``report.md``
+    into ``out``. Every file is written atomically, after all simulations have succeeded.
+    """
+    folder = ensure_writable_dir(out)
+    names = ("paper-sine", "paper-sine-fault")
+    scenarios = {n: {c: load_scenario(scenario_path(n), {"controller.kind": c})
+                     for c in CONTROLLERS} for n in names}
+    total = sum(_steps(s) for per in scenarios.values() for s in per.values())
+    progress = progress_factory(total) if progress_factory else None
+    runs = {n: {c: run_scenario(s, progress) for c, s in per.items()}
+            for n, per in scenarios.items()}
+    figures = _figures(runs)
+    for fname, fig in figures.items():
+        write_bytes_atomic(folder / fname, png_bytes(fig))
+    metrics = {"scenarios": {n: {c: r.metrics for c, r in per.items()}
+                             for n, per in runs.items()}}
+    write_text_atomic(folder / "metrics.json", json.dumps(metrics, indent=2) + "\n")
+    write_text_atomic(folder / "report.md", _report(runs, list(figures)))
+    return runs
+
+
+def _results(per: dict[str, Run]) -> dict[str, SimulationResult]:
+    return {c: r.result for c, r in per.items()}
+
+
+def _figures(runs: dict[str, dict[str, Run]]) -> dict[str, Figure]:
+    nf, wf = _results(runs["paper-sine"]), _results(runs["paper-sine-fault"])
+    return {
+        "fig6_tracking.png": tracking_figure(nf, "Fig. 6: tracking y_d = 4 sin t, no fault"),
+        "fig7_error.png": error_figure(nf, "Fig. 7: tracking error, no fault"),
+        "fig8_tracking_fault.png": tracking_figure(
+            wf, "Fig. 8: tracking with fault p = 0.7, d = 1 rad at t = 3 s"),
+        "fig9_error_fault.png": error_figure(wf, "Fig. 9: tracking error with fault"),
+        "fig_estimates.png": estimates_figure(
+            wf["rbf-ftc"], "Adaptive estimates of the RBF-FTC controller (not in the paper)"),
+    }
+
+
+def _fmt(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:.4g}"
+
+
+def metrics_table(runs: dict[str, dict[str, Run]]) -> str:
+    """Markdown table, one row per scenario and controller."""
+    head = "| scenario | controller | " + " | ".join(METRIC_NAMES) + " |"
+    rule = "|" + "---|" * (len(METRIC_NAMES) + 2)
+    rows = [f"| {n} | {c} | " + " | ".join(_fmt(r.metrics[m]) for m in METRIC_NAMES) + " |"
+            for n, per in runs.items() for c, r in per.items()]
+    return "\n".join([head, rule, *rows])
+
+
+def _report(runs: dict[str, dict[str, Run]], figures: Sequence[str]) -> str:
+    lines = [
+        "# ohmdrive reproduction of the paper's simulations",
+        "",
+        "Paper model (eqs. 1-6 as printed), Table I parameters, Vx = 10 m/s, RK4 at dt = 1 ms, "
+        "control law and adaptation laws as corrected in `docs/paper-errata.md`. Errors in "
+        "metres, steering in rad; metrics exclude t < settle_time (2 s) except "
+        "`rms_error_after_fault` (t >= 3 s). Definitions: `docs/metrics.md`.",
+        "",
+        metrics_table(runs),
+        "",
+    ]
+    lines += [f"![{f}]({f})\n" for f in figures]
+    return "\n".join(lines)
