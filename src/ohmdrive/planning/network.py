@@ -78,7 +78,8 @@ class PlannerConfig:
     line_weight, line_scale
         Lane-line potential ``line_weight * exp(-(y - y_line)^2 / (2 line_scale^2))`` [-, m].
     target_weight
-        Target-lane pull ``target_weight * ((y - y_target) / lane_width)^2`` [-].
+        Target-lane pull ``target_weight * |y - y_target| / lane_width`` [-] (V-shaped: a
+        quadratic pull is too flat near the centre line to channel the current).
     obstacle_weight, obstacle_scale
         Obstacle potential ``obstacle_weight * exp(-d / obstacle_scale)`` [-, m] with ``d``
         the distance from the inflated obstacle.
@@ -95,7 +96,7 @@ class PlannerConfig:
     edge_scale: float = 0.15
     line_weight: float = 0.2
     line_scale: float = 0.3
-    target_weight: float = 2.0
+    target_weight: float = 3.0
     obstacle_weight: float = 1.0
     obstacle_scale: float = 1.0
 
@@ -325,7 +326,7 @@ def _potential(
     for line in road.lane_lines():
         u_lat = u_lat + config.line_weight * np.exp(-0.5 * ((y - line) / config.line_scale) ** 2)
     center = road.lane_center(config.target_lane)
-    u_lat = u_lat + config.target_weight * ((y - center) / road.lane_width) ** 2
+    u_lat = u_lat + config.target_weight * np.abs(y - center) / road.lane_width
     potential = np.broadcast_to(u_lat, (lat.stations.size, y.size)).copy()
     reach = _OBSTACLE_CUTOFF * config.obstacle_scale
     for i in range(boxes.count):
