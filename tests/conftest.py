@@ -1,0 +1,30 @@
+"""Shared fixtures: scenario paths and cached simulations (each costs ~1-2 s)."""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from ohmdrive.report import Run, run_scenario, scenario_path
+from ohmdrive.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+
+
+@cache
+def cached_run(name: str, **overrides: Any) -> Run:
+    """Simulate a shipped scenario once per session for the given overrides."""
+    return run_scenario(load_scenario(scenario_path(name), dict(overrides)))
+
+
+def run(name: str, **overrides: Any) -> Run:
+    """``cached_run`` with dotted override keys written as ``fault__p``."""
+    return cached_run(name, **{k.replace("__", "."): v for k, v in overrides.items()})
+
+
+@pytest.fixture
+def scenario_dir() -> Path:
+    return SCENARIOS
