@@ -1,0 +1,91 @@
+"""Property tests over random obstacle layouts (hypothesis), against independent oracles."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+from planning_oracle import dijkstra_resistance, exhaustive_path_exists, polyline_clear
+
+from ohmdrive.errors import NoPathError, ScenarioError
+from ohmdrive.planning import Ego, Obstacle, PlannerConfig, Road, plan, smooth
+
+EGO = Ego(length=4.5, width=1.8, speed=10.0, margin=0.2)
+OFFSET = 0.0123  # keeps obstacle edges off lattice lines: no floating-point ties
+
+
+@st.composite
+def layouts(draw: st.DrawFn) -> tuple[Road, list[Obstacle], PlannerConfig]:
+    lanes = draw(st.integers(2, 3))
+    road = Road(lanes=lanes, lane_width=3.5, length=30.0)
+    n = draw(st.integers(0, 4))
+    obstacles = [
+        Obstacle(
+            x=draw(st.integers(40, 320)) / 10 + OFFSET,
+            y=draw(st.integers(0, int(road.width * 10) - 1)) / 10 + OFFSET,
+            length=draw(st.integers(10, 60)) / 10,
+            width=draw(st.integers(8, 22)) / 10,
+            vx=draw(st.sampled_from([0.0, 0.0, 3.0, -2.0])),
+        )
+        for _ in range(n)
+    ]
+    start_lane = draw(st.integers(0, lanes - 1))
+    cfg = PlannerConfig(
+        start_y=road.lane_center(start_lane),
+        target_lane=draw(st.integers(0, lanes - 1)),
+        station_step=1.5,
+        lateral_step=0.5,
+        method=draw(st.sampled_from(["current", "min-resistance"])),
+    )
+    return road, obstacles, cfg
+
+
+def _plan_or_none(road: Road, obstacles: list[Obstacle], cfg: PlannerConfig):  # type: ignore[no-untyped-def]
+    try:
+        return plan(road, obstacles, cfg, EGO)
+    except NoPathError:
+        return None
+    except ScenarioError:
+        assume(False)  # start inside an obstacle: not a layout for these properties
+        raise
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(layouts())
+def test_no_path_error_exactly_when_exhaustive_search_fails(layout) -> None:  # type: ignore[no-untyped-def]
+    road, obstacles, cfg = layout
+    result = _plan_or_none(road, obstacles, cfg)
+    assert (result is not None) == exhaustive_path_exists(road, obstacles, cfg, EGO)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(layouts())
+def test_returned_paths_are_collision_free_and_end_at_the_goal(layout) -> None:  # type: ignore[no-untyped-def]
+    road, obstacles, cfg = layout
+    p = _plan_or_none(road, obstacles, cfg)
+    assume(p is not None)
+    assert p is not None
+    assert polyline_clear(p.x, p.y, obstacles, EGO)
+    centre = road.lane_center(cfg.target_lane)
+    assert abs(p.y[-1] - centre) <= 0.5 * (road.lane_width - EGO.width) + 1e-9
+    assert np.all(np.abs(np.diff(p.y)) <= cfg.lateral_step + 1e-12)
+    for method in ("g2", "paper"):
+        try:
+            path = smooth(p, method, road, obstacles, EGO)  # type: ignore[arg-type]
+        except NoPathError:
+            continue  # documented: no extension clears; never a colliding path
+        assert polyline_clear(path.x, path.y, obstacles, EGO)
+        assert path.y[-1] == p.y[-1]
+
+
+@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(layouts())
+def test_min_resistance_is_dijkstra_and_never_above_max_current(layout) -> None:  # type: ignore[no-untyped-def]
+    road, obstacles, cfg = layout
+    q = _plan_or_none(road, obstacles, PlannerConfig(**{**cfg.__dict__, "method": "min-resistance"}))
+    assume(q is not None)
+    assert q is not None
+    assert q.resistance == __import__("pytest").approx(dijkstra_resistance(q), rel=1e-9)
+    p = plan(road, obstacles, PlannerConfig(**{**cfg.__dict__, "method": "current"}), EGO)
+    assert p.resistance >= q.resistance * (1 - 1e-12)
+    assert abs(p.y[-1] - road.lane_center(cfg.target_lane)) <= 0.85 + 1e-9
