@@ -109,7 +109,8 @@ def test_no_path_names_the_blocking_obstacles() -> None:
         plan(ROAD, wall, PlannerConfig(start_y=1.75, target_lane=1), EGO)
     assert exc.value.key == "obstacles"
     m = re.fullmatch(
-        r"no collision-free path: obstacles 0, 2 block the road between x=([\d.]+) m and x=([\d.]+) m",
+        r"no collision-free path: obstacles 0, 2 block the road "
+        r"between x=([\d.]+) m and x=([\d.]+) m",
         exc.value.message,
     )
     assert m is not None, exc.value.message

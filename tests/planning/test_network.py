@@ -39,7 +39,9 @@ def test_lattice_geometry() -> None:
 
 
 def test_effective_station_step_ends_at_road_end() -> None:
-    p = plan(Road(2, 3.5, 10.0), [], PlannerConfig(start_y=1.75, target_lane=0, station_step=3.0), EGO)
+    p = plan(
+        Road(2, 3.5, 10.0), [], PlannerConfig(start_y=1.75, target_lane=0, station_step=3.0), EGO
+    )
     np.testing.assert_allclose(p.stations, np.linspace(0.0, 10.0, 5))
 
 
@@ -94,7 +96,9 @@ def test_current_path_follows_the_largest_outgoing_current() -> None:
 
 
 def test_min_resistance_equals_networkx_dijkstra() -> None:
-    p = plan(ROAD, STOPPED, PlannerConfig(start_y=1.75, target_lane=1, method="min-resistance"), EGO)
+    p = plan(
+        ROAD, STOPPED, PlannerConfig(start_y=1.75, target_lane=1, method="min-resistance"), EGO
+    )
     assert p.resistance == pytest.approx(dijkstra_resistance(p), rel=1e-12)
     q = plan(ROAD, STOPPED, PlannerConfig(start_y=1.75, target_lane=1), EGO)
     assert q.resistance >= p.resistance * (1 - 1e-12)

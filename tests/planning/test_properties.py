@@ -82,7 +82,9 @@ def test_returned_paths_are_collision_free_and_end_at_the_goal(layout) -> None: 
 @given(layouts())
 def test_min_resistance_is_dijkstra_and_never_above_max_current(layout) -> None:  # type: ignore[no-untyped-def]
     road, obstacles, cfg = layout
-    q = _plan_or_none(road, obstacles, PlannerConfig(**{**cfg.__dict__, "method": "min-resistance"}))
+    q = _plan_or_none(
+        road, obstacles, PlannerConfig(**{**cfg.__dict__, "method": "min-resistance"})
+    )
     assume(q is not None)
     assert q is not None
     assert q.resistance == __import__("pytest").approx(dijkstra_resistance(q), rel=1e-9)

@@ -115,3 +115,14 @@ def test_clipping_transition_is_lengthened_forwards() -> None:
         path.x, "g2", 1.75, path.x_start, path.x_end - 1.0, path.y_start, path.y_end
     )
     assert not polyline_clear(path.x, shorter, obs, EGO)
+
+
+def test_plot_plan_renders(tmp_path: object) -> None:
+    from ohmdrive.plots.planning import plot_plan
+
+    obs = [Obstacle(50.0, 1.75, 4.5, 1.8)]
+    p = plan(ROAD, obs, PlannerConfig(start_y=1.75, target_lane=1), EGO)
+    fig = plot_plan(p, smooth(p, "g2", ROAD, obs, EGO), ROAD, obs, EGO)
+    top, bottom = fig.axes[0], fig.axes[1]
+    assert "[m]" in top.get_ylabel() and "[1/m]" in bottom.get_ylabel()
+    assert "[m]" in bottom.get_xlabel()

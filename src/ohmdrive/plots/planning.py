@@ -1,0 +1,106 @@
+"""Figure of a resistance-network plan: branch currents, obstacles, raw and smoothed path."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+from matplotlib.patches import Rectangle
+
+from ohmdrive.planning import Ego, Obstacle, Path, Plan, Road
+from ohmdrive.planning.road import inflate
+
+
+def plot_plan(
+    plan: Plan,
+    path: Path,
+    road: Road,
+    obstacles: Sequence[Obstacle],
+    ego: Ego,
+    *,
+    min_fraction: float = 0.02,
+) -> Figure:
+    """Draw the network by branch current, the inflated obstacles, and both paths.
+
+    Parameters
+    ----------
+    plan
+        The planner output (its branch currents are drawn if it has them).
+    path
+        The smoothed path.
+    road
+        The road (lane lines and edges).
+    obstacles
+        Obstacles; drawn inflated, at their position when the ego passes their centre.
+    ego
+        Ego footprint and margin (for the inflation).
+    min_fraction
+        Branches carrying less than this fraction of the largest current are not drawn.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        Top: plan view; bottom: curvature of the smoothed path [1/m].
+    """
+    fig = Figure(figsize=(11, 6.5), layout="constrained")
+    ax, ax_k = fig.subplots(2, 1, sharex=True, height_ratios=[2.2, 1])
+    _draw_currents(fig, ax, plan, min_fraction)
+    _draw_road(ax, road)
+    _draw_obstacles(ax, obstacles, ego)
+    ax.plot(plan.x, plan.y, color="0.2", lw=1.0, ls="--", label=f"raw ({plan.method})")
+    ax.plot(path.x, path.y, color="tab:red", lw=2.0, label=f"smoothed ({path.method})")
+    ax.set_ylim(-0.3, road.width + 0.3)
+    ax.set_xlim(0.0, road.length)
+    ax.set_ylabel("y [m] (from right road edge)")
+    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title("Diamond resistance network: branch currents and planned path")
+    ax_k.plot(path.x, path.kappa, color="tab:red", lw=1.5)
+    ax_k.axhline(0.0, color="0.5", lw=0.5)
+    ax_k.set_xlabel("x [m] (along the road)")
+    ax_k.set_ylabel("curvature [1/m]")
+    return fig
+
+
+def _draw_currents(fig: Figure, ax: Axes, plan: Plan, min_fraction: float) -> None:
+    if plan.edge_current is None:
+        return
+    current = np.abs(plan.edge_current)
+    keep = current >= min_fraction * current.max()
+    x0, y0, x1, y1 = plan.edge_endpoints()
+    segs = np.stack([np.c_[x0[keep], y0[keep]], np.c_[x1[keep], y1[keep]]], axis=1)
+    lines = LineCollection(list(segs), cmap="viridis", linewidths=0.4 + 2.0 * current[keep])
+    lines.set_array(current[keep])
+    lines.set_clim(0.0, float(current.max()))
+    ax.add_collection(lines)
+    fig.colorbar(lines, ax=ax, label="branch current [A] (unit source)", pad=0.01)
+
+
+def _draw_road(ax: Axes, road: Road) -> None:
+    for y in (0.0, road.width):
+        ax.axhline(y, color="k", lw=1.5)
+    for y in road.lane_lines():
+        ax.axhline(float(y), color="0.4", lw=1.0, ls=(0, (6, 6)))
+
+
+def _draw_obstacles(ax: Axes, obstacles: Sequence[Obstacle], ego: Ego) -> None:
+    boxes = inflate(obstacles, ego)
+    for i, o in enumerate(obstacles):
+        span = boxes.x_interval(i)
+        if span is None or not np.isfinite(span[0]) or not np.isfinite(span[1]):
+            continue
+        hw = float(boxes.half_width[i])
+        ax.add_patch(
+            Rectangle(
+                (span[0], o.y - hw),
+                span[1] - span[0],
+                2 * hw,
+                facecolor="tab:gray",
+                alpha=0.35,
+                edgecolor="k",
+                lw=0.8,
+            )
+        )
+        ax.text(0.5 * (span[0] + span[1]), o.y, str(i), ha="center", va="center")
