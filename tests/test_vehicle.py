@@ -41,7 +41,7 @@ def _step_response(model_cls: type[PaperModel] | type[BicycleModel], duration: f
 @pytest.mark.parametrize("t", sorted(REFERENCE))
 def test_paper_plant_matches_python_control_reference_values(t: float) -> None:
     res = _step_response(PaperModel)
-    k = int(round(t / 1e-3))
+    k = round(t / 1e-3)
     vy_ref, r_ref = REFERENCE[t]
     assert res["vy"][k] == pytest.approx(vy_ref, rel=1e-6)
     assert res["r"][k] == pytest.approx(r_ref, rel=1e-6)

@@ -40,7 +40,10 @@ def _progress(desc: str) -> Callable[[int], Callable[[int], None]]:
 
         bar = tqdm(total=total, desc=desc, unit="step", unit_scale=True, leave=False,
                    disable=None, mininterval=0.5, file=sys.stderr)
-        return bar.update
+        def update(n: int) -> None:
+            bar.update(n)
+
+        return update
 
     return factory
 

@@ -128,7 +128,8 @@ def _commonroad(
         width=width,
         steer_max=steer_max,
         steer_rate_max=steer_rate_max,
-        source=f"commonroad-vehicle-models 3.0.2, parameters_vehicle{name}.yaml + parameters_tire.yaml",
+        source=(f"commonroad-vehicle-models 3.0.2, parameters_vehicle{name}.yaml"
+                " + parameters_tire.yaml"),
     )
 
 

@@ -54,11 +54,13 @@ class RBFNetwork:
         xa = np.asarray(x, dtype=float)
         d2 = np.sum((xa[..., None, :] - self.centers) ** 2, axis=-1)
         inv: FloatArray = self._inv_two_b2  # type: ignore[attr-defined]
-        return np.exp(-d2 * inv)
+        out: FloatArray = np.exp(-d2 * inv)
+        return out
 
     def output(self, weights: ArrayLike, x: ArrayLike) -> FloatArray:
         """Network output ``w^T h(x)`` (eq. 9)."""
-        return self.activations(x) @ np.asarray(weights, dtype=float)
+        out: FloatArray = self.activations(x) @ np.asarray(weights, dtype=float)
+        return out
 
     @classmethod
     def grid(cls, lower: float, upper: float, points: int, width: float, dim: int = 2
@@ -74,7 +76,8 @@ class RBFNetwork:
             raise ScenarioError(f"need lower < upper, got [{lower}, {upper}]", key="rbf_range")
         if points < 1:
             raise ScenarioError(f"must be >= 1, got {points}", key="rbf_points")
-        axis = np.linspace(lower, upper, points) if points > 1 else np.array([0.5 * (lower + upper)])
+        mid = np.array([0.5 * (lower + upper)])
+        axis = np.linspace(lower, upper, points) if points > 1 else mid
         mesh = np.meshgrid(*([axis] * dim), indexing="ij")
         centers = np.stack([m.ravel() for m in mesh], axis=1)
         return cls(centers, np.full(centers.shape[0], float(width)))

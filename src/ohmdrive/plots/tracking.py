@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import io
 from collections.abc import Mapping
+from typing import Any
 
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ohmdrive.sim.result import SimulationResult
 
-_STYLE = {"backstepping": {"color": "tab:red", "ls": "-"},
+_STYLE: dict[str, dict[str, Any]] = {"backstepping": {"color": "tab:red", "ls": "-"},
           "rbf-ftc": {"color": "tab:blue", "ls": "--"}}
 _LABEL = {"backstepping": "classic backstepping", "rbf-ftc": "RBF fault-tolerant"}
 

@@ -151,7 +151,8 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
         z = z + (dt / 6.0) * (s1.dz + 2.0 * s2.dz + 2.0 * s3.dz + s4.dz)
         if progress is not None and (k + 1) % every == 0:
             progress(k + 1, steps)
-    return _result(loop, np.arange(steps + 1) * dt, states, rec)
+    times = np.arange(steps + 1, dtype=np.float64) * np.float64(dt)
+    return _result(loop, times, states, rec)
 
 
 def _result(loop: ClosedLoop, t: FloatArray, states: FloatArray, rec: FloatArray

@@ -10,7 +10,6 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
-
 from ohmdrive.params import VehicleParams
 
 FloatArray = NDArray[np.float64]
@@ -130,4 +129,4 @@ class VehicleModel(ABC):
 
     @abstractmethod
     def linearize(self, vx: float) -> control.StateSpace:
-        """The LTI model at constant ``vx`` as a python-control ``StateSpace`` with named signals."""
+        """The LTI model at constant ``vx``: a python-control ``StateSpace``, named signals."""

@@ -43,7 +43,8 @@ class BicycleModel(VehicleModel):
         big_x, big_y, vy, psi, r = (float(v) for v in x)
         cos_psi, sin_psi = math.cos(psi), math.sin(psi)
         return Measurement(pos=big_y, vel=vx * sin_psi + vy * cos_psi, yaw=psi, yaw_rate=r,
-                           vy=vy, station=big_x, station_rate=vx * cos_psi - vy * sin_psi, vx=vx, ax=ax)
+                           vy=vy, station=big_x, station_rate=vx * cos_psi - vy * sin_psi,
+                           vx=vx, ax=ax)
 
     def nominal_drift(self, m: Measurement) -> tuple[float, float]:
         # Y'' = d/dt (Vx sin psi + vy cos psi), with vy' from eq. (1)

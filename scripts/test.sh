@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# Set up (once) and run the test suite: the README's second quick-start command.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+venv="${OHMDRIVE_VENV:-.venv}"
+[ -x "$venv/bin/python" ] || python3 -m venv "$venv"
+"$venv/bin/python" -m pip install --quiet --upgrade pip
+"$venv/bin/python" -m pip install --quiet -e ".[test]"
+exec "$venv/bin/python" -m pytest -q "$@"
