@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from ohmdrive.control.ftc import RBFFaultTolerantController
-from ohmdrive.scenario import build_closed_loop, load_scenario
 from ohmdrive.report import scenario_path
+from ohmdrive.scenario import build_closed_loop, load_scenario
 from ohmdrive.sim import simulate
 from ohmdrive.vehicle import lateral_coefficients
 
