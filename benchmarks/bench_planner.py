@@ -1,0 +1,144 @@
+"""Planner benchmarks: paper scale, a million-node network, scaling with road length, and
+max-current vs min-resistance path resistance over random layouts.
+
+Run: ``python benchmarks/bench_planner.py`` (set OPENBLAS_NUM_THREADS=1 or install
+threadpoolctl; the banded solve gains nothing from BLAS threads).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import json
+import resource
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from ohmdrive.errors import NoPathError, ScenarioError
+from ohmdrive.planning import Ego, Obstacle, PlannerConfig, Road, plan, smooth
+
+EGO = Ego(length=4.5, width=1.8, speed=10.0, margin=0.3)
+
+
+def paper_scale(repeats: int = 300) -> tuple[float, float]:
+    road = Road(2, 3.5, 100.0)
+    obs = [Obstacle(50.0, 1.75, 4.5, 1.8)]
+    cfg = PlannerConfig(start_y=1.75, target_lane=1)
+    times, plan_times = [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        p = plan(road, obs, cfg, EGO)
+        t1 = time.perf_counter()
+        smooth(p, "g2", road, obs, EGO)
+        t2 = time.perf_counter()
+        times.append(t2 - t0)
+        plan_times.append(t1 - t0)
+    return float(np.median(times)), float(np.median(plan_times))
+
+
+def big_case() -> dict[str, float]:
+    """~1e6 nodes: 12,500 stations x 80 offsets (6 lanes of 3.5 m, 0.25 m lateral step)."""
+    road = Road(6, 3.5, 12_499.0)
+    rng = np.random.default_rng(1)
+    obs = [
+        Obstacle(float(x), float(road.lane_center(int(rng.integers(0, 6)))), 4.5, 1.8)
+        for x in np.arange(200.0, 12_400.0, 400.0)
+    ]
+    cfg = PlannerConfig(start_y=road.lane_center(0), target_lane=3)
+    t0 = time.perf_counter()
+    p = plan(road, obs, cfg, EGO)
+    t1 = time.perf_counter()
+    path = smooth(p, "g2", road, obs, EGO)
+    t2 = time.perf_counter()
+    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB -> MiB on Linux
+    return {
+        "nodes": float(p.stations.size * p.offsets.size),
+        "stations": float(p.stations.size),
+        "offsets": float(p.offsets.size),
+        "plan_s": t1 - t0,
+        "smooth_s": t2 - t1,
+        "peak_rss_mib": rss,
+        "samples": float(path.x.size),
+    }
+
+
+def scaling(lengths: list[float]) -> list[tuple[float, float, float]]:
+    rows = []
+    for length in lengths:
+        road = Road(2, 3.5, length)
+        obs = [Obstacle(x, 1.75 if i % 2 else 5.25, 4.5, 1.8) for i, x in
+               enumerate(np.arange(60.0, length - 40.0, 120.0))]
+        cfg = PlannerConfig(start_y=1.75, target_lane=0)
+        reps = max(3, int(2000 / length))
+        ts = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            p = plan(road, obs, cfg, EGO)
+            ts.append(time.perf_counter() - t0)
+        rows.append((length, float(p.stations.size * p.offsets.size), float(np.median(ts))))
+    return rows
+
+
+def current_vs_min(n_layouts: int = 400, seed: int = 7) -> dict[str, object]:
+    rng = np.random.default_rng(seed)
+    by_count: dict[int, list[float]] = {}
+    for _ in range(n_layouts):
+        lanes = int(rng.integers(2, 4))
+        road = Road(lanes, 3.5, 100.0)
+        n = int(rng.integers(0, 7))
+        obs = [
+            Obstacle(float(rng.uniform(10, 95)), float(rng.uniform(0.5, road.width - 0.5)),
+                     float(rng.uniform(3, 6)), float(rng.uniform(1.5, 2.2)))
+            for _ in range(n)
+        ]
+        start = road.lane_center(int(rng.integers(0, lanes)))
+        target = int(rng.integers(0, lanes))
+        try:
+            rc = plan(road, obs, PlannerConfig(start_y=start, target_lane=target), EGO).resistance
+            rm = plan(road, obs, PlannerConfig(start_y=start, target_lane=target,
+                                               method="min-resistance"), EGO).resistance
+        except (NoPathError, ScenarioError):
+            continue
+        by_count.setdefault(n, []).append(rc / rm - 1.0)
+    return {str(k): v for k, v in sorted(by_count.items())}
+
+
+def main() -> None:
+    if len(sys.argv) > 1 and sys.argv[1] == "--big":
+        print(json.dumps(big_case()))
+        return
+    total, plan_only = paper_scale()
+    print("case                                   value")
+    print(f"paper scale plan+smooth (median)       {total * 1e3:8.3f} ms  (plan {plan_only * 1e3:.3f} ms)")
+    out = subprocess.run([sys.executable, __file__, "--big"], capture_output=True, text=True,
+                         check=True, env=os.environ.copy())
+    big = json.loads(out.stdout)
+    print(f"million-node case: {big['stations']:.0f} x {big['offsets']:.0f} = {big['nodes']:.3g} nodes")
+    print(f"  plan                                 {big['plan_s']:8.3f} s")
+    print(f"  smooth                               {big['smooth_s']:8.3f} s")
+    print(f"  peak RSS (subprocess)                {big['peak_rss_mib']:8.0f} MiB")
+    rows = scaling([100.0, 300.0, 1000.0, 3000.0, 10_000.0])
+    print("road length [m]   nodes      plan time [ms]")
+    for length, nodes, t in rows:
+        print(f"{length:12.0f} {nodes:10.0f} {t * 1e3:14.3f}")
+    lx = np.log([r[1] for r in rows])
+    ly = np.log([r[2] for r in rows])
+    slope = float(np.polyfit(lx, ly, 1)[0])
+    slope_hi = float(np.polyfit(lx[2:], ly[2:], 1)[0])
+    print(f"log-log exponent (all) {slope:.3f}; (>= 1000 m) {slope_hi:.3f}")
+    stats = current_vs_min()
+    print("obstacles  layouts  max-current excess resistance over min-resistance")
+    for k, v in stats.items():
+        a = np.asarray(v) * 100
+        print(f"{k:>9} {a.size:8d}  median {np.median(a):6.2f} %  p90 {np.percentile(a, 90):6.2f} %"
+              f"  max {a.max():6.2f} %  equal(<0.01%) {np.mean(a < 0.01) * 100:5.1f} %")
+
+
+if __name__ == "__main__":
+    main()
