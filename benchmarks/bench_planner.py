@@ -72,8 +72,10 @@ def scaling(lengths: list[float]) -> list[tuple[float, float, float]]:
     rows = []
     for length in lengths:
         road = Road(2, 3.5, length)
-        obs = [Obstacle(x, 1.75 if i % 2 else 5.25, 4.5, 1.8) for i, x in
-               enumerate(np.arange(60.0, length - 40.0, 120.0))]
+        obs = [
+            Obstacle(x, 1.75 if i % 2 else 5.25, 4.5, 1.8)
+            for i, x in enumerate(np.arange(60.0, length - 40.0, 120.0))
+        ]
         cfg = PlannerConfig(start_y=1.75, target_lane=0)
         reps = max(3, int(2000 / length))
         ts = []
@@ -93,16 +95,24 @@ def current_vs_min(n_layouts: int = 400, seed: int = 7) -> dict[str, object]:
         road = Road(lanes, 3.5, 100.0)
         n = int(rng.integers(0, 7))
         obs = [
-            Obstacle(float(rng.uniform(10, 95)), float(rng.uniform(0.5, road.width - 0.5)),
-                     float(rng.uniform(3, 6)), float(rng.uniform(1.5, 2.2)))
+            Obstacle(
+                float(rng.uniform(10, 95)),
+                float(rng.uniform(0.5, road.width - 0.5)),
+                float(rng.uniform(3, 6)),
+                float(rng.uniform(1.5, 2.2)),
+            )
             for _ in range(n)
         ]
         start = road.lane_center(int(rng.integers(0, lanes)))
         target = int(rng.integers(0, lanes))
         try:
             rc = plan(road, obs, PlannerConfig(start_y=start, target_lane=target), EGO).resistance
-            rm = plan(road, obs, PlannerConfig(start_y=start, target_lane=target,
-                                               method="min-resistance"), EGO).resistance
+            rm = plan(
+                road,
+                obs,
+                PlannerConfig(start_y=start, target_lane=target, method="min-resistance"),
+                EGO,
+            ).resistance
         except (NoPathError, ScenarioError):
             continue
         by_count.setdefault(n, []).append(rc / rm - 1.0)
@@ -115,11 +125,22 @@ def main() -> None:
         return
     total, plan_only = paper_scale()
     print("case                                   value")
-    print(f"paper scale plan+smooth (median)       {total * 1e3:8.3f} ms  (plan {plan_only * 1e3:.3f} ms)")
-    out = subprocess.run([sys.executable, __file__, "--big"], capture_output=True, text=True,
-                         check=True, env=os.environ.copy())
+    print(
+        f"paper scale plan+smooth (median)  {total * 1e3:8.3f} ms"
+        f"  (plan {plan_only * 1e3:.3f} ms)"
+    )
+    out = subprocess.run(
+        [sys.executable, __file__, "--big"],
+        capture_output=True,
+        text=True,
+        check=True,
+        env=os.environ.copy(),
+    )
     big = json.loads(out.stdout)
-    print(f"million-node case: {big['stations']:.0f} x {big['offsets']:.0f} = {big['nodes']:.3g} nodes")
+    print(
+        f"million-node case: {big['stations']:.0f} x {big['offsets']:.0f}"
+        f" = {big['nodes']:.3g} nodes"
+    )
     print(f"  plan                                 {big['plan_s']:8.3f} s")
     print(f"  smooth                               {big['smooth_s']:8.3f} s")
     print(f"  peak RSS (subprocess)                {big['peak_rss_mib']:8.0f} MiB")
@@ -136,8 +157,10 @@ def main() -> None:
     print("obstacles  layouts  max-current excess resistance over min-resistance")
     for k, v in stats.items():
         a = np.asarray(v) * 100
-        print(f"{k:>9} {a.size:8d}  median {np.median(a):6.2f} %  p90 {np.percentile(a, 90):6.2f} %"
-              f"  max {a.max():6.2f} %  equal(<0.01%) {np.mean(a < 0.01) * 100:5.1f} %")
+        print(
+            f"{k:>9} {a.size:8d}  median {np.median(a):6.2f} %  p90 {np.percentile(a, 90):6.2f} %"
+            f"  max {a.max():6.2f} %  equal(<0.01%) {np.mean(a < 0.01) * 100:5.1f} %"
+        )
 
 
 if __name__ == "__main__":
