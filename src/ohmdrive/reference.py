@@ -9,6 +9,10 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ohmdrive.errors import ScenarioError
 from ohmdrive.vehicle.base import Measurement
@@ -69,3 +73,31 @@ class StepSteer:
     def steer_at(self, t: float) -> float:
         """Commanded road-wheel angle [rad] at ``t``."""
         return self.steer if t >= self.t0 else 0.0
+
+
+class LateralPath(Protocol):
+    """A path ``y(x)`` with analytic derivatives (e.g. :class:`ohmdrive.planning.Path`)."""
+
+    def evaluate(self, x: ArrayLike
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``y``, ``dy/dx`` and ``d2y/dx2`` at stations ``x`` [m]."""
+        ...
+
+
+@dataclass(frozen=True)
+class PathReference(Reference):
+    """Track a planned path ``y(X)`` at the car's station ``X`` along the road.
+
+    ``x_d = y(X)``, ``x_d' = y'(X) X'`` and ``x_d'' = y''(X) X'^2 + y'(X) X''`` by the chain
+    rule, with ``X''`` taken as the longitudinal acceleration ``ax`` (terms of order
+    ``psi r y'`` neglected). In ``paper`` mode the station is ``X = int Vx dt`` (the paper's
+    ``X = Vx t``); in ``bicycle`` mode it is the measured global ``X``.
+    """
+
+    path: LateralPath
+
+    def sample(self, t: float, m: Measurement) -> ReferenceSample:
+        y, dy, d2y = self.path.evaluate(np.array([m.station]))
+        rate = m.station_rate
+        return ReferenceSample(float(y[0]), float(dy[0]) * rate,
+                               float(d2y[0]) * rate * rate + float(dy[0]) * m.ax)

@@ -25,8 +25,11 @@ from ohmdrive.control import (
 from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.faults import NO_FAULT, Actuator, ActuatorFault, SteeringLimits
 from ohmdrive.params import VehicleParams, preset
-from ohmdrive.reference import Reference, SineReference, StepSteer
-from ohmdrive.schema import Table, build
+from ohmdrive.planning import Ego, Obstacle, Plan, PlannerConfig, Road, plan, smooth
+from ohmdrive.planning import Path as PlannedPath
+from ohmdrive.planning import validate_layout
+from ohmdrive.reference import PathReference, Reference, SineReference, StepSteer
+from ohmdrive.schema import Table, build, read_fields
 from ohmdrive.sim.simulate import ClosedLoop, check_grid
 from ohmdrive.vehicle import BicycleModel, PaperModel, SpeedProfile, VehicleModel
 from ohmdrive.vehicle.base import lateral_coefficients
@@ -35,9 +38,25 @@ ModelKind = Literal["paper", "bicycle"]
 ControllerKind = Literal["backstepping", "rbf-ftc", "open-loop"]
 MODELS: dict[str, type[VehicleModel]] = {"paper": PaperModel, "bicycle": BicycleModel}
 CONTROLLER_KINDS: tuple[str, ...] = ("backstepping", "rbf-ftc", "open-loop")
-REFERENCE_KINDS: tuple[str, ...] = ("sine", "step-steer")
+REFERENCE_KINDS: tuple[str, ...] = ("sine", "step-steer", "lane-change")
+DEFAULT_MARGIN = 0.3  # m, safety margin around obstacles (planner.margin)
 _GAINS: dict[str, type[Any]] = {"backstepping": BacksteppingGains, "rbf-ftc": RBFFTCGains}
 _PARAM_FIELDS = tuple(f.name for f in fields(VehicleParams) if f.name != "source")
+
+
+@dataclass(frozen=True)
+class LaneChange:
+    """The ``lane-change`` reference: plan on the road, smooth, track the path."""
+
+
+@dataclass(frozen=True)
+class PlanningProblem:
+    """Road, obstacles, planner options and ego footprint of a scenario (issue: planner)."""
+
+    road: Road
+    obstacles: tuple[Obstacle, ...]
+    config: PlannerConfig
+    ego: Ego
 
 
 @dataclass(frozen=True)
@@ -56,8 +75,10 @@ class Scenario:
         Plant model.
     speed : SpeedProfile
         Longitudinal speed schedule.
-    reference : SineReference or StepSteer
+    reference : SineReference or StepSteer or LaneChange
         What to track (or the open-loop manoeuvre).
+    planning : PlanningProblem or None
+        The ``[road]``, ``[[obstacles]]`` and ``[planner]`` tables, when present.
     controller : {"backstepping", "rbf-ftc", "open-loop"}
         Controller kind.
     gains : BacksteppingGains or RBFFTCGains or None
@@ -79,7 +100,8 @@ class Scenario:
     params: VehicleParams
     model: ModelKind
     speed: SpeedProfile
-    reference: SineReference | StepSteer
+    reference: SineReference | StepSteer | LaneChange
+    planning: PlanningProblem | None
     controller: ControllerKind
     gains: BacksteppingGains | RBFFTCGains | None
     fault: ActuatorFault | None
@@ -152,6 +174,9 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
     speed = _speed(vehicle)
     vehicle.done()
     reference = _reference(root.table("reference"))
+    planning = _planning(root, params, speed) if root.has("road") else None
+    if isinstance(reference, LaneChange) and planning is None:
+        raise ScenarioError("a lane-change reference needs a [road] table", key="road")
     controller, gains = _controller(root.table("controller"), reference)
     fault = _fault(root.table("fault", None)) if root.has("fault") else None
     limits = _limits(root.table("actuator", None), params, model)
@@ -176,7 +201,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
         raise ScenarioError(f"fault at {fault.t} s is after the end of the run ({duration} s)",
                             key="fault.t")
     return Scenario(name=name, source=source, params=params, model=model,  # type: ignore[arg-type]
-                    speed=speed, reference=reference, controller=controller,  # type: ignore[arg-type]
+                    speed=speed, reference=reference, planning=planning, controller=controller,  # type: ignore[arg-type]
                     gains=gains, fault=fault, limits=limits, duration=duration, dt=dt,
                     settle_time=settle, start=start)  # type: ignore[arg-type]
 
@@ -199,10 +224,12 @@ def _speed(vehicle: Table) -> SpeedProfile:
     return SpeedProfile.constant(vx)
 
 
-def _reference(ref: Table) -> SineReference | StepSteer:
+def _reference(ref: Table) -> SineReference | StepSteer | LaneChange:
     kind = ref.choice("kind", REFERENCE_KINDS)
-    result: SineReference | StepSteer
-    if kind == "sine":
+    result: SineReference | StepSteer | LaneChange
+    if kind == "lane-change":
+        result = LaneChange()
+    elif kind == "sine":
         result = build(SineReference, "reference", amplitude=ref.number("amplitude"),
                        omega=ref.number("omega", positive=True))
     else:
@@ -212,26 +239,57 @@ def _reference(ref: Table) -> SineReference | StepSteer:
     return result
 
 
-def _controller(ctrl: Table, reference: SineReference | StepSteer
+def _planning(root: Table, params: VehicleParams, speed: SpeedProfile) -> PlanningProblem:
+    road_t = root.table("road")
+    road = build(Road, "road", **read_fields(Road, road_t))
+    road_t.done()
+    raw = root._raw("obstacles", [])
+    if not isinstance(raw, list):
+        raise ScenarioError("must be an array of tables ([[obstacles]])", key="obstacles")
+    obstacles = []
+    for i, item in enumerate(raw):
+        t = Table(item, f"obstacles[{i}]")
+        obstacles.append(build(Obstacle, f"obstacles[{i}]", **read_fields(Obstacle, t)))
+        t.done()
+    plan_t = root.table("planner")
+    config = build(PlannerConfig, "planner", **read_fields(PlannerConfig, plan_t))
+    margin = plan_t.number("margin", DEFAULT_MARGIN, nonnegative=True)
+    plan_t.done()
+    ego = build(Ego, "vehicle", length=params.length, width=params.width,
+                speed=speed.speeds[0], margin=margin)
+    validate_layout(road, obstacles, config, ego)
+    return PlanningProblem(road, tuple(obstacles), config, ego)
+
+
+def plan_scenario(s: Scenario) -> tuple[Plan, PlannedPath]:
+    """Plan and smooth the scenario's lane change.
+
+    Raises
+    ------
+    NoPathError
+        When no collision-free path exists.
+    """
+    if s.planning is None:
+        raise ScenarioError("the scenario has no [road] table to plan on", key="road")
+    pb = s.planning
+    raw = plan(pb.road, pb.obstacles, pb.config, pb.ego)
+    return raw, smooth(raw, pb.config.smoothing, pb.road, pb.obstacles, pb.ego)
+
+
+def _controller(ctrl: Table, reference: SineReference | StepSteer | LaneChange
                 ) -> tuple[str, BacksteppingGains | RBFFTCGains | None]:
     kind = ctrl.choice("kind", CONTROLLER_KINDS)
     if (kind == "open-loop") != isinstance(reference, StepSteer):
         need = "open-loop" if isinstance(reference, StepSteer) else "a closed-loop controller"
-        raise ScenarioError(f"{kind!r} does not fit reference kind "
-                            f"{'step-steer' if isinstance(reference, StepSteer) else 'sine'}: "
-                            f"needs {need}", key="controller.kind")
+        raise ScenarioError(f"{kind!r} does not fit this reference kind: needs {need}",
+                            key="controller.kind")
     # Gains of every controller kind may stand in the table, so one file serves a comparison;
     # those of the chosen kind are used, a key that belongs to no kind is an error.
     known = {f.name for cls in _GAINS.values() for f in fields(cls)}
     gains = None
     if kind in _GAINS:
         cls = _GAINS[kind]
-        kwargs: dict[str, Any] = {}
-        for f in fields(cls):
-            if ctrl.has(f.name):
-                kwargs[f.name] = (ctrl.integer(f.name, minimum=1) if f.type in ("int", int)
-                                  else ctrl.number(f.name))
-        gains = build(cls, "controller", **kwargs)
+        gains = build(cls, "controller", **read_fields(cls, ctrl))
     ctrl.done(allowed_extra=known)
     return kind, gains
 
@@ -262,7 +320,8 @@ def build_closed_loop(s: Scenario) -> ClosedLoop:
     if isinstance(s.reference, StepSteer):
         controller, reference = OpenLoopController(s.reference), None
     else:
-        reference = s.reference
+        reference = (PathReference(plan_scenario(s)[1]) if isinstance(s.reference, LaneChange)
+                     else s.reference)
         if isinstance(s.gains, RBFFTCGains):
             g1 = lateral_coefficients(s.params, s.speed.speeds[0]).g1
             controller = RBFFaultTolerantController(s.gains, g1)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Mapping
+from dataclasses import MISSING, fields
 from typing import Any, TypeVar
 
 from ohmdrive.errors import ScenarioError
@@ -122,3 +123,30 @@ def build(factory: Callable[..., T], prefix: str, **kwargs: Any) -> T:
         return factory(**kwargs)
     except ScenarioError as exc:
         raise exc.under(prefix) from None
+
+
+def read_fields(cls: type[Any], table: Table, skip: Iterable[str] = ()) -> dict[str, Any]:
+    """Read the fields of dataclass ``cls`` that ``table`` sets, typed by their annotation.
+
+    ``int`` fields must be integers, ``float`` fields finite numbers, ``bool`` booleans and
+    anything else a string (the class's own ``__post_init__`` checks ranges and choices).
+    A field without a default must be present.
+    """
+    out: dict[str, Any] = {}
+    omitted = set(skip)
+    for f in fields(cls):
+        if f.name in omitted or not f.init:
+            continue
+        required = f.default is MISSING and f.default_factory is MISSING
+        if not required and not table.has(f.name):
+            continue
+        kind = str(f.type)
+        if kind == "int":
+            out[f.name] = table.integer(f.name)
+        elif kind == "float":
+            out[f.name] = table.number(f.name)
+        elif kind == "bool":
+            out[f.name] = table.boolean(f.name)
+        else:
+            out[f.name] = table.string(f.name)
+    return out

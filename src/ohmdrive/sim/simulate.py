@@ -46,13 +46,18 @@ class ClosedLoop:
                 *self.controller.state_names)
 
     def initial_state(self) -> FloatArray:
-        """Augmented initial state: the plant at rest, or on the reference at t = 0."""
+        """Augmented initial state at the reference's position at t = 0.
+
+        ``start = "rest"``: zero lateral rate and yaw; ``"on-reference"``: also the
+        reference's lateral rate.
+        """
         plant = self.model.initial_state()
-        if self.start == "on-reference" and self.reference is not None:
+        if self.reference is not None:
             vx, ax = self.speed.at(0.0)
             m0 = self.model.measure(plant, vx, ax, 0.0)
             ref = self.reference.sample(0.0, m0)
-            plant = self.model.state_on_reference(ref.pos, ref.vel, vx)
+            vel = ref.vel if self.start == "on-reference" else 0.0
+            plant = self.model.state_on_reference(ref.pos, vel, vx)
         return np.concatenate([plant, np.zeros(len(self.actuator.state_names)),
                                self.controller.initial_state()])
 
