@@ -14,7 +14,7 @@ from ohmdrive import __version__
 from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.outputs import ensure_writable_dir, write_text_atomic
 from ohmdrive.report import CONTROLLERS, reproduce, run_scenario
-from ohmdrive.scenario import CONTROLLER_KINDS, load_scenario
+from ohmdrive.scenario import CONTROLLER_KINDS, build_closed_loop, load_scenario
 
 EXIT_USAGE = 2
 
@@ -53,9 +53,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.controller:
         overrides["controller.kind"] = args.controller
     scenario = load_scenario(args.scenario, overrides)
+    try:
+        loop = build_closed_loop(scenario)  # plans a lane change: may raise NoPathError
+    except OhmdriveError as exc:
+        raise exc.in_file(str(args.scenario)) from None
     out = ensure_writable_dir(args.out)
     total = round(scenario.duration / scenario.dt)
-    run = run_scenario(scenario, _progress(scenario.name)(total))
+    run = run_scenario(scenario, _progress(scenario.name)(total), loop)
     run.result.to_csv(out / "trace.csv")
     write_text_atomic(out / "metrics.json", json.dumps(run.metrics, indent=2) + "\n")
     print(f"{scenario.name} ({scenario.model}, {scenario.controller}): "
@@ -73,6 +77,38 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             print(f"{name:18s} {ctrl:13s} rms_error={m['rms_error']:.4g} m"
                   + (f"  rms_error_after_fault={after:.4g} m" if after is not None else ""))
     print(f"wrote figures, metrics.json and report.md to {Path(args.out)}")
+    return 0
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    import numpy as np
+    import pandas as pd
+
+    from ohmdrive.outputs import write_bytes_atomic
+    from ohmdrive.plots.planning import plot_plan
+    from ohmdrive.plots.tracking import png_bytes
+    from ohmdrive.scenario import plan_scenario
+
+    scenario = load_scenario(args.scenario, _parse_set(args.set))
+    if scenario.planning is None:
+        raise ScenarioError("the scenario has no [road] table to plan on", key="road",
+                            file=str(args.scenario))
+    try:
+        raw, path = plan_scenario(scenario)
+    except OhmdriveError as exc:
+        raise exc.in_file(str(args.scenario)) from None
+    out = ensure_writable_dir(args.out)
+    pb = scenario.planning
+    fig = plot_plan(raw, path, pb.road, pb.obstacles, pb.ego)
+    path_csv = pd.DataFrame({"x": path.x, "y": path.y, "psi": path.psi, "kappa": path.kappa})
+    raw_csv = pd.DataFrame({"x": raw.x, "y": raw.y})
+    write_text_atomic(out / "path.csv", path_csv.to_csv(index=False, float_format="%.9g"))
+    write_text_atomic(out / "raw_path.csv", raw_csv.to_csv(index=False, float_format="%.9g"))
+    write_bytes_atomic(out / "plan.png", png_bytes(fig))
+    print(f"{scenario.name}: {pb.config.method} path, resistance {raw.resistance:.4g}, "
+          f"{len(path.x_start)} transition(s), peak curvature "
+          f"{float(np.max(np.abs(path.kappa))):.4g} 1/m")
+    print(f"wrote {out / 'path.csv'}, {out / 'raw_path.csv'} and {out / 'plan.png'}")
     return 0
 
 
@@ -95,6 +131,15 @@ def build_parser() -> argparse.ArgumentParser:
                         "--set vehicle.model=bicycle (repeatable)")
     p.set_defaults(func=cmd_simulate)
 
+    p = sub.add_parser("plan", help="plan and smooth a scenario's lane change",
+                       description="Plan on the resistance network and smooth; write "
+                                   "DIR/path.csv, DIR/raw_path.csv and DIR/plan.png.")
+    p.add_argument("scenario", type=Path, help="scenario TOML file with [road] and [planner]")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override any scenario value, e.g. --set planner.method=min-resistance")
+    p.set_defaults(func=cmd_plan)
+
     p = sub.add_parser("reproduce", help="reproduce the paper's figures and metrics",
                        description="Run the paper's scenarios with "
                                    f"{' and '.join(CONTROLLERS)}; write the figures, "
@@ -113,6 +158,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OhmdriveError as exc:
         print(f"ohmdrive: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:
+        sys.stderr.close()
+        return 0
     except KeyboardInterrupt:
         print("ohmdrive: interrupted", file=sys.stderr)
         return 130

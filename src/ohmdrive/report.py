@@ -15,11 +15,18 @@ from matplotlib.figure import Figure
 
 from ohmdrive.metrics import METRIC_NAMES, compute_metrics
 from ohmdrive.outputs import ensure_writable_dir, write_bytes_atomic, write_text_atomic
-from ohmdrive.plots.tracking import error_figure, estimates_figure, png_bytes, tracking_figure
+from ohmdrive.plots.tracking import (
+    error_figure,
+    estimates_figure,
+    lane_change_figure,
+    png_bytes,
+    tracking_figure,
+)
 from ohmdrive.scenario import Scenario, build_closed_loop, load_scenario
-from ohmdrive.sim import SimulationResult, simulate
+from ohmdrive.sim import ClosedLoop, SimulationResult, simulate
 
 CONTROLLERS = ("backstepping", "rbf-ftc")
+REPRODUCED = ("paper-sine", "paper-sine-fault", "paper-lane-change-fault", "lane-change-fault")
 Progress = Callable[[int], None]
 
 
@@ -37,8 +44,9 @@ def scenario_path(name: str) -> Path:
     return Path(str(resources.files("ohmdrive") / "scenarios" / f"{name}.toml"))
 
 
-def run_scenario(scenario: Scenario, progress: Progress | None = None) -> Run:
-    """Simulate one scenario and compute its metrics."""
+def run_scenario(scenario: Scenario, progress: Progress | None = None,
+                 loop: ClosedLoop | None = None) -> Run:
+    """Simulate one scenario (``loop``: its closed loop, if already built) with metrics."""
     last = [0]
 
     def tick(step: int, steps: int) -> None:
@@ -46,7 +54,8 @@ def run_scenario(scenario: Scenario, progress: Progress | None = None) -> Run:
             progress(step - last[0])
             last[0] = step
 
-    result = simulate(build_closed_loop(scenario), scenario.duration, scenario.dt, tick)
+    system = loop if loop is not None else build_closed_loop(scenario)
+    result = simulate(system, scenario.duration, scenario.dt, tick)
     return Run(scenario, result, compute_metrics(result, scenario.settle_time))
 
 
@@ -63,7 +72,7 @@ def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | Non
     into ``out``. Every file is written atomically, after all simulations have succeeded.
     """
     folder = ensure_writable_dir(out)
-    names = ("paper-sine", "paper-sine-fault")
+    names = REPRODUCED
     scenarios = {n: {c: load_scenario(scenario_path(n), {"controller.kind": c})
                      for c in CONTROLLERS} for n in names}
     total = sum(_steps(s) for per in scenarios.values() for s in per.values())
@@ -94,6 +103,12 @@ def _figures(runs: dict[str, dict[str, Run]]) -> dict[str, Figure]:
         "fig9_error_fault.png": error_figure(wf, "Fig. 9: tracking error with fault"),
         "fig_estimates.png": estimates_figure(
             wf["rbf-ftc"], "Adaptive estimates of the RBF-FTC controller (not in the paper)"),
+        "fig10_lane_change_fault.png": lane_change_figure(
+            _results(runs["paper-lane-change-fault"]),
+            "Fig. 10: planned lane change tracked through the fault (paper model, eq. 7)"),
+        "fig_lane_change_bicycle.png": lane_change_figure(
+            _results(runs["lane-change-fault"]),
+            "Lane change, bicycle model, G2 path, steering limits, d = 0.02 rad (not in the paper)"),
     }
 
 
@@ -114,9 +129,11 @@ def _report(runs: dict[str, dict[str, Run]], figures: Sequence[str]) -> str:
     lines = [
         "# ohmdrive reproduction of the paper's simulations",
         "",
-        "Paper model (eqs. 1-6 as printed), Table I parameters, Vx = 10 m/s, RK4 at dt = 1 ms, "
-        "control law and adaptation laws as corrected in `docs/paper-errata.md`. Errors in "
-        "metres, steering in rad; metrics exclude t < settle_time (2 s) except "
+        "Table I parameters, Vx = 10 m/s, RK4 at dt = 1 ms, control and adaptation laws as "
+        "corrected in `docs/paper-errata.md`. The `paper-*` scenarios use the paper model "
+        "(eqs. 1-6 as printed); `lane-change-fault` uses the bicycle model with global pose, "
+        "steering limits and a 0.02 rad bias. Errors in metres, steering in rad; metrics "
+        "exclude t < settle_time (2 s for the sines, 0 for the lane changes) except "
         "`rms_error_after_fault` (t >= 3 s). Definitions: `docs/metrics.md`.",
         "",
         metrics_table(runs),

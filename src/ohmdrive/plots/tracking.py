@@ -86,3 +86,25 @@ def png_bytes(fig: Figure, dpi: int = 120) -> bytes:
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     return buf.getvalue()
+
+
+def lane_change_figure(results: Mapping[str, SimulationResult], title: str) -> Figure:
+    """Fig. 10: the planned, smoothed path and each controller's track, and the errors."""
+    fig = Figure(figsize=(8, 6), layout="constrained")
+    ax_path, ax_err = fig.subplots(2, 1)
+    first = next(iter(results.values()))
+    station = first["X"] if "X" in first else first["vx"] * first.t
+    ax_path.plot(station, first["y_ref"], color="k", lw=2.5, alpha=0.35, label="planned path")
+    for kind, res in results.items():
+        x = res["X"] if "X" in res else res["vx"] * res.t
+        ax_path.plot(x, res["y"], lw=1.3, label=_LABEL.get(kind, kind), **_STYLE.get(kind, {}))
+        ax_err.plot(res.t, res["error"], lw=1.2, label=_LABEL.get(kind, kind),
+                    **_STYLE.get(kind, {}))
+    ax_path.set(xlabel="station X along the road [m]", ylabel=_position_label(results),
+                title=title)
+    _mark_fault(ax_err, results)
+    ax_err.set(xlabel="time t [s]", ylabel="tracking error [m]")
+    for ax in (ax_path, ax_err):
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    return fig
