@@ -108,7 +108,7 @@ def _figures(runs: dict[str, dict[str, Run]]) -> dict[str, Figure]:
             "Fig. 10: planned lane change tracked through the fault (paper model, eq. 7)"),
         "fig_lane_change_bicycle.png": lane_change_figure(
             _results(runs["lane-change-fault"]),
-            "Lane change, bicycle model, G2 path, steering limits, d = 0.02 rad (not in the paper)"),
+            "Lane change: bicycle model, G2 path, steering limits, d = 0.02 rad (not in paper)"),
     }
 
 

@@ -25,9 +25,17 @@ from ohmdrive.control import (
 from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.faults import NO_FAULT, Actuator, ActuatorFault, SteeringLimits
 from ohmdrive.params import VehicleParams, preset
-from ohmdrive.planning import Ego, Obstacle, Plan, PlannerConfig, Road, plan, smooth
+from ohmdrive.planning import (
+    Ego,
+    Obstacle,
+    Plan,
+    PlannerConfig,
+    Road,
+    plan,
+    smooth,
+    validate_layout,
+)
 from ohmdrive.planning import Path as PlannedPath
-from ohmdrive.planning import validate_layout
 from ohmdrive.reference import PathReference, Reference, SineReference, StepSteer
 from ohmdrive.schema import Table, build, read_fields
 from ohmdrive.sim.simulate import ClosedLoop, check_grid
