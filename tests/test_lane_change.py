@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import run
 
+from conftest import run
 from ohmdrive.cli import main
 from ohmdrive.errors import NoPathError, ScenarioError
 from ohmdrive.report import scenario_path
