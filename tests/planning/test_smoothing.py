@@ -106,7 +106,8 @@ def test_clipping_transition_is_lengthened_forwards() -> None:
         x, "g2", 1.75, np.array([20.0]), np.array([34.0]), np.array([1.75]), np.array([5.25])
     )
     assert not polyline_clear(x, naive, obs, EGO)
-    path = smooth((x, y), "g2", ROAD, obs, EGO)
+    # without a curvature bound the raw 14 m manoeuvre is the preferred placement
+    path = smooth((x, y), "g2", ROAD, obs, EGO, max_curvature=math.inf)
     assert polyline_clear(path.x, path.y, obs, EGO)
     assert path.x_start[0] == 20.0
     assert path.x_end[0] > 34.0

@@ -1,21 +1,37 @@
 """Post-optimization of the raw lattice path (the paper's Section II-C, eq. 7).
 
-The raw path is split into lateral *transitions*: maximal runs of stations over which ``y``
-moves monotonically (a double lane change has several; a reversal starts a new one). Each
-transition from ``(x1, y1)`` to ``(x2, y2)`` is replaced by ``y1 + (y2 - y1) b(s)`` with
-``s = (x - x1) / (x2 - x1)``: ``b`` is eq. (7) in its corrected general form (``"paper"``) or
-the quintic blend (``"g2"``, curvature-continuous).
+Lane changes, not lattice steps, become transitions. The raw path is cut into *plateaus*
+(maximal runs of stations at one ``y``); a plateau is *settled* if it is held for at least
+``settle_length`` [m] or contains the first or last station. Between two consecutive
+settled plateaus the raw path is one manoeuvre, replaced by one monotone blend from the end
+of the first to the start of the second, unless it makes an *excursion* beyond both levels
+by more than ``overshoot`` [m] (default two lattice steps): then it is split at the most
+extreme plateau of the excursion (recursively), so that a double lane change that returns
+to its lane keeps its two transitions. Each transition from ``(x1, y1)`` to ``(x2, y2)`` is
+``y1 + (y2 - y1) b(s)`` with ``s = (x - x1) / (x2 - x1)``: ``b`` is eq. (7) in its corrected
+general form (``"paper"``) or the quintic blend (``"g2"``, curvature-continuous).
 
-Collision rule: a blended transition deviates from the raw path (it lags behind it at first,
-then leads), so it can clip an obstacle that the raw path cleared. Each transition, in order,
-is checked against the inflated obstacles; if it clips one, it is lengthened by whole stations
-backwards (earlier start) and/or forwards (later end), never into the neighbouring
-transitions, trying the smallest total extension first (ties: the most balanced). If no
-extension clears it, :class:`ohmdrive.errors.NoPathError` is raised.
+Length rule: the peak of ``|y''|`` (an upper bound of the curvature) is
+``c |y2 - y1| / (x2 - x1)^2`` with ``c = 10 / sqrt(3)`` (quintic) or ``pi^2 / 2``
+(half-sine), so a transition is at least ``sqrt(c |y2 - y1| / max_curvature)`` long: it is
+grown symmetrically about the raw manoeuvre, shifted where a neighbouring transition or the
+path's end is in the way, and snapped outwards to stations; where the free stretch between
+its neighbours is shorter, it takes the whole stretch.
+
+Collision rule: a blend deviates from the raw path (it lags behind it at first, then leads),
+so it can clip an obstacle that the raw path cleared. Each transition, in order, is checked
+against the inflated obstacles; if it clips one, the candidates (whole-station start and end
+positions that contain the raw manoeuvre and stay between the neighbouring transitions) are
+tried: first those at least the minimum length, nearest the preferred placement first (ties:
+the most balanced), then the shorter ones, longest first. If none clears, the manoeuvre falls
+back to its raw monotone runs, each placed the same way; if one of those cannot be placed,
+:class:`ohmdrive.errors.NoPathError` is raised.
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -30,14 +46,54 @@ from ohmdrive.planning.road import Ego, InflatedBoxes, Obstacle, Road, inflate, 
 FloatArray = NDArray[np.float64]
 
 
+#: Peak ``|b''(s)|`` of the unit blends: quintic ``10 / sqrt(3)``, half-sine ``pi^2 / 2``.
+PEAK_SECOND_DERIVATIVE: dict[str, float] = {"g2": 10.0 / math.sqrt(3.0), "paper": math.pi**2 / 2}
+_FLAT = 1e-9  # [m] lateral changes up to this count as flat
+
+
 @dataclass(frozen=True)
 class _Transition:
     a: int  # station index where it starts
     b: int  # station index where it ends
+    y_a: float  # level before [m]
+    y_b: float  # level after [m]
+
+
+@dataclass(frozen=True)
+class _Context:
+    x: FloatArray
+    y: FloatArray
+    method: Blend
+    grid: FloatArray
+    boxes: InflatedBoxes
+    max_curvature: float
+
+
+def min_transition_length(method: Blend, rise: float, max_curvature: float) -> float:
+    """Shortest blend [m] whose peak ``|y''|`` for a lateral ``rise`` [m] is ``max_curvature``.
+
+    Parameters
+    ----------
+    method
+        ``"g2"`` (peak ``|y''| = 10/sqrt(3) |rise| / L^2``) or ``"paper"`` (``pi^2/2``).
+    rise
+        Lateral displacement of the transition [m].
+    max_curvature
+        Curvature bound [1/m] (``inf``: no bound, length 0).
+
+    Returns
+    -------
+    float
+        ``sqrt(c |rise| / max_curvature)`` [m].
+    """
+    return math.sqrt(PEAK_SECOND_DERIVATIVE[method] * abs(rise) / max_curvature)
 
 
 def transitions(y: FloatArray, tol: float = 1e-9) -> list[tuple[int, int]]:
     """Station index pairs ``(start, end)`` of the monotone lateral runs of ``y``.
+
+    These are the raw runs (every lattice step); :func:`lane_changes` merges them into
+    manoeuvres.
 
     Parameters
     ----------
@@ -53,19 +109,83 @@ def transitions(y: FloatArray, tol: float = 1e-9) -> list[tuple[int, int]]:
     """
     step = np.diff(y)
     sign = np.where(step > tol, 1, np.where(step < -tol, -1, 0))
-    runs: list[tuple[int, int]] = []
-    k = 0
-    n = sign.size
-    while k < n:
-        if sign[k] == 0:
-            k += 1
-            continue
-        end = k
-        while end + 1 < n and sign[end + 1] == sign[k]:
-            end += 1
-        runs.append((k, end + 1))
-        k = end + 1
-    return runs
+    moving = np.flatnonzero(sign)
+    if moving.size == 0:
+        return []
+    # a run breaks where the sign changes or a flat step intervenes
+    breaks = np.flatnonzero((np.diff(moving) > 1) | (np.diff(sign[moving]) != 0))
+    first = moving[np.r_[0, breaks + 1]]
+    last = moving[np.r_[breaks, moving.size - 1]]
+    return [(int(a), int(b) + 1) for a, b in zip(first, last, strict=True)]
+
+
+def lane_changes(
+    x: ArrayLike,
+    y: ArrayLike,
+    *,
+    settle_length: float = 5.0,
+    overshoot: float | None = None,
+) -> list[tuple[int, int]]:
+    """Station index pairs ``(start, end)`` of the manoeuvres of a raw path (see module doc).
+
+    Parameters
+    ----------
+    x, y
+        Raw path at the stations [m].
+    settle_length
+        A lateral position held at least this long [m] is settled.
+    overshoot
+        Excursions beyond both settled levels by at most this much [m] are merged into the
+        manoeuvre (default: two lattice steps, the smallest non-zero raw step times 2).
+
+    Returns
+    -------
+    list of (int, int)
+        From the last station of a settled (or excursion) plateau to the first of the next;
+        manoeuvres that return to their level are omitted.
+    """
+    xs = np.asarray(x, dtype=np.float64)
+    ys = np.asarray(y, dtype=np.float64)
+    return [(a, b) for a, b in _spans(xs, ys, settle_length, overshoot) if ys[a] != ys[b]]
+
+
+def _spans(
+    x: FloatArray, y: FloatArray, settle_length: float, overshoot: float | None
+) -> list[tuple[int, int]]:
+    """Manoeuvres between settled plateaus, including those that return to their level."""
+    step = np.abs(np.diff(y))
+    change = np.flatnonzero(step > _FLAT)
+    if change.size == 0:
+        return []
+    tol = 2.0 * float(step[change].min()) if overshoot is None else overshoot
+    starts = np.r_[0, change + 1]
+    ends = np.r_[change, y.size - 1]
+    levels = y[starts]
+    settled = x[ends] - x[starts] >= settle_length - 1e-9
+    settled[[0, -1]] = True
+    anchors = np.flatnonzero(settled).tolist()
+    pairs: list[tuple[int, int]] = []
+    for p, q in itertools.pairwise(anchors):
+        pairs.extend(_split(p, q, levels, tol + _FLAT))
+    return [(int(ends[p]), int(starts[q])) for p, q in pairs]
+
+
+def _split(p: int, q: int, levels: FloatArray, tol: float) -> list[tuple[int, int]]:
+    """Split plateaus ``p -> q`` at the most extreme excursion beyond both levels (in order)."""
+    out: list[tuple[int, int]] = []
+    stack = [(p, q)]
+    while stack:
+        p, q = stack.pop()
+        inner = levels[p + 1 : q]
+        lo = min(levels[p], levels[q]) - tol
+        hi = max(levels[p], levels[q]) + tol
+        excess = np.maximum(inner - hi, lo - inner)
+        if inner.size and float(excess.max()) > 0.0:
+            v = p + 1 + int(np.argmax(excess))
+            stack.extend(((v, q), (p, v)))
+        else:
+            out.append((p, q))
+    return out
 
 
 def smooth(
@@ -76,6 +196,9 @@ def smooth(
     ego: Ego,
     *,
     sample_step: float = 0.25,
+    max_curvature: float = 0.02,
+    settle_length: float = 5.0,
+    overshoot: float | None = None,
 ) -> Path:
     """Smooth a raw lattice path into a collision-free :class:`Path`.
 
@@ -93,6 +216,15 @@ def smooth(
         Ego footprint and margin (obstacles are inflated by it).
     sample_step
         Spacing of the ``x, y, psi, kappa`` samples [m] (transition ends are always samples).
+    max_curvature
+        Curvature bound [1/m] that sets the minimum transition length (``inf``: none). Met
+        wherever the free stretch and the obstacles allow it; ``v^2 * max_curvature`` is the
+        lateral acceleration at speed ``v`` (0.02 1/m: 2 m/s^2 at 10 m/s).
+    settle_length
+        A lateral position held at least this long [m] ends a manoeuvre.
+    overshoot
+        Excursions beyond a manoeuvre's end levels up to this much [m] are merged into it
+        (default: two lattice steps).
 
     Returns
     -------
@@ -102,25 +234,33 @@ def smooth(
     Raises
     ------
     ScenarioError
-        For an unknown ``method``, a non-positive ``sample_step`` or a malformed raw path.
+        For an unknown ``method``, a non-positive ``sample_step``, ``max_curvature`` or
+        ``settle_length``, a negative ``overshoot`` or a malformed raw path.
     NoPathError
-        If a transition cannot be lengthened clear of the obstacles.
+        If a transition cannot be placed clear of the obstacles.
     """
     if method not in ("paper", "g2"):
         raise ScenarioError(f"unknown smoothing {method!r} (use 'paper' or 'g2')", key="smoothing")
-    if not sample_step > 0.0:
-        raise ScenarioError(f"must be positive, got {sample_step!r}", key="sample_step")
+    for key, value in (
+        ("sample_step", sample_step),
+        ("max_curvature", max_curvature),
+        ("settle_length", settle_length),
+    ):
+        if not value > 0.0:
+            raise ScenarioError(f"must be positive, got {value!r}", key=key)
+    if overshoot is not None and not overshoot >= 0.0:
+        raise ScenarioError(f"must be non-negative, got {overshoot!r}", key="overshoot")
     x, y = _raw_xy(plan_or_raw_xy)
-    boxes = inflate(obstacles, ego)
     grid = np.arange(x[0], min(x[-1], road.length), sample_step)
     grid = np.append(grid, x[-1])
-    runs = transitions(y)
+    ctx = _Context(x, y, method, grid, inflate(obstacles, ego), max_curvature)
+    spans = _spans(x, y, settle_length, overshoot)
     placed: list[_Transition] = []
-    for n, (a, b) in enumerate(runs):
+    for n, (a, b) in enumerate(spans):
         lo = placed[-1].b if placed else 0
-        hi = runs[n + 1][0] if n + 1 < len(runs) else x.size - 1
-        placed.append(_place(x, y, a, b, lo, hi, method, grid, boxes))
-    return _build_path(x, y, placed, method, grid, boxes)
+        hi = spans[n + 1][0] if n + 1 < len(spans) else x.size - 1
+        placed.extend(_place_span(ctx, a, b, lo, hi))
+    return _build_path(x, y, placed, method, grid, ctx.boxes)
 
 
 def _raw_xy(raw: Plan | tuple[ArrayLike, ArrayLike]) -> tuple[FloatArray, FloatArray]:
@@ -135,52 +275,92 @@ def _raw_xy(raw: Plan | tuple[ArrayLike, ArrayLike]) -> tuple[FloatArray, FloatA
     return x, y
 
 
-def _clips(
-    x: FloatArray,
-    y: FloatArray,
-    a: int,
-    b: int,
-    method: Blend,
-    grid: FloatArray,
-    boxes: InflatedBoxes,
-) -> list[int]:
-    """Obstacles clipped by the blended transition between stations ``a`` and ``b``."""
-    xa, xb = x[a], x[b]
+def _clips(ctx: _Context, t: _Transition) -> list[int]:
+    """Obstacles clipped by the blended transition ``t``."""
+    xa, xb = ctx.x[t.a], ctx.x[t.b]
+    grid = ctx.grid
     xs = np.concatenate(([xa], grid[(grid > xa) & (grid < xb)], [xb]))
     ys, _, _ = evaluate_transitions(
-        xs, method, float(y[a]), x[a : a + 1], x[b : b + 1], y[a : a + 1], y[b : b + 1]
+        xs,
+        ctx.method,
+        t.y_a,
+        np.array([xa]),
+        np.array([xb]),
+        np.array([t.y_a]),
+        np.array([t.y_b]),
     )
-    return polyline_hits(xs, ys, boxes)
+    return polyline_hits(xs, ys, ctx.boxes)
+
+
+def _place_span(ctx: _Context, a: int, b: int, lo: int, hi: int) -> list[_Transition]:
+    """Place manoeuvre ``(a, b)`` within stations ``[lo, hi]``; fall back to its raw runs."""
+    y_a, y_b = float(ctx.y[a]), float(ctx.y[b])
+    if y_a == y_b:  # a wiggle that returns: flat if that clears, else the raw runs
+        if not _clips(ctx, _Transition(a, b, y_a, y_b)):
+            return []
+        return _fallback(ctx, a, b, lo, hi)
+    placed = _place(ctx, a, b, lo, hi, y_a, y_b)
+    return [placed] if placed is not None else _fallback(ctx, a, b, lo, hi)
+
+
+def _fallback(ctx: _Context, a: int, b: int, lo: int, hi: int) -> list[_Transition]:
+    """The raw monotone runs of stations ``[a, b]``, each placed by :func:`_place`."""
+    runs = [(a + r0, a + r1) for r0, r1 in transitions(ctx.y[a : b + 1])]
+    placed: list[_Transition] = []
+    for n, (r0, r1) in enumerate(runs):
+        w_lo = placed[-1].b if placed else lo
+        w_hi = runs[n + 1][0] if n + 1 < len(runs) else hi
+        t = _place(ctx, r0, r1, w_lo, w_hi, float(ctx.y[r0]), float(ctx.y[r1]))
+        if t is None:
+            hits = ", ".join(str(i) for i in _clips(ctx, _Transition(r0, r1, ctx.y[r0], ctx.y[r1])))
+            raise NoPathError(
+                f"smoothing cannot keep the lane change between x={ctx.x[r0]:.3g} m and "
+                f"x={ctx.x[r1]:.3g} m clear of obstacle(s) {hits}; try a smaller "
+                "station_step or the raw path",
+                key="obstacles",
+            )
+        placed.append(t)
+    return placed
 
 
 def _place(
-    x: FloatArray,
-    y: FloatArray,
-    a: int,
-    b: int,
-    lo: int,
-    hi: int,
-    method: Blend,
-    grid: FloatArray,
-    boxes: InflatedBoxes,
-) -> _Transition:
-    """Lengthen transition ``(a, b)`` within stations ``[lo, hi]`` until it clears obstacles."""
-    first = _clips(x, y, a, b, method, grid, boxes)
-    if not first:
-        return _Transition(a, b)
-    candidates = sorted(
-        ((n_back, n_fwd) for n_back in range(a - lo + 1) for n_fwd in range(hi - b + 1)),
-        key=lambda c: (c[0] + c[1], abs(c[0] - c[1])),
+    ctx: _Context, a: int, b: int, lo: int, hi: int, y_a: float, y_b: float
+) -> _Transition | None:
+    """Place transition ``(a, b)`` within ``[lo, hi]``: the length rule, then the collision rule.
+
+    Returns ``None`` if no candidate containing ``[a, b]`` clears the obstacles.
+    """
+    x = ctx.x
+    need = min(min_transition_length(ctx.method, y_b - y_a, ctx.max_curvature), x[hi] - x[lo])
+    a0, b0 = _preferred(x, a, b, lo, hi, need)
+    first = _Transition(a0, b0, y_a, y_b)
+    if not _clips(ctx, first):
+        return first
+    grid_a, grid_b = np.meshgrid(np.arange(lo, a + 1), np.arange(b, hi + 1), indexing="ij")
+    starts, ends = grid_a.ravel(), grid_b.ravel()
+    span = x[ends] - x[starts]
+    short = span < need - 1e-9
+    shift = np.abs(starts - a0) + np.abs(ends - b0)
+    order = np.lexsort(
+        (np.abs(np.abs(starts - a0) - np.abs(ends - b0)), np.where(short, -span, shift), short)
     )
-    for n_back, n_fwd in candidates[1:]:
-        if not _clips(x, y, a - n_back, b + n_fwd, method, grid, boxes):
-            return _Transition(a - n_back, b + n_fwd)
-    names = ", ".join(str(i) for i in first)
-    raise NoPathError(
-        f"smoothing cannot keep the lane change between x={x[a]:.3g} m and x={x[b]:.3g} m "
-        f"clear of obstacle(s) {names}; try a smaller station_step or the raw path",
-        key="obstacles",
-    )
+    for k in order.tolist():
+        t = _Transition(int(starts[k]), int(ends[k]), y_a, y_b)
+        if not _clips(ctx, t):
+            return t
+    return None
+
+
+def _preferred(x: FloatArray, a: int, b: int, lo: int, hi: int, need: float) -> tuple[int, int]:
+    """Stations of a transition at least ``need`` long, centred on ``[a, b]``, within window."""
+    if x[b] - x[a] >= need - 1e-9:
+        return a, b
+    centre = 0.5 * (x[a] + x[b])
+    xa = min(max(centre - 0.5 * need, x[lo]), x[hi] - need)
+    xb = xa + need
+    a0 = int(np.searchsorted(x, xa + 1e-9, side="right")) - 1
+    b0 = int(np.searchsorted(x, xb - 1e-9, side="left"))
+    return max(lo, min(a, a0)), min(hi, max(b, b0))
 
 
 def _build_path(
@@ -194,7 +374,8 @@ def _build_path(
     idx_a = np.asarray([t.a for t in placed], dtype=np.int64)
     idx_b = np.asarray([t.b for t in placed], dtype=np.int64)
     x_start, x_end = x[idx_a], x[idx_b]
-    y_start, y_end = y[idx_a], y[idx_b]
+    y_start = np.asarray([t.y_a for t in placed], dtype=np.float64)
+    y_end = np.asarray([t.y_b for t in placed], dtype=np.float64)
     xs = np.union1d(grid, np.concatenate((x_start, x_end)))
     ys, dy, d2y = evaluate_transitions(xs, method, float(y[0]), x_start, x_end, y_start, y_end)
     hits = polyline_hits(xs, ys, boxes)
