@@ -18,6 +18,18 @@ from dataclasses import dataclass
 from ohmdrive.errors import ScenarioError
 
 
+def actuator_target(v: float, p: float, d: float, steer_max: float) -> float:
+    """``sat(p v + d)`` (eq. 10 then the angle limit; scalar kernel)."""
+    angle = p * v + d  # eq. (10)
+    return min(max(angle, -steer_max), steer_max)
+
+
+def actuator_rate(target: float, state: float, bandwidth: float, rate_max: float) -> float:
+    """Rate-limited servo: ``clip(bandwidth (target - state), +-rate_max)`` (scalar kernel)."""
+    rate = bandwidth * (target - state)
+    return min(max(rate, -rate_max), rate_max)
+
+
 @dataclass(frozen=True)
 class ActuatorFault:
     """An actuator fault switched on at time ``t`` (eq. 10).
@@ -97,10 +109,8 @@ class Actuator:
     def target(self, t: float, v: float) -> float:
         """Angle the actuator drives toward for command ``v``: ``sat(p v + d)``."""
         p, d = self.fault.at(t)
-        angle = p * v + d  # eq. (10)
-        if self.limits is None:
-            return angle
-        return min(max(angle, -self.limits.steer_max), self.limits.steer_max)
+        return actuator_target(v, p, d, math.inf if self.limits is None else
+                               self.limits.steer_max)
 
     def angle(self, t: float, v: float, state: float) -> float:
         """Road-wheel angle [rad] applied to the vehicle."""
@@ -111,5 +121,4 @@ class Actuator:
         if self.limits is None:
             return 0.0
         lim = self.limits
-        rate = lim.bandwidth * (self.target(t, v) - state)
-        return min(max(rate, -lim.rate_max), lim.rate_max)
+        return actuator_rate(self.target(t, v), state, lim.bandwidth, lim.rate_max)

@@ -55,12 +55,18 @@ class TrackingErrors:
     nu: float
 
 
+def error_values(pos: float, vel: float, ref_pos: float, ref_vel: float, ref_acc: float,
+                 k1: float, k2: float) -> tuple[float, float, float]:
+    """``(e1, e2, nu)`` (scalar kernel, shared with the batch runner)."""
+    e1 = pos - ref_pos
+    e1_dot = vel - ref_vel
+    alpha = -k1 * e1 + ref_vel
+    e2 = vel - alpha
+    nu = -k2 * e2 - e1 - k1 * e1_dot + ref_acc  # eq. (18), corrected: -e1 term added
+    return e1, e2, nu
+
+
 def tracking_errors(m: Measurement, ref: ReferenceSample, k1: float, k2: float
                     ) -> TrackingErrors:
     """Error coordinates and the shared part of the control law."""
-    e1 = m.pos - ref.pos
-    e1_dot = m.vel - ref.vel
-    alpha = -k1 * e1 + ref.vel
-    e2 = m.vel - alpha
-    nu = -k2 * e2 - e1 - k1 * e1_dot + ref.acc  # eq. (18), corrected: -e1 term added
-    return TrackingErrors(e1, e2, nu)
+    return TrackingErrors(*error_values(m.pos, m.vel, ref.pos, ref.vel, ref.acc, k1, k2))

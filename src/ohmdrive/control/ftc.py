@@ -33,6 +33,21 @@ from ohmdrive.reference import ReferenceSample
 from ohmdrive.vehicle.base import Measurement
 
 
+def ftc_law(nu: float, e2: float, w_dot_h: float, h_hat: float, theta_raw: float,
+            theta_min: float, theta_max: float, r1: float, r2: float, r3: float
+            ) -> tuple[float, float, float, float]:
+    """Control law and adaptation rates (scalar kernel, shared with the batch runner).
+
+    Returns ``(v, theta^', h^', c)`` with ``w^' = c h(x)``.
+    """
+    theta_hat = min(max(theta_raw, theta_min), theta_max)
+    v = (nu - w_dot_h - h_hat) / theta_hat  # eq. (18), corrected
+    d_theta = e2 * v / r1  # eq. (15)
+    if (theta_hat <= theta_min and d_theta < 0.0) or (theta_hat >= theta_max and d_theta > 0.0):
+        d_theta = 0.0  # projection onto [theta_min, theta_max]
+    return v, d_theta, e2 / r2, e2 / r3  # eqs. (16) and (17), corrected: 1/r3
+
+
 @dataclass(frozen=True)
 class RBFFTCGains:
     """Gains of the adaptive RBF fault-tolerant controller.
@@ -125,20 +140,12 @@ class RBFFaultTolerantController(Controller):
                  ) -> tuple[float, FloatArray]:
         assert ref is not None, "rbf-ftc needs a trajectory reference"
         g = self.gains
-        theta_hat = min(max(float(z[0]), self.theta_min), self.theta_max)
-        h_hat = float(z[1])
-        w_hat = z[2:]
         h = self.features(m)
         err = tracking_errors(m, ref, g.k1, g.k2)
-        v = (err.nu - float(w_hat @ h) - h_hat) / theta_hat  # eq. (18), corrected
+        v, d_theta, d_h, c_w = ftc_law(err.nu, err.e2, float(z[2:] @ h), float(z[1]),
+                                       float(z[0]), self.theta_min, self.theta_max,
+                                       g.r1, g.r2, g.r3)
         dz = np.empty_like(z)
-        dz[0] = self._project(theta_hat, err.e2 * v / g.r1)  # eq. (15) with projection
-        dz[1] = err.e2 / g.r2  # eq. (16)
-        dz[2:] = (err.e2 / g.r3) * h  # eq. (17), corrected: 1/r3
+        dz[0], dz[1] = d_theta, d_h
+        dz[2:] = c_w * h
         return v, dz
-
-    def _project(self, theta_hat: float, rate: float) -> float:
-        """Stop ``theta^`` at its bounds when the update points outward."""
-        if (theta_hat <= self.theta_min and rate < 0) or (theta_hat >= self.theta_max and rate > 0):
-            return 0.0
-        return rate

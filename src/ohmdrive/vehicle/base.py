@@ -31,20 +31,24 @@ class LateralCoefficients:
     g2: float
 
 
+def coefficient_values(m: float, iz: float, cf: float, cr: float, lf: float, lr: float,
+                       vx: float) -> tuple[float, float, float, float, float, float]:
+    """``(a22, a24, a42, a44, g1, g2)`` of eqs. (1)-(2) at speed ``vx`` [m/s].
+
+    A plain scalar kernel (no Python objects), shared by the object models and the
+    compiled batch runner: the one copy of these formulas.
+    """
+    a22 = -(cf + cr) / (m * vx)  # eq. (1)
+    a24 = -((lf * cf - lr * cr) / (m * vx) + vx)  # eq. (1)
+    a42 = -(lf * cf - lr * cr) / (iz * vx)  # eq. (2)
+    a44 = -(lf * lf * cf + lr * lr * cr) / (iz * vx)  # eq. (2)
+    return a22, a24, a42, a44, cf / m, lf * cf / iz  # g1, g2: eqs. (1)-(2)
+
+
 @lru_cache(maxsize=256)
 def lateral_coefficients(p: VehicleParams, vx: float) -> LateralCoefficients:
-    """Linear single-track coefficients at longitudinal speed ``vx`` [m/s].
-
-    Eqs. (1)-(2) of the paper, with whole-axle cornering stiffnesses.
-    """
-    return LateralCoefficients(
-        a22=-(p.cf + p.cr) / (p.m * vx),  # eq. (1)
-        a24=-((p.lf * p.cf - p.lr * p.cr) / (p.m * vx) + vx),  # eq. (1)
-        a42=-(p.lf * p.cf - p.lr * p.cr) / (p.iz * vx),  # eq. (2)
-        a44=-(p.lf**2 * p.cf + p.lr**2 * p.cr) / (p.iz * vx),  # eq. (2)
-        g1=p.cf / p.m,  # eq. (1)
-        g2=p.lf * p.cf / p.iz,  # eq. (2)
-    )
+    """Linear single-track coefficients at longitudinal speed ``vx`` [m/s] (eqs. 1-2)."""
+    return LateralCoefficients(*coefficient_values(p.m, p.iz, p.cf, p.cr, p.lf, p.lr, vx))
 
 
 @dataclass(frozen=True, slots=True)

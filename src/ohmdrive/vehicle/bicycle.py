@@ -15,6 +15,26 @@ import numpy as np
 from ohmdrive.vehicle.base import FloatArray, Measurement, VehicleModel, lateral_coefficients
 
 
+def bicycle_rhs(vy: float, psi: float, r: float, delta: float, vx: float, a22: float,
+                a24: float, a42: float, a44: float, g1: float, g2: float
+                ) -> tuple[float, float, float, float, float]:
+    """``(X', Y', vy', psi', r')`` (scalar kernel, shared with the batch runner)."""
+    cos_psi, sin_psi = math.cos(psi), math.sin(psi)
+    return (vx * cos_psi - vy * sin_psi,
+            vx * sin_psi + vy * cos_psi,
+            a22 * vy + a24 * r + g1 * delta,  # eq. (1)
+            r,
+            a42 * vy + a44 * r + g2 * delta)  # eq. (2)
+
+
+def bicycle_drift(vy: float, psi: float, r: float, vx: float, ax: float, a22: float,
+                  a24: float, g1: float) -> tuple[float, float]:
+    """Nominal ``(f1, g)`` of ``Y'' = f1 + g delta``: d/dt (Vx sin psi + vy cos psi)."""
+    cos_psi, sin_psi = math.cos(psi), math.sin(psi)
+    f1 = ax * sin_psi + r * (vx * cos_psi - vy * sin_psi) + cos_psi * (a22 * vy + a24 * r)
+    return f1, g1 * cos_psi
+
+
 class BicycleModel(VehicleModel):
     """Linear-tyre single-track model with global pose: ``x = [X, Y, vy, psi, r]``."""
 
@@ -29,15 +49,8 @@ class BicycleModel(VehicleModel):
 
     def derivatives(self, x: FloatArray, delta: float, vx: float, station: float) -> FloatArray:
         c = lateral_coefficients(self.params, vx)
-        _, _, vy, psi, r = x
-        cos_psi, sin_psi = math.cos(psi), math.sin(psi)
-        return np.array([
-            vx * cos_psi - vy * sin_psi,
-            vx * sin_psi + vy * cos_psi,
-            c.a22 * vy + c.a24 * r + c.g1 * delta,  # eq. (1)
-            r,
-            c.a42 * vy + c.a44 * r + c.g2 * delta,  # eq. (2)
-        ])
+        return np.array(bicycle_rhs(float(x[2]), float(x[3]), float(x[4]), delta, vx, c.a22,
+                                    c.a24, c.a42, c.a44, c.g1, c.g2))
 
     def measure(self, x: FloatArray, vx: float, ax: float, station: float) -> Measurement:
         big_x, big_y, vy, psi, r = (float(v) for v in x)
@@ -47,12 +60,8 @@ class BicycleModel(VehicleModel):
                            vx=vx, ax=ax)
 
     def nominal_drift(self, m: Measurement) -> tuple[float, float]:
-        # Y'' = d/dt (Vx sin psi + vy cos psi), with vy' from eq. (1)
         c = lateral_coefficients(self.params, m.vx)
-        cos_psi, sin_psi = math.cos(m.yaw), math.sin(m.yaw)
-        f1 = (m.ax * sin_psi + m.yaw_rate * (m.vx * cos_psi - m.vy * sin_psi)
-              + cos_psi * (c.a22 * m.vy + c.a24 * m.yaw_rate))
-        return f1, c.g1 * cos_psi
+        return bicycle_drift(m.vy, m.yaw, m.yaw_rate, m.vx, m.ax, c.a22, c.a24, c.g1)
 
     def linearize(self, vx: float) -> control.StateSpace:
         """Lateral dynamics about straight driving at ``vx``: states ``[Y, vy, psi, r]``.

@@ -13,6 +13,20 @@ import numpy as np
 from ohmdrive.vehicle.base import FloatArray, Measurement, VehicleModel, lateral_coefficients
 
 
+def paper_rhs(vy: float, r: float, delta: float, a22: float, a24: float, a42: float,
+              a44: float, g1: float, g2: float) -> tuple[float, float, float, float]:
+    """Eqs. (3)-(6): ``(y', vy', psi', r')`` (scalar kernel, shared with the batch runner)."""
+    return (vy,  # eq. (3)
+            a22 * vy + a24 * r + g1 * delta,  # eq. (4): f1 + g1 delta
+            r,  # eq. (5)
+            a42 * vy + a44 * r + g2 * delta)  # eq. (6): f2 + g2 delta
+
+
+def paper_drift(vy: float, r: float, a22: float, a24: float) -> float:
+    """Nominal ``f1 = a22 vy + a24 r`` of eq. (4)."""
+    return a22 * vy + a24 * r
+
+
 class PaperModel(VehicleModel):
     """LPV model of eqs. (3)-(6): ``x = [y, vy, psi, r]``, input ``delta``."""
 
@@ -24,13 +38,8 @@ class PaperModel(VehicleModel):
 
     def derivatives(self, x: FloatArray, delta: float, vx: float, station: float) -> FloatArray:
         c = lateral_coefficients(self.params, vx)
-        _, vy, _, r = x
-        return np.array([
-            vy,  # eq. (3)
-            c.a22 * vy + c.a24 * r + c.g1 * delta,  # eq. (4), f1 + g1 delta
-            r,  # eq. (5)
-            c.a42 * vy + c.a44 * r + c.g2 * delta,  # eq. (6), f2 + g2 delta
-        ])
+        return np.array(paper_rhs(float(x[1]), float(x[3]), delta, c.a22, c.a24, c.a42, c.a44,
+                                  c.g1, c.g2))
 
     def measure(self, x: FloatArray, vx: float, ax: float, station: float) -> Measurement:
         y, vy, psi, r = (float(v) for v in x)
@@ -39,7 +48,7 @@ class PaperModel(VehicleModel):
 
     def nominal_drift(self, m: Measurement) -> tuple[float, float]:
         c = lateral_coefficients(self.params, m.vx)
-        return c.a22 * m.vy + c.a24 * m.yaw_rate, c.g1  # eq. (4)
+        return paper_drift(m.vy, m.yaw_rate, c.a22, c.a24), c.g1  # eq. (4)
 
     def linearize(self, vx: float) -> control.StateSpace:
         c = lateral_coefficients(self.params, vx)
