@@ -91,3 +91,73 @@ def test_min_resistance_is_dijkstra_and_never_above_max_current(layout) -> None:
     p = plan(road, obstacles, PlannerConfig(**{**cfg.__dict__, "method": "current"}), EGO)
     assert p.resistance >= q.resistance * (1 - 1e-12)
     assert abs(p.y[-1] - road.lane_center(cfg.target_lane)) <= 0.85 + 1e-9
+
+
+CAP = 0.02  # default max_curvature [1/m]
+
+
+@st.composite
+def long_layouts(draw: st.DrawFn) -> tuple[Road, list[Obstacle], PlannerConfig]:
+    """100 m roads: long enough for lane changes within the curvature bound."""
+    lanes = draw(st.integers(2, 3))
+    road = Road(lanes=lanes, lane_width=3.5, length=100.0)
+    obstacles = [
+        Obstacle(
+            x=draw(st.integers(100, 950)) / 10 + OFFSET,
+            y=road.lane_center(draw(st.integers(0, lanes - 1))) + draw(st.integers(-5, 5)) / 10,
+            length=draw(st.integers(30, 60)) / 10,
+            width=draw(st.integers(15, 20)) / 10,
+            vx=draw(st.sampled_from([0.0, 0.0, 3.0])),
+        )
+        for _ in range(draw(st.integers(0, 3)))
+    ]
+    cfg = PlannerConfig(
+        start_y=road.lane_center(draw(st.integers(0, lanes - 1))),
+        target_lane=draw(st.integers(0, lanes - 1)),
+        station_step=draw(st.sampled_from([1.0, 2.0])),
+        lateral_step=draw(st.sampled_from([0.25, 0.5])),
+        method=draw(st.sampled_from(["current", "min-resistance"])),
+    )
+    return road, obstacles, cfg
+
+
+def _near_obstacle(a: float, b: float, obstacles: list[Obstacle], reach: float) -> bool:
+    from ohmdrive.planning.road import inflate
+
+    boxes = inflate(obstacles, EGO)
+    spans = [boxes.x_interval(i) for i in range(boxes.count)]
+    return any(s is not None and s[0] <= b + reach and s[1] >= a - reach for s in spans)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(long_layouts())
+def test_smoothed_paths_are_clear_and_within_the_curvature_bound_where_room(layout) -> None:  # type: ignore[no-untyped-def]
+    """Collision-free; every transition has peak |y''| <= the cap unless the free stretch
+    between its neighbours is shorter than the minimum length or an obstacle is within one
+    minimum length of it (there the collision rule may have to shorten it)."""
+    from ohmdrive.planning.smoothing import min_transition_length
+
+    road, obstacles, cfg = layout
+    p = _plan_or_none(road, obstacles, cfg)
+    assume(p is not None)
+    assert p is not None
+    for method in ("g2", "paper"):
+        try:
+            path = smooth(p, method, road, obstacles, EGO)  # type: ignore[arg-type]
+        except NoPathError:
+            continue
+        assert polyline_clear(path.x, path.y, obstacles, EGO)
+        assert path.y[-1] == p.y[-1]
+        assert np.all(np.abs(path.kappa) <= np.abs(path.evaluate(path.x)[2]) + 1e-15)
+        lo = np.r_[path.x[0], path.x_end[:-1]]
+        hi = np.r_[path.x_start[1:], path.x[-1]]
+        for i in range(path.x_start.size):
+            a, b = float(path.x_start[i]), float(path.x_end[i])
+            rise = float(path.y_end[i] - path.y_start[i])
+            need = min_transition_length(method, rise, CAP)  # type: ignore[arg-type]
+            xs = np.linspace(a, b, 2001)[:-1]  # x = b belongs to a next transition
+            peak = float(np.max(np.abs(path.evaluate(xs)[2])))
+            if peak <= CAP * (1 + 1e-9):
+                continue
+            assert b - a < need
+            assert hi[i] - lo[i] < need or _near_obstacle(a, b, obstacles, need), (i, a, b)

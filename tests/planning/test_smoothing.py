@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 from planning_oracle import polyline_clear
 
+from ohmdrive.errors import ScenarioError
 from ohmdrive.planning import Ego, Obstacle, PlannerConfig, Road, plan, smooth, transitions
 from ohmdrive.planning.path import evaluate_transitions
+from ohmdrive.planning.smoothing import lane_changes, min_transition_length
 
 ROAD = Road(lanes=2, lane_width=3.5, length=100.0)
 EGO = Ego(length=4.5, width=1.8, speed=10.0, margin=0.3)
@@ -127,3 +129,90 @@ def test_plot_plan_renders(tmp_path: object) -> None:
     top, bottom = fig.axes[0], fig.axes[1]
     assert "[m]" in top.get_ylabel() and "[1/m]" in bottom.get_ylabel()
     assert "[m]" in bottom.get_xlabel()
+
+
+CAP = 0.02  # default max_curvature [1/m]
+
+
+def _peak_d2y(path: object) -> float:
+    xs = np.linspace(path.x[0], path.x[-1], 20001)  # type: ignore[attr-defined]
+    return float(np.max(np.abs(path.evaluate(xs)[2])))  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("method", ["current", "min-resistance"])
+@pytest.mark.parametrize("blend", ["g2", "paper"])
+@pytest.mark.parametrize(
+    "ego", [EGO, Ego(length=4.8, width=1.9, speed=10.0, margin=0.3)], ids=["4.5m", "4.8m"]
+)
+def test_paper_scenario_is_one_clean_lane_change(method: str, blend: str, ego: Ego) -> None:
+    obs = [Obstacle(x=50.0, y=1.75, length=4.5, width=1.8)]
+    cfg = PlannerConfig(
+        start_y=1.75,
+        target_lane=1,
+        station_step=1.0,
+        lateral_step=0.25,
+        method=method,  # type: ignore[arg-type]
+    )
+    p = plan(ROAD, obs, cfg, ego)
+    path = smooth(p, blend, ROAD, obs, ego)  # type: ignore[arg-type]
+    assert path.x_start.size == 1
+    assert path.y_start[0] == 1.75 and path.y_end[0] == 5.25
+    assert np.max(np.abs(path.kappa)) < CAP
+    assert _peak_d2y(path) < CAP
+    assert path.x_end[0] - path.x_start[0] >= min_transition_length(blend, 3.5, CAP)  # type: ignore[arg-type]
+    assert polyline_clear(path.x, path.y, obs, ego)
+
+
+def test_minimum_length_formula_matches_the_blend_peak() -> None:
+    for blend, c in (("g2", 10 / math.sqrt(3)), ("paper", math.pi**2 / 2)):
+        length = min_transition_length(blend, 3.5, CAP)  # type: ignore[arg-type]
+        assert length == pytest.approx(math.sqrt(c * 3.5 / CAP))
+        raw = (np.array([0.0, 20.0, 20.0 + length, 100.0]), np.array([0.0, 0.0, 3.5, 3.5]))
+        assert _peak_d2y(smooth(raw, blend, ROAD, [], EGO)) == pytest.approx(CAP, rel=1e-6)  # type: ignore[arg-type]
+
+
+def test_lane_changes_merge_steps_gaps_and_overshoot_but_keep_returns() -> None:
+    x = np.arange(0.0, 61.0)
+    y = np.full(61, 1.75)
+    y[5:10] = [2.0, 2.25, 2.25, 2.5, 2.75]  # steps with a one-station flat gap
+    y[10:13] = [3.0, 3.25, 3.0]  # overshoot by one lattice step, then settle
+    y[13:35] = 3.0  # settled (22 m)
+    y[35:40] = [2.75, 2.5, 2.75, 2.25, 2.0]  # zig-zag on the way back
+    y[40:] = 1.75
+    assert transitions(y) != lane_changes(x, y)
+    assert lane_changes(x, y) == [(4, 12), (34, 40)]
+    path = smooth((x, y), "g2", Road(2, 3.5, 60.0), [], EGO, max_curvature=math.inf)
+    np.testing.assert_allclose(path.y_start, [1.75, 3.0])
+    np.testing.assert_allclose(path.y_end, [3.0, 1.75])
+
+
+def test_an_unsettled_excursion_beyond_the_overshoot_is_its_own_manoeuvre() -> None:
+    x = np.arange(0.0, 41.0)
+    y = np.full(41, 1.75)
+    y[10:18] = [2.0, 2.25, 2.5, 2.75, 2.75, 2.5, 2.25, 2.0]  # a 1 m dodge: > 2 lattice steps
+    assert lane_changes(x, y, settle_length=5.0) == [(9, 13), (14, 18)]
+    assert lane_changes(x, y, settle_length=5.0, overshoot=1.0) == []
+
+
+def test_double_lane_change_keeps_two_transitions_within_the_cap() -> None:
+    obs = [Obstacle(40.0, 1.75, 4.5, 1.8)]
+    for method in ("current", "min-resistance"):
+        cfg = PlannerConfig(start_y=1.75, target_lane=0, method=method)  # type: ignore[arg-type]
+        p = plan(ROAD, obs, cfg, EGO)
+        for blend in ("g2", "paper"):
+            path = smooth(p, blend, ROAD, obs, EGO)  # type: ignore[arg-type]
+            assert path.x_start.size == 2, (method, blend, path.x_start, path.x_end)
+            assert path.y_end[0] > path.y_start[0] and path.y_end[1] < path.y_start[1]
+            assert _peak_d2y(path) <= CAP * (1 + 1e-9)
+            assert polyline_clear(path.x, path.y, obs, EGO)
+
+
+def test_smooth_rejects_bad_options() -> None:
+    for kwargs, key in (
+        ({"max_curvature": 0.0}, "max_curvature"),
+        ({"settle_length": -1.0}, "settle_length"),
+        ({"overshoot": -0.1}, "overshoot"),
+    ):
+        with pytest.raises(ScenarioError) as exc:
+            smooth(RAW, "g2", ROAD, [], EGO, **kwargs)  # type: ignore[arg-type]
+        assert exc.value.key == key
