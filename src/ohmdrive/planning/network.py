@@ -13,6 +13,7 @@ current from the start to the goal. See ``docs/planner.md``.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from contextlib import AbstractContextManager, nullcontext
@@ -228,13 +229,23 @@ def plan(road: Road, obstacles: Sequence[Obstacle], config: PlannerConfig, ego: 
 
 
 def _one_blas_thread() -> AbstractContextManager[Any]:
-    """Limit BLAS to one thread if threadpoolctl is installed (banded solves gain nothing)."""
-    try:
-        from threadpoolctl import threadpool_limits  # type: ignore[import-not-found]
-    except ImportError:  # pragma: no cover - optional
+    """Limit BLAS to one thread (banded solves gain nothing from threads; 1e6 nodes: 25 %)."""
+    controller = _blas_controller()
+    if controller is None:  # pragma: no cover - threadpoolctl not installed
         return nullcontext()
-    limits: AbstractContextManager[Any] = threadpool_limits(limits=1, user_api="blas")
+    limits: AbstractContextManager[Any] = controller.limit(limits=1, user_api="blas")
     return limits
+
+
+@functools.lru_cache(maxsize=1)
+def _blas_controller() -> Any:
+    """A cached ``threadpoolctl.ThreadpoolController`` (a fresh ``threadpool_limits`` scans
+    the loaded libraries each time: ~0.4 ms, a third of a paper-scale plan)."""
+    try:
+        from threadpoolctl import ThreadpoolController  # type: ignore[import-untyped,import-not-found,unused-ignore]
+    except ImportError:  # pragma: no cover - optional
+        return None
+    return ThreadpoolController()
 
 
 def _build_lattice(road: Road, boxes: InflatedBoxes, config: PlannerConfig, ego: Ego) -> _Lattice:
