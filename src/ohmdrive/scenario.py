@@ -332,7 +332,7 @@ def build_closed_loop(s: Scenario) -> ClosedLoop:
                      else s.reference)
         if isinstance(s.gains, RBFFTCGains):
             g1 = lateral_coefficients(s.params, s.speed.speeds[0]).g1
-            controller = RBFFaultTolerantController(s.gains, g1)
+            controller = RBFFaultTolerantController(s.gains, g1, s.limits)
         else:
             assert isinstance(s.gains, BacksteppingGains)
             controller = BacksteppingController(s.gains, model.nominal_drift)

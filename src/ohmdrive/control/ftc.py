@@ -17,6 +17,20 @@ Plant under fault (eq. 12): ``x2' = f1(x) + theta_f v + h_f`` with ``theta_f = g
 
 Then ``V' = -k1 e1^2 - k2 e2^2 + e2 eps`` with ``eps = f1 - w*^T h`` (``tests/test_lyapunov.py``):
 the errors are uniformly ultimately bounded, not asymptotically zero.
+
+**Saturation-aware adaptation** (not in the paper; ``antiwindup``). Under steering
+saturation or rate limiting the laws above integrate an error the actuator cannot remove,
+and the estimates wind up (paper-notes section 3). Two remedies, selectable:
+
+- ``"sigma"``: sigma-modification (Ioannou), a leakage toward the initial estimates,
+  ``theta^' = Proj((e2 v - sigma (theta^ - theta0)) / r1)``, ``h^' = (e2 - sigma h^) / r2``,
+  ``w^' = (e2 h - sigma w^) / r3``: the estimates stay bounded whatever e2 does.
+- ``"auxiliary"``: an auxiliary system driven by the steering the actuator does not deliver.
+  The controller runs a model of its own actuator (the known angle and rate limits and servo
+  bandwidth, not the fault), ``dbar' = clip(bw (sat(v) - dbar), +-rate)``, and
+  ``xi' = -k_xi xi + theta^ (dbar - v)``; the adaptation laws use ``e2 - xi`` in place of
+  ``e2``, so the part of the error caused by saturation is not learned as a fault.
+- ``"both"``: the two together. ``"none"``: the paper's laws.
 """
 
 from __future__ import annotations
@@ -28,6 +42,7 @@ import numpy as np
 
 from ohmdrive.control.base import Controller, FloatArray, tracking_errors
 from ohmdrive.errors import ScenarioError
+from ohmdrive.faults import SteeringLimits, actuator_rate, actuator_target
 from ohmdrive.rbf import RBFNetwork
 from ohmdrive.reference import ReferenceSample
 from ohmdrive.vehicle.base import Measurement
@@ -46,6 +61,9 @@ def ftc_law(nu: float, e2: float, w_dot_h: float, h_hat: float, theta_raw: float
     if (theta_hat <= theta_min and d_theta < 0.0) or (theta_hat >= theta_max and d_theta > 0.0):
         d_theta = 0.0  # projection onto [theta_min, theta_max]
     return v, d_theta, e2 / r2, e2 / r3  # eqs. (16) and (17), corrected: 1/r3
+
+
+ANTIWINDUP = ("none", "sigma", "auxiliary", "both")
 
 
 @dataclass(frozen=True)
@@ -70,6 +88,12 @@ class RBFFTCGains:
         Centres per input (``rbf_points^2`` neurons).
     rbf_width : float
         Width ``b`` of every neuron.
+    antiwindup : {"none", "sigma", "auxiliary", "both"}
+        Saturation-aware adaptation (module docstring); ``"none"`` is the paper's.
+    sigma : float
+        Leakage of the sigma-modification [-], >= 0.
+    aux_gain : float
+        Decay rate ``k_xi`` of the auxiliary system [1/s], > 0.
     """
 
     k1: float = 5.0
@@ -84,6 +108,9 @@ class RBFFTCGains:
     rbf_upper: float = 6.0
     rbf_points: int = 7
     rbf_width: float = 2.0
+    antiwindup: str = "none"
+    sigma: float = 0.05
+    aux_gain: float = 10.0
 
     def __post_init__(self) -> None:
         for key in ("k1", "k2", "r1", "r2", "r3", "theta0_ratio", "theta_min_ratio",
@@ -99,6 +126,24 @@ class RBFFTCGains:
             )
         if self.rbf_points < 1:
             raise ScenarioError(f"must be >= 1, got {self.rbf_points}", key="rbf_points")
+        if self.antiwindup not in ANTIWINDUP:
+            raise ScenarioError(f"must be one of {', '.join(map(repr, ANTIWINDUP))}, got "
+                                f"{self.antiwindup!r}", key="antiwindup")
+        if not math.isfinite(self.sigma) or self.sigma < 0:
+            raise ScenarioError(f"must be finite and >= 0, got {self.sigma!r}", key="sigma")
+        if not math.isfinite(self.aux_gain) or self.aux_gain <= 0:
+            raise ScenarioError(f"must be finite and > 0, got {self.aux_gain!r}",
+                                key="aux_gain")
+
+    @property
+    def uses_sigma(self) -> bool:
+        """Whether sigma-modification is on."""
+        return self.antiwindup in ("sigma", "both")
+
+    @property
+    def uses_auxiliary(self) -> bool:
+        """Whether the auxiliary anti-windup system is on."""
+        return self.antiwindup in ("auxiliary", "both")
 
     def network(self) -> RBFNetwork:
         """The RBF layer these gains describe."""
@@ -115,17 +160,26 @@ class RBFFaultTolerantController(Controller):
     g1_nominal
         Nominal input gain ``Cf/m`` [m/(s^2 rad)], used only to scale ``theta^``'s initial
         value and bounds.
+    actuator
+        The limits of the steering actuator as specified by its maker (not the fault): the
+        auxiliary anti-windup system's model. ``None``: an unlimited actuator.
     """
 
     kind = "rbf-ftc"
 
-    def __init__(self, gains: RBFFTCGains, g1_nominal: float) -> None:
+    def __init__(self, gains: RBFFTCGains, g1_nominal: float,
+                 actuator: SteeringLimits | None = None) -> None:
         self.gains = gains
         self.net = gains.network()
         self.theta_min = gains.theta_min_ratio * g1_nominal
         self.theta_max = gains.theta_max_ratio * g1_nominal
         self.theta0 = gains.theta0_ratio * g1_nominal
-        self.state_names = ("theta_hat", "h_hat", *(f"w{j}" for j in range(self.net.size)))
+        self.actuator = actuator
+        self.aux = gains.uses_auxiliary and actuator is not None
+        aux_names = ("delta_model", "xi") if self.aux else ()
+        self.n_w = self.net.size
+        self.state_names = ("theta_hat", "h_hat", *(f"w{j}" for j in range(self.n_w)),
+                            *aux_names)
 
     def initial_state(self) -> FloatArray:
         z = np.zeros(len(self.state_names))
@@ -142,10 +196,27 @@ class RBFFaultTolerantController(Controller):
         g = self.gains
         h = self.features(m)
         err = tracking_errors(m, ref, g.k1, g.k2)
-        v, d_theta, d_h, c_w = ftc_law(err.nu, err.e2, float(z[2:] @ h), float(z[1]),
+        n = 2 + self.n_w
+        w_hat = z[2:n]
+        e2_adapt = err.e2 - float(z[n + 1]) if self.aux else err.e2
+        v, _, _, _ = ftc_law(err.nu, err.e2, float(w_hat @ h), float(z[1]), float(z[0]),
+                             self.theta_min, self.theta_max, g.r1, g.r2, g.r3)
+        _, d_theta, d_h, c_w = ftc_law(err.nu, e2_adapt, float(w_hat @ h), float(z[1]),
                                        float(z[0]), self.theta_min, self.theta_max,
                                        g.r1, g.r2, g.r3)
         dz = np.empty_like(z)
         dz[0], dz[1] = d_theta, d_h
-        dz[2:] = c_w * h
+        dz[2:n] = c_w * h
+        if g.uses_sigma:
+            dz[0] -= g.sigma * (float(z[0]) - self.theta0) / g.r1
+            dz[1] -= g.sigma * float(z[1]) / g.r2
+            dz[2:n] -= (g.sigma / g.r3) * w_hat
+        if self.aux:
+            lim = self.actuator
+            assert lim is not None
+            d_model, xi = float(z[n]), float(z[n + 1])
+            target = actuator_target(v, 1.0, 0.0, lim.steer_max)
+            dz[n] = actuator_rate(target, d_model, lim.bandwidth, lim.rate_max)
+            theta_hat = min(max(float(z[0]), self.theta_min), self.theta_max)
+            dz[n + 1] = -g.aux_gain * xi + theta_hat * (d_model - v)
         return v, dz

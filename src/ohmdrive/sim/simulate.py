@@ -17,6 +17,7 @@ from ohmdrive.control.base import Controller, FloatArray
 from ohmdrive.errors import ScenarioError
 from ohmdrive.faults import Actuator
 from ohmdrive.reference import Reference, ReferenceSample
+from ohmdrive.sensors import Sensors, SensorSampler
 from ohmdrive.sim.result import SimulationResult
 from ohmdrive.vehicle.base import VehicleModel, lateral_coefficients
 from ohmdrive.vehicle.speed import SpeedProfile
@@ -38,6 +39,7 @@ class ClosedLoop:
     reference: Reference | None
     speed: SpeedProfile
     start: Literal["rest", "on-reference"] = "rest"
+    sensors: Sensors | None = None
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -76,24 +78,37 @@ class _Stage:
 class _Dynamics:
     """The right-hand side of the augmented system, with the state layout resolved once."""
 
-    def __init__(self, loop: ClosedLoop) -> None:
+    def __init__(self, loop: ClosedLoop, steps: int, dt: float) -> None:
         self.loop = loop
+        ideal = loop.sensors is None or loop.sensors.ideal
+        self.sampler = None if ideal else SensorSampler(loop.sensors, steps, dt)  # type: ignore[arg-type]
         self.n_plant = len(loop.model.state_names)
         self.n_act = len(loop.actuator.state_names)
         self.speed_constant = loop.speed.is_constant
         self.vx0 = loop.speed.speeds[0]
 
+    def _speed(self, t: float) -> tuple[float, float, float]:
+        if self.speed_constant:
+            return self.vx0, 0.0, self.vx0 * t
+        (vx, ax), station = self.loop.speed.at(t), self.loop.speed.distance(t)
+        return vx, ax, station
+
+    def begin_step(self, k: int, t: float, z: FloatArray) -> None:
+        """Let the sensors sample the true state at the start of step ``k``."""
+        if self.sampler is not None:
+            vx, ax, station = self._speed(t)
+            self.sampler.begin_step(k, self.loop.model.measure(z[: self.n_plant], vx, ax,
+                                                               station))
+
     def __call__(self, t: float, z: FloatArray) -> _Stage:
         loop = self.loop
         xp = z[: self.n_plant]
         xc = z[self.n_plant + self.n_act:]
-        if self.speed_constant:
-            vx, ax, station = self.vx0, 0.0, self.vx0 * t
-        else:
-            (vx, ax), station = loop.speed.at(t), loop.speed.distance(t)
+        vx, ax, station = self._speed(t)
         m = loop.model.measure(xp, vx, ax, station)
         ref = loop.reference.sample(t, m) if loop.reference is not None else None
-        v, dxc = loop.controller.evaluate(t, xc, m, ref)
+        sensed = m if self.sampler is None else self.sampler.sense(m)
+        v, dxc = loop.controller.evaluate(t, xc, sensed, ref)
         act_state = float(z[self.n_plant]) if self.n_act else 0.0
         delta = loop.actuator.angle(t, v, act_state)
         dxp = loop.model.derivatives(xp, delta, vx, station)
@@ -138,13 +153,14 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
         Signals sampled at every step, ``t = 0, dt, ..., duration``.
     """
     steps = check_grid(duration, dt)
-    f = _Dynamics(loop)
+    f = _Dynamics(loop, steps, dt)
     z = loop.initial_state()
     states = np.empty((steps + 1, z.size))
     rec = np.empty((steps + 1, 8))
     every = max(1, steps // 100)
     for k in range(steps + 1):
         t = k * dt
+        f.begin_step(k, t, z)
         s1 = f(t, z)
         states[k] = z
         rec[k] = (s1.v, s1.delta, s1.ref.pos, s1.ref.vel, s1.ref.acc, s1.pos, s1.vel, s1.vx)

@@ -1,0 +1,95 @@
+"""Sensor models: Gaussian noise, bias and a constant delay on the measured channels.
+
+Channels: ``pos`` (lateral position x1 [m]), ``vel`` (its rate x2 [m/s]), ``yaw`` [rad] and
+``yaw_rate`` [rad/s]. Noise is drawn once per integration step from a seeded generator and
+held over the step's RK4 stages (a sample-and-hold sensor), so runs are reproducible. The
+delay is rounded to a whole number of steps; a delayed channel holds the value measured that
+many steps earlier (the first value before that). Other signals (speed, body lateral velocity,
+station) are taken as known.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ohmdrive.errors import ScenarioError
+from ohmdrive.vehicle.base import Measurement
+
+CHANNELS = ("pos", "vel", "yaw", "yaw_rate")
+
+
+@dataclass(frozen=True)
+class Channel:
+    """Noise on one channel: standard deviation ``std`` (>= 0) and constant ``bias``."""
+
+    std: float = 0.0
+    bias: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.std) or self.std < 0:
+            raise ScenarioError(f"a standard deviation must be finite and >= 0, got {self.std}",
+                                key="std")
+        if not math.isfinite(self.bias):
+            raise ScenarioError(f"must be finite, got {self.bias}", key="bias")
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """Noise, bias and delay of the measurements a controller sees.
+
+    Attributes
+    ----------
+    pos, vel, yaw, yaw_rate : Channel
+        Per-channel noise and bias (units of the channel).
+    delay : float
+        Constant measurement delay [s], >= 0, applied to all four channels.
+    seed : int
+        Seed of the noise generator.
+    """
+
+    pos: Channel = field(default_factory=Channel)
+    vel: Channel = field(default_factory=Channel)
+    yaw: Channel = field(default_factory=Channel)
+    yaw_rate: Channel = field(default_factory=Channel)
+    delay: float = 0.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.delay) or self.delay < 0:
+            raise ScenarioError(f"must be finite and >= 0 s, got {self.delay}", key="delay")
+
+    @property
+    def ideal(self) -> bool:
+        """True when the sensors add nothing (no noise, bias or delay)."""
+        return self.delay == 0 and all(getattr(self, c) == Channel() for c in CHANNELS)
+
+
+class SensorSampler:
+    """Applies :class:`Sensors` along one simulation of ``steps`` steps of ``dt``."""
+
+    def __init__(self, sensors: Sensors, steps: int, dt: float) -> None:
+        rng = np.random.default_rng(sensors.seed)
+        std = np.array([getattr(sensors, c).std for c in CHANNELS])
+        self.bias = np.array([getattr(sensors, c).bias for c in CHANNELS])
+        self.noise: NDArray[np.float64] = rng.standard_normal((steps + 1, 4)) * std
+        self.lag = round(sensors.delay / dt)
+        self.history = np.zeros((steps + 1, 4))
+        self.k = 0
+
+    def begin_step(self, k: int, true: Measurement) -> None:
+        """Record the true measurement at the start of step ``k``."""
+        self.k = k
+        self.history[k] = (true.pos, true.vel, true.yaw, true.yaw_rate)
+
+    def sense(self, true: Measurement) -> Measurement:
+        """What the controller sees at a stage of the current step."""
+        if self.lag:
+            base = self.history[max(self.k - self.lag, 0)]
+        else:
+            base = np.array((true.pos, true.vel, true.yaw, true.yaw_rate))
+        pos, vel, yaw, yaw_rate = (base + self.bias + self.noise[self.k]).tolist()
+        return replace(true, pos=pos, vel=vel, yaw=yaw, yaw_rate=yaw_rate)
