@@ -38,16 +38,28 @@ from ohmdrive.planning import (
 from ohmdrive.planning import Path as PlannedPath
 from ohmdrive.reference import PathReference, Reference, SineReference, StepSteer
 from ohmdrive.schema import Table, build, read_fields
+from ohmdrive.sensors import CHANNELS, Channel, Sensors
 from ohmdrive.sim.simulate import ClosedLoop, check_grid
-from ohmdrive.vehicle import BicycleModel, PaperModel, SpeedProfile, VehicleModel
+from ohmdrive.vehicle import (
+    BicycleModel,
+    NonlinearModel,
+    PaperModel,
+    SpeedProfile,
+    TyreParams,
+    VehicleModel,
+)
 from ohmdrive.vehicle.base import lateral_coefficients
 
-ModelKind = Literal["paper", "bicycle"]
+ModelKind = Literal["paper", "bicycle", "nonlinear"]
 ControllerKind = Literal["backstepping", "rbf-ftc", "open-loop"]
-MODELS: dict[str, type[VehicleModel]] = {"paper": PaperModel, "bicycle": BicycleModel}
+MODEL_KINDS: tuple[str, ...] = ("paper", "bicycle", "nonlinear")
+DEFAULT_TIME_CONSTANT = 0.1  # s, steering servo lag of the nonlinear plant (docs/model.md)
+DEFAULT_SERVO_BANDWIDTH = 100.0  # 1/s, near-ideal rate-limited servo of the bicycle mode
+_TYRE_KEYS = {"mu": "mu", "tyre_shape": "shape", "tyre_curvature": "curvature"}
 CONTROLLER_KINDS: tuple[str, ...] = ("backstepping", "rbf-ftc", "open-loop")
 REFERENCE_KINDS: tuple[str, ...] = ("sine", "step-steer", "lane-change")
 DEFAULT_MARGIN = 0.3  # m, safety margin around obstacles (planner.margin)
+DEFAULT_LATERAL_ACCEL = 2.0  # m/s^2, comfortable lane change (planner.max_lateral_accel)
 _GAINS: dict[str, type[Any]] = {"backstepping": BacksteppingGains, "rbf-ftc": RBFFTCGains}
 _PARAM_FIELDS = tuple(f.name for f in fields(VehicleParams) if f.name != "source")
 
@@ -65,6 +77,7 @@ class PlanningProblem:
     obstacles: tuple[Obstacle, ...]
     config: PlannerConfig
     ego: Ego
+    max_curvature: float
 
 
 @dataclass(frozen=True)
@@ -93,6 +106,10 @@ class Scenario:
         Gains of the controller (None for open loop).
     fault : ActuatorFault or None
         Injected actuator fault.
+    tyres : TyreParams or None
+        Magic-formula tyres (``nonlinear`` model only).
+    sensors : Sensors or None
+        Measurement noise, bias and delay (None: ideal sensors).
     limits : SteeringLimits or None
         Steering limits (None: unlimited, the paper's assumption).
     duration, dt : float
@@ -113,6 +130,8 @@ class Scenario:
     controller: ControllerKind
     gains: BacksteppingGains | RBFFTCGains | None
     fault: ActuatorFault | None
+    tyres: TyreParams | None
+    sensors: Sensors | None
     limits: SteeringLimits | None
     duration: float
     dt: float
@@ -177,8 +196,9 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
     root = Table(data, "")
     name = root.string("name")
     vehicle = root.table("vehicle")
-    model = vehicle.choice("model", MODELS, "paper")
+    model = vehicle.choice("model", MODEL_KINDS, "paper")
     params = _vehicle_params(vehicle)
+    tyres = _tyres(vehicle, model)
     speed = _speed(vehicle)
     vehicle.done()
     reference = _reference(root.table("reference"))
@@ -188,6 +208,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
     controller, gains = _controller(root.table("controller"), reference)
     fault = _fault(root.table("fault", None)) if root.has("fault") else None
     limits = _limits(root.table("actuator", None), params, model)
+    sensors = _sensors(root.table("sensors", None))
     sim = root.table("simulation")
     duration = sim.number("duration")
     dt = sim.number("dt")
@@ -210,7 +231,8 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
                             key="fault.t")
     return Scenario(name=name, source=source, params=params, model=model,  # type: ignore[arg-type]
                     speed=speed, reference=reference, planning=planning, controller=controller,  # type: ignore[arg-type]
-                    gains=gains, fault=fault, limits=limits, duration=duration, dt=dt,
+                    gains=gains, fault=fault, tyres=tyres, sensors=sensors, limits=limits,
+                    duration=duration, dt=dt,
                     settle_time=settle, start=start)  # type: ignore[arg-type]
 
 
@@ -262,11 +284,13 @@ def _planning(root: Table, params: VehicleParams, speed: SpeedProfile) -> Planni
     plan_t = root.table("planner")
     config = build(PlannerConfig, "planner", **read_fields(PlannerConfig, plan_t))
     margin = plan_t.number("margin", DEFAULT_MARGIN, nonnegative=True)
+    a_lat = plan_t.number("max_lateral_accel", DEFAULT_LATERAL_ACCEL, positive=True)
     plan_t.done()
     ego = build(Ego, "vehicle", length=params.length, width=params.width,
                 speed=speed.speeds[0], margin=margin)
     validate_layout(road, obstacles, config, ego)
-    return PlanningProblem(road, tuple(obstacles), config, ego)
+    return PlanningProblem(road, tuple(obstacles), config, ego,
+                           max_curvature=a_lat / speed.speeds[0] ** 2)
 
 
 def plan_scenario(s: Scenario) -> tuple[Plan, PlannedPath]:
@@ -281,7 +305,8 @@ def plan_scenario(s: Scenario) -> tuple[Plan, PlannedPath]:
         raise ScenarioError("the scenario has no [road] table to plan on", key="road")
     pb = s.planning
     raw = plan(pb.road, pb.obstacles, pb.config, pb.ego)
-    return raw, smooth(raw, pb.config.smoothing, pb.road, pb.obstacles, pb.ego)
+    return raw, smooth(raw, pb.config.smoothing, pb.road, pb.obstacles, pb.ego,
+                       max_curvature=pb.max_curvature)
 
 
 def _controller(ctrl: Table, reference: SineReference | StepSteer | LaneChange
@@ -309,19 +334,60 @@ def _fault(table: Table) -> ActuatorFault:
     return fault
 
 
+def _tyres(vehicle: Table, model: str) -> TyreParams | None:
+    given = {k: vehicle.number(k) for k in _TYRE_KEYS if vehicle.has(k)}
+    if model != "nonlinear":
+        if given:
+            raise ScenarioError("tyre parameters need model = 'nonlinear'",
+                                key=f"vehicle.{next(iter(given))}")
+        return None
+    try:
+        return TyreParams(**{_TYRE_KEYS[k]: v for k, v in given.items()})
+    except ScenarioError as exc:
+        raise exc.under("vehicle") from None
+
+
 def _limits(table: Table, params: VehicleParams, model: str) -> SteeringLimits | None:
     on = table.boolean("limits", model != "paper")
+    if table.has("bandwidth") and table.has("time_constant"):
+        raise ScenarioError("give either bandwidth or time_constant, not both",
+                            key="actuator.time_constant")
+    if table.has("time_constant"):
+        tau = table.number("time_constant", positive=True)
+        bandwidth = 1.0 / tau
+    else:
+        default = DEFAULT_SERVO_BANDWIDTH if model != "nonlinear" else 1 / DEFAULT_TIME_CONSTANT
+        bandwidth = table.number("bandwidth", default)
     limits = build(SteeringLimits, "actuator",
                    steer_max=table.number("steer_max", params.steer_max),
                    rate_max=table.number("rate_max", params.steer_rate_max),
-                   bandwidth=table.number("bandwidth", 100.0))
+                   bandwidth=bandwidth)
     table.done()
     return limits if on else None
 
 
+def _sensors(table: Table) -> Sensors | None:
+    if not table.data:
+        return None
+    channels = {}
+    for name in CHANNELS:
+        if table.has(name):
+            sub = table.table(name)
+            channels[name] = build(Channel, f"sensors.{name}", **read_fields(Channel, sub))
+            sub.done()
+    sensors = build(Sensors, "sensors", delay=table.number("delay", 0.0),
+                    seed=table.integer("seed", 0), **channels)
+    table.done()
+    return sensors
+
+
 def build_closed_loop(s: Scenario) -> ClosedLoop:
     """Assemble the plant, actuator, controller and reference a scenario describes."""
-    model = MODELS[s.model](s.params)
+    model: VehicleModel
+    if s.model == "nonlinear":
+        model = NonlinearModel(s.params, s.tyres)
+    else:
+        model = PaperModel(s.params) if s.model == "paper" else BicycleModel(s.params)
     actuator = Actuator(fault=s.fault or NO_FAULT, limits=s.limits)
     controller: Controller
     reference: Reference | None
@@ -337,5 +403,5 @@ def build_closed_loop(s: Scenario) -> ClosedLoop:
             assert isinstance(s.gains, BacksteppingGains)
             controller = BacksteppingController(s.gains, model.nominal_drift)
     return ClosedLoop(model=model, actuator=actuator, controller=controller,
-                      reference=reference, speed=s.speed, start=s.start)
+                      reference=reference, speed=s.speed, start=s.start, sensors=s.sensors)
 
