@@ -22,7 +22,7 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import solveh_banded
+from scipy.linalg.lapack import dpbsv as _pbsv
 
 from ohmdrive.errors import NoPathError, ScenarioError
 from ohmdrive.planning._bits import ints_to_rows, rows_to_ints
@@ -367,41 +367,93 @@ def _conductance(
 
 
 def _branch_currents(lat: _Lattice, active: BoolArray, g: FloatArray) -> FloatArray:
-    """Nodal analysis: unit source at the start, goal nodes grounded; branch currents.
-
-    Unknowns are all ``K * J`` nodes in station-major order (inactive and goal nodes get an
-    identity row), so the reduced Laplacian has ``J + 1`` super-diagonals and is solved by
-    banded Cholesky (``scipy.linalg.solveh_banded``).
-    """
-    n_st, n_off = active.shape
-    n = n_st * n_off
+    """Nodal analysis: unit source at the start, goal nodes grounded; branch currents."""
+    n_off = active.shape[1]
     unknown = active.copy()
     unknown[-1] &= ~lat.goal_mask
-    u = n_off + 1
-    ab = np.zeros((u + 1, n))
-    diag = np.zeros((n_st, n_off))
-    diag[:-1] += g.sum(axis=2)
-    for d_index, d in enumerate(DIRECTIONS):
-        lo, hi = max(0, -d), min(n_off, n_off - d)
-        diag[1:, lo + d : hi + d] += g[:, lo:hi, d_index]
-        coupled = g[:, :, d_index] * unknown[:-1]
-        shifted = np.zeros((n_st - 1, n_off))
-        shifted[:, lo:hi] = unknown[1:, lo + d : hi + d]
-        coupled = coupled * shifted
-        # entry (p, q), q = p + J + d, stored at ab[u - (q - p), q] = ab[1 - d, q]
-        start = n_off + d
-        stop = min(n, start + (n_st - 1) * n_off)
-        ab[1 - d, start:stop] = -coupled.ravel()[: stop - start]
-    ab[u] = np.where(unknown, diag, 1.0).ravel()
-    rhs = np.zeros(n)
-    rhs[lat.start] = 1.0
-    volts = solveh_banded(ab, rhs, overwrite_ab=True, overwrite_b=True, check_finite=False)
-    v = np.where(unknown, volts.reshape(n_st, n_off), 0.0)
+    v = _node_voltages(g, unknown, lat.goal_mask, lat.start)
     current = np.empty_like(g)
     for d_index, d in enumerate(DIRECTIONS):
-        j1 = np.clip(np.arange(n_off) + d, 0, n_off - 1)
-        current[:, :, d_index] = g[:, :, d_index] * (v[:-1] - v[1:, j1])
+        lo, hi = max(0, -d), min(n_off, n_off - d)
+        current[:, :, d_index] = 0.0
+        np.subtract(v[:-1, lo:hi], v[1:, lo + d : hi + d], out=current[:, lo:hi, d_index])
+    current *= g
     return current
+
+
+def _node_voltages(g: FloatArray, unknown: BoolArray, goal: BoolArray, start: int) -> FloatArray:
+    """Node voltages ``(K, J)`` for a unit source at node ``(0, start)``; 0 at non-unknowns.
+
+    No branch joins two nodes of one station, so the Laplacian block of the odd stations is
+    diagonal: they are eliminated exactly (Schur complement), leaving a system on the even
+    stations with half the unknowns and ``J + 2`` super-diagonals in station-major order,
+    solved by banded Cholesky (LAPACK ``pbsv``, band built in Fortran order: no copy). The
+    odd voltages follow from their (diagonal) rows. Inactive and grounded nodes have no
+    couplings and a unit diagonal, hence voltage 0.
+    """
+    n_br, n_off, _ = g.shape
+    n_st = n_br + 1
+    n_pad = n_st | 1  # odd number of stations: every odd station has two even neighbours
+    n_odd = (n_pad - 1) // 2
+    n_even = n_odd + 1
+    size = n_even * n_off
+    m = n_odd * n_off
+    u = n_off + 2
+    # couplings c[d, k, j] between unknowns (k, j) and (k + 1, j + d), direction-major
+    c = np.zeros((3, n_pad - 1, n_off))
+    diag = np.zeros((n_pad, n_off))
+    diag[:n_br] = g.sum(axis=2)
+    for d_index, d in enumerate(DIRECTIONS):
+        lo, hi = max(0, -d), min(n_off, n_off - d)
+        c[d_index, :n_br] = g[:, :, d_index]
+        diag[1:n_st, lo + d : hi + d] += g[:, lo:hi, d_index]
+        c[d_index, n_br - 1, lo:hi] *= ~goal[lo + d : hi + d]  # grounded ends
+    ok = np.zeros((n_pad, n_off), dtype=bool)
+    ok[:n_st] = unknown
+    diag = np.where(ok, diag, 1.0)
+    # odd station 2i + 1, node j: back to (2i, j - d), forward to (2i + 2, j + d)
+    back = np.zeros((3, n_odd, n_off))
+    for d_index, d in enumerate(DIRECTIONS):
+        lo, hi = max(0, -d), min(n_off, n_off - d)
+        back[d_index, :, lo + d : hi + d] = c[d_index, 0::2, lo:hi]
+    fwd = np.ascontiguousarray(c[:, 1::2]).reshape(3, m)
+    back = back.reshape(3, m)
+    w = 1.0 / diag[1::2].ravel()
+    wback = back * w
+    wfwd = fwd * w
+    # upper band, column-major: ab[q, u - (q - p)] = S[p, q]; two spare rows at each end
+    # absorb the shifted products of couplings that leave the lattice (they are zero)
+    padded = np.zeros((size + 4, u + 1))
+    ab = padded[2 : size + 2]
+    ab[:, u] = diag[0::2].ravel()
+    tmp = np.empty(m)
+    for a, d1 in enumerate(DIRECTIONS):
+        for b, d2 in enumerate(DIRECTIONS):
+            if d1 >= d2:  # both ends at the station behind: p = o - d1, q = o - d2
+                col = padded[2 - d2 : 2 - d2 + m, u - (d1 - d2)]
+                col -= np.multiply(wback[a], back[b], out=tmp)
+            if d2 >= d1:  # both ahead: p = o + J + d1, q = o + J + d2
+                col = padded[2 + n_off + d2 : 2 + n_off + d2 + m, u - (d2 - d1)]
+                col -= np.multiply(wfwd[a], fwd[b], out=tmp)
+            # behind (p = o - d1) and ahead (q = o + J + d2)
+            col = padded[2 + n_off + d2 : 2 + n_off + d2 + m, 2 - d1 - d2]
+            col -= np.multiply(wback[a], fwd[b], out=tmp)
+    rhs = np.zeros(size)
+    rhs[start] = 1.0
+    _, x, info = _pbsv(ab.T, rhs, lower=0, overwrite_ab=1, overwrite_b=1)
+    if info != 0:  # pragma: no cover - the reduced Laplacian is positive definite
+        raise np.linalg.LinAlgError(f"banded Cholesky failed (LAPACK info {info})")
+    xp = np.zeros(size + 2)
+    xp[1 : size + 1] = x
+    odd = np.zeros(m)
+    for d_index, d in enumerate(DIRECTIONS):
+        odd += back[d_index] * xp[1 - d : 1 - d + m]
+        odd += fwd[d_index] * xp[1 + n_off + d : 1 + n_off + d + m]
+    odd *= w
+    v = np.empty((n_pad, n_off))
+    v[0::2] = x.reshape(n_even, n_off)
+    v[1::2] = odd.reshape(n_odd, n_off)
+    return v[:n_st]
 
 
 def _max_current_walk(lat: _Lattice, pruned: BoolArray, current: FloatArray) -> list[int]:
