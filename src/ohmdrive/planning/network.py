@@ -355,15 +355,22 @@ def _potential(
 def _conductance(
     lat: _Lattice, potential: FloatArray, pruned: BoolArray, beta: float
 ) -> FloatArray:
-    """Branch conductances ``1 / R`` with ``R = length * exp(beta * U_mid)`` (0 if pruned)."""
+    """Branch conductances ``1 / R`` with ``R = length * exp(beta * U_mid)`` (0 if pruned).
+
+    ``exp(-beta (U_a + U_b) / 2) = h_a h_b`` with ``h = exp(-beta U / 2)`` per node: one
+    exponential per node instead of one per branch.
+    """
     n_off = lat.offsets.size
-    u_mid = np.empty(pruned.shape)
+    h = np.exp(potential * (-0.5 * beta))
+    g = np.zeros(pruned.shape)
+    inv_len = 1.0 / lat.length
     for d_index, d in enumerate(DIRECTIONS):
-        j1 = np.clip(np.arange(n_off) + d, 0, n_off - 1)
-        u_mid[:, :, d_index] = 0.5 * (potential[:-1] + potential[1:, j1])
-    g = np.exp(-beta * u_mid) / lat.length[:, None, :]
-    result: FloatArray = np.where(pruned, g, 0.0)
-    return result
+        lo, hi = max(0, -d), min(n_off, n_off - d)
+        out = g[:, lo:hi, d_index]
+        np.multiply(h[:-1, lo:hi], h[1:, lo + d : hi + d], out=out)
+        out *= inv_len[:, d_index : d_index + 1]
+    g *= pruned
+    return g
 
 
 def _branch_currents(lat: _Lattice, active: BoolArray, g: FloatArray) -> FloatArray:
@@ -399,45 +406,49 @@ def _node_voltages(g: FloatArray, unknown: BoolArray, goal: BoolArray, start: in
     size = n_even * n_off
     m = n_odd * n_off
     u = n_off + 2
-    # couplings c[d, k, j] between unknowns (k, j) and (k + 1, j + d), direction-major
-    c = np.zeros((3, n_pad - 1, n_off))
     diag = np.zeros((n_pad, n_off))
-    diag[:n_br] = g.sum(axis=2)
+    g.sum(axis=2, out=diag[:n_br])
+    # odd station 2i + 1, node j: back[d] to (2i, j - d), fwd[d] to (2i + 2, j + d)
+    back = np.zeros((3, n_odd, n_off))
+    fwd = np.zeros((3, n_odd, n_off))
+    n_fwd = n_br // 2
     for d_index, d in enumerate(DIRECTIONS):
         lo, hi = max(0, -d), min(n_off, n_off - d)
-        c[d_index, :n_br] = g[:, :, d_index]
         diag[1:n_st, lo + d : hi + d] += g[:, lo:hi, d_index]
-        c[d_index, n_br - 1, lo:hi] *= ~goal[lo + d : hi + d]  # grounded ends
+        back[d_index, :, lo + d : hi + d] = g[0::2, lo:hi, d_index]
+        fwd[d_index, :n_fwd] = g[1::2, :, d_index]
+        # branches into grounded goal nodes are not couplings between unknowns
+        if n_br % 2:  # last station odd: its goal nodes are odd
+            back[d_index, -1, lo + d : hi + d] *= ~goal[lo + d : hi + d]
+        else:
+            fwd[d_index, -1, lo:hi] *= ~goal[lo + d : hi + d]
     ok = np.zeros((n_pad, n_off), dtype=bool)
     ok[:n_st] = unknown
-    diag = np.where(ok, diag, 1.0)
-    # odd station 2i + 1, node j: back to (2i, j - d), forward to (2i + 2, j + d)
-    back = np.zeros((3, n_odd, n_off))
-    for d_index, d in enumerate(DIRECTIONS):
-        lo, hi = max(0, -d), min(n_off, n_off - d)
-        back[d_index, :, lo + d : hi + d] = c[d_index, 0::2, lo:hi]
-    fwd = np.ascontiguousarray(c[:, 1::2]).reshape(3, m)
+    np.putmask(diag, ~ok, 1.0)
     back = back.reshape(3, m)
+    fwd = fwd.reshape(3, m)
     w = 1.0 / diag[1::2].ravel()
-    wback = back * w
-    wfwd = fwd * w
     # upper band, column-major: ab[q, u - (q - p)] = S[p, q]; two spare rows at each end
     # absorb the shifted products of couplings that leave the lattice (they are zero)
     padded = np.zeros((size + 4, u + 1))
     ab = padded[2 : size + 2]
     ab[:, u] = diag[0::2].ravel()
+    wb = np.empty(m)
     tmp = np.empty(m)
     for a, d1 in enumerate(DIRECTIONS):
+        np.multiply(back[a], w, out=wb)
         for b, d2 in enumerate(DIRECTIONS):
             if d1 >= d2:  # both ends at the station behind: p = o - d1, q = o - d2
                 col = padded[2 - d2 : 2 - d2 + m, u - (d1 - d2)]
-                col -= np.multiply(wback[a], back[b], out=tmp)
-            if d2 >= d1:  # both ahead: p = o + J + d1, q = o + J + d2
-                col = padded[2 + n_off + d2 : 2 + n_off + d2 + m, u - (d2 - d1)]
-                col -= np.multiply(wfwd[a], fwd[b], out=tmp)
+                col -= np.multiply(wb, back[b], out=tmp)
             # behind (p = o - d1) and ahead (q = o + J + d2)
             col = padded[2 + n_off + d2 : 2 + n_off + d2 + m, 2 - d1 - d2]
-            col -= np.multiply(wback[a], fwd[b], out=tmp)
+            col -= np.multiply(wb, fwd[b], out=tmp)
+        np.multiply(fwd[a], w, out=wb)
+        for b, d2 in enumerate(DIRECTIONS):
+            if d2 >= d1:  # both ahead: p = o + J + d1, q = o + J + d2
+                col = padded[2 + n_off + d2 : 2 + n_off + d2 + m, u - (d2 - d1)]
+                col -= np.multiply(wb, fwd[b], out=tmp)
     rhs = np.zeros(size)
     rhs[start] = 1.0
     _, x, info = _pbsv(ab.T, rhs, lower=0, overwrite_ab=1, overwrite_b=1)
@@ -504,8 +515,8 @@ def _make_plan(
     idx = np.asarray(path_j)
     dirs = np.diff(idx) + 1
     resistance = float(np.sum(1.0 / g[np.arange(idx.size - 1), idx[:-1], dirs]))
-    flat = np.flatnonzero(pruned)
-    node, d_index = np.divmod(flat, 3)
+    node, d_index = np.nonzero(pruned.reshape(-1, 3))
+    flat = node * 3 + d_index
     goal = (lat.stations.size - 1) * n_off + np.flatnonzero(lat.goal_mask)
     return Plan(
         x=lat.stations.copy(),
