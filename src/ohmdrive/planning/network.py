@@ -31,9 +31,8 @@ from ohmdrive.planning.road import (
     InflatedBoxes,
     Obstacle,
     Road,
-    inflate,
-    segments_hit_box,
-    validate_layout,
+    checked_boxes,
+    segments_hit_box_unchecked,
 )
 
 FloatArray = NDArray[np.float64]
@@ -47,6 +46,9 @@ Smoothing = Literal["paper", "g2"]
 DIRECTIONS = (-1, 0, 1)
 #: Obstacle potential is truncated beyond this many ``obstacle_scale`` from the box.
 _OBSTACLE_CUTOFF = 8.0
+#: Networks from this many nodes limit BLAS to one thread around the solve (below it the
+#: unblocked band factorization never threads and the limit costs ~20 us).
+_THREAD_LIMIT_NODES = 50_000
 
 
 @dataclass(frozen=True)
@@ -210,8 +212,7 @@ def plan(road: Road, obstacles: Sequence[Obstacle], config: PlannerConfig, ego: 
         If no collision-free lattice path reaches the target lane; ``key="obstacles"`` and
         the message names the blocking obstacles and where they block.
     """
-    validate_layout(road, obstacles, config, ego)
-    boxes = inflate(obstacles, ego)
+    boxes = checked_boxes(road, obstacles, config, ego)
     lat = _build_lattice(road, boxes, config, ego)
     active, pruned = _prune(lat)
     if not active[0, lat.start]:
@@ -219,7 +220,8 @@ def plan(road: Road, obstacles: Sequence[Obstacle], config: PlannerConfig, ego: 
     potential = _potential(lat, road, boxes, config, ego)
     conductance = _conductance(lat, potential, pruned, config.beta)
     if config.method == "current":
-        with _one_blas_thread():
+        big = active.size >= _THREAD_LIMIT_NODES
+        with _one_blas_thread() if big else nullcontext():
             current = _branch_currents(lat, active, conductance)
         path_j = _max_current_walk(lat, pruned, current)
     else:
@@ -249,26 +251,56 @@ def _blas_controller() -> Any:
 
 
 def _build_lattice(road: Road, boxes: InflatedBoxes, config: PlannerConfig, ego: Ego) -> _Lattice:
-    n_int = max(1, math.ceil(road.length / config.station_step - 1e-9))
-    stations = np.linspace(0.0, road.length, n_int + 1)
-    dy = config.lateral_step
-    half = 0.5 * ego.width
-    j_lo = math.ceil(half / dy - 1e-9)
-    j_hi = math.floor((road.width - half) / dy + 1e-9)
-    offsets = np.arange(j_lo, j_hi + 1, dtype=np.float64) * dy
-    n_off = offsets.size
-    start = int(np.argmin(np.abs(offsets - config.start_y)))
+    stations, length = _stations(road.length, config.station_step, config.lateral_step)
+    offsets = _offsets(road.width, ego.width, config.lateral_step)
+    start = int(np.abs(offsets - config.start_y).argmin())
     center = road.lane_center(config.target_lane)
-    goal_mask = np.abs(offsets - center) <= 0.5 * (road.lane_width - ego.width) + 1e-9
-    goal_mask[int(np.argmin(np.abs(offsets - center)))] = True
-    dx = np.diff(stations)
-    dirs = np.asarray(DIRECTIONS)
-    length = np.hypot(dx[:, None], dirs[None, :] * dy)
-    j = np.arange(n_off)
-    inside = (j[:, None] + dirs[None, :] >= 0) & (j[:, None] + dirs[None, :] < n_off)
-    alive = np.broadcast_to(inside, (n_int, n_off, 3)).copy()
-    _cut_obstacles(alive, stations, offsets, boxes)
+    goal_mask = _goal_mask(offsets, center, road.lane_width, ego.width)
+    alive = _inside(stations.size - 1, offsets.size).copy()
+    if boxes.count:
+        _cut_obstacles(alive, stations, offsets, boxes)
     return _Lattice(stations, offsets, start, goal_mask, alive, length)
+
+
+def _frozen(a: NDArray[Any]) -> NDArray[Any]:
+    a.flags.writeable = False
+    return a
+
+
+@functools.lru_cache(maxsize=32)
+def _stations(road_length: float, step: float, dy: float) -> tuple[FloatArray, FloatArray]:
+    """Stations ``(K,)`` and branch lengths ``(K-1, 3)`` (cached, read-only)."""
+    n_int = max(1, math.ceil(road_length / step - 1e-9))
+    stations = np.linspace(0.0, road_length, n_int + 1)
+    dx = np.diff(stations)
+    length = np.hypot(dx[:, None], np.asarray(DIRECTIONS)[None, :] * dy)
+    return _frozen(stations), _frozen(length)
+
+
+@functools.lru_cache(maxsize=32)
+def _offsets(road_width: float, ego_width: float, dy: float) -> FloatArray:
+    """Lateral offsets: the multiples of ``dy`` that keep the ego on the road (read-only)."""
+    half = 0.5 * ego_width
+    j_lo = math.ceil(half / dy - 1e-9)
+    j_hi = math.floor((road_width - half) / dy + 1e-9)
+    return _frozen(np.arange(j_lo, j_hi + 1, dtype=np.float64) * dy)
+
+
+def _goal_mask(
+    offsets: FloatArray, center: float, lane_width: float, ego_width: float
+) -> BoolArray:
+    dist = np.abs(offsets - center)
+    goal_mask = dist <= 0.5 * (lane_width - ego_width) + 1e-9
+    goal_mask[int(dist.argmin())] = True
+    return goal_mask
+
+
+@functools.lru_cache(maxsize=32)
+def _inside(n_int: int, n_off: int) -> BoolArray:
+    """Branches ``(K-1, J, 3)`` whose far end is on the lattice (cached, read-only)."""
+    j = np.arange(n_off)[:, None] + np.asarray(DIRECTIONS)[None, :]
+    inside = (j >= 0) & (j < n_off)
+    return _frozen(np.broadcast_to(inside, (n_int, n_off, 3)).copy())
 
 
 def _cut_obstacles(
@@ -276,21 +308,28 @@ def _cut_obstacles(
 ) -> None:
     """Open-circuit every branch whose segment touches an inflated obstacle (in place)."""
     n_off = offsets.size
-    dirs = np.asarray(DIRECTIONS)
-    j1 = np.clip(np.arange(n_off)[:, None] + dirs[None, :], 0, n_off - 1)
-    for i in range(boxes.count):
-        u = stations * boxes.rate[i] - boxes.x0[i]
-        hl = boxes.half_length[i]
-        near = (np.minimum(u[:-1], u[1:]) <= hl) & (np.maximum(u[:-1], u[1:]) >= -hl)
-        ks = np.flatnonzero(near)
-        if ks.size == 0:
-            continue
-        xa = stations[ks][:, None, None]
-        xb = stations[ks + 1][:, None, None]
-        ya = offsets[:, None][None, :, :]
-        yb = offsets[j1][None, :, :]
-        hit = segments_hit_box(xa, ya, xb, yb, boxes, i)
-        alive[ks] &= ~hit
+    ya = offsets[None, :, None]
+    yb = offsets[_far_index(n_off)][None, :, :]
+    lo_x = stations[:-1, None] * boxes.rate[None, :] - boxes.x0[None, :]
+    hi_x = stations[1:, None] * boxes.rate[None, :] - boxes.x0[None, :]
+    near = (np.minimum(lo_x, hi_x) <= boxes.half_length) & (
+        np.maximum(lo_x, hi_x) >= -boxes.half_length
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for i in range(boxes.count):
+            ks = np.flatnonzero(near[:, i])
+            if ks.size == 0:
+                continue
+            xa = stations[ks][:, None, None]
+            xb = stations[ks + 1][:, None, None]
+            alive[ks] &= ~segments_hit_box_unchecked(xa, ya, xb, yb, boxes, i)
+
+
+@functools.lru_cache(maxsize=32)
+def _far_index(n_off: int) -> IntArray:
+    """Lateral index of each branch's far end, clipped to the lattice ``(J, 3)``."""
+    j1 = np.clip(np.arange(n_off)[:, None] + np.asarray(DIRECTIONS)[None, :], 0, n_off - 1)
+    return _frozen(j1.astype(np.int64))
 
 
 def _prune(lat: _Lattice) -> tuple[BoolArray, BoolArray]:
@@ -299,28 +338,24 @@ def _prune(lat: _Lattice) -> tuple[BoolArray, BoolArray]:
     Returns the active-node mask ``(K, J)`` and the pruned-branch mask ``(K-1, J, 3)``.
     Bitset sweeps over the stations (one Python int per station) keep this cheap.
     """
-    down = rows_to_ints(lat.alive[:, :, 0])
-    stay = rows_to_ints(lat.alive[:, :, 1])
-    up = rows_to_ints(lat.alive[:, :, 2])
     n_st = lat.stations.size
+    n_br = n_st - 1
+    words = rows_to_ints(lat.alive.transpose(2, 0, 1).reshape(3 * n_br, -1))
+    down, stay, up = words[:n_br], words[n_br : 2 * n_br], words[2 * n_br :]
     fwd = [0] * n_st
     fwd[0] = 1 << lat.start
     for k in range(n_st - 1):
         r = fwd[k]
         fwd[k + 1] = ((r & up[k]) << 1) | (r & stay[k]) | ((r & down[k]) >> 1)
     back = [0] * n_st
-    back[-1] = rows_to_ints(lat.goal_mask[None, :])[0] & fwd[-1]
+    goal = int.from_bytes(np.packbits(lat.goal_mask, bitorder="little").tobytes(), "little")
+    back[-1] = goal & fwd[-1]
     for k in range(n_st - 2, -1, -1):
         c = back[k + 1]
         back[k] = fwd[k] & ((up[k] & (c >> 1)) | (stay[k] & c) | (down[k] & (c << 1)))
     active = ints_to_rows(back, lat.offsets.size)
-    n_off = lat.offsets.size
     pruned = lat.alive & active[:-1, :, None]
-    for d_index, d in enumerate(DIRECTIONS):
-        target = np.zeros((n_st - 1, n_off), dtype=bool)
-        lo, hi = max(0, -d), min(n_off, n_off - d)
-        target[:, lo:hi] = active[1:, lo + d : hi + d]
-        pruned[:, :, d_index] &= target
+    pruned &= active[1:, _far_index(lat.offsets.size)]  # far ends (clipped ones are dead)
     return active, pruned
 
 
@@ -329,16 +364,21 @@ def _potential(
 ) -> FloatArray:
     """Potential ``U`` [-] at every node, shape ``(K, J)``; see :class:`PlannerConfig`."""
     y = lat.offsets
-    half = 0.5 * ego.width
-    u_lat = config.edge_weight * (
-        np.exp(-(y - half) / config.edge_scale)
-        + np.exp(-(road.width - half - y) / config.edge_scale)
+    u_lat = _lateral_potential(
+        y.tobytes(),
+        road.width,
+        road.lane_width,
+        road.lanes,
+        road.lane_center(config.target_lane),
+        0.5 * ego.width,
+        config.edge_weight,
+        config.edge_scale,
+        config.line_weight,
+        config.line_scale,
+        config.target_weight,
     )
-    for line in road.lane_lines():
-        u_lat = u_lat + config.line_weight * np.exp(-0.5 * ((y - line) / config.line_scale) ** 2)
-    center = road.lane_center(config.target_lane)
-    u_lat = u_lat + config.target_weight * np.abs(y - center) / road.lane_width
-    potential = np.broadcast_to(u_lat, (lat.stations.size, y.size)).copy()
+    potential = np.empty((lat.stations.size, y.size))
+    potential[...] = u_lat
     reach = _OBSTACLE_CUTOFF * config.obstacle_scale
     for i in range(boxes.count):
         u = lat.stations * boxes.rate[i] - boxes.x0[i]
@@ -350,6 +390,31 @@ def _potential(
         dist = np.hypot(du, dv)
         potential[ks] += config.obstacle_weight * np.exp(-dist / config.obstacle_scale)
     return potential
+
+
+@functools.lru_cache(maxsize=32)
+def _lateral_potential(
+    offsets: bytes,
+    width: float,
+    lane_width: float,
+    lanes: int,
+    center: float,
+    half: float,
+    edge_weight: float,
+    edge_scale: float,
+    line_weight: float,
+    line_scale: float,
+    target_weight: float,
+) -> FloatArray:
+    """Road-edge, lane-line and target-lane potential of the offsets (cached, read-only)."""
+    y = np.frombuffer(offsets, dtype=np.float64)
+    u_lat = edge_weight * (
+        np.exp(-(y - half) / edge_scale) + np.exp(-(width - half - y) / edge_scale)
+    )
+    for line in np.arange(1, lanes, dtype=np.float64) * lane_width:
+        u_lat = u_lat + line_weight * np.exp(-0.5 * ((y - line) / line_scale) ** 2)
+    u_lat = u_lat + target_weight * np.abs(y - center) / lane_width
+    return _frozen(u_lat)
 
 
 def _conductance(

@@ -213,20 +213,37 @@ def segments_hit_box(
     A slab (Liang-Barsky) test in the obstacle's relative frame, exact for segments; closed
     boxes, so touching counts as a hit. Arrays broadcast together.
     """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return segments_hit_box_unchecked(xa, ya, xb, yb, boxes, i)
+
+
+def segments_hit_box_unchecked(
+    xa: FloatArray,
+    ya: FloatArray,
+    xb: FloatArray,
+    yb: FloatArray,
+    boxes: InflatedBoxes,
+    i: int,
+) -> BoolArray:
+    """:func:`segments_hit_box` without its ``np.errstate``: call it inside one that ignores
+    division by zero (axis-parallel segments)."""
     r = boxes.rate[i]
-    ua, ub = xa * r - boxes.x0[i], xb * r - boxes.x0[i]
-    va, vb = ya - boxes.y0[i], yb - boxes.y0[i]
-    lo, hi = _slab(ua, ub - ua, boxes.half_length[i])
-    lo2, hi2 = _slab(va, vb - va, boxes.half_width[i])
+    x0 = boxes.x0[i]
+    ua = xa * r - x0
+    va = ya - boxes.y0[i]
+    lo, hi = _slab(ua, xb * r - x0 - ua, boxes.half_length[i])
+    lo2, hi2 = _slab(va, yb - ya, boxes.half_width[i])
     result: BoolArray = np.maximum(lo, lo2) <= np.minimum(hi, hi2)
     return result
 
 
 def _slab(p: FloatArray, dp: FloatArray, half: float) -> tuple[FloatArray, FloatArray]:
-    """Parameter interval ``t`` in [0, 1] where ``|p + t dp| <= half`` (empty: lo > hi)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t1 = (-half - p) / dp
-        t2 = (half - p) / dp
+    """Parameter interval ``t`` in [0, 1] where ``|p + t dp| <= half`` (empty: lo > hi).
+
+    Divides by ``dp``: call under ``np.errstate(divide="ignore", invalid="ignore")``.
+    """
+    t1 = (-half - p) / dp
+    t2 = (half - p) / dp
     moving = dp != 0.0
     inside = np.abs(p) <= half
     lo = np.where(moving, np.maximum(np.minimum(t1, t2), 0.0), np.where(inside, 0.0, 2.0))
@@ -244,11 +261,15 @@ def points_in_box(x: FloatArray, y: FloatArray, boxes: InflatedBoxes, i: int) ->
 
 def polyline_hits(x: FloatArray, y: FloatArray, boxes: InflatedBoxes) -> list[int]:
     """Indices of the inflated obstacles that the polyline ``(x, y)`` [m] touches."""
-    return [
-        i
-        for i in range(boxes.count)
-        if bool(np.any(segments_hit_box(x[:-1], y[:-1], x[1:], y[1:], boxes, i)))
-    ]
+    if boxes.count == 0:
+        return []
+    xa, ya, xb, yb = x[:-1], y[:-1], x[1:], y[1:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return [
+            i
+            for i in range(boxes.count)
+            if bool(segments_hit_box_unchecked(xa, ya, xb, yb, boxes, i).any())
+        ]
 
 
 def validate_layout(
@@ -269,6 +290,12 @@ def validate_layout(
         the road), ``planner.lateral_step`` (no lattice offset fits on the road) or
         ``planner.start_y`` (start off the road, or inside an inflated obstacle).
     """
+    checked_boxes(road, obstacles, planner_config, ego)
+
+
+def _check_layout(
+    road: Road, obstacles: Sequence[Obstacle], planner_config: PlannerConfig, ego: Ego
+) -> None:
     width = road.width
     for i, obstacle in enumerate(obstacles):
         if not 0.0 <= obstacle.y <= width:
@@ -304,11 +331,22 @@ def validate_layout(
             f"(its centre must lie in [{half:g}, {width - half:g}] m)",
             key="planner.start_y",
         )
+
+
+def checked_boxes(
+    road: Road, obstacles: Sequence[Obstacle], planner_config: PlannerConfig, ego: Ego
+) -> InflatedBoxes:
+    """:func:`validate_layout`, returning the inflated obstacles (``inflate``) it checked."""
+    _check_layout(road, obstacles, planner_config, ego)
     boxes = inflate(obstacles, ego)
-    x0, y0 = np.zeros(1), np.full(1, cfg.start_y)
-    for i in range(boxes.count):
-        if bool(points_in_box(x0, y0, boxes, i)[0]):
+    if boxes.count:
+        inside = (np.abs(boxes.x0) <= boxes.half_length) & (
+            np.abs(planner_config.start_y - boxes.y0) <= boxes.half_width
+        )
+        if inside.any():
             raise ScenarioError(
-                f"start is inside obstacle {i} (inflated by the ego footprint and margin)",
+                f"start is inside obstacle {int(inside.argmax())} (inflated by the ego "
+                "footprint and margin)",
                 key="planner.start_y",
             )
+    return boxes
