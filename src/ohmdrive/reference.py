@@ -20,11 +20,15 @@ from ohmdrive.vehicle.base import Measurement
 
 @dataclass(frozen=True, slots=True)
 class ReferenceSample:
-    """Desired lateral position [m], velocity [m/s] and acceleration [m/s^2]."""
+    """Desired lateral position [m], velocity [m/s], acceleration [m/s^2] and jerk [m/s^3].
+
+    The jerk is used only by controllers that track a preview point.
+    """
 
     pos: float
     vel: float
     acc: float
+    jerk: float = 0.0
 
 
 class Reference(ABC):
@@ -51,7 +55,7 @@ class SineReference(Reference):
     def sample(self, t: float, m: Measurement) -> ReferenceSample:
         s, c = math.sin(self.omega * t), math.cos(self.omega * t)
         a, w = self.amplitude, self.omega
-        return ReferenceSample(a * s, a * w * c, -a * w * w * s)
+        return ReferenceSample(a * s, a * w * c, -a * w * w * s, -a * w**3 * c)
 
 
 @dataclass(frozen=True)
@@ -90,14 +94,20 @@ class PathReference(Reference):
 
     ``x_d = y(X)``, ``x_d' = y'(X) X'`` and ``x_d'' = y''(X) X'^2 + y'(X) X''`` by the chain
     rule, with ``X''`` taken as the longitudinal acceleration ``ax`` (terms of order
-    ``psi r y'`` neglected). In ``paper`` mode the station is ``X = int Vx dt`` (the paper's
-    ``X = Vx t``); in ``bicycle`` mode it is the measured global ``X``.
+    ``psi r y'`` neglected); the jerk is ``y'''(X) X'^3 + 3 y''(X) X' X''`` with ``y'''`` a
+    central difference of the analytic ``y''`` over ``jerk_step`` [m]. In ``paper`` mode the
+    station is ``X = int Vx dt`` (the paper's ``X = Vx t``); in ``bicycle`` mode it is the
+    measured global ``X``.
     """
 
     path: LateralPath
+    jerk_step: float = 1e-3
 
     def sample(self, t: float, m: Measurement) -> ReferenceSample:
-        y, dy, d2y = self.path.evaluate(np.array([m.station]))
+        h = self.jerk_step
+        y, dy, d2y = self.path.evaluate(np.array([m.station, m.station - h, m.station + h]))
         rate = m.station_rate
+        d3y = (float(d2y[2]) - float(d2y[1])) / (2.0 * h)
         return ReferenceSample(float(y[0]), float(dy[0]) * rate,
-                               float(d2y[0]) * rate * rate + float(dy[0]) * m.ax)
+                               float(d2y[0]) * rate * rate + float(dy[0]) * m.ax,
+                               d3y * rate**3 + 3.0 * float(d2y[0]) * rate * m.ax)

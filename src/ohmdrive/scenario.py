@@ -226,6 +226,10 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
                        "rest" if model == "paper" else "on-reference")
     sim.done()
     root.done()
+    if model == "paper" and gains is not None and gains.preview_time > 0:
+        raise ScenarioError("a preview point needs a model with a global pose (bicycle or "
+                            "nonlinear): the paper model's y is not a position",
+                            key="controller.preview_time")
     if fault is not None and fault.t >= duration:
         raise ScenarioError(f"fault at {fault.t} s is after the end of the run ({duration} s)",
                             key="fault.t")
@@ -397,11 +401,13 @@ def build_closed_loop(s: Scenario) -> ClosedLoop:
         reference = (PathReference(plan_scenario(s)[1]) if isinstance(s.reference, LaneChange)
                      else s.reference)
         if isinstance(s.gains, RBFFTCGains):
-            g1 = lateral_coefficients(s.params, s.speed.speeds[0]).g1
-            controller = RBFFaultTolerantController(s.gains, g1, s.limits)
+            c = lateral_coefficients(s.params, s.speed.speeds[0])
+            gain = c.g1 + s.gains.preview_time * s.speed.speeds[0] * c.g2  # preview point's
+            controller = RBFFaultTolerantController(s.gains, gain, s.limits, model.nominal_drift)
         else:
             assert isinstance(s.gains, BacksteppingGains)
-            controller = BacksteppingController(s.gains, model.nominal_drift)
+            controller = BacksteppingController(s.gains, model.nominal_drift,
+                                                model.nominal_yaw_drift)
     return ClosedLoop(model=model, actuator=actuator, controller=controller,
                       reference=reference, speed=s.speed, start=s.start, sensors=s.sensors)
 

@@ -11,7 +11,15 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from ohmdrive.control.base import Controller, FloatArray, no_state, tracking_errors
+from ohmdrive.control.base import (
+    Controller,
+    FloatArray,
+    check_preview_time,
+    no_state,
+    preview,
+    preview_drift,
+    tracking_errors,
+)
 from ohmdrive.errors import ScenarioError
 from ohmdrive.reference import ReferenceSample
 from ohmdrive.vehicle.base import Measurement
@@ -29,16 +37,21 @@ class BacksteppingGains:
         Position-error gain [1/s], > 0.
     k2 : float
         Velocity-error gain [1/s], > 0.
+    preview_time : float
+        Track a point ``preview_time * Vx`` ahead of the CG [s], >= 0 (0: the CG, as the
+        paper; see :func:`ohmdrive.control.base.preview`).
     """
 
     k1: float = 5.0
     k2: float = 10.0
+    preview_time: float = 0.0
 
     def __post_init__(self) -> None:
         for key in ("k1", "k2"):
             value = getattr(self, key)
             if not math.isfinite(value) or value <= 0:
                 raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+        check_preview_time(self.preview_time)
 
 
 class BacksteppingController(Controller):
@@ -46,13 +59,23 @@ class BacksteppingController(Controller):
 
     kind = "backstepping"
 
-    def __init__(self, gains: BacksteppingGains, nominal: NominalDrift) -> None:
+    def __init__(self, gains: BacksteppingGains, nominal: NominalDrift,
+                 yaw_nominal: NominalDrift | None = None) -> None:
+        if gains.preview_time > 0 and yaw_nominal is None:
+            raise ValueError("a preview point needs the nominal yaw dynamics")
         self.gains = gains
         self.nominal = nominal
+        self.yaw_nominal = yaw_nominal
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
         assert ref is not None, "backstepping needs a trajectory reference"
-        err = tracking_errors(m, ref, self.gains.k1, self.gains.k2)
+        tp = self.gains.preview_time
         f1, g1 = self.nominal(m)
+        if tp > 0:
+            assert self.yaw_nominal is not None
+            f2, g2 = self.yaw_nominal(m)
+            f1, g1 = preview_drift(f1, g1, f2, g2, m, tp)
+            m, ref = preview(m, ref, tp)
+        err = tracking_errors(m, ref, self.gains.k1, self.gains.k2)
         return (err.nu - f1) / g1, no_state()

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ohmdrive.errors import ScenarioError
 from ohmdrive.reference import ReferenceSample
 from ohmdrive.vehicle.base import Measurement
 
@@ -64,6 +66,46 @@ def error_values(pos: float, vel: float, ref_pos: float, ref_vel: float, ref_acc
     e2 = vel - alpha
     nu = -k2 * e2 - e1 - k1 * e1_dot + ref_acc  # eq. (18), corrected: -e1 term added
     return e1, e2, nu
+
+
+def check_preview_time(value: float) -> None:
+    """A preview time must be finite and >= 0 s."""
+    if not math.isfinite(value) or value < 0:
+        raise ScenarioError(f"must be finite and >= 0 s, got {value!r}", key="preview_time")
+
+
+def preview(m: Measurement, ref: ReferenceSample, preview_time: float
+            ) -> tuple[Measurement, ReferenceSample]:
+    """Move the tracked output to a point ``d = preview_time * Vx`` ahead of the CG.
+
+    The controller then tracks ``p = Y + d sin psi`` (rate ``Y' + d r cos psi + t_p ax sin
+    psi``) to ``p_d = y_d + t_p y_d'`` (exact for a reference driven at body speed Vx with
+    no sideslip, since then ``Vx sin psi_d = y_d'``). A point ahead damps the yaw mode
+    that output-Y backstepping leaves lightly damped at speed (zeros of Y/delta at
+    -3.4 +- 10.1j at 25 m/s; docs/control.md).
+    """
+    if preview_time == 0.0:
+        return m, ref
+    d = preview_time * m.vx
+    sin_psi, cos_psi = math.sin(m.yaw), math.cos(m.yaw)
+    pos = m.pos + d * sin_psi
+    vel = m.vel + d * m.yaw_rate * cos_psi + preview_time * m.ax * sin_psi
+    ref_p = ReferenceSample(ref.pos + preview_time * ref.vel, ref.vel + preview_time * ref.acc,
+                            ref.acc + preview_time * ref.jerk, ref.jerk)
+    return replace(m, pos=pos, vel=vel), ref_p
+
+
+def preview_drift(f1: float, g1: float, f2: float, g2: float, m: Measurement,
+                  preview_time: float) -> tuple[float, float]:
+    """Nominal ``(f, g)`` of ``p'' = f + g delta`` for the preview point.
+
+    ``f1, g1`` are the CG's (``Y'' = f1 + g1 delta``), ``f2, g2`` the yaw acceleration's
+    (``r' = f2 + g2 delta``); constant speed assumed for the ``d`` terms.
+    """
+    d = preview_time * m.vx
+    sin_psi, cos_psi = math.sin(m.yaw), math.cos(m.yaw)
+    f = f1 + d * (cos_psi * f2 - m.yaw_rate**2 * sin_psi)
+    return f, g1 + d * cos_psi * g2
 
 
 def tracking_errors(m: Measurement, ref: ReferenceSample, k1: float, k2: float

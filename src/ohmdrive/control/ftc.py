@@ -40,7 +40,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ohmdrive.control.base import Controller, FloatArray, tracking_errors
+from ohmdrive.control.backstepping import NominalDrift
+from ohmdrive.control.base import (
+    Controller,
+    FloatArray,
+    check_preview_time,
+    preview,
+    tracking_errors,
+)
 from ohmdrive.errors import ScenarioError
 from ohmdrive.faults import SteeringLimits, actuator_rate, actuator_target
 from ohmdrive.rbf import RBFNetwork
@@ -94,6 +101,12 @@ class RBFFTCGains:
         Leakage of the sigma-modification [-], >= 0.
     aux_gain : float
         Decay rate ``k_xi`` of the auxiliary system [1/s], > 0.
+    nominal_model : bool
+        If true, the law subtracts the nominal model's drift ``f1_nom`` and the RBF learns
+        only the model error ``f1 - f1_nom`` (not in the paper, which assumes ``f1`` unknown).
+    preview_time : float
+        Track a point ``preview_time * Vx`` ahead of the CG [s], >= 0 (0: the CG, as the
+        paper); ``g1_nominal`` should then be the preview point's input gain.
     """
 
     k1: float = 5.0
@@ -111,6 +124,8 @@ class RBFFTCGains:
     antiwindup: str = "none"
     sigma: float = 0.05
     aux_gain: float = 10.0
+    nominal_model: bool = False
+    preview_time: float = 0.0
 
     def __post_init__(self) -> None:
         for key in ("k1", "k2", "r1", "r2", "r3", "theta0_ratio", "theta_min_ratio",
@@ -126,6 +141,7 @@ class RBFFTCGains:
             )
         if self.rbf_points < 1:
             raise ScenarioError(f"must be >= 1, got {self.rbf_points}", key="rbf_points")
+        check_preview_time(self.preview_time)
         if self.antiwindup not in ANTIWINDUP:
             raise ScenarioError(f"must be one of {', '.join(map(repr, ANTIWINDUP))}, got "
                                 f"{self.antiwindup!r}", key="antiwindup")
@@ -168,7 +184,11 @@ class RBFFaultTolerantController(Controller):
     kind = "rbf-ftc"
 
     def __init__(self, gains: RBFFTCGains, g1_nominal: float,
-                 actuator: SteeringLimits | None = None) -> None:
+                 actuator: SteeringLimits | None = None,
+                 nominal: NominalDrift | None = None) -> None:
+        if gains.nominal_model and nominal is None:
+            raise ValueError("nominal_model needs the nominal drift of the plant model")
+        self.nominal = nominal if gains.nominal_model else None
         self.gains = gains
         self.net = gains.network()
         self.theta_min = gains.theta_min_ratio * g1_nominal
@@ -194,14 +214,17 @@ class RBFFaultTolerantController(Controller):
                  ) -> tuple[float, FloatArray]:
         assert ref is not None, "rbf-ftc needs a trajectory reference"
         g = self.gains
+        f1_nom = self.nominal(m)[0] if self.nominal is not None else 0.0
+        m, ref = preview(m, ref, g.preview_time)
         h = self.features(m)
         err = tracking_errors(m, ref, g.k1, g.k2)
+        nu = err.nu - f1_nom
         n = 2 + self.n_w
         w_hat = z[2:n]
         e2_adapt = err.e2 - float(z[n + 1]) if self.aux else err.e2
-        v, _, _, _ = ftc_law(err.nu, err.e2, float(w_hat @ h), float(z[1]), float(z[0]),
+        v, _, _, _ = ftc_law(nu, err.e2, float(w_hat @ h), float(z[1]), float(z[0]),
                              self.theta_min, self.theta_max, g.r1, g.r2, g.r3)
-        _, d_theta, d_h, c_w = ftc_law(err.nu, e2_adapt, float(w_hat @ h), float(z[1]),
+        _, d_theta, d_h, c_w = ftc_law(nu, e2_adapt, float(w_hat @ h), float(z[1]),
                                        float(z[0]), self.theta_min, self.theta_max,
                                        g.r1, g.r2, g.r3)
         dz = np.empty_like(z)

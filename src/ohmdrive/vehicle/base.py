@@ -131,6 +131,11 @@ class VehicleModel(ABC):
         This is the model knowledge of a model-based controller: fault-free parameters.
         """
 
+    def nominal_yaw_drift(self, m: Measurement) -> tuple[float, float]:
+        """Nominal ``(f2, g2)`` with ``r' = f2 + g2 delta`` (eqs. 2 and 6)."""
+        c = lateral_coefficients(self.params, m.vx)
+        return c.a42 * m.vy + c.a44 * m.yaw_rate, c.g2
+
     @abstractmethod
     def linearize(self, vx: float) -> control.StateSpace:
         """The LTI model at constant ``vx``: a python-control ``StateSpace``, named signals."""
