@@ -472,7 +472,8 @@ def _node_voltages(g: FloatArray, unknown: BoolArray, goal: BoolArray, start: in
     m = n_odd * n_off
     u = n_off + 2
     diag = np.zeros((n_pad, n_off))
-    g.sum(axis=2, out=diag[:n_br])
+    np.add(g[:, :, 0], g[:, :, 1], out=diag[:n_br])  # not .sum(axis=2): slow on 3 items
+    diag[:n_br] += g[:, :, 2]
     # odd station 2i + 1, node j: back[d] to (2i, j - d), fwd[d] to (2i + 2, j + d)
     back = np.zeros((3, n_odd, n_off))
     fwd = np.zeros((3, n_odd, n_off))
@@ -534,7 +535,12 @@ def _node_voltages(g: FloatArray, unknown: BoolArray, goal: BoolArray, start: in
 
 def _max_current_walk(lat: _Lattice, pruned: BoolArray, current: FloatArray) -> list[int]:
     """Follow the largest outgoing branch current from the start to the last station."""
-    best = np.argmax(np.where(pruned, current, -np.inf), axis=2) - 1
+    masked = np.where(pruned, current, -np.inf)
+    c0, c1, c2 = masked[:, :, 0], masked[:, :, 1], masked[:, :, 2]
+    # argmax over the three directions (first maximum wins), without a slow 3-item reduction
+    best = (c1 > c0).astype(np.int64)
+    best[c2 > np.maximum(c0, c1)] = 2
+    best -= 1
     steps: list[list[int]] = best.tolist()
     j = lat.start
     path = [j]
