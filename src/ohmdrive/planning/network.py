@@ -310,19 +310,40 @@ def _cut_obstacles(
     n_off = offsets.size
     ya = offsets[None, :, None]
     yb = offsets[_far_index(n_off)][None, :, :]
-    lo_x = stations[:-1, None] * boxes.rate[None, :] - boxes.x0[None, :]
-    hi_x = stations[1:, None] * boxes.rate[None, :] - boxes.x0[None, :]
-    near = (np.minimum(lo_x, hi_x) <= boxes.half_length) & (
-        np.maximum(lo_x, hi_x) >= -boxes.half_length
-    )
     with np.errstate(divide="ignore", invalid="ignore"):
         for i in range(boxes.count):
-            ks = np.flatnonzero(near[:, i])
+            window = _station_window(stations, boxes, i, 0.0)
+            k0 = max(window.start - 1, 0)
+            k1 = min(window.stop, stations.size - 1)  # segments k0 .. k1 - 1
+            if k1 <= k0:
+                continue
+            rate, x0, hl = boxes.rate[i], boxes.x0[i], boxes.half_length[i]
+            u = stations[k0 : k1 + 1] * rate - x0
+            near = (np.minimum(u[:-1], u[1:]) <= hl) & (np.maximum(u[:-1], u[1:]) >= -hl)
+            ks = k0 + np.flatnonzero(near)
             if ks.size == 0:
                 continue
             xa = stations[ks][:, None, None]
             xb = stations[ks + 1][:, None, None]
             alive[ks] &= ~segments_hit_box_unchecked(xa, ya, xb, yb, boxes, i)
+
+
+def _station_window(stations: FloatArray, boxes: InflatedBoxes, i: int, reach: float) -> slice:
+    """Stations that may lie within ``reach`` [m] of inflated obstacle ``i`` along the road.
+
+    A superset (two stations of margin each side) of those with
+    ``|x rate - x0| <= half_length + reach``; callers apply that exact test on the window, so
+    the result does not depend on rounding here. Keeps obstacle work linear in road length.
+    """
+    rate = float(boxes.rate[i])
+    if abs(rate) < 1e-12:
+        return slice(0, stations.size)
+    half = float(boxes.half_length[i]) + reach
+    x0 = float(boxes.x0[i])
+    lo, hi = sorted(((x0 - half) / rate, (x0 + half) / rate))
+    k_lo = max(int(np.searchsorted(stations, lo)) - 2, 0)
+    k_hi = min(int(np.searchsorted(stations, hi)) + 2, stations.size)
+    return slice(k_lo, k_hi)
 
 
 @functools.lru_cache(maxsize=32)
@@ -381,11 +402,13 @@ def _potential(
     potential[...] = u_lat
     reach = _OBSTACLE_CUTOFF * config.obstacle_scale
     for i in range(boxes.count):
-        u = lat.stations * boxes.rate[i] - boxes.x0[i]
-        ks = np.flatnonzero(np.abs(u) <= boxes.half_length[i] + reach)
+        window = _station_window(lat.stations, boxes, i, reach)
+        u = lat.stations[window] * boxes.rate[i] - boxes.x0[i]
+        near = np.abs(u) <= boxes.half_length[i] + reach
+        ks = window.start + np.flatnonzero(near)
         if ks.size == 0:
             continue
-        du = np.maximum(np.abs(u[ks]) - boxes.half_length[i], 0.0)[:, None]
+        du = np.maximum(np.abs(u[near]) - boxes.half_length[i], 0.0)[:, None]
         dv = np.maximum(np.abs(y - boxes.y0[i]) - boxes.half_width[i], 0.0)[None, :]
         dist = np.hypot(du, dv)
         potential[ks] += config.obstacle_weight * np.exp(-dist / config.obstacle_scale)
@@ -499,22 +522,29 @@ def _node_voltages(g: FloatArray, unknown: BoolArray, goal: BoolArray, start: in
     padded = np.zeros((size + 4, u + 1))
     ab = padded[2 : size + 2]
     ab[:, u] = diag[0::2].ravel()
-    wb = np.empty(m)
-    tmp = np.empty(m)
-    for a, d1 in enumerate(DIRECTIONS):
-        np.multiply(back[a], w, out=wb)
-        for b, d2 in enumerate(DIRECTIONS):
-            if d1 >= d2:  # both ends at the station behind: p = o - d1, q = o - d2
-                col = padded[2 - d2 : 2 - d2 + m, u - (d1 - d2)]
-                col -= np.multiply(wb, back[b], out=tmp)
-            # behind (p = o - d1) and ahead (q = o + J + d2)
-            col = padded[2 + n_off + d2 : 2 + n_off + d2 + m, 2 - d1 - d2]
-            col -= np.multiply(wb, fwd[b], out=tmp)
-        np.multiply(fwd[a], w, out=wb)
-        for b, d2 in enumerate(DIRECTIONS):
-            if d2 >= d1:  # both ahead: p = o + J + d1, q = o + J + d2
-                col = padded[2 + n_off + d2 : 2 + n_off + d2 + m, u - (d2 - d1)]
-                col -= np.multiply(wb, fwd[b], out=tmp)
+    # (shift of the band row from the odd node, band column, couplings p-side, q-side)
+    terms = [
+        (s, r, side_p, a, side_q, b)
+        for a, d1 in enumerate(DIRECTIONS)
+        for b, d2 in enumerate(DIRECTIONS)
+        for s, r, side_p, side_q, keep in (
+            (2 - d2, u - (d1 - d2), 0, 0, d1 >= d2),  # both behind: p = o - d1, q = o - d2
+            (2 + n_off + d2, 2 - d1 - d2, 0, 1, True),  # p = o - d1 behind, q = o + J + d2
+            (2 + n_off + d2, u - (d2 - d1), 1, 1, d2 >= d1),  # both ahead: o + J + d1, d2
+        )
+        if keep
+    ]
+    # node blocks of about 1 MB of band: the strided column updates stay in cache
+    chunk = max(1024, (1 << 20) // (8 * (u + 1)))
+    tmp = np.empty(min(chunk, m))
+    sides = (back, fwd)
+    for c0 in range(0, m, chunk):
+        c1 = min(c0 + chunk, m)
+        t = tmp[: c1 - c0]
+        wsides = (back[:, c0:c1] * w[c0:c1], fwd[:, c0:c1] * w[c0:c1])
+        for s, r, side_p, a, side_q, b in terms:
+            col = padded[s + c0 : s + c1, r]
+            col -= np.multiply(wsides[side_p][a], sides[side_q][b, c0:c1], out=t)
     rhs = np.zeros(size)
     rhs[start] = 1.0
     _, x, info = _pbsv(ab.T, rhs, lower=0, overwrite_ab=1, overwrite_b=1)
