@@ -263,13 +263,37 @@ def polyline_hits(x: FloatArray, y: FloatArray, boxes: InflatedBoxes) -> list[in
     """Indices of the inflated obstacles that the polyline ``(x, y)`` [m] touches."""
     if boxes.count == 0:
         return []
-    xa, ya, xb, yb = x[:-1], y[:-1], x[1:], y[1:]
+    hits: list[int] = []
     with np.errstate(divide="ignore", invalid="ignore"):
-        return [
-            i
-            for i in range(boxes.count)
-            if bool(segments_hit_box_unchecked(xa, ya, xb, yb, boxes, i).any())
-        ]
+        for i in range(boxes.count):
+            s0, s1 = _segment_window(x, boxes, i)
+            if s1 <= s0:
+                continue
+            xa, ya, xb, yb = x[s0:s1], y[s0:s1], x[s0 + 1 : s1 + 1], y[s0 + 1 : s1 + 1]
+            if bool(segments_hit_box_unchecked(xa, ya, xb, yb, boxes, i).any()):
+                hits.append(i)
+    return hits
+
+
+def _segment_window(x: FloatArray, boxes: InflatedBoxes, i: int) -> tuple[int, int]:
+    """Segments ``s0 .. s1 - 1`` of the polyline through ``x`` that may reach obstacle ``i``.
+
+    For increasing ``x``, a superset of those whose ``x`` range meets the obstacle's ``x``
+    interval (grown by 1e-9 relative); other ``x`` orders get every segment.
+    The exact slab test runs on the window only.
+    """
+    n_seg = x.size - 1
+    rate = float(boxes.rate[i])
+    if abs(rate) < 1e-12 or not bool(np.all(x[1:] >= x[:-1])):
+        return 0, n_seg
+    x0, hl = float(boxes.x0[i]), float(boxes.half_length[i])
+    a, b = sorted(((x0 - hl) / rate, (x0 + hl) / rate))
+    a -= 1e-9 * (1.0 + abs(a))  # generous against rounding: the slab test decides
+    b += 1e-9 * (1.0 + abs(b))
+    # segment s meets [a, b] iff x[s + 1] >= a and x[s] <= b
+    lo = int(np.searchsorted(x, a)) - 1
+    hi = int(np.searchsorted(x, b, side="right"))
+    return max(lo, 0), min(hi, n_seg)
 
 
 def validate_layout(

@@ -40,7 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ohmdrive.errors import NoPathError, ScenarioError
 from ohmdrive.planning.network import Plan
-from ohmdrive.planning.path import Blend, Path, evaluate_transitions
+from ohmdrive.planning.path import Blend, Path, blend, evaluate_transitions
 from ohmdrive.planning.road import Ego, InflatedBoxes, Obstacle, Road, inflate, polyline_hits
 
 FloatArray = NDArray[np.float64]
@@ -158,8 +158,8 @@ def _spans(
     if change.size == 0:
         return []
     tol = 2.0 * float(step[change].min()) if overshoot is None else overshoot
-    starts = np.r_[0, change + 1]
-    ends = np.r_[change, y.size - 1]
+    starts = np.concatenate(([0], change + 1))
+    ends = np.concatenate((change, [y.size - 1]))
     levels = y[starts]
     settled = x[ends] - x[starts] >= settle_length - 1e-9
     settled[[0, -1]] = True
@@ -280,15 +280,10 @@ def _clips(ctx: _Context, t: _Transition) -> list[int]:
     xa, xb = ctx.x[t.a], ctx.x[t.b]
     grid = ctx.grid
     xs = np.concatenate(([xa], grid[(grid > xa) & (grid < xb)], [xb]))
-    ys, _, _ = evaluate_transitions(
-        xs,
-        ctx.method,
-        t.y_a,
-        np.array([xa]),
-        np.array([xb]),
-        np.array([t.y_a]),
-        np.array([t.y_b]),
-    )
+    # the blend on [xa, xb], as evaluate_transitions computes it (b(0) = 0, b(1) = 1)
+    b, _, _ = blend(ctx.method, (xs - xa) / (xb - xa))
+    ys = t.y_a + (t.y_b - t.y_a) * b
+    ys[-1] = t.y_b
     return polyline_hits(xs, ys, ctx.boxes)
 
 
