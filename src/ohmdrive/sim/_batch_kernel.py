@@ -1,0 +1,392 @@
+"""The compiled kernel of the batched simulator (Numba).
+
+This module holds no model or controller equations of its own: it compiles the scalar leaf
+kernels of the object models (``coefficient_values``, ``paper_rhs``, ``paper_drift``,
+``bicycle_rhs``, ``bicycle_drift``, ``error_values``, ``ftc_law``, ``actuator_target``,
+``actuator_rate``) with :func:`numba.njit` and strings them together in the RK4 stage
+structure of :func:`ohmdrive.sim.simulate.simulate`. The only new leaf is
+:func:`rbf_axis`, the separable evaluation of the Gaussian RBF layer on a grid of centres
+(eq. 8), checked against :meth:`ohmdrive.rbf.RBFNetwork.activations` by the tests.
+
+Numba's on-disk cache (``cache=True``) keys a compiled function by its own source file only:
+an edit of a leaf kernel in another module would not invalidate it. The kernel is therefore
+built as a closure over a digest of the leaf kernels' sources (Numba hashes closure
+variables into the cache index), so any such edit forces a recompilation.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import inspect
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numba
+import numpy as np
+
+from ohmdrive.control.base import error_values
+from ohmdrive.control.ftc import ftc_law
+from ohmdrive.faults import actuator_rate, actuator_target
+from ohmdrive.vehicle.base import coefficient_values
+from ohmdrive.vehicle.bicycle import bicycle_drift, bicycle_rhs
+from ohmdrive.vehicle.paper import paper_drift, paper_rhs
+
+# Structure codes (compile-time constants of the kernel).
+MODEL_PAPER = 0
+MODEL_BICYCLE = 1
+CTRL_BACKSTEPPING = 0
+CTRL_RBF_FTC = 1
+
+# Columns of the per-scenario parameter matrix.
+PARAM_NAMES: tuple[str, ...] = (
+    "m", "iz", "cf", "cr", "lf", "lr", "vx", "amplitude", "omega", "fault_t", "fault_p",
+    "fault_d", "k1", "k2", "r1", "r2", "r3", "theta0_ratio", "theta_min_ratio",
+    "theta_max_ratio", "rbf_lower", "rbf_upper", "rbf_width", "steer_max", "rate_max",
+    "bandwidth", "settle_time", "on_reference", "has_fault",
+)
+P_M, P_IZ, P_CF, P_CR, P_LF, P_LR, P_VX, P_AMP, P_OMEGA, P_FT, P_FP, P_FD = range(12)
+P_K1, P_K2, P_R1, P_R2, P_R3, P_TH0, P_THMIN, P_THMAX = range(12, 20)
+P_RBF_LO, P_RBF_HI, P_RBF_W, P_SMAX, P_RMAX, P_BW, P_SETTLE, P_ONREF, P_HASFAULT = range(20, 29)
+
+# Columns of the per-scenario output matrix.
+OUT_NAMES: tuple[str, ...] = (
+    "rms_error", "max_error", "rms_error_after_fault", "peak_steer", "peak_steer_cmd",
+    "peak_steer_rate", "theta_hat_end", "h_hat_end", "fail_time",
+)
+O_RMS, O_MAX, O_RMSF, O_PS, O_PSC, O_PSR, O_TH_END, O_H_END, O_FAIL_T = range(9)
+
+# Failure bits and bounds vector.
+FAIL_DIVERGED = 1
+FAIL_LEFT_LANE = 2
+FAIL_ESTIMATES = 4
+B_ERROR, B_LANE, B_ESTIMATE = range(3)
+
+# Leading trace columns (then the augmented state).
+TRACE_NAMES: tuple[str, ...] = ("t", "y_ref", "y_ref_dot", "y_ref_ddot", "y", "y_dot",
+                                "delta_cmd", "delta")
+N_TRACE_FIXED = len(TRACE_NAMES)
+
+# Below this, the anchor activation of the recurrence would lose digits: evaluate directly.
+_RBF_TINY = 1e-100
+
+
+def rbf_axis(x: float, lower: float, upper: float, n: int, inv_two_b2: float,
+             out: np.ndarray[Any, np.dtype[np.float64]], j: int) -> None:
+    """``out[j, i] = exp(-(x - c_i)^2 / (2 b^2))``, centres ``c = linspace(lower, upper, n)``.
+
+    The 2-D RBF layer on a grid of centres (eq. 8) is separable: ``h_{ik} = g_i(x2) g_k(r)``,
+    so a 7 x 7 layer needs 2 x 7 one-dimensional factors instead of 49 exponentials. The
+    factors themselves follow a recurrence from the middle centre ``m``:
+    ``g_{i+1} = g_i q_i`` with ``q_{i+1} = q_i K``, ``K = exp(-2 s^2 / (2 b^2))`` (and the
+    mirror image downwards, whose first ratio is K over the upward one), so one axis costs
+    2 exponentials whatever ``n``. Far from the grid (anchor below 1e-100) it falls back to
+    direct evaluation.
+    """
+    if n == 1:
+        d = x - 0.5 * (lower + upper)
+        out[j, 0] = math.exp(-(d * d) * inv_two_b2)
+        return
+    step = (upper - lower) / (n - 1)
+    mid = n // 2
+    dm = x - (lower + mid * step)
+    g_mid = math.exp(-(dm * dm) * inv_two_b2)
+    if g_mid > _RBF_TINY:
+        k = math.exp(-2.0 * step * step * inv_two_b2)
+        out[j, mid] = g_mid
+        q0 = math.exp(step * (2.0 * dm - step) * inv_two_b2)
+        q = q0
+        g = g_mid
+        for i in range(mid + 1, n):
+            g *= q
+            q *= k
+            out[j, i] = g
+        q = k / q0  # exp(-s (2 dm + s) / (2 b^2)): the downward ratio
+        g = g_mid
+        for i in range(mid - 1, -1, -1):
+            g *= q
+            q *= k
+            out[j, i] = g
+    else:
+        for i in range(n):
+            c = upper if i == n - 1 else lower + i * step
+            d = x - c
+            out[j, i] = math.exp(-(d * d) * inv_two_b2)
+
+
+def _leaf_digest() -> int:
+    """A digest of the sources the kernel compiles (see the module docstring)."""
+    h = hashlib.sha256()
+    for fn in (coefficient_values, paper_rhs, paper_drift, bicycle_rhs, bicycle_drift,
+               error_values, ftc_law, actuator_target, actuator_rate, rbf_axis):
+        h.update(inspect.getsource(fn).encode())
+    return int.from_bytes(h.digest()[:7], "big")
+
+
+_literally: Callable[[Any], Any] = numba.literally  # type: ignore[attr-defined]
+_coefficients = numba.njit(nogil=True, error_model="numpy")(coefficient_values)
+_p_rhs = numba.njit(nogil=True, error_model="numpy")(paper_rhs)
+_p_drift = numba.njit(nogil=True, error_model="numpy")(paper_drift)
+_b_rhs = numba.njit(nogil=True, error_model="numpy")(bicycle_rhs)
+_b_drift = numba.njit(nogil=True, error_model="numpy")(bicycle_drift)
+_errors = numba.njit(nogil=True, error_model="numpy")(error_values)
+_law = numba.njit(nogil=True, error_model="numpy")(ftc_law)
+_target = numba.njit(nogil=True, error_model="numpy")(actuator_target)
+_rate = numba.njit(nogil=True, error_model="numpy")(actuator_rate)
+_axis = numba.njit(nogil=True, error_model="numpy", inline="always")(rbf_axis)
+
+
+@numba.njit(cache=False, nogil=True, error_model="numpy", inline="always")
+def _stage(model: int, ctrl: int, limits: bool, npts: int, t: float, s: float, co: float,
+          z: Any, dz: Any, p: Any, c: Any, w: Any, gx: Any, gy: Any, cur: int, prev: int,
+          a_prev: float) -> tuple[float, float, float, float, float, float, float, float]:
+    """One evaluation of the augmented right-hand side (``_Dynamics.__call__``).
+
+    ``z``/``dz``: plant, actuator, theta^, h^ (the small state). The activation factors
+    of this stage go to ``gx[cur]``, ``gy[cur]``. The RBF weights of this stage are
+    ``w + a_prev h_prev`` (``h_prev = gx[prev] (x) gy[prev]``, the previous stage's
+    activations, ``a_prev`` its RK4 coefficient times its ``c``): never formed, since
+    ``(w + a h_prev) . h = w . h + a (gx[prev] . gx[cur]) (gy[prev] . gy[cur])`` on a
+    separable layer. (Arrays are passed whole with stage indices, not as row views: a
+    view costs two atomic reference-count updates per call.)
+    Returns ``(v, delta, x_d, x_d', x_d'', x1, x2, c)`` with ``w^' = c h``.
+    """
+    a22, a24, a42, a44, g1, g2 = c[0], c[1], c[2], c[3], c[4], c[5]
+    vx = p[P_VX]
+    amp, om = p[P_AMP], p[P_OMEGA]
+    rp, rv, ra = amp * s, amp * om * co, -amp * om * om * s  # SineReference.sample
+    if model == MODEL_PAPER:
+        pos, vel, yaw, r, vy = z[0], z[1], z[2], z[3], z[1]
+        n_plant = 4
+    else:
+        pos, vy, yaw, r = z[1], z[2], z[3], z[4]
+        vel = _b_rhs(vy, yaw, r, 0.0, vx, a22, a24, a42, a44, g1, g2)[1]  # Y'
+        n_plant = 5
+    ic = n_plant + 1 if limits else n_plant
+    _e1, e2, nu = _errors(pos, vel, rp, rv, ra, p[P_K1], p[P_K2])
+    c_w = 0.0
+    if ctrl == CTRL_BACKSTEPPING:
+        if model == MODEL_PAPER:
+            f1, gain = _p_drift(vy, r, a22, a24), g1
+        else:
+            f1, gain = _b_drift(vy, yaw, r, vx, 0.0, a22, a24, g1)
+        v = (nu - f1) / gain
+    else:
+        inv = 1.0 / (2.0 * p[P_RBF_W] ** 2)
+        _axis(vel, p[P_RBF_LO], p[P_RBF_HI], npts, inv, gx, cur)  # RBF inputs [x2, r]
+        _axis(r, p[P_RBF_LO], p[P_RBF_HI], npts, inv, gy, cur)
+        wh = 0.0
+        for i in range(npts):
+            row = 0.0
+            for k in range(npts):
+                row += w[i, k] * gy[cur, k]
+            wh += gx[cur, i] * row
+        if a_prev != 0.0:
+            sx = 0.0
+            sy = 0.0
+            for i in range(npts):
+                sx += gx[prev, i] * gx[cur, i]
+                sy += gy[prev, i] * gy[cur, i]
+            wh += a_prev * sx * sy
+        v, d_theta, d_h, c_w = _law(nu, e2, wh, z[ic + 1], z[ic], p[P_THMIN] * g1,
+                                   p[P_THMAX] * g1, p[P_R1], p[P_R2], p[P_R3])
+        dz[ic] = d_theta
+        dz[ic + 1] = d_h
+    if t >= p[P_FT]:  # ActuatorFault.at
+        fp, fd = p[P_FP], p[P_FD]
+    else:
+        fp, fd = 1.0, 0.0
+    if limits:
+        delta = z[n_plant]
+        dz[n_plant] = _rate(_target(v, fp, fd, p[P_SMAX]), delta, p[P_BW], p[P_RMAX])
+    else:
+        delta = _target(v, fp, fd, math.inf)
+    if model == MODEL_PAPER:
+        d0, d1, d2, d3 = _p_rhs(vy, r, delta, a22, a24, a42, a44, g1, g2)
+        dz[0], dz[1], dz[2], dz[3] = d0, d1, d2, d3
+    else:
+        d0, d1, d2, d3, d4 = _b_rhs(vy, yaw, r, delta, vx, a22, a24, a42, a44, g1, g2)
+        dz[0], dz[1], dz[2], dz[3], dz[4] = d0, d1, d2, d3, d4
+    return v, delta, rp, rv, ra, pos, vel, c_w
+
+@numba.njit(cache=False, nogil=True, error_model="numpy")
+def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: int,
+            p: Any, bounds: Any, slot: int, every: int, traces: Any, o: Any) -> int:
+    """Integrate one scenario (``simulate``'s loop) with metrics computed online."""
+    _literally(model)
+    _literally(ctrl)
+    _literally(limits)
+    _literally(npts)
+    c = np.empty(6)
+    c[0], c[1], c[2], c[3], c[4], c[5] = _coefficients(p[P_M], p[P_IZ], p[P_CF], p[P_CR],
+                                                      p[P_LF], p[P_LR], p[P_VX])
+    n_plant = 4 if model == MODEL_PAPER else 5
+    ic = n_plant + 1 if limits else n_plant
+    rbf = ctrl == CTRL_RBF_FTC
+    nz = ic + 2 if rbf else ic  # small state; the weights live in w
+    z = np.zeros(nz)
+    zt = np.empty(nz)
+    k1 = np.zeros(nz)
+    k2 = np.zeros(nz)
+    k3 = np.zeros(nz)
+    k4 = np.zeros(nz)
+    w = np.zeros((npts, npts))  # w[i, k] is state w_{i npts + k}
+    gx = np.zeros((4, npts))  # activation factors of the four stages
+    gy = np.zeros((4, npts))
+    # ClosedLoop.initial_state with a sine reference: pos(0) = A sin 0, vel(0) = A w cos 0.
+    amp, om = p[P_AMP], p[P_OMEGA]
+    pos0 = amp * math.sin(om * 0.0)
+    vel0 = amp * om * math.cos(om * 0.0) if p[P_ONREF] != 0.0 else 0.0
+    if model == MODEL_PAPER:
+        z[0], z[1] = pos0, vel0
+    else:
+        z[1], z[3] = pos0, math.asin(vel0 / p[P_VX])
+    if rbf:
+        z[ic] = p[P_TH0] * c[4]
+    settle = p[P_SETTLE] - 1e-12
+    t_fault = p[P_FT] - 1e-12
+    has_fault = p[P_HASFAULT] != 0.0
+    e_bound, lane, est = bounds[B_ERROR], bounds[B_LANE], bounds[B_ESTIMATE]
+    se2 = 0.0
+    nwin = 0
+    sf = 0.0
+    nf = 0
+    max_e = 0.0
+    ps = 0.0
+    psc = 0.0
+    psr = 0.0
+    prev_delta = 0.0
+    prev_t = 0.0
+    status = 0
+    fail_t = math.nan
+    half = 0.5 * dt
+    sixth = dt / 6.0
+    # sin and cos of omega t at the stage times: exact at t = k dt, rotated from there by
+    # omega dt / 2 and omega dt (one sin/cos pair per step instead of four; the values
+    # agree with a direct evaluation to rounding).
+    sh, ch = math.sin(om * half), math.cos(om * half)
+    sd, cd = math.sin(om * dt), math.cos(om * dt)
+    for step in range(steps + 1):
+        t = step * dt
+        s0, c0 = math.sin(om * t), math.cos(om * t)
+        v, delta, rp, rv, ra, pos, vel, cw1 = _stage(
+            model, ctrl, limits, npts, t, s0, c0, z, k1, p, c, w, gx, gy, 0, 3, 0.0)
+        e = pos - rp
+        if slot >= 0 and step % every == 0:
+            r_ = step // every
+            traces[slot, r_, 0], traces[slot, r_, 1], traces[slot, r_, 2] = t, rp, rv
+            traces[slot, r_, 3], traces[slot, r_, 4], traces[slot, r_, 5] = ra, pos, vel
+            traces[slot, r_, 6], traces[slot, r_, 7] = v, delta
+            for i in range(nz):
+                traces[slot, r_, N_TRACE_FIXED + i] = z[i]
+            for i in range(npts if rbf else 0):
+                for k in range(npts):
+                    traces[slot, r_, N_TRACE_FIXED + nz + i * npts + k] = w[i, k]
+        if not abs(e) <= e_bound:
+            status |= FAIL_DIVERGED
+            if status == FAIL_DIVERGED:
+                fail_t = t
+            break
+        if t >= settle:
+            se2 += e * e
+            nwin += 1
+            ae = abs(e)
+            max_e = max(max_e, ae)
+            ps = max(ps, abs(delta))
+            psc = max(psc, abs(v))
+            if step > 0:
+                psr = max(psr, abs(delta - prev_delta) / (t - prev_t))
+            if ae > lane and (status & FAIL_LEFT_LANE) == 0:
+                if status == 0:
+                    fail_t = t
+                status |= FAIL_LEFT_LANE
+        if has_fault and t >= t_fault:
+            sf += e * e
+            nf += 1
+        if rbf and (status & FAIL_ESTIMATES) == 0:
+            big = abs(z[ic + 1])
+            for i in range(npts):
+                for k in range(npts):
+                    big = max(big, abs(w[i, k]))
+            if big > est:
+                if status == 0:
+                    fail_t = t
+                status |= FAIL_ESTIMATES
+        prev_delta, prev_t = delta, t
+        if step == steps:
+            break
+        for i in range(nz):
+            zt[i] = z[i] + half * k1[i]
+        s1, c1 = s0 * ch + c0 * sh, c0 * ch - s0 * sh
+        cw2 = _stage(model, ctrl, limits, npts, t + half, s1, c1, zt, k2, p, c, w, gx, gy,
+                    1, 0, half * cw1)[7]
+        for i in range(nz):
+            zt[i] = z[i] + half * k2[i]
+        cw3 = _stage(model, ctrl, limits, npts, t + half, s1, c1, zt, k3, p, c, w, gx, gy,
+                    2, 1, half * cw2)[7]
+        for i in range(nz):
+            zt[i] = z[i] + dt * k3[i]
+        s4, c4 = s0 * cd + c0 * sd, c0 * cd - s0 * sd
+        cw4 = _stage(model, ctrl, limits, npts, t + dt, s4, c4, zt, k4, p, c, w, gx, gy,
+                    3, 2, dt * cw3)[7]
+        for i in range(nz):
+            z[i] = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        if rbf:
+            for i in range(npts):
+                a1 = cw1 * gx[0, i]
+                a2 = 2.0 * cw2 * gx[1, i]
+                a3 = 2.0 * cw3 * gx[2, i]
+                a4 = cw4 * gx[3, i]
+                for k in range(npts):
+                    w[i, k] += sixth * (a1 * gy[0, k] + a2 * gy[1, k] + a3 * gy[2, k]
+                                        + a4 * gy[3, k])
+    if status & FAIL_DIVERGED:
+        for i in range(O_FAIL_T):
+            o[i] = math.nan
+    else:
+        o[O_RMS] = math.sqrt(se2 / nwin) if nwin > 0 else math.nan
+        o[O_MAX] = max_e
+        o[O_RMSF] = math.sqrt(sf / nf) if has_fault and nf > 0 else math.nan
+        o[O_PS], o[O_PSC], o[O_PSR] = ps, psc, psr
+        o[O_TH_END] = z[ic] if rbf else math.nan
+        o[O_H_END] = z[ic + 1] if rbf else math.nan
+    o[O_FAIL_T] = fail_t
+    return status
+
+
+def _build(model: int, ctrl: int, limits: bool, npts: int) -> Callable[..., None]:
+    """The kernel of one structure: plant ``model``, controller ``ctrl``, actuator
+    ``limits``, ``npts`` RBF centres per input.
+
+    A closure over these (and the leaf digest) only: they reach :func:`_run_one` as literal
+    arguments (``numba.literally``), so the stage code inlined there is specialised (dead
+    branches vanish, the 7-point loops unroll), and they key the cache entry; closing over
+    plain integers keeps that key deterministic.
+    """
+    salt = _leaf_digest()
+
+    def kernel(steps: int, dt: float, params: Any, bounds: Any, slots: Any, every: int,
+               traces: Any, out: Any, status: Any) -> None:
+        if salt + model + ctrl + limits + npts < 0:  # never: keys the cache (module docstring)
+            return
+        for i in range(params.shape[0]):
+            status[i] = _run_one(model, ctrl, limits, steps, dt, npts, params[i], bounds,
+                                slots[i], every, traces, out[i])
+
+    compiled: Callable[..., None] = numba.njit(cache=True, nogil=True,
+                                                 error_model="numpy")(kernel)
+    return compiled
+
+
+@functools.cache
+def batch_kernel(model: int, ctrl: int, limits: bool, npts: int) -> Callable[..., None]:
+    """The compiled kernel of one structure (compiled, or loaded from Numba's cache, on
+    first call).
+
+    ``kernel(steps, dt, params, bounds, slots, every, traces, out, status)``
+    integrates every row of ``params`` (columns :data:`PARAM_NAMES`), writing metrics into
+    ``out`` (:data:`OUT_NAMES`), failure bits into ``status`` and the decimated traces of
+    rows with ``slots[i] >= 0`` into ``traces[slots[i]]``.
+    """
+    return _build(model, ctrl, limits, npts)
