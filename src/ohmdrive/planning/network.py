@@ -46,9 +46,6 @@ Smoothing = Literal["paper", "g2"]
 DIRECTIONS = (-1, 0, 1)
 #: Obstacle potential is truncated beyond this many ``obstacle_scale`` from the box.
 _OBSTACLE_CUTOFF = 8.0
-#: Networks from this many nodes limit BLAS to one thread around the solve (below it the
-#: unblocked band factorization never threads and the limit costs ~20 us).
-_THREAD_LIMIT_NODES = 50_000
 
 
 @dataclass(frozen=True)
@@ -220,8 +217,7 @@ def plan(road: Road, obstacles: Sequence[Obstacle], config: PlannerConfig, ego: 
     potential = _potential(lat, road, boxes, config, ego)
     conductance = _conductance(lat, potential, pruned, config.beta)
     if config.method == "current":
-        big = active.size >= _THREAD_LIMIT_NODES
-        with _one_blas_thread() if big else nullcontext():
+        with _one_blas_thread():
             current = _branch_currents(lat, active, conductance)
         path_j = _max_current_walk(lat, pruned, current)
     else:
