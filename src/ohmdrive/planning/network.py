@@ -463,11 +463,8 @@ def _branch_currents(lat: _Lattice, active: BoolArray, g: FloatArray) -> FloatAr
     unknown = active.copy()
     unknown[-1] &= ~lat.goal_mask
     v = _node_voltages(g, unknown, lat.goal_mask, lat.start)
-    current = np.empty_like(g)
-    for d_index, d in enumerate(DIRECTIONS):
-        lo, hi = max(0, -d), min(n_off, n_off - d)
-        current[:, :, d_index] = 0.0
-        np.subtract(v[:-1, lo:hi], v[1:, lo + d : hi + d], out=current[:, lo:hi, d_index])
+    # far ends clipped onto the lattice belong to branches of conductance 0
+    current = v[:-1, :, None] - v[1:, _far_index(n_off)]
     current *= g
     return current
 
@@ -613,19 +610,22 @@ def _make_plan(
     dirs = np.diff(idx) + 1
     resistance = float(np.sum(1.0 / g[np.arange(idx.size - 1), idx[:-1], dirs]))
     node, d_index = np.nonzero(pruned.reshape(-1, 3))
-    flat = node * 3 + d_index
+    edge_dir = d_index.astype(np.int8)
+    edge_dir -= 1
     goal = (lat.stations.size - 1) * n_off + np.flatnonzero(lat.goal_mask)
+    edge_resistance = g[pruned]
+    np.divide(1.0, edge_resistance, out=edge_resistance)
     return Plan(
         x=lat.stations.copy(),
         y=lat.offsets[idx],
         method=method,
         resistance=resistance,
-        stations=lat.stations,
-        offsets=lat.offsets,
+        stations=lat.stations.copy(),  # the lattice's arrays are shared, read-only caches
+        offsets=lat.offsets.copy(),
         edge_from=node.astype(np.int32),
-        edge_dir=(d_index - 1).astype(np.int8),
-        edge_resistance=1.0 / g.reshape(-1)[flat],
-        edge_current=None if current is None else current.reshape(-1)[flat],
+        edge_dir=edge_dir,
+        edge_resistance=edge_resistance,
+        edge_current=None if current is None else current[pruned],
         goal=goal.astype(np.int64),
     )
 
