@@ -112,6 +112,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from ohmdrive.compare import compare
+
+    if args.workers < 1:
+        raise ScenarioError(f"must be >= 1, got {args.workers}", key="--workers")
+    rows = compare(args.out, args.workers, _progress("compare"))
+    matrix = [r for r in rows if r["study"] == "matrix"]
+    left = sum(r["left_lane"] for r in matrix)
+    print(f"{len(rows)} runs ({len(matrix)} in the matrix, {left} left the lane); "
+          f"wrote compare.csv, compare.json, compare.md and figures to {Path(args.out)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ohmdrive",
@@ -139,6 +152,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any scenario value, e.g. --set planner.method=min-resistance")
     p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("compare", help="compare every controller on the lane change",
+                       description="Every controller x {no fault, effectiveness loss, bias, "
+                                   "both} x {linear, nonlinear plant} x {10, 25 m/s} on the "
+                                   "lane change, and the error against p and d.")
+    p.add_argument("--out", type=Path, default=Path("results/compare"),
+                   help="output folder (default: results/compare/)")
+    p.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("reproduce", help="reproduce the paper's figures and metrics",
                        description="Run the paper's scenarios with "

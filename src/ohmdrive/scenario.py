@@ -22,6 +22,10 @@ from ohmdrive.control import (
     RBFFaultTolerantController,
     RBFFTCGains,
 )
+from ohmdrive.control.lqr import LQRController, LQRGains
+from ohmdrive.control.pure_pursuit import PurePursuitController, PurePursuitGains
+from ohmdrive.control.smc import SlidingModeController, SMCGains
+from ohmdrive.control.stanley import StanleyController, StanleyGains
 from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.faults import NO_FAULT, Actuator, ActuatorFault, SteeringLimits
 from ohmdrive.params import VehicleParams, preset
@@ -51,16 +55,24 @@ from ohmdrive.vehicle import (
 from ohmdrive.vehicle.base import lateral_coefficients
 
 ModelKind = Literal["paper", "bicycle", "nonlinear"]
-ControllerKind = Literal["backstepping", "rbf-ftc", "open-loop"]
+ControllerKind = Literal["backstepping", "rbf-ftc", "open-loop", "pure-pursuit", "stanley",
+                         "lqr", "smc"]
 MODEL_KINDS: tuple[str, ...] = ("paper", "bicycle", "nonlinear")
 DEFAULT_TIME_CONSTANT = 0.1  # s, steering servo lag of the nonlinear plant (docs/model.md)
 DEFAULT_SERVO_BANDWIDTH = 100.0  # 1/s, near-ideal rate-limited servo of the bicycle mode
 _TYRE_KEYS = {"mu": "mu", "tyre_shape": "shape", "tyre_curvature": "curvature"}
-CONTROLLER_KINDS: tuple[str, ...] = ("backstepping", "rbf-ftc", "open-loop")
+CONTROLLER_KINDS: tuple[str, ...] = ("backstepping", "rbf-ftc", "open-loop", "pure-pursuit",
+                                     "stanley", "lqr", "smc")
+PATH_CONTROLLERS: tuple[str, ...] = ("pure-pursuit", "stanley", "lqr")
 REFERENCE_KINDS: tuple[str, ...] = ("sine", "step-steer", "lane-change")
 DEFAULT_MARGIN = 0.3  # m, safety margin around obstacles (planner.margin)
 DEFAULT_LATERAL_ACCEL = 2.0  # m/s^2, comfortable lane change (planner.max_lateral_accel)
-_GAINS: dict[str, type[Any]] = {"backstepping": BacksteppingGains, "rbf-ftc": RBFFTCGains}
+_GAINS: dict[str, type[Any]] = {
+    "backstepping": BacksteppingGains, "rbf-ftc": RBFFTCGains, "pure-pursuit": PurePursuitGains,
+    "stanley": StanleyGains, "lqr": LQRGains, "smc": SMCGains,
+}
+Gains = (BacksteppingGains | RBFFTCGains | PurePursuitGains | StanleyGains | LQRGains
+         | SMCGains)
 _PARAM_FIELDS = tuple(f.name for f in fields(VehicleParams) if f.name != "source")
 
 
@@ -102,7 +114,8 @@ class Scenario:
         The ``[road]``, ``[[obstacles]]`` and ``[planner]`` tables, when present.
     controller : {"backstepping", "rbf-ftc", "open-loop"}
         Controller kind.
-    gains : BacksteppingGains or RBFFTCGains or None
+    gains : BacksteppingGains or RBFFTCGains or PurePursuitGains or StanleyGains or LQRGains
+        or SMCGains or None
         Gains of the controller (None for open loop).
     fault : ActuatorFault or None
         Injected actuator fault.
@@ -128,7 +141,7 @@ class Scenario:
     reference: SineReference | StepSteer | LaneChange
     planning: PlanningProblem | None
     controller: ControllerKind
-    gains: BacksteppingGains | RBFFTCGains | None
+    gains: Gains | None
     fault: ActuatorFault | None
     tyres: TyreParams | None
     sensors: Sensors | None
@@ -226,7 +239,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
                        "rest" if model == "paper" else "on-reference")
     sim.done()
     root.done()
-    if model == "paper" and gains is not None and gains.preview_time > 0:
+    if model == "paper" and getattr(gains, "preview_time", 0.0) > 0:
         raise ScenarioError("a preview point needs a model with a global pose (bicycle or "
                             "nonlinear): the paper model's y is not a position",
                             key="controller.preview_time")
@@ -314,8 +327,11 @@ def plan_scenario(s: Scenario) -> tuple[Plan, PlannedPath]:
 
 
 def _controller(ctrl: Table, reference: SineReference | StepSteer | LaneChange
-                ) -> tuple[str, BacksteppingGains | RBFFTCGains | None]:
+                ) -> tuple[str, Gains | None]:
     kind = ctrl.choice("kind", CONTROLLER_KINDS)
+    if kind in PATH_CONTROLLERS and not isinstance(reference, LaneChange):
+        raise ScenarioError(f"{kind!r} tracks a planned path: needs reference.kind = "
+                            "'lane-change'", key="controller.kind")
     if (kind == "open-loop") != isinstance(reference, StepSteer):
         need = "open-loop" if isinstance(reference, StepSteer) else "a closed-loop controller"
         raise ScenarioError(f"{kind!r} does not fit this reference kind: needs {need}",
@@ -385,6 +401,26 @@ def _sensors(table: Table) -> Sensors | None:
     return sensors
 
 
+def _make_controller(s: Scenario, model: VehicleModel, path: PlannedPath | None
+                     ) -> Controller:
+    g = s.gains
+    if isinstance(g, RBFFTCGains):
+        c = lateral_coefficients(s.params, s.speed.speeds[0])
+        gain = c.g1 + g.preview_time * s.speed.speeds[0] * c.g2  # the tracked point's
+        return RBFFaultTolerantController(g, gain, s.limits, model.nominal_drift)
+    if isinstance(g, BacksteppingGains):
+        return BacksteppingController(g, model.nominal_drift, model.nominal_yaw_drift)
+    if isinstance(g, SMCGains):
+        return SlidingModeController(g, model.nominal_drift, model.nominal_yaw_drift)
+    assert path is not None, "path controllers are validated to have a lane-change reference"
+    if isinstance(g, PurePursuitGains):
+        return PurePursuitController(g, s.params, path)
+    if isinstance(g, StanleyGains):
+        return StanleyController(g, s.params, path)
+    assert isinstance(g, LQRGains)
+    return LQRController(g, s.params, path)
+
+
 def build_closed_loop(s: Scenario) -> ClosedLoop:
     """Assemble the plant, actuator, controller and reference a scenario describes."""
     model: VehicleModel
@@ -398,16 +434,13 @@ def build_closed_loop(s: Scenario) -> ClosedLoop:
     if isinstance(s.reference, StepSteer):
         controller, reference = OpenLoopController(s.reference), None
     else:
-        reference = (PathReference(plan_scenario(s)[1]) if isinstance(s.reference, LaneChange)
-                     else s.reference)
-        if isinstance(s.gains, RBFFTCGains):
-            c = lateral_coefficients(s.params, s.speed.speeds[0])
-            gain = c.g1 + s.gains.preview_time * s.speed.speeds[0] * c.g2  # preview point's
-            controller = RBFFaultTolerantController(s.gains, gain, s.limits, model.nominal_drift)
+        path = None
+        if isinstance(s.reference, LaneChange):
+            path = plan_scenario(s)[1]
+            reference = PathReference(path)
         else:
-            assert isinstance(s.gains, BacksteppingGains)
-            controller = BacksteppingController(s.gains, model.nominal_drift,
-                                                model.nominal_yaw_drift)
+            reference = s.reference
+        controller = _make_controller(s, model, path)
     return ClosedLoop(model=model, actuator=actuator, controller=controller,
                       reference=reference, speed=s.speed, start=s.start, sensors=s.sensors)
 

@@ -1,0 +1,160 @@
+"""``ohmdrive compare``: every controller on the lane change, under faults, plants and speeds.
+
+A layer above the core (it imports :mod:`ohmdrive.plots`). The base scenario is
+``lane-change-nonlinear`` (nonlinear tyres, 50 ms steering lag, rate and angle limits,
+noisy delayed sensors). Each case changes only what its name says:
+
+- fault at mid-manoeuvre (t = 1.6 s): ``none``; ``effectiveness`` (p = 0.5); ``bias``
+  (d = 0.03 rad); ``both``;
+- plant: ``linear`` (the bicycle model, linear tyres) or ``nonlinear`` (magic formula);
+  actuator and sensors are the same for both;
+- speed 10 or 25 m/s, with the road (10 s of driving) and the obstacle (at 5 s) scaled.
+
+Every controller runs with its own documented tuning (``docs/control.md``): the baselines
+with their class defaults, rbf-ftc with the tuning in the scenario file. A sensitivity study
+varies p from 1 to 0.3 and d from 0 to 0.05 rad on the nonlinear plant at 10 m/s.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ohmdrive.outputs import ensure_writable_dir, write_bytes_atomic, write_text_atomic
+from ohmdrive.report import scenario_path
+from ohmdrive.scenario import build_closed_loop, load_scenario, read_toml
+from ohmdrive.sim import simulate
+
+BASE = "lane-change-nonlinear"
+COMPARED = ("rbf-ftc", "backstepping", "lqr", "smc", "stanley", "pure-pursuit")
+FAULTS = {"none": (1.0, 0.0), "effectiveness": (0.5, 0.0), "bias": (1.0, 0.03),
+          "both": (0.5, 0.03)}
+PLANTS = {"linear": "bicycle", "nonlinear": "nonlinear"}
+SPEEDS = (10.0, 25.0)
+SENSITIVITY_P = (1.0, 0.8, 0.6, 0.45, 0.3)
+SENSITIVITY_D = (0.0, 0.0125, 0.025, 0.0375, 0.05)
+FAULT_TIME = 1.6  # s, the middle of the lane change at both speeds
+DURATION = 6.0  # s, the lane change and 2.8 s of recovery
+LEFT_LANE = 1.0  # m of lateral error: the car has left its lane
+
+
+@dataclass(frozen=True)
+class Case:
+    """One comparison run."""
+
+    study: str
+    controller: str
+    fault: str
+    plant: str
+    vx: float
+    p: float
+    d: float
+
+
+def _controller_table(kind: str, base: dict[str, Any]) -> dict[str, Any]:
+    """rbf-ftc keeps the scenario's tuning; every other controller its own defaults."""
+    return dict(base["controller"], kind=kind) if kind == "rbf-ftc" else {"kind": kind}
+
+
+def overrides(case: Case, base: dict[str, Any]) -> dict[str, Any]:
+    """Scenario overrides that realise ``case`` on the base scenario."""
+    obstacle = dict(base["obstacles"][0], x=5.0 * case.vx)
+    return {"vehicle.model": PLANTS[case.plant], "vehicle.vx": case.vx,
+            "road.length": 10.0 * case.vx, "obstacles": [obstacle],
+            "controller": _controller_table(case.controller, base),
+            "fault": {"t": FAULT_TIME, "p": case.p, "d": case.d},
+            "simulation.duration": DURATION}
+
+
+def run_case(case: Case) -> dict[str, Any]:
+    """Simulate one case; return its inputs and metrics as a flat row."""
+    path = scenario_path(BASE)
+    scenario = load_scenario(path, overrides(case, read_toml(path)))
+    res = simulate(build_closed_loop(scenario), scenario.duration, scenario.dt)
+    err = res["error"]
+    after = res.t >= FAULT_TIME
+    finite = bool(np.all(np.isfinite(err)))
+    rate = np.abs(np.diff(res["delta"])) / scenario.dt
+    max_err = float(np.max(np.abs(err))) if finite else float("inf")
+    return {**case.__dict__,
+            "rms_error": float(np.sqrt(np.mean(err**2))) if finite else float("inf"),
+            "max_error": max_err,
+            "max_error_after_fault": float(np.max(np.abs(err[after]))) if finite else
+            float("inf"),
+            "rms_error_after_fault": float(np.sqrt(np.mean(err[after] ** 2))) if finite else
+            float("inf"),
+            "peak_steer": float(np.max(np.abs(res["delta"]))),
+            "peak_steer_rate": float(np.max(rate)),
+            "left_lane": bool(max_err > LEFT_LANE)}
+
+
+def cases() -> list[Case]:
+    """The comparison matrix and the sensitivity study."""
+    out = [Case("matrix", c, f, plant, vx, *FAULTS[f]) for plant in PLANTS for vx in SPEEDS
+           for f in FAULTS for c in COMPARED]
+    out += [Case("sensitivity-p", c, "effectiveness", "nonlinear", 10.0, p, 0.0)
+            for c in COMPARED for p in SENSITIVITY_P]
+    out += [Case("sensitivity-d", c, "bias", "nonlinear", 10.0, 1.0, d)
+            for c in COMPARED for d in SENSITIVITY_D]
+    return out
+
+
+def run_all(todo: Sequence[Case], workers: int,
+            progress: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
+    """Run the cases on ``workers`` processes, in order."""
+    rows: list[dict[str, Any]] = []
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for row in pool.map(run_case, todo, chunksize=2):
+            rows.append(row)
+            if progress is not None:
+                progress(1)
+    return rows
+
+
+def compare(out: str | Path, workers: int = 2,
+            progress_factory: Callable[[int], Callable[[int], None]] | None = None
+            ) -> list[dict[str, Any]]:
+    """Run the comparison and write ``compare.csv``, ``compare.json``, ``compare.md`` and
+    the figures ``compare_errors.png`` and ``compare_sensitivity.png`` into ``out``."""
+    import pandas as pd
+
+    from ohmdrive.plots.compare import error_bars_figure, sensitivity_figure
+    from ohmdrive.plots.tracking import png_bytes
+
+    folder = ensure_writable_dir(out)
+    todo = cases()
+    rows = run_all(todo, workers, progress_factory(len(todo)) if progress_factory else None)
+    table = pd.DataFrame(rows)
+    write_text_atomic(folder / "compare.csv", table.to_csv(index=False, float_format="%.6g"))
+    write_text_atomic(folder / "compare.json", json.dumps(rows, indent=1) + "\n")
+    write_text_atomic(folder / "compare.md", markdown(rows))
+    matrix = table[table.study == "matrix"]
+    write_bytes_atomic(folder / "compare_errors.png", png_bytes(error_bars_figure(matrix)))
+    write_bytes_atomic(folder / "compare_sensitivity.png",
+                       png_bytes(sensitivity_figure(table[table.study != "matrix"])))
+    return rows
+
+
+def _fmt(value: float) -> str:
+    return "diverged" if not np.isfinite(value) or value > 1e3 else f"{value:.3f}"
+
+
+def markdown(rows: Iterable[dict[str, Any]]) -> str:
+    """The comparison matrix as a markdown table."""
+    head = ("| plant | vx [m/s] | fault | controller | RMS error [m] | max error [m] | "
+            "max error after fault [m] | peak steer [rad] | peak rate [rad/s] | left lane |")
+    lines = ["# ohmdrive compare: lane change, " + BASE, "", head, "|" + "---|" * 10]
+    for r in rows:
+        if r["study"] != "matrix":
+            continue
+        lines.append(f"| {r['plant']} | {r['vx']:g} | {r['fault']} | {r['controller']} | "
+                     f"{_fmt(r['rms_error'])} | {_fmt(r['max_error'])} | "
+                     f"{_fmt(r['max_error_after_fault'])} | {r['peak_steer']:.3f} | "
+                     f"{r['peak_steer_rate']:.3f} | {'yes' if r['left_lane'] else 'no'} |")
+    return "\n".join(lines) + "\n"

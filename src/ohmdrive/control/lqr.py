@@ -1,0 +1,73 @@
+"""LQR path tracking with gains from python-control's ``lqr``, rescheduled with Vx.
+
+State error ``x = [Y - y_p, vy, psi - psi_p, r - Vx kappa]`` on the linear bicycle's lateral
+states (``BicycleModel.linearize(Vx)``: about a straight path this *is* the lateral error
+model of Rajamani, *Vehicle Dynamics and Control*, 2nd ed., sec. 2.5), with ``y_p``,
+``psi_p = atan(y'(X))`` and ``kappa`` the path's position, heading and curvature at the
+car's station. ``delta = delta_ff - K x`` with the steady-cornering feedforward
+``delta_ff = (L + K_us Vx^2) kappa`` (Rajamani sec. 3.3). Weights by Bryson's rule from
+acceptable excursions of 0.1 m, 0.5 m/s, 0.05 rad, 0.1 rad/s and 0.05 rad of steering.
+The gain is recomputed for every 0.1 m/s of speed (cached).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import control
+import numpy as np
+
+from ohmdrive.control.base import Controller, FloatArray, no_state
+from ohmdrive.errors import ScenarioError
+from ohmdrive.params import VehicleParams
+from ohmdrive.reference import LateralPath, ReferenceSample
+from ohmdrive.vehicle.base import Measurement
+from ohmdrive.vehicle.bicycle import BicycleModel
+
+
+@dataclass(frozen=True)
+class LQRGains:
+    """Acceptable excursions for Bryson's rule (Q = diag(1/x_max^2), R = 1/delta_max^2)."""
+
+    max_lateral: float = 0.1
+    max_vy: float = 0.5
+    max_heading: float = 0.05
+    max_yaw_rate: float = 0.1
+    max_steer: float = 0.05
+
+    def __post_init__(self) -> None:
+        for key in ("max_lateral", "max_vy", "max_heading", "max_yaw_rate", "max_steer"):
+            value = getattr(self, key)
+            if not math.isfinite(value) or value <= 0:
+                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+
+
+@lru_cache(maxsize=1024)
+def lqr_gain(params: VehicleParams, gains: LQRGains, vx: float) -> tuple[float, ...]:
+    """State-feedback gain ``K`` on ``[Y, vy, psi, r]`` at speed ``vx`` (python-control)."""
+    sys = BicycleModel(params).linearize(vx)
+    q = np.diag(np.array([gains.max_lateral, gains.max_vy, gains.max_heading,
+                          gains.max_yaw_rate]) ** -2.0)
+    k, _, _ = control.lqr(sys.A, sys.B, q, np.array([[gains.max_steer**-2.0]]))
+    return tuple(float(v) for v in np.asarray(k).ravel())
+
+
+class LQRController(Controller):
+    """Gain-scheduled LQR with curvature feedforward on a planned path ``y(X)``."""
+
+    kind = "lqr"
+
+    def __init__(self, gains: LQRGains, params: VehicleParams, path: LateralPath) -> None:
+        self.gains, self.params, self.path = gains, params, path
+
+    def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
+                 ) -> tuple[float, FloatArray]:
+        p = self.params
+        y_p, slope, curv = (float(a[0]) for a in self.path.evaluate(np.array([m.station])))
+        kappa = curv / (1.0 + slope * slope) ** 1.5
+        k = lqr_gain(p, self.gains, round(m.vx, 1))
+        err = (m.pos - y_p, m.vy, m.yaw - math.atan(slope), m.yaw_rate - m.vx * kappa)
+        feedforward = (p.wheelbase + p.understeer_gradient * m.vx**2) * kappa
+        return feedforward - sum(ki * ei for ki, ei in zip(k, err, strict=True)), no_state()

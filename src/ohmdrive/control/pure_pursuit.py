@@ -1,0 +1,65 @@
+"""Pure pursuit (Coulter, CMU-RI-TR-92-01, 1992), a geometric path tracker.
+
+The rear axle is steered onto a circle through a goal point on the path a lookahead
+distance ahead: ``delta = atan(2 L sin(alpha) / l_d)``, with ``alpha`` the angle of the goal
+point from the heading and ``l_d`` its distance from the rear axle. The lookahead grows with
+speed, ``L_d = max(lookahead_min, lookahead_time * Vx)`` (Snider, CMU-RI-TR-09-08, 2009,
+recommends a speed-proportional lookahead).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ohmdrive.control.base import Controller, FloatArray, no_state
+from ohmdrive.errors import ScenarioError
+from ohmdrive.params import VehicleParams
+from ohmdrive.reference import LateralPath, ReferenceSample
+from ohmdrive.vehicle.base import Measurement
+
+
+@dataclass(frozen=True)
+class PurePursuitGains:
+    """Pure-pursuit tuning.
+
+    Attributes
+    ----------
+    lookahead_time : float
+        Lookahead per unit speed [s] (default 0.8 s).
+    lookahead_min : float
+        Smallest lookahead distance [m] (default 4 m).
+    """
+
+    lookahead_time: float = 0.8
+    lookahead_min: float = 4.0
+
+    def __post_init__(self) -> None:
+        for key in ("lookahead_time", "lookahead_min"):
+            value = getattr(self, key)
+            if not math.isfinite(value) or value <= 0:
+                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+
+
+class PurePursuitController(Controller):
+    """Pure pursuit on a planned path ``y(X)``."""
+
+    kind = "pure-pursuit"
+
+    def __init__(self, gains: PurePursuitGains, params: VehicleParams, path: LateralPath
+                 ) -> None:
+        self.gains, self.params, self.path = gains, params, path
+
+    def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
+                 ) -> tuple[float, FloatArray]:
+        p, g = self.params, self.gains
+        x_r = m.station - p.lr * math.cos(m.yaw)  # rear axle
+        y_r = m.pos - p.lr * math.sin(m.yaw)
+        lookahead = max(g.lookahead_min, g.lookahead_time * m.vx)
+        x_goal = x_r + lookahead
+        y_goal = float(self.path.evaluate(np.array([x_goal]))[0][0])
+        alpha = math.atan2(y_goal - y_r, x_goal - x_r) - m.yaw
+        l_d = math.hypot(x_goal - x_r, y_goal - y_r)
+        return math.atan(2.0 * p.wheelbase * math.sin(alpha) / l_d), no_state()

@@ -1,0 +1,69 @@
+"""Sliding-mode control with a boundary layer (Slotine and Li, *Applied Nonlinear
+Control*, 1991, ch. 7), on the same nominal model as classic backstepping.
+
+Sliding variable ``s = e1' + lam e1`` (``e1`` the lateral error of the tracked output);
+``delta = (x_d'' - lam e1' - f1 - eta sat(s / phi)) / g1``: the nominal equivalent control
+plus a switching term of gain ``eta`` smoothed in a boundary layer of width ``phi`` to avoid
+chattering. ``eta`` bounds the disturbance it rejects: 10 m/s^2 covers a 0.05 rad bias at
+half effectiveness (g1 d ~ 5 m/s^2) with margin. Optional preview point as for
+backstepping.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from ohmdrive.control.backstepping import NominalDrift
+from ohmdrive.control.base import (
+    Controller,
+    FloatArray,
+    check_preview_time,
+    no_state,
+    preview,
+    preview_drift,
+)
+from ohmdrive.errors import ScenarioError
+from ohmdrive.reference import ReferenceSample
+from ohmdrive.vehicle.base import Measurement
+
+
+@dataclass(frozen=True)
+class SMCGains:
+    """SMC tuning: ``lam`` [1/s], ``eta`` [m/s^2], ``phi`` [m/s], ``preview_time`` [s]."""
+
+    lam: float = 5.0
+    eta: float = 10.0
+    phi: float = 0.5
+    preview_time: float = 0.0
+
+    def __post_init__(self) -> None:
+        for key in ("lam", "eta", "phi"):
+            value = getattr(self, key)
+            if not math.isfinite(value) or value <= 0:
+                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+        check_preview_time(self.preview_time)
+
+
+class SlidingModeController(Controller):
+    """Boundary-layer sliding-mode control on the nominal model ``x2' = f1 + g1 delta``."""
+
+    kind = "smc"
+
+    def __init__(self, gains: SMCGains, nominal: NominalDrift, yaw_nominal: NominalDrift
+                 ) -> None:
+        self.gains, self.nominal, self.yaw_nominal = gains, nominal, yaw_nominal
+
+    def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
+                 ) -> tuple[float, FloatArray]:
+        assert ref is not None, "smc needs a trajectory reference"
+        g = self.gains
+        f1, g1 = self.nominal(m)
+        if g.preview_time > 0:
+            f2, g2 = self.yaw_nominal(m)
+            f1, g1 = preview_drift(f1, g1, f2, g2, m, g.preview_time)
+            m, ref = preview(m, ref, g.preview_time)
+        e1, e1_dot = m.pos - ref.pos, m.vel - ref.vel
+        s = e1_dot + g.lam * e1
+        switching = g.eta * max(-1.0, min(1.0, s / g.phi))
+        return (ref.acc - g.lam * e1_dot - f1 - switching) / g1, no_state()

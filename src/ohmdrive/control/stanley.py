@@ -1,0 +1,55 @@
+"""The Stanley controller (Thrun et al., J. Field Robotics 23(9), 2006; Hoffmann et al.,
+ACC 2007), the front-axle path tracker of the DARPA Grand Challenge winner.
+
+``delta = -(psi - psi_path) - atan(k e / (k_soft + Vx))`` with ``e`` the cross-track error
+of the front axle (positive to the left of the path) and ``psi_path`` the path's heading
+there. Gains as in Hoffmann et al.: ``k = 2.5``, softening ``k_soft = 1 m/s``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ohmdrive.control.base import Controller, FloatArray, no_state
+from ohmdrive.errors import ScenarioError
+from ohmdrive.params import VehicleParams
+from ohmdrive.reference import LateralPath, ReferenceSample
+from ohmdrive.vehicle.base import Measurement
+
+
+@dataclass(frozen=True)
+class StanleyGains:
+    """Stanley tuning: cross-track gain ``k`` [1/s] and softening speed ``k_soft`` [m/s]."""
+
+    k: float = 2.5
+    k_soft: float = 1.0
+
+    def __post_init__(self) -> None:
+        for key in ("k", "k_soft"):
+            value = getattr(self, key)
+            if not math.isfinite(value) or value <= 0:
+                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+
+
+class StanleyController(Controller):
+    """Stanley's front-axle controller on a planned path ``y(X)``."""
+
+    kind = "stanley"
+
+    def __init__(self, gains: StanleyGains, params: VehicleParams, path: LateralPath) -> None:
+        self.gains, self.params, self.path = gains, params, path
+
+    def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
+                 ) -> tuple[float, FloatArray]:
+        lf = self.params.lf
+        x_f = m.station + lf * math.cos(m.yaw)  # front axle
+        y_f = m.pos + lf * math.sin(m.yaw)
+        y_path, slope, _ = (float(a[0]) for a in self.path.evaluate(np.array([x_f])))
+        psi_path = math.atan(slope)
+        cross_track = (y_f - y_path) * math.cos(psi_path)
+        heading_error = m.yaw - psi_path
+        g = self.gains
+        return -heading_error - math.atan(g.k * cross_track / (g.k_soft + m.vx)), no_state()
