@@ -129,3 +129,41 @@ def test_edge_segment_not_just_endpoints_is_checked() -> None:
     p = plan(ROAD, thin, PlannerConfig(start_y=1.75, target_lane=0, station_step=1.0), ego)
     assert polyline_clear(p.x, p.y, thin, ego)
     assert abs(p.y[50] - 1.75) > 0.5 or abs(p.y[51] - 1.75) > 0.5
+
+
+def _sparse_currents(p: object) -> np.ndarray:
+    """Branch currents of the plan's pruned network by an independent SuperLU nodal solve."""
+    n_off, n_st = p.offsets.size, p.stations.size  # type: ignore[attr-defined]
+    n = n_off * n_st
+    a = p.edge_from.astype(np.int64)  # type: ignore[attr-defined]
+    b = a + n_off + p.edge_dir  # type: ignore[attr-defined]
+    g = 1.0 / p.edge_resistance  # type: ignore[attr-defined]
+    lap = sp.coo_matrix(
+        (np.r_[g, g, -g, -g], (np.r_[a, b, a, b], np.r_[a, b, b, a])), shape=(n, n)
+    ).tocsr()
+    unknown = np.setdiff1d(np.union1d(a, b), p.goal)  # type: ignore[attr-defined]
+    start = int(np.argmin(np.abs(p.offsets - p.y[0])))  # type: ignore[attr-defined]
+    volts = np.zeros(n)
+    volts[unknown] = sla.spsolve(lap[unknown][:, unknown].tocsc(), (unknown == start) * 1.0)
+    return np.asarray(g * (volts[a] - volts[b]))
+
+
+@pytest.mark.parametrize(
+    ("length", "step", "obstacles"),
+    [
+        (100.0, 1.0, STOPPED),  # 101 stations: the last (grounded) station is even
+        (101.0, 1.0, STOPPED),  # 102 stations: the grounded station is eliminated (odd)
+        (40.0, 2.5, [Obstacle(x=15.0, y=5.25, length=4.5, width=1.8, vx=-3.0)]),
+        (3.0, 1.0, []),  # 4 stations
+        (2.0, 1.0, []),  # 3 stations
+    ],
+)
+def test_odd_station_elimination_matches_a_sparse_solve(
+    length: float, step: float, obstacles: list[Obstacle]
+) -> None:
+    road = Road(lanes=2, lane_width=3.5, length=length)
+    target = 1 if length > 10 else 0
+    p = plan(road, obstacles, PlannerConfig(1.75, target, station_step=step), EGO)
+    assert p.edge_current is not None
+    scale = np.abs(p.edge_current).max()
+    np.testing.assert_allclose(p.edge_current, _sparse_currents(p), atol=1e-12 * scale)

@@ -216,3 +216,30 @@ def test_smooth_rejects_bad_options() -> None:
         with pytest.raises(ScenarioError) as exc:
             smooth(RAW, "g2", ROAD, [], EGO, **kwargs)  # type: ignore[arg-type]
         assert exc.value.key == key
+
+
+def test_windowed_polyline_test_equals_the_full_slab_test() -> None:
+    from ohmdrive.planning.road import inflate, polyline_hits, segments_hit_box
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        n_obs = int(rng.integers(1, 4))
+        obs = [
+            Obstacle(
+                x=float(rng.uniform(0, 60)),
+                y=float(rng.uniform(0.5, 6.5)),
+                length=float(rng.uniform(1, 6)),
+                width=float(rng.uniform(0.5, 2)),
+                vx=float(rng.choice([0.0, 10.0, -4.0, 6.0])),  # 10 m/s: rate 0
+            )
+            for _ in range(n_obs)
+        ]
+        boxes = inflate(obs, EGO)
+        x = np.sort(rng.uniform(0, 60, int(rng.integers(2, 30))))
+        y = rng.uniform(0, 7, x.size)
+        full = [
+            i
+            for i in range(boxes.count)
+            if segments_hit_box(x[:-1], y[:-1], x[1:], y[1:], boxes, i).any()
+        ]
+        assert polyline_hits(x, y, boxes) == full

@@ -7,8 +7,9 @@ lines, target-lane preference and obstacles; branches that touch an inflated obs
 open circuits (removed). The lattice is pruned to the nodes reachable from the start *and*
 able to reach the goal (every node of the target lane at the last station). A unit current
 is injected at the start, the goal nodes are grounded, the nodal equations are solved
-(banded Cholesky, station-major order) and the path follows the largest outgoing branch
-current from the start to the goal. See ``docs/planner.md``.
+(the odd stations eliminated exactly, then banded Cholesky on the even ones) and the path
+follows the largest outgoing branch current from the start to the goal. See
+``docs/planner.md``.
 """
 
 from __future__ import annotations
