@@ -1,0 +1,79 @@
+"""Sweep figures: RMS-error heat maps with the failure region outlined, error distributions."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from matplotlib.figure import Figure
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+
+def heatmap_figure(df: pd.DataFrame, controller: str, x: str, y: str) -> Figure:
+    """Median RMS error over the axes ``x`` and ``y`` for one controller (log colour scale).
+
+    Runs that share an (x, y) cell (other axes) are reduced to their median RMS error; the
+    failure region (cells where at least half the runs failed) is outlined in red and its
+    cells hatched. Diverged runs have no RMS error and count as failures only.
+    """
+    from matplotlib.colors import LogNorm
+
+    d = df[df["controller"] == controller]
+    xs = np.sort(d[x].unique())
+    ys = np.sort(d[y].unique())
+    g = d.groupby([y, x])
+    rms = g["rms_error"].median().unstack().reindex(index=ys, columns=xs)
+    fail = g["failed"].mean().unstack().reindex(index=ys, columns=xs)
+    fig = Figure(figsize=(6.4, 4.8), layout="constrained")
+    ax = fig.add_subplot()
+    vals = rms.to_numpy(dtype=float)
+    finite = vals[np.isfinite(vals) & (vals > 0)]
+    norm = LogNorm(vmin=float(finite.min()), vmax=float(finite.max())) if finite.size else None
+    xe = _edges(xs.astype(float))
+    ye = _edges(ys.astype(float))
+    mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(vals), norm=norm, cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label="median RMS error [m]")
+    f = fail.to_numpy(dtype=float)
+    if np.any(f >= 0.5):
+        ax.pcolor(xe, ye, np.ma.masked_less(f, 0.5), hatch="//", alpha=0.0)
+        if len(xs) > 1 and len(ys) > 1:
+            ax.contour(xs.astype(float), ys.astype(float), f, levels=[0.5], colors="red",
+                       linewidths=1.5)
+        ax.plot([], [], color="red", label="failure region (>= 50 % of runs failed)")
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set_xlabel(x)
+    ax.set_ylabel(y)
+    ax.set_title(f"{controller}: RMS error over {x} and {y} ({len(d)} runs)")
+    return fig
+
+
+def _edges(v: np.ndarray) -> np.ndarray:
+    if v.size == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = 0.5 * (v[1:] + v[:-1])
+    return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
+
+
+def error_distribution_figure(df: pd.DataFrame) -> Figure:
+    """Empirical CDF of the RMS error of every controller (log x), failures in the legend."""
+    fig = Figure(figsize=(6.4, 4.0), layout="constrained")
+    ax = fig.add_subplot()
+    for ctrl in df["controller"].unique():
+        d = df[df["controller"] == ctrl]
+        rms = np.sort(d["rms_error"].to_numpy(dtype=float))
+        rms = rms[np.isfinite(rms) & (rms > 0)]
+        if rms.size == 0:
+            continue
+        frac = np.arange(1, rms.size + 1) / len(d)
+        ax.step(rms, frac, where="post",
+                label=f"{ctrl} ({int(d['failed'].sum())}/{len(d)} failed)")
+    ax.set_xscale("log")
+    ax.set_xlabel("RMS error [m]")
+    ax.set_ylabel("fraction of runs")
+    ax.set_ylim(0, 1)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("Distribution of the RMS tracking error")
+    return fig
