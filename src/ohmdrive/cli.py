@@ -15,6 +15,7 @@ from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.outputs import ensure_writable_dir, write_text_atomic
 from ohmdrive.report import CONTROLLERS, reproduce, run_scenario
 from ohmdrive.scenario import CONTROLLER_KINDS, build_closed_loop, load_scenario
+from ohmdrive.sweep.cli import add_sweep_parser
 
 EXIT_USAGE = 2
 
@@ -169,6 +170,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("results"),
                    help="output folder (default: results/)")
     p.set_defaults(func=cmd_reproduce)
+    add_sweep_parser(sub)
     return parser
 
 
