@@ -360,17 +360,18 @@ def _prune(lat: _Lattice) -> tuple[BoolArray, BoolArray]:
     n_br = n_st - 1
     words = rows_to_ints(lat.alive.transpose(2, 0, 1).reshape(3 * n_br, -1))
     down, stay, up = words[:n_br], words[n_br : 2 * n_br], words[2 * n_br :]
-    fwd = [0] * n_st
-    fwd[0] = 1 << lat.start
-    for k in range(n_st - 1):
-        r = fwd[k]
-        fwd[k + 1] = ((r & up[k]) << 1) | (r & stay[k]) | ((r & down[k]) >> 1)
-    back = [0] * n_st
+    r = 1 << lat.start
+    fwd = [r]
+    for u_k, s_k, d_k in zip(up, stay, down, strict=True):
+        r = ((r & u_k) << 1) | (r & s_k) | ((r & d_k) >> 1)
+        fwd.append(r)
     goal = int.from_bytes(np.packbits(lat.goal_mask, bitorder="little").tobytes(), "little")
-    back[-1] = goal & fwd[-1]
-    for k in range(n_st - 2, -1, -1):
-        c = back[k + 1]
-        back[k] = fwd[k] & ((up[k] & (c >> 1)) | (stay[k] & c) | (down[k] & (c << 1)))
+    c = goal & r
+    back = [c]
+    for f_k, u_k, s_k, d_k in zip(fwd[-2::-1], up[::-1], stay[::-1], down[::-1], strict=True):
+        c = f_k & ((u_k & (c >> 1)) | (s_k & c) | (d_k & (c << 1)))
+        back.append(c)
+    back.reverse()
     active = ints_to_rows(back, lat.offsets.size)
     pruned = lat.alive & active[:-1, :, None]
     pruned &= active[1:, _far_index(lat.offsets.size)]  # far ends (clipped ones are dead)
