@@ -563,14 +563,14 @@ def _max_current_walk(lat: _Lattice, pruned: BoolArray, current: FloatArray) -> 
     masked = np.where(pruned, current, -np.inf)
     c0, c1, c2 = masked[:, :, 0], masked[:, :, 1], masked[:, :, 2]
     # argmax over the three directions (first maximum wins), without a slow 3-item reduction
-    best = (c1 > c0).astype(np.int64)
+    best = (c1 > c0).astype(np.uint8)  # direction index 0, 1, 2 = step -1, 0, +1
     best[c2 > np.maximum(c0, c1)] = 2
-    best -= 1
-    steps: list[list[int]] = best.tolist()
+    table = best.tobytes()  # indexing bytes is cheaper than converting to lists
+    n_off = lat.offsets.size
     j = lat.start
     path = [j]
-    for row in steps:
-        j += row[j]
+    for row in range(0, len(table), n_off):
+        j += table[row + j] - 1
         path.append(j)
     return path
 
