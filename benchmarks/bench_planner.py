@@ -24,6 +24,7 @@ from ohmdrive.errors import NoPathError, ScenarioError
 from ohmdrive.planning import Ego, Obstacle, PlannerConfig, Road, plan, smooth
 
 EGO = Ego(length=4.5, width=1.8, speed=10.0, margin=0.3)
+BIG_RUNS = 5
 
 
 def paper_scale(repeats: int = 300) -> tuple[float, float]:
@@ -129,21 +130,32 @@ def main() -> None:
         f"paper scale plan+smooth (median)  {total * 1e3:8.3f} ms"
         f"  (plan {plan_only * 1e3:.3f} ms)"
     )
-    out = subprocess.run(
-        [sys.executable, __file__, "--big"],
-        capture_output=True,
-        text=True,
-        check=True,
-        env=os.environ.copy(),
-    )
-    big = json.loads(out.stdout)
+    # fresh subprocesses: first-touch page faults are part of the cost, and on a VM they vary
+    # with the host (the same run took 0.9-1.8 s): report the median of BIG_RUNS runs
+    runs = []
+    for _ in range(BIG_RUNS):
+        out = subprocess.run(
+            [sys.executable, __file__, "--big"],
+            capture_output=True,
+            text=True,
+            check=True,
+            env=os.environ.copy(),
+        )
+        runs.append(json.loads(out.stdout))
+    big = runs[0]
+    plan_s = sorted(r["plan_s"] for r in runs)
+    smooth_s = sorted(r["smooth_s"] for r in runs)
     print(
         f"million-node case: {big['stations']:.0f} x {big['offsets']:.0f}"
-        f" = {big['nodes']:.3g} nodes"
+        f" = {big['nodes']:.3g} nodes ({BIG_RUNS} fresh processes)"
     )
-    print(f"  plan                                 {big['plan_s']:8.3f} s")
-    print(f"  smooth                               {big['smooth_s']:8.3f} s")
-    print(f"  peak RSS (subprocess)                {big['peak_rss_mib']:8.0f} MiB")
+    print(
+        f"  plan (median)                        {plan_s[BIG_RUNS // 2]:8.3f} s"
+        f"  (min {plan_s[0]:.3f}, max {plan_s[-1]:.3f})"
+    )
+    print(f"  smooth (median)                      {smooth_s[BIG_RUNS // 2]:8.3f} s")
+    rss = max(r["peak_rss_mib"] for r in runs)
+    print(f"  peak RSS (subprocess, max)           {rss:8.0f} MiB")
     rows = scaling([100.0, 300.0, 1000.0, 3000.0, 10_000.0])
     print("road length [m]   nodes      plan time [ms]")
     for length, nodes, t in rows:
