@@ -11,7 +11,7 @@ station) are taken as known.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -92,4 +92,4 @@ class SensorSampler:
         else:
             base = np.array((true.pos, true.vel, true.yaw, true.yaw_rate))
         pos, vel, yaw, yaw_rate = (base + self.bias + self.noise[self.k]).tolist()
-        return replace(true, pos=pos, vel=vel, yaw=yaw, yaw_rate=yaw_rate)
+        return true.with_lateral(pos, vel, yaw, yaw_rate)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -92,7 +92,7 @@ def preview(m: Measurement, ref: ReferenceSample, preview_time: float
     vel = m.vel + d * m.yaw_rate * cos_psi + preview_time * m.ax * sin_psi
     ref_p = ReferenceSample(ref.pos + preview_time * ref.vel, ref.vel + preview_time * ref.acc,
                             ref.acc + preview_time * ref.jerk, ref.jerk)
-    return replace(m, pos=pos, vel=vel), ref_p
+    return m.with_lateral(pos, vel, m.yaw, m.yaw_rate), ref_p
 
 
 def preview_drift(f1: float, g1: float, f2: float, g2: float, m: Measurement,

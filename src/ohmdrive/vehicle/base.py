@@ -87,6 +87,12 @@ class Measurement:
     vx: float
     ax: float
 
+    def with_lateral(self, pos: float, vel: float, yaw: float, yaw_rate: float
+                     ) -> Measurement:
+        """A copy with the lateral channels replaced (sensors, preview point)."""
+        return Measurement(pos, vel, yaw, yaw_rate, self.vy, self.station, self.station_rate,
+                           self.vx, self.ax)
+
 
 class VehicleModel(ABC):
     """Interface of a lateral vehicle model with named states.

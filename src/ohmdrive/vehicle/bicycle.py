@@ -53,7 +53,7 @@ class BicycleModel(VehicleModel):
                                     c.a24, c.a42, c.a44, c.g1, c.g2))
 
     def measure(self, x: FloatArray, vx: float, ax: float, station: float) -> Measurement:
-        big_x, big_y, vy, psi, r = (float(v) for v in x)
+        big_x, big_y, vy, psi, r = x.tolist()
         cos_psi, sin_psi = math.cos(psi), math.sin(psi)
         return Measurement(pos=big_y, vel=vx * sin_psi + vy * cos_psi, yaw=psi, yaw_rate=r,
                            vy=vy, station=big_x, station_rate=vx * cos_psi - vy * sin_psi,

@@ -42,7 +42,7 @@ class PaperModel(VehicleModel):
                                   c.g1, c.g2))
 
     def measure(self, x: FloatArray, vx: float, ax: float, station: float) -> Measurement:
-        y, vy, psi, r = (float(v) for v in x)
+        y, vy, psi, r = x.tolist()
         return Measurement(pos=y, vel=vy, yaw=psi, yaw_rate=r, vy=vy, station=station,
                            station_rate=vx, vx=vx, ax=ax)
 
