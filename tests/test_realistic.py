@@ -17,7 +17,7 @@ from ohmdrive.errors import ScenarioError
 from ohmdrive.params import PRESETS
 from ohmdrive.report import scenario_path
 from ohmdrive.scenario import build_closed_loop, load_scenario, plan_scenario
-from ohmdrive.sensors import Channel, SensorSampler, Sensors
+from ohmdrive.sensors import Channel, Sensors, SensorSampler
 from ohmdrive.sim import simulate
 from ohmdrive.vehicle import BicycleModel, Measurement, NonlinearModel
 from ohmdrive.vehicle.tyres import magic_formula
