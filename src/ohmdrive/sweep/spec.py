@@ -314,20 +314,30 @@ def parse_sweep(data: Mapping[str, Any], source: str, folder: Path) -> SweepSpec
     return spec
 
 
+def _blame(spec: SweepSpec, values: Mapping[str, Any], ctrl: str) -> None:
+    """Validate one run; an error is keyed by the axis it concerns (``axes.KEY``)."""
+    try:
+        parse_scenario(spec.scenario_data(values, ctrl), source=spec.base_source)
+    except OhmdriveError as exc:
+        inner = exc.key or ""
+        hit = [k for k in values if inner and (k == inner or k.startswith(inner + ".")
+                                               or inner.startswith(k + "."))]
+        where = ", ".join(f"{k}={v!r}" for k, v in values.items())
+        key = f"axes.{hit[0]}" if hit else "axes"
+        raise ScenarioError(f"scenario ({where}, controller={ctrl!r}) is invalid: "
+                            f"{inner + ': ' if inner else ''}{exc.message}", key=key,
+                            file=spec.source) from None
+
+
 def _check_axes(spec: SweepSpec) -> None:
-    """Validate every axis value alone on the base, then the first combination, for every
-    controller (the full product is validated chunk by chunk as it runs)."""
+    """Validate the first combination, then each axis value with the other axes at their
+    first value, for every controller (the full product is validated chunk by chunk)."""
     first = {a.key: (a.values[0] if a.values else a.low) for a in spec.axes}
     for ctrl in spec.controllers:
+        _blame(spec, first, ctrl)
         for a in spec.axes:
-            values: Sequence[Any] = a.values if a.values else (a.low, a.high)
-            for v in values:
-                try:
-                    spec.build({a.key: v}, ctrl)
-                except ScenarioError as exc:
-                    raise ScenarioError(exc.message, key=f"axes.{a.key}",
-                                        file=spec.source) from None
-        spec.build(first, ctrl)
+            for v in (a.values if a.values else (a.low, a.high)):
+                _blame(spec, {**first, a.key: v}, ctrl)
 
 
 def load_sweep(path: str | Path) -> SweepSpec:
