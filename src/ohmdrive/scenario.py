@@ -58,7 +58,7 @@ ModelKind = Literal["paper", "bicycle", "nonlinear"]
 ControllerKind = Literal["backstepping", "rbf-ftc", "open-loop", "pure-pursuit", "stanley",
                          "lqr", "smc"]
 MODEL_KINDS: tuple[str, ...] = ("paper", "bicycle", "nonlinear")
-DEFAULT_TIME_CONSTANT = 0.1  # s, steering servo lag of the nonlinear plant (docs/model.md)
+DEFAULT_TIME_CONSTANT = 0.05  # s, steering servo lag of the nonlinear plant (docs/model.md)
 DEFAULT_SERVO_BANDWIDTH = 100.0  # 1/s, near-ideal rate-limited servo of the bicycle mode
 _TYRE_KEYS = {"mu": "mu", "tyre_shape": "shape", "tyre_curvature": "curvature"}
 CONTROLLER_KINDS: tuple[str, ...] = ("backstepping", "rbf-ftc", "open-loop", "pure-pursuit",
