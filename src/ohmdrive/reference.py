@@ -87,6 +87,10 @@ class LateralPath(Protocol):
         """``y``, ``dy/dx`` and ``d2y/dx2`` at stations ``x`` [m]."""
         ...
 
+    def evaluate_at(self, x: float) -> tuple[float, float, float]:
+        """The same at one station."""
+        ...
+
 
 @dataclass(frozen=True)
 class PathReference(Reference):
@@ -105,9 +109,9 @@ class PathReference(Reference):
 
     def sample(self, t: float, m: Measurement) -> ReferenceSample:
         h = self.jerk_step
-        y, dy, d2y = self.path.evaluate(np.array([m.station, m.station - h, m.station + h]))
+        y, dy, d2y = self.path.evaluate_at(m.station)
+        d3y = (self.path.evaluate_at(m.station + h)[2]
+               - self.path.evaluate_at(m.station - h)[2]) / (2.0 * h)
         rate = m.station_rate
-        d3y = (float(d2y[2]) - float(d2y[1])) / (2.0 * h)
-        return ReferenceSample(float(y[0]), float(dy[0]) * rate,
-                               float(d2y[0]) * rate * rate + float(dy[0]) * m.ax,
-                               d3y * rate**3 + 3.0 * float(d2y[0]) * rate * m.ax)
+        return ReferenceSample(y, dy * rate, d2y * rate * rate + dy * m.ax,
+                               d3y * rate**3 + 3.0 * d2y * rate * m.ax)

@@ -65,7 +65,7 @@ class LQRController(Controller):
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
         p = self.params
-        y_p, slope, curv = (float(a[0]) for a in self.path.evaluate(np.array([m.station])))
+        y_p, slope, curv = self.path.evaluate_at(m.station)
         kappa = curv / (1.0 + slope * slope) ** 1.5
         k = lqr_gain(p, self.gains, round(m.vx, 1))
         err = (m.pos - y_p, m.vy, m.yaw - math.atan(slope), m.yaw_rate - m.vx * kappa)

@@ -12,8 +12,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from ohmdrive.control.base import Controller, FloatArray, no_state
 from ohmdrive.errors import ScenarioError
 from ohmdrive.params import VehicleParams
@@ -59,7 +57,7 @@ class PurePursuitController(Controller):
         y_r = m.pos - p.lr * math.sin(m.yaw)
         lookahead = max(g.lookahead_min, g.lookahead_time * m.vx)
         x_goal = x_r + lookahead
-        y_goal = float(self.path.evaluate(np.array([x_goal]))[0][0])
+        y_goal = self.path.evaluate_at(x_goal)[0]
         alpha = math.atan2(y_goal - y_r, x_goal - x_r) - m.yaw
         l_d = math.hypot(x_goal - x_r, y_goal - y_r)
         return math.atan(2.0 * p.wheelbase * math.sin(alpha) / l_d), no_state()

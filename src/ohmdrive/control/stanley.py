@@ -11,8 +11,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
 from ohmdrive.control.base import Controller, FloatArray, no_state
 from ohmdrive.errors import ScenarioError
 from ohmdrive.params import VehicleParams
@@ -47,7 +45,7 @@ class StanleyController(Controller):
         lf = self.params.lf
         x_f = m.station + lf * math.cos(m.yaw)  # front axle
         y_f = m.pos + lf * math.sin(m.yaw)
-        y_path, slope, _ = (float(a[0]) for a in self.path.evaluate(np.array([x_f])))
+        y_path, slope, _ = self.path.evaluate_at(x_f)
         psi_path = math.atan(slope)
         cross_track = (y_f - y_path) * math.cos(psi_path)
         heading_error = m.yaw - psi_path

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -90,6 +92,32 @@ class Path:
             self.y_start,
             self.y_end,
         )
+
+    def evaluate_at(self, x: float) -> tuple[float, float, float]:
+        """Scalar :meth:`evaluate`: ``y``, ``dy/dx``, ``d2y/dx2`` at one station ``x`` [m].
+
+        The same piecewise rule and blend, without array overhead (a controller evaluates
+        the path several times per integration step).
+        """
+        starts = self._starts
+        i = bisect.bisect_right(starts, x) - 1
+        if i < 0:
+            return self.y0, 0.0, 0.0
+        x0, x1, y0, y1 = self._pieces[i]
+        if x >= x1:
+            return y1, 0.0, 0.0
+        span, rise = x1 - x0, y1 - y0
+        b, db, d2b = blend(self.method, (x - x0) / span)  # type: ignore[arg-type]
+        return y0 + rise * float(b), rise * float(db) / span, rise * float(d2b) / span**2
+
+    @cached_property
+    def _starts(self) -> list[float]:
+        return [float(v) for v in self.x_start]
+
+    @cached_property
+    def _pieces(self) -> list[tuple[float, float, float, float]]:
+        return [(float(a), float(b), float(c), float(d)) for a, b, c, d in
+                zip(self.x_start, self.x_end, self.y_start, self.y_end, strict=True)]
 
     @property
     def length(self) -> float:
