@@ -12,7 +12,8 @@ _COLORS = {"rbf-ftc": "tab:blue", "backstepping": "tab:red", "lqr": "tab:green",
 
 def error_bars_figure(matrix: pd.DataFrame) -> Figure:
     """RMS lateral error of each controller per fault, one panel per plant and speed."""
-    combos = sorted({(str(r.plant), float(r.vx)) for r in matrix.itertuples()})
+    combos = sorted({(str(plant), float(vx)) for plant, vx in
+                     zip(matrix.plant.tolist(), matrix.vx.tolist(), strict=True)})
     fig = Figure(figsize=(11, 3.2 * len(combos)), layout="constrained")
     axes = fig.subplots(len(combos), 1, squeeze=False)[:, 0]
     faults = list(dict.fromkeys(matrix.fault))
