@@ -8,11 +8,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import run
 from ohmdrive.cli import main
 from ohmdrive.errors import NoPathError, ScenarioError
 from ohmdrive.report import scenario_path
 from ohmdrive.scenario import build_closed_loop, load_scenario, plan_scenario
+from sim_cache import run
 
 LC = scenario_path("paper-lane-change-fault")
 BLOCKED = ('[{x = 50.0, y = 1.75, length = 4.5, width = 1.8}, '

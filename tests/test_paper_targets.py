@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from conftest import run
+from sim_cache import run
 
 
 def test_rbf_ftc_recovers_from_the_paper_fault() -> None:

@@ -1,17 +1,12 @@
-"""Shared fixtures: scenario paths and cached simulations (each costs ~1-2 s)."""
+"""Simulations of the shipped scenarios, cached for the test session (each costs ~1-2 s)."""
 
 from __future__ import annotations
 
 from functools import cache
-from pathlib import Path
 from typing import Any
-
-import pytest
 
 from ohmdrive.report import Run, run_scenario, scenario_path
 from ohmdrive.scenario import load_scenario
-
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
 
 
 @cache
@@ -23,8 +18,3 @@ def cached_run(name: str, **overrides: Any) -> Run:
 def run(name: str, **overrides: Any) -> Run:
     """``cached_run`` with dotted override keys written as ``fault__p``."""
     return cached_run(name, **{k.replace("__", "."): v for k, v in overrides.items()})
-
-
-@pytest.fixture
-def scenario_dir() -> Path:
-    return SCENARIOS
