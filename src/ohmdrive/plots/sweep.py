@@ -15,8 +15,8 @@ def heatmap_figure(df: pd.DataFrame, controller: str, x: str, y: str) -> Figure:
     """Median RMS error over the axes ``x`` and ``y`` for one controller (log colour scale).
 
     Runs that share an (x, y) cell (other axes) are reduced to their median RMS error; the
-    failure region (cells where at least half the runs failed) is outlined in red and its
-    cells hatched. Diverged runs have no RMS error and count as failures only.
+    failure region (cells where at least half the runs failed) is outlined in red along the
+    cell edges. Diverged runs have no RMS error and count as failures only.
     """
     from matplotlib.colors import LogNorm
 
@@ -35,18 +35,39 @@ def heatmap_figure(df: pd.DataFrame, controller: str, x: str, y: str) -> Figure:
     ye = _edges(ys.astype(float))
     mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(vals), norm=norm, cmap="viridis")
     fig.colorbar(mesh, ax=ax, label="median RMS error [m]")
-    f = fail.to_numpy(dtype=float)
-    if np.any(f >= 0.5):
-        ax.pcolor(xe, ye, np.ma.masked_less(f, 0.5), hatch="//", alpha=0.0)
-        if len(xs) > 1 and len(ys) > 1:
-            ax.contour(xs.astype(float), ys.astype(float), f, levels=[0.5], colors="red",
-                       linewidths=1.5)
-        ax.plot([], [], color="red", label="failure region (>= 50 % of runs failed)")
+    f = fail.to_numpy(dtype=float) >= 0.5
+    segments = _outline(f, xe, ye)
+    if segments:
+        from matplotlib.collections import LineCollection
+
+        ax.add_collection(LineCollection(segments, colors="red", linewidths=2.0,
+                                         label="failure region (>= 50 % of runs failed)"))
         ax.legend(loc="upper right", fontsize=8)
     ax.set_xlabel(x)
     ax.set_ylabel(y)
     ax.set_title(f"{controller}: RMS error over {x} and {y} ({len(d)} runs)")
     return fig
+
+
+def _outline(mask: np.ndarray, xe: np.ndarray, ye: np.ndarray
+             ) -> list[list[tuple[float, float]]]:
+    """Cell edges between ``mask`` cells (rows: y, columns: x) and the others or the border."""
+    segs: list[list[tuple[float, float]]] = []
+    ny, nx = mask.shape
+    for j in range(ny):
+        for i in range(nx):
+            if not mask[j, i]:
+                continue
+            x0, x1, y0, y1 = float(xe[i]), float(xe[i + 1]), float(ye[j]), float(ye[j + 1])
+            if i == 0 or not mask[j, i - 1]:
+                segs.append([(x0, y0), (x0, y1)])
+            if i == nx - 1 or not mask[j, i + 1]:
+                segs.append([(x1, y0), (x1, y1)])
+            if j == 0 or not mask[j - 1, i]:
+                segs.append([(x0, y0), (x1, y0)])
+            if j == ny - 1 or not mask[j + 1, i]:
+                segs.append([(x0, y1), (x1, y1)])
+    return segs
 
 
 def _edges(v: np.ndarray) -> np.ndarray:
