@@ -158,9 +158,16 @@ def _sparse_currents(p: object) -> np.ndarray:
         (2.0, 1.0, []),  # 3 stations
     ],
 )
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "numpy"])
 def test_odd_station_elimination_matches_a_sparse_solve(
-    length: float, step: float, obstacles: list[Obstacle]
+    length: float,
+    step: float,
+    obstacles: list[Obstacle],
+    compiled: bool,
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
+    if not compiled:  # the NumPy/LAPACK pipeline that wide lattices use
+        monkeypatch.setattr("ohmdrive.planning.network.COMPILED_MAX_OFFSETS", 0)
     road = Road(lanes=2, lane_width=3.5, length=length)
     target = 1 if length > 10 else 0
     p = plan(road, obstacles, PlannerConfig(1.75, target, station_step=step), EGO)

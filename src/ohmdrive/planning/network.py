@@ -211,6 +211,10 @@ def plan(road: Road, obstacles: Sequence[Obstacle], config: PlannerConfig, ego: 
         the message names the blocking obstacles and where they block.
     """
     boxes = checked_boxes(road, obstacles, config, ego)
+    if _compiled_enabled(road.width, ego.width, config.lateral_step):
+        compiled = _plan_compiled(road, boxes, config, ego)
+        if compiled is not None:
+            return compiled
     lat = _build_lattice(road, boxes, config, ego)
     active, pruned = _prune(lat)
     if not active[0, lat.start]:
@@ -225,6 +229,77 @@ def plan(road: Road, obstacles: Sequence[Obstacle], config: PlannerConfig, ego: 
         current = None
         path_j = _min_resistance_walk(lat, conductance)
     return _make_plan(lat, config.method, path_j, pruned, conductance, current)
+
+
+#: The compiled pipeline is used up to this many lateral offsets (its banded Cholesky is
+#: unblocked, like LAPACK's below a bandwidth of 32; wider lattices use ``pbsv``).
+COMPILED_MAX_OFFSETS = 40
+
+
+def _compiled_enabled(road_width: float, ego_width: float, dy: float) -> bool:
+    return _offsets(road_width, ego_width, dy).size <= COMPILED_MAX_OFFSETS
+
+
+def _plan_compiled(
+    road: Road, boxes: InflatedBoxes, config: PlannerConfig, ego: Ego
+) -> Plan | None:
+    """:func:`plan` by the compiled pipeline (:mod:`ohmdrive.planning._kernels`); ``None``
+    if there is no path (the NumPy path then builds the error)."""
+    from ohmdrive.planning._kernels import plan_kernel
+
+    stations, length = _stations(road.length, config.station_step, config.lateral_step)
+    offsets = _offsets(road.width, ego.width, config.lateral_step)
+    start = int(np.abs(offsets - config.start_y).argmin())
+    center = road.lane_center(config.target_lane)
+    goal_mask = _goal_mask(offsets, center, road.lane_width, ego.width)
+    u_lat = _lateral_potential(
+        offsets.tobytes(),
+        road.width,
+        road.lane_width,
+        road.lanes,
+        center,
+        0.5 * ego.width,
+        config.edge_weight,
+        config.edge_scale,
+        config.line_weight,
+        config.line_scale,
+        config.target_weight,
+    )
+    by_current = config.method == "current"
+    ok, path_j, resistance, edge_from, edge_dir, edge_res, edge_cur = plan_kernel(
+        stations,
+        length,
+        offsets,
+        start,
+        goal_mask,
+        boxes.x0,
+        boxes.y0,
+        boxes.half_length,
+        boxes.half_width,
+        boxes.rate,
+        u_lat,
+        float(config.obstacle_weight),
+        float(config.obstacle_scale),
+        _OBSTACLE_CUTOFF * config.obstacle_scale,
+        float(config.beta),
+        by_current,
+    )
+    if not ok:
+        return None
+    n_off = offsets.size
+    return Plan(
+        x=stations.copy(),
+        y=offsets[path_j],
+        method=config.method,
+        resistance=float(resistance),
+        stations=stations.copy(),
+        offsets=offsets.copy(),
+        edge_from=edge_from,
+        edge_dir=edge_dir,
+        edge_resistance=edge_res,
+        edge_current=edge_cur if by_current else None,
+        goal=(stations.size - 1) * n_off + np.flatnonzero(goal_mask),
+    )
 
 
 def _one_blas_thread() -> AbstractContextManager[Any]:

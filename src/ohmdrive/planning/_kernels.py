@@ -1,0 +1,407 @@
+"""Compiled (numba) planner pipeline for narrow lattices (few lateral offsets).
+
+One call does what :mod:`ohmdrive.planning.network` does with ~150 NumPy calls: obstacle
+cuts, pruning sweeps, potential, conductances, the odd-station Schur complement, a banded
+Cholesky solve, branch currents, the path extraction and the ``Plan`` edge arrays. The
+arithmetic is the same (same formulas, same elimination), so results agree with the NumPy
+path to rounding (tests compare both, and both against an independent sparse solve).
+Compiled with ``cache=True``: the first process compiles (seconds), later ones load the
+cached machine code. See ``docs/planner.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
+import numpy as np
+from numba import njit
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _jit(fn: _F) -> _F:
+    """``numba.njit`` with an on-disk cache (a later process loads the machine code)."""
+    return cast(_F, njit(cache=True, nogil=True, error_model="numpy")(fn))
+
+
+@_jit
+def _slab(p: float, dp: float, half: float) -> tuple[float, float]:
+    """Parameter interval in [0, 1] where ``|p + t dp| <= half`` (empty: lo > hi)."""
+    if dp != 0.0:
+        t1 = (-half - p) / dp
+        t2 = (half - p) / dp
+        return max(min(t1, t2), 0.0), min(max(t1, t2), 1.0)
+    if abs(p) <= half:
+        return 0.0, 1.0
+    return 2.0, -1.0
+
+
+@_jit
+def segment_hits(
+    xa: float,
+    ya: float,
+    xb: float,
+    yb: float,
+    rate: float,
+    x0: float,
+    y0: float,
+    hl: float,
+    hw: float,
+) -> bool:
+    """Slab test of one segment against one inflated box (as ``segments_hit_box``)."""
+    ua = xa * rate - x0
+    va = ya - y0
+    lo, hi = _slab(ua, xb * rate - x0 - ua, hl)
+    lo2, hi2 = _slab(va, yb - ya, hw)
+    return max(lo, lo2) <= min(hi, hi2)
+
+
+@_jit
+def _window(
+    stations: Any, rate: float, x0: float, half: float
+) -> tuple[int, int]:
+    """Superset of the stations within ``half`` of the box (as ``_station_window``)."""
+    n = stations.size
+    if abs(rate) < 1e-12:
+        return 0, n
+    a = (x0 - half) / rate
+    b = (x0 + half) / rate
+    lo, hi = min(a, b), max(a, b)
+    k_lo = max(int(np.searchsorted(stations, lo)) - 2, 0)
+    k_hi = min(int(np.searchsorted(stations, hi)) + 2, n)
+    return k_lo, k_hi
+
+
+@_jit
+def _band_cholesky_solve(lb: Any, rhs: Any) -> bool:
+    """Solve ``S x = rhs`` in place; ``lb[p, t] = S[p + t, p]`` (lower band, row per column).
+
+    Right-looking banded Cholesky (LAPACK ``pbtf2``'s order), then the two triangular
+    solves. Columns without sub-diagonal entries (inactive and grounded nodes) cost nothing.
+    """
+    n, w = lb.shape
+    kd = w - 1
+    col = np.empty(w)
+    for p in range(n):
+        d = lb[p, 0]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        lb[p, 0] = d
+        inv = 1.0 / d
+        m = min(kd, n - 1 - p)
+        last = 0
+        for t in range(1, m + 1):
+            v = lb[p, t]
+            if v != 0.0:
+                v *= inv
+                lb[p, t] = v
+                last = t
+            col[t] = v
+        for t in range(1, last + 1):  # rank-1 update of the trailing triangle
+            v = col[t]
+            if v != 0.0:
+                q = p + t
+                for s in range(t, last + 1):
+                    lb[q, s - t] -= v * col[s]
+    for p in range(n):  # L y = rhs
+        y = rhs[p] / lb[p, 0]
+        rhs[p] = y
+        if y != 0.0:
+            m = min(kd, n - 1 - p)
+            for t in range(1, m + 1):
+                rhs[p + t] -= lb[p, t] * y
+    for p in range(n - 1, -1, -1):  # L^T x = y
+        acc = rhs[p]
+        m = min(kd, n - 1 - p)
+        for t in range(1, m + 1):
+            acc -= lb[p, t] * rhs[p + t]
+        rhs[p] = acc / lb[p, 0]
+    return True
+
+
+@_jit
+def plan_kernel(
+    stations: Any,
+    length: Any,
+    offsets: Any,
+    start: int,
+    goal_mask: Any,
+    bx0: Any,
+    by0: Any,
+    bhl: Any,
+    bhw: Any,
+    brate: Any,
+    u_lat: Any,
+    obstacle_weight: float,
+    obstacle_scale: float,
+    reach: float,
+    beta: float,
+    by_current: bool,
+) -> tuple[bool, Any, float, Any, Any, Any, Any]:
+    """The planner for one problem; see :func:`ohmdrive.planning.network.plan`.
+
+    Returns ``(ok, path_j, resistance, edge_from, edge_dir, edge_resistance, edge_current)``;
+    ``ok`` is False when the start cannot reach the goal (the caller raises).
+    """
+    n_st = stations.size
+    n_br = n_st - 1
+    n_off = offsets.size
+    n_box = bx0.size
+    # --- branches inside the lattice, minus those that touch an obstacle
+    alive = np.ones((n_br, n_off, 3), dtype=np.bool_)
+    for k in range(n_br):
+        alive[k, 0, 0] = False
+        alive[k, n_off - 1, 2] = False
+    for i in range(n_box):
+        rate, x0, hl = brate[i], bx0[i], bhl[i]
+        k_lo, k_hi = _window(stations, rate, x0, hl)
+        k0 = max(k_lo - 1, 0)
+        k1 = min(k_hi, n_br)
+        for k in range(k0, k1):
+            ua = stations[k] * rate - x0
+            ub = stations[k + 1] * rate - x0
+            if not (min(ua, ub) <= hl and max(ua, ub) >= -hl):
+                continue
+            xa, xb = stations[k], stations[k + 1]
+            for j in range(n_off):
+                for d in range(3):
+                    if alive[k, j, d] and segment_hits(
+                        xa, offsets[j], xb, offsets[j + d - 1], rate, x0, by0[i], hl, bhw[i]
+                    ):
+                        alive[k, j, d] = False
+    # --- pruning: reachable from the start and able to reach a goal node
+    fwd = np.zeros((n_st, n_off), dtype=np.bool_)
+    fwd[0, start] = True
+    for k in range(n_br):
+        for j in range(n_off):
+            if fwd[k, j]:
+                for d in range(3):
+                    if alive[k, j, d]:
+                        fwd[k + 1, j + d - 1] = True
+    active = np.zeros((n_st, n_off), dtype=np.bool_)
+    for j in range(n_off):
+        active[n_br, j] = fwd[n_br, j] and goal_mask[j]
+    for k in range(n_br - 1, -1, -1):
+        for j in range(n_off):
+            if fwd[k, j]:
+                for d in range(3):
+                    if alive[k, j, d] and active[k + 1, j + d - 1]:
+                        active[k, j] = True
+                        break
+    empty_i = np.zeros(0, dtype=np.int64)
+    empty_f = np.zeros(0)
+    if not active[0, start]:
+        return (
+            False, empty_i, 0.0, np.zeros(0, dtype=np.int32), np.zeros(0, dtype=np.int8),
+            empty_f, empty_f,
+        )
+    # --- potential, h = exp(-beta U / 2), conductances of the pruned branches
+    h = np.empty((n_st, n_off))
+    for k in range(n_st):
+        for j in range(n_off):
+            h[k, j] = u_lat[j]
+    for i in range(n_box):
+        rate, x0, hl, hw, y0 = brate[i], bx0[i], bhl[i], bhw[i], by0[i]
+        k_lo, k_hi = _window(stations, rate, x0, hl + reach)
+        for k in range(k_lo, k_hi):
+            u = stations[k] * rate - x0
+            if abs(u) <= hl + reach:
+                du = max(abs(u) - hl, 0.0)
+                for j in range(n_off):
+                    dv = max(abs(offsets[j] - y0) - hw, 0.0)
+                    dist = math.hypot(du, dv)
+                    h[k, j] += obstacle_weight * math.exp(-dist / obstacle_scale)
+    scale = -0.5 * beta
+    for k in range(n_st):
+        for j in range(n_off):
+            h[k, j] = math.exp(h[k, j] * scale)
+    g = np.zeros((n_br, n_off, 3))
+    pruned = np.zeros((n_br, n_off, 3), dtype=np.bool_)
+    n_edges = 0
+    for k in range(n_br):
+        for j in range(n_off):
+            if active[k, j]:
+                for d in range(3):
+                    if alive[k, j, d] and active[k + 1, j + d - 1]:
+                        g[k, j, d] = (h[k, j] * h[k + 1, j + d - 1]) * (1.0 / length[k, d])
+                        pruned[k, j, d] = True
+                        n_edges += 1
+    last_row = n_br
+    current = np.zeros((n_br, n_off, 3))
+    path = np.empty(n_st, dtype=np.int64)
+    if by_current:
+        # --- nodal analysis: odd stations eliminated exactly, banded Cholesky on the even
+        unknown = active.copy()
+        for j in range(n_off):
+            if goal_mask[j]:
+                unknown[last_row, j] = False
+        n_pad = n_st | 1
+        n_odd = (n_pad - 1) // 2
+        n_even = n_odd + 1
+        diag = np.ones((n_pad, n_off))
+        for k in range(n_st):
+            for j in range(n_off):
+                if unknown[k, j]:
+                    s = 0.0
+                    if k < n_br:
+                        s = (g[k, j, 0] + g[k, j, 1]) + g[k, j, 2]
+                    if k > 0:
+                        if j + 1 < n_off:
+                            s += g[k - 1, j + 1, 0]
+                        s += g[k - 1, j, 1]
+                        if j > 0:
+                            s += g[k - 1, j - 1, 2]
+                    diag[k, j] = s
+        # even unknowns only, station-major (inactive and grounded nodes drop out: a
+        # shorter system and, where few nodes are active, a narrower band)
+        cidx = np.full((n_even, n_off), -1, dtype=np.int64)
+        size = 0
+        for i in range(n_even):
+            if 2 * i < n_st:
+                for j in range(n_off):
+                    if unknown[2 * i, j]:
+                        cidx[i, j] = size
+                        size += 1
+        nb_idx = np.full((n_odd, n_off, 6), -1, dtype=np.int64)
+        odd_c = np.zeros((n_odd, n_off, 6))  # couplings to the even neighbours
+        kd = 0
+        for i in range(n_odd):
+            ko = 2 * i + 1
+            for j in range(n_off):
+                if not unknown[ko, j]:
+                    continue
+                lo = size
+                hi = -1
+                for d in range(3):  # behind: (2i, j - d) via g[2i, j - d, d]
+                    jp = j - (d - 1)
+                    if 0 <= jp < n_off and cidx[i, jp] >= 0 and g[ko - 1, jp, d] != 0.0:
+                        odd_c[i, j, d] = g[ko - 1, jp, d]
+                        nb_idx[i, j, d] = cidx[i, jp]
+                        lo = min(lo, cidx[i, jp])
+                        hi = max(hi, cidx[i, jp])
+                    jq = j + d - 1  # ahead: (2i + 2, j + d) via g[2i + 1, j, d]
+                    if (
+                        ko < n_br
+                        and 0 <= jq < n_off
+                        and cidx[i + 1, jq] >= 0
+                        and g[ko, j, d] != 0.0
+                    ):
+                        odd_c[i, j, 3 + d] = g[ko, j, d]
+                        nb_idx[i, j, 3 + d] = cidx[i + 1, jq]
+                        lo = min(lo, cidx[i + 1, jq])
+                        hi = max(hi, cidx[i + 1, jq])
+                kd = max(kd, hi - lo)
+        lb = np.zeros((size, kd + 1))
+        for i in range(n_even):
+            if 2 * i < n_st:
+                for j in range(n_off):
+                    if cidx[i, j] >= 0:
+                        lb[cidx[i, j], 0] = diag[2 * i, j]
+        for i in range(n_odd):
+            ko = 2 * i + 1
+            for j in range(n_off):
+                if not unknown[ko, j]:
+                    continue
+                w = 1.0 / diag[ko, j]
+                for a in range(6):
+                    pa = nb_idx[i, j, a]
+                    if pa < 0:
+                        continue
+                    ca = odd_c[i, j, a] * w
+                    for b in range(6):
+                        pb = nb_idx[i, j, b]
+                        if pb >= pa:
+                            lb[pa, pb - pa] -= ca * odd_c[i, j, b]
+        x = np.zeros(size)
+        x[cidx[0, start]] = 1.0
+        if not _band_cholesky_solve(lb, x):
+            raise np.linalg.LinAlgError("banded Cholesky failed")
+        v = np.zeros((n_st, n_off))
+        for i in range(n_even):
+            if 2 * i < n_st:
+                for j in range(n_off):
+                    if cidx[i, j] >= 0:
+                        v[2 * i, j] = x[cidx[i, j]]
+        for i in range(n_odd):
+            ko = 2 * i + 1
+            for j in range(n_off):
+                if not unknown[ko, j]:
+                    continue
+                s = 0.0
+                for d in range(3):
+                    if nb_idx[i, j, d] >= 0:
+                        s += odd_c[i, j, d] * x[nb_idx[i, j, d]]
+                    if nb_idx[i, j, 3 + d] >= 0:
+                        s += odd_c[i, j, 3 + d] * x[nb_idx[i, j, 3 + d]]
+                v[ko, j] = s / diag[ko, j]
+        for k in range(n_br):
+            for j in range(n_off):
+                for d in range(3):
+                    if pruned[k, j, d]:
+                        current[k, j, d] = (v[k, j] - v[k + 1, j + d - 1]) * g[k, j, d]
+        # --- the largest outgoing current from the start (first maximum wins)
+        j = start
+        path[0] = j
+        for k in range(n_br):
+            c0 = current[k, j, 0] if pruned[k, j, 0] else -np.inf
+            c1 = current[k, j, 1] if pruned[k, j, 1] else -np.inf
+            c2 = current[k, j, 2] if pruned[k, j, 2] else -np.inf
+            best = 1 if c1 > c0 else 0
+            if c2 > max(c0, c1):
+                best = 2
+            j += best - 1
+            path[k + 1] = j
+    else:
+        # --- minimum resistance: dynamic programme over the stations
+        cost = np.full(n_off, np.inf)
+        cost[start] = 0.0
+        new = np.empty(n_off)
+        choice = np.zeros((n_br, n_off), dtype=np.int64)
+        for k in range(n_br):
+            for jq in range(n_off):
+                best_c = np.inf
+                best_d = 0
+                for d in range(3):
+                    jp = jq - (d - 1)
+                    if 0 <= jp < n_off:
+                        gg = g[k, jp, d]
+                        cand = cost[jp] + (1.0 / gg if gg != 0.0 else np.inf)
+                        if cand < best_c:
+                            best_c = cand
+                            best_d = d
+                choice[k, jq] = best_d
+                new[jq] = best_c
+            cost[:] = new
+        best_c = np.inf
+        j = 0
+        for jq in range(n_off):
+            if goal_mask[jq] and cost[jq] < best_c:
+                best_c = cost[jq]
+                j = jq
+        path[n_br] = j
+        for k in range(n_br - 1, -1, -1):
+            j -= choice[k, j] - 1
+            path[k] = j
+    resistance = 0.0
+    for k in range(n_br):
+        resistance += 1.0 / g[k, path[k], path[k + 1] - path[k] + 1]
+    # --- edge arrays of the pruned network, in (node, direction) order
+    edge_from = np.empty(n_edges, dtype=np.int32)
+    edge_dir = np.empty(n_edges, dtype=np.int8)
+    edge_res = np.empty(n_edges)
+    edge_cur = np.empty(n_edges if by_current else 0)
+    e = 0
+    for k in range(n_br):
+        for j in range(n_off):
+            for d in range(3):
+                if pruned[k, j, d]:
+                    edge_from[e] = k * n_off + j
+                    edge_dir[e] = d - 1
+                    edge_res[e] = 1.0 / g[k, j, d]
+                    if by_current:
+                        edge_cur[e] = current[k, j, d]
+                    e += 1
+    return True, path, resistance, edge_from, edge_dir, edge_res, edge_cur

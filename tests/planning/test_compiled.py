@@ -1,0 +1,88 @@
+"""The compiled (numba) pipeline equals the NumPy/LAPACK one it replaces on narrow lattices."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import ohmdrive.planning.network as network
+from ohmdrive.errors import NoPathError
+from ohmdrive.planning import Ego, Obstacle, Plan, PlannerConfig, Road, plan
+
+EGO = Ego(length=4.5, width=1.8, speed=10.0, margin=0.3)
+CASES = [
+    (Road(2, 3.5, 100.0), [Obstacle(50.0, 1.75, 4.5, 1.8)], PlannerConfig(1.75, 1)),
+    (Road(2, 3.5, 101.0), [Obstacle(50.0, 1.75, 4.5, 1.8)], PlannerConfig(1.75, 1)),
+    (Road(2, 3.5, 100.0), [], PlannerConfig(1.75, 0)),
+    (Road(2, 3.5, 3.0), [], PlannerConfig(1.75, 0)),
+    (Road(2, 3.5, 2.0), [], PlannerConfig(3.0, 0)),
+    (
+        Road(3, 3.5, 80.0),
+        [
+            Obstacle(20.0, 1.75, 4.5, 1.8),
+            Obstacle(30.0, 5.25, 4.0, 1.8, vx=3.0),
+            Obstacle(45.0, 8.75, 5.0, 2.0, vx=-2.0),
+            Obstacle(60.0, 3.0, 4.5, 1.8, vx=10.0),  # moves with the ego
+        ],
+        PlannerConfig(1.75, 2, station_step=1.5, lateral_step=0.5),
+    ),
+    (
+        Road(2, 3.5, 40.0),
+        [Obstacle(15.0, 5.25, 4.5, 1.8, vx=-3.0)],
+        PlannerConfig(1.75, 1, station_step=2.5),
+    ),
+]
+
+
+def _numpy_plan(
+    monkeypatch: pytest.MonkeyPatch, road: Road, obs: list[Obstacle], cfg: PlannerConfig
+) -> Plan:
+    with monkeypatch.context() as m:
+        m.setattr(network, "COMPILED_MAX_OFFSETS", 0)
+        return plan(road, obs, cfg, EGO)
+
+
+@pytest.mark.parametrize("method", ["current", "min-resistance"])
+@pytest.mark.parametrize(("road", "obs", "cfg"), CASES)
+def test_compiled_plan_equals_the_numpy_plan(
+    monkeypatch: pytest.MonkeyPatch,
+    road: Road,
+    obs: list[Obstacle],
+    cfg: PlannerConfig,
+    method: str,
+) -> None:
+    cfg = PlannerConfig(**{**cfg.__dict__, "method": method})
+    assert network._compiled_enabled(road.width, EGO.width, cfg.lateral_step)
+    fast = plan(road, obs, cfg, EGO)
+    ref = _numpy_plan(monkeypatch, road, obs, cfg)
+    np.testing.assert_array_equal(fast.y, ref.y)
+    np.testing.assert_array_equal(fast.x, ref.x)
+    assert fast.resistance == pytest.approx(ref.resistance, rel=1e-12)
+    for name in ("stations", "offsets", "edge_from", "edge_dir", "goal"):
+        a, b = getattr(fast, name), getattr(ref, name)
+        assert a.dtype == b.dtype, name
+        np.testing.assert_array_equal(a, b, err_msg=name)
+    np.testing.assert_allclose(fast.edge_resistance, ref.edge_resistance, rtol=1e-12)
+    if method == "current":
+        assert fast.edge_current is not None and ref.edge_current is not None
+        scale = np.abs(ref.edge_current).max()
+        np.testing.assert_allclose(fast.edge_current, ref.edge_current, atol=1e-12 * scale)
+    else:
+        assert fast.edge_current is None and ref.edge_current is None
+
+
+def test_compiled_no_path_error_is_the_numpy_one(monkeypatch: pytest.MonkeyPatch) -> None:
+    road = Road(2, 3.5, 100.0)
+    wall = [Obstacle(50.0, 1.75, 4.5, 1.8), Obstacle(50.0, 5.25, 4.5, 1.8)]
+    cfg = PlannerConfig(1.75, 1)
+    with pytest.raises(NoPathError) as fast:
+        plan(road, wall, cfg, EGO)
+    with pytest.raises(NoPathError) as ref:
+        _numpy_plan(monkeypatch, road, wall, cfg)
+    assert str(fast.value) == str(ref.value)
+    assert fast.value.key == ref.value.key == "obstacles"
+
+
+def test_wide_lattices_use_the_numpy_path() -> None:
+    assert not network._compiled_enabled(6 * 3.5, EGO.width, 0.25)  # 77 offsets
+    assert network._compiled_enabled(2 * 3.5, EGO.width, 0.25)  # 21 offsets
