@@ -89,3 +89,32 @@ def test_dask_local_cluster_gives_the_same_table(small_spec: Path, tmp_path: Pat
     dask = pq.read_table(run_sweep(spec, tmp_path / "dask", workers=2))
     assert dask.equals(local)
     assert np.isfinite(dask["rms_error"].to_numpy()).all()
+
+
+def test_cli_writes_table_and_plots(small_spec: Path, tmp_path: Path,
+                                    capsys: pytest.CaptureFixture[str]) -> None:
+    from ohmdrive.cli import main
+
+    out = tmp_path / "cli"
+    assert main(["sweep", str(small_spec), "--out", str(out), "--quiet"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("backstepping: 12 runs")
+    for name in ("results.parquet", "heatmap-backstepping.png", "heatmap-rbf-ftc.png",
+                 "error-distribution.png"):
+        assert (out / name).stat().st_size > 0
+    # rerun: everything is done, nothing recomputed, same table
+    before = pq.read_table(out / "results.parquet")
+    assert main(["sweep", str(small_spec), "--out", str(out), "--quiet", "--no-plots"]) == 0
+    assert pq.read_table(out / "results.parquet").equals(before)
+
+
+def test_failure_outline_follows_cell_edges() -> None:
+    from ohmdrive.plots.sweep import _outline
+
+    mask = np.array([[True, False], [True, True]])  # rows: y, columns: x
+    edges = np.array([0.0, 1.0, 2.0])
+    segs = {tuple(map(tuple, s)) for s in _outline(mask, edges, edges)}
+    # an L of three cells has a perimeter of 8 unit edges
+    assert len(segs) == 8
+    assert ((1.0, 0.0), (1.0, 1.0)) in segs  # between the failed (0,0) and the free (0,1)
+    assert ((0.0, 0.0), (0.0, 1.0)) in segs  # the border

@@ -260,6 +260,7 @@ def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: i
     prev_t = 0.0
     status = 0
     fail_t = math.nan
+    w_max = 0.0  # max |w_j| of the current state (all zero at t = 0)
     half = 0.5 * dt
     sixth = dt / 6.0
     # sin and cos of omega t at the stage times: exact at t = k dt, rotated from there by
@@ -305,11 +306,7 @@ def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: i
             sf += e * e
             nf += 1
         if rbf and (status & FAIL_ESTIMATES) == 0:
-            big = abs(z[ic + 1])
-            for i in range(npts):
-                for k in range(npts):
-                    big = max(big, abs(w[i, k]))
-            if big > est:
+            if max(abs(z[ic + 1]), w_max) > est:
                 if status == 0:
                     fail_t = t
                 status |= FAIL_ESTIMATES
@@ -333,14 +330,17 @@ def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: i
         for i in range(nz):
             z[i] = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if rbf:
+            w_max = 0.0  # max |w_j| of the new state, for the next sample's check
             for i in range(npts):
                 a1 = cw1 * gx[0, i]
                 a2 = 2.0 * cw2 * gx[1, i]
                 a3 = 2.0 * cw3 * gx[2, i]
                 a4 = cw4 * gx[3, i]
                 for k in range(npts):
-                    w[i, k] += sixth * (a1 * gy[0, k] + a2 * gy[1, k] + a3 * gy[2, k]
-                                        + a4 * gy[3, k])
+                    wik = w[i, k] + sixth * (a1 * gy[0, k] + a2 * gy[1, k] + a3 * gy[2, k]
+                                             + a4 * gy[3, k])
+                    w[i, k] = wik
+                    w_max = max(w_max, abs(wik))
     if status & FAIL_DIVERGED:
         for i in range(O_FAIL_T):
             o[i] = math.nan
