@@ -405,3 +405,123 @@ def plan_kernel(
                         edge_cur[e] = current[k, j, d]
                     e += 1
     return True, path, resistance, edge_from, edge_dir, edge_res, edge_cur
+
+
+# --- smoothing: blends and polyline collision tests -------------------------------------
+
+
+@_jit
+def _blend3(s: float, g2: bool) -> tuple[float, float, float]:
+    """Unit blend and its two derivatives (as :func:`ohmdrive.planning.path.blend`)."""
+    if g2:
+        s2 = s * s
+        return (
+            s2 * s * (10.0 - 15.0 * s + 6.0 * s2),
+            30.0 * s2 * (1.0 - 2.0 * s + s2),
+            60.0 * s * (1.0 - 3.0 * s + 2.0 * s2),
+        )
+    phase = math.pi * (s - 0.5)
+    sin = math.sin(phase)
+    return 0.5 * (1.0 + sin), 0.5 * math.pi * math.cos(phase), -0.5 * math.pi**2 * sin
+
+
+@_jit
+def polyline_clear(
+    x: Any, y: Any, bx0: Any, by0: Any, bhl: Any, bhw: Any, brate: Any
+) -> bool:
+    """True iff the polyline ``(x, y)`` touches no inflated box (as ``polyline_hits``).
+
+    For increasing ``x`` only the segments whose ``x`` range may meet a box's are tested
+    (``searchsorted``, generous by 1e-9 relative); the exact slab test decides.
+    """
+    n_seg = x.size - 1
+    increasing = True
+    for s in range(n_seg):
+        if not x[s + 1] >= x[s]:
+            increasing = False
+            break
+    for i in range(bx0.size):
+        rate, x0, hl = brate[i], bx0[i], bhl[i]
+        s0, s1 = 0, n_seg
+        if increasing and abs(rate) >= 1e-12:
+            a = (x0 - hl) / rate
+            b = (x0 + hl) / rate
+            a, b = min(a, b), max(a, b)
+            a -= 1e-9 * (1.0 + abs(a))
+            b += 1e-9 * (1.0 + abs(b))
+            s0 = max(int(np.searchsorted(x, a)) - 1, 0)
+            s1 = min(int(np.searchsorted(x, b, side="right")), n_seg)
+        for s in range(s0, s1):
+            if segment_hits(x[s], y[s], x[s + 1], y[s + 1], rate, x0, by0[i], hl, bhw[i]):
+                return False
+    return True
+
+
+@_jit
+def blend_clear(
+    xa: float,
+    xb: float,
+    ya: float,
+    yb: float,
+    grid: Any,
+    g2: bool,
+    bx0: Any,
+    by0: Any,
+    bhl: Any,
+    bhw: Any,
+    brate: Any,
+) -> bool:
+    """True iff the blend ``(xa, ya) -> (xb, yb)``, sampled at ``xa``, the (increasing)
+    ``grid`` points strictly inside and ``xb``, clears every box (as ``_clips``)."""
+    i0 = int(np.searchsorted(grid, xa, side="right"))
+    i1 = int(np.searchsorted(grid, xb))
+    m = max(i1 - i0, 0)
+    xs = np.empty(m + 2)
+    ys = np.empty(m + 2)
+    xs[0] = xa
+    xs[m + 1] = xb
+    for k in range(m):
+        xs[k + 1] = grid[i0 + k]
+    span = xb - xa
+    rise = yb - ya
+    for k in range(m + 1):
+        b, _, _ = _blend3((xs[k] - xa) / span, g2)
+        ys[k] = ya + rise * b
+    ys[m + 1] = yb
+    return polyline_clear(xs, ys, bx0, by0, bhl, bhw, brate)
+
+
+@_jit
+def path_samples(
+    grid: Any,
+    x_start: Any,
+    x_end: Any,
+    y_start: Any,
+    y_end: Any,
+    y0: float,
+    g2: bool,
+) -> tuple[Any, Any, Any, Any, Any]:
+    """Samples ``x`` (grid and transition ends), ``y``, ``y'``, ``psi``, ``kappa`` of the
+    piecewise flat/blended path (as ``evaluate_transitions``)."""
+    xs = np.unique(np.concatenate((grid, x_start, x_end)))
+    n = xs.size
+    ys = np.empty(n)
+    dy = np.zeros(n)
+    psi = np.zeros(n)
+    kappa = np.zeros(n)
+    n_tr = x_start.size
+    for k in range(n):
+        x = xs[k]
+        i = int(np.searchsorted(x_start, x, side="right")) - 1
+        ys[k] = y0 if i < 0 else y_end[i]
+        if i >= 0 and x < x_end[i] and n_tr:
+            span = x_end[i] - x_start[i]
+            rise = y_end[i] - y_start[i]
+            b, db, d2b = _blend3((x - x_start[i]) / span, g2)
+            ys[k] = y_start[i] + rise * b
+            d1 = rise * db / span
+            d2 = rise * d2b / (span * span)
+            dy[k] = d1
+            psi[k] = math.atan(d1)
+            kappa[k] = d2 / (1.0 + d1 * d1) ** 1.5
+    return xs, ys, dy, psi, kappa

@@ -39,8 +39,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ohmdrive.errors import NoPathError, ScenarioError
+from ohmdrive.planning._kernels import blend_clear, path_samples, polyline_clear
 from ohmdrive.planning.network import Plan
-from ohmdrive.planning.path import Blend, Path, blend, evaluate_transitions
+from ohmdrive.planning.path import Blend, Path, blend
 from ohmdrive.planning.road import Ego, InflatedBoxes, Obstacle, Road, inflate, polyline_hits
 
 FloatArray = NDArray[np.float64]
@@ -287,11 +288,29 @@ def _clips(ctx: _Context, t: _Transition) -> list[int]:
     return polyline_hits(xs, ys, ctx.boxes)
 
 
+def _clear(ctx: _Context, t: _Transition) -> bool:
+    """Whether the blended transition ``t`` clears every obstacle (compiled :func:`_clips`)."""
+    boxes = ctx.boxes
+    return blend_clear(
+        float(ctx.x[t.a]),
+        float(ctx.x[t.b]),
+        float(t.y_a),
+        float(t.y_b),
+        ctx.grid,
+        ctx.method == "g2",
+        boxes.x0,
+        boxes.y0,
+        boxes.half_length,
+        boxes.half_width,
+        boxes.rate,
+    )
+
+
 def _place_span(ctx: _Context, a: int, b: int, lo: int, hi: int) -> list[_Transition]:
     """Place manoeuvre ``(a, b)`` within stations ``[lo, hi]``; fall back to its raw runs."""
     y_a, y_b = float(ctx.y[a]), float(ctx.y[b])
     if y_a == y_b:  # a wiggle that returns: flat if that clears, else the raw runs
-        if not _clips(ctx, _Transition(a, b, y_a, y_b)):
+        if _clear(ctx, _Transition(a, b, y_a, y_b)):
             return []
         return _fallback(ctx, a, b, lo, hi)
     placed = _place(ctx, a, b, lo, hi, y_a, y_b)
@@ -329,7 +348,7 @@ def _place(
     need = min(min_transition_length(ctx.method, y_b - y_a, ctx.max_curvature), x[hi] - x[lo])
     a0, b0 = _preferred(x, a, b, lo, hi, need)
     first = _Transition(a0, b0, y_a, y_b)
-    if not _clips(ctx, first):
+    if _clear(ctx, first):
         return first
     grid_a, grid_b = np.meshgrid(np.arange(lo, a + 1), np.arange(b, hi + 1), indexing="ij")
     starts, ends = grid_a.ravel(), grid_b.ravel()
@@ -341,7 +360,7 @@ def _place(
     )
     for k in order.tolist():
         t = _Transition(int(starts[k]), int(ends[k]), y_a, y_b)
-        if not _clips(ctx, t):
+        if _clear(ctx, t):
             return t
     return None
 
@@ -371,16 +390,20 @@ def _build_path(
     x_start, x_end = x[idx_a], x[idx_b]
     y_start = np.asarray([t.y_a for t in placed], dtype=np.float64)
     y_end = np.asarray([t.y_b for t in placed], dtype=np.float64)
-    xs = np.union1d(grid, np.concatenate((x_start, x_end)))
-    ys, dy, d2y = evaluate_transitions(xs, method, float(y[0]), x_start, x_end, y_start, y_end)
-    hits = polyline_hits(xs, ys, boxes)
-    if hits:  # pragma: no cover - guarded by _place
-        raise NoPathError(f"smoothed path clips obstacle(s) {hits}", key="obstacles")
+    xs, ys, _, psi, kappa = path_samples(
+        grid, x_start, x_end, y_start, y_end, float(y[0]), method == "g2"
+    )
+    if not polyline_clear(
+        xs, ys, boxes.x0, boxes.y0, boxes.half_length, boxes.half_width, boxes.rate
+    ):  # pragma: no cover - guarded by _place
+        raise NoPathError(
+            f"smoothed path clips obstacle(s) {polyline_hits(xs, ys, boxes)}", key="obstacles"
+        )
     return Path(
         x=xs,
         y=ys,
-        psi=np.arctan(dy),
-        kappa=d2y / (1.0 + dy * dy) ** 1.5,
+        psi=psi,
+        kappa=kappa,
         method=method,
         y0=float(y[0]),
         x_start=x_start,
