@@ -61,3 +61,17 @@ class NoPathError(OhmdriveError):
 
 class OutputError(OhmdriveError):
     """An output folder or file cannot be written."""
+
+
+def require_positive(obj: object, *names: str) -> None:
+    """Raise a :class:`ScenarioError` unless every field ``names`` of ``obj`` is finite > 0.
+
+    The shared range check of the frozen parameter dataclasses (``__post_init__``).
+    """
+    import math
+
+    for name in names:
+        value = getattr(obj, name)
+        if isinstance(value, bool) or not isinstance(value, int | float) \
+                or not math.isfinite(value) or value <= 0:
+            raise ScenarioError(f"must be finite and > 0, got {value!r}", key=name)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ohmdrive.errors import ScenarioError
+from ohmdrive.errors import ScenarioError, require_positive
 
 
 def actuator_target(v: float, p: float, d: float, steer_max: float) -> float:
@@ -84,10 +84,7 @@ class SteeringLimits:
     bandwidth: float = 100.0
 
     def __post_init__(self) -> None:
-        for key in ("steer_max", "rate_max", "bandwidth"):
-            value = getattr(self, key)
-            if not math.isfinite(value) or value <= 0:
-                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+        require_positive(self, "steer_max", "rate_max", "bandwidth")
 
 
 @dataclass(frozen=True)

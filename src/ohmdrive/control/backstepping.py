@@ -7,24 +7,20 @@ so that ``e2' = -k2 e2 - e1`` and ``V = e1^2/2 + e2^2/2`` decreases as
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 from ohmdrive.control.base import (
     Controller,
     FloatArray,
+    NominalDrift,
     check_preview_time,
     no_state,
-    preview,
-    preview_drift,
+    tracked_output,
     tracking_errors,
 )
-from ohmdrive.errors import ScenarioError
+from ohmdrive.errors import require_positive
 from ohmdrive.reference import ReferenceSample
 from ohmdrive.vehicle.base import Measurement
-
-NominalDrift = Callable[[Measurement], tuple[float, float]]
 
 
 @dataclass(frozen=True)
@@ -47,10 +43,7 @@ class BacksteppingGains:
     preview_time: float = 0.0
 
     def __post_init__(self) -> None:
-        for key in ("k1", "k2"):
-            value = getattr(self, key)
-            if not math.isfinite(value) or value <= 0:
-                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+        require_positive(self, "k1", "k2")
         check_preview_time(self.preview_time)
 
 
@@ -60,22 +53,13 @@ class BacksteppingController(Controller):
     kind = "backstepping"
 
     def __init__(self, gains: BacksteppingGains, nominal: NominalDrift,
-                 yaw_nominal: NominalDrift | None = None) -> None:
-        if gains.preview_time > 0 and yaw_nominal is None:
-            raise ValueError("a preview point needs the nominal yaw dynamics")
-        self.gains = gains
-        self.nominal = nominal
-        self.yaw_nominal = yaw_nominal
+                 yaw_nominal: NominalDrift) -> None:
+        self.gains, self.nominal, self.yaw_nominal = gains, nominal, yaw_nominal
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
         assert ref is not None, "backstepping needs a trajectory reference"
-        tp = self.gains.preview_time
-        f1, g1 = self.nominal(m)
-        if tp > 0:
-            assert self.yaw_nominal is not None
-            f2, g2 = self.yaw_nominal(m)
-            f1, g1 = preview_drift(f1, g1, f2, g2, m, tp)
-            m, ref = preview(m, ref, tp)
+        m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal,
+                                        self.gains.preview_time)
         err = tracking_errors(m, ref, self.gains.k1, self.gains.k2)
         return (err.nu - f1) / g1, no_state()

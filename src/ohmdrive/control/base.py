@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,6 +107,25 @@ def preview_drift(f1: float, g1: float, f2: float, g2: float, m: Measurement,
     sin_psi, cos_psi = math.sin(m.yaw), math.cos(m.yaw)
     f = f1 + d * (cos_psi * f2 - m.yaw_rate**2 * sin_psi)
     return f, g1 + d * cos_psi * g2
+
+
+NominalDrift = Callable[[Measurement], tuple[float, float]]
+"""A nominal model ``m -> (f, g)`` of a second-order channel ``x'' = f + g delta``."""
+
+
+def tracked_output(m: Measurement, ref: ReferenceSample, nominal: NominalDrift,
+                   yaw_nominal: NominalDrift, preview_time: float
+                   ) -> tuple[Measurement, ReferenceSample, float, float]:
+    """Measurement, reference and nominal ``(f, g)`` of the tracked output.
+
+    The CG's lateral position (``preview_time = 0``), or the preview point's.
+    """
+    f1, g1 = nominal(m)
+    if preview_time > 0:
+        f2, g2 = yaw_nominal(m)
+        f1, g1 = preview_drift(f1, g1, f2, g2, m, preview_time)
+        m, ref = preview(m, ref, preview_time)
+    return m, ref, f1, g1
 
 
 def tracking_errors(m: Measurement, ref: ReferenceSample, k1: float, k2: float

@@ -40,15 +40,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ohmdrive.control.backstepping import NominalDrift
 from ohmdrive.control.base import (
     Controller,
     FloatArray,
+    NominalDrift,
     check_preview_time,
     preview,
     tracking_errors,
 )
-from ohmdrive.errors import ScenarioError
+from ohmdrive.errors import ScenarioError, require_positive
 from ohmdrive.faults import SteeringLimits, actuator_rate, actuator_target
 from ohmdrive.rbf import RBFNetwork
 from ohmdrive.reference import ReferenceSample
@@ -128,11 +128,8 @@ class RBFFTCGains:
     preview_time: float = 0.0
 
     def __post_init__(self) -> None:
-        for key in ("k1", "k2", "r1", "r2", "r3", "theta0_ratio", "theta_min_ratio",
-                    "theta_max_ratio", "rbf_width"):
-            value = getattr(self, key)
-            if not math.isfinite(value) or value <= 0:
-                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+        require_positive(self, "k1", "k2", "r1", "r2", "r3", "theta0_ratio", "theta_min_ratio",
+                         "theta_max_ratio", "rbf_width")
         if not self.theta_min_ratio <= self.theta0_ratio <= self.theta_max_ratio:
             raise ScenarioError(
                 "need theta_min_ratio <= theta0_ratio <= theta_max_ratio, got "

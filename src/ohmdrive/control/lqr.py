@@ -20,7 +20,7 @@ import control
 import numpy as np
 
 from ohmdrive.control.base import Controller, FloatArray, no_state
-from ohmdrive.errors import ScenarioError
+from ohmdrive.errors import require_positive
 from ohmdrive.params import VehicleParams
 from ohmdrive.reference import LateralPath, ReferenceSample
 from ohmdrive.vehicle.base import Measurement
@@ -38,10 +38,7 @@ class LQRGains:
     max_steer: float = 0.05
 
     def __post_init__(self) -> None:
-        for key in ("max_lateral", "max_vy", "max_heading", "max_yaw_rate", "max_steer"):
-            value = getattr(self, key)
-            if not math.isfinite(value) or value <= 0:
-                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+        require_positive(self, "max_lateral", "max_vy", "max_heading", "max_yaw_rate", "max_steer")
 
 
 @lru_cache(maxsize=1024)

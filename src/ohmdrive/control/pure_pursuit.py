@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 
 from ohmdrive.control.base import Controller, FloatArray, no_state
-from ohmdrive.errors import ScenarioError
+from ohmdrive.errors import require_positive
 from ohmdrive.params import VehicleParams
 from ohmdrive.reference import LateralPath, ReferenceSample
 from ohmdrive.vehicle.base import Measurement
@@ -35,10 +35,7 @@ class PurePursuitGains:
     lookahead_min: float = 4.0
 
     def __post_init__(self) -> None:
-        for key in ("lookahead_time", "lookahead_min"):
-            value = getattr(self, key)
-            if not math.isfinite(value) or value <= 0:
-                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+        require_positive(self, "lookahead_time", "lookahead_min")
 
 
 class PurePursuitController(Controller):

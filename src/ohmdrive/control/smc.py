@@ -11,19 +11,17 @@ backstepping.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
-from ohmdrive.control.backstepping import NominalDrift
 from ohmdrive.control.base import (
     Controller,
     FloatArray,
+    NominalDrift,
     check_preview_time,
     no_state,
-    preview,
-    preview_drift,
+    tracked_output,
 )
-from ohmdrive.errors import ScenarioError
+from ohmdrive.errors import require_positive
 from ohmdrive.reference import ReferenceSample
 from ohmdrive.vehicle.base import Measurement
 
@@ -38,10 +36,7 @@ class SMCGains:
     preview_time: float = 0.0
 
     def __post_init__(self) -> None:
-        for key in ("lam", "eta", "phi"):
-            value = getattr(self, key)
-            if not math.isfinite(value) or value <= 0:
-                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+        require_positive(self, "lam", "eta", "phi")
         check_preview_time(self.preview_time)
 
 
@@ -58,11 +53,7 @@ class SlidingModeController(Controller):
                  ) -> tuple[float, FloatArray]:
         assert ref is not None, "smc needs a trajectory reference"
         g = self.gains
-        f1, g1 = self.nominal(m)
-        if g.preview_time > 0:
-            f2, g2 = self.yaw_nominal(m)
-            f1, g1 = preview_drift(f1, g1, f2, g2, m, g.preview_time)
-            m, ref = preview(m, ref, g.preview_time)
+        m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal, g.preview_time)
         e1, e1_dot = m.pos - ref.pos, m.vel - ref.vel
         s = e1_dot + g.lam * e1
         switching = g.eta * max(-1.0, min(1.0, s / g.phi))

@@ -12,7 +12,7 @@ import math
 from dataclasses import dataclass
 
 from ohmdrive.control.base import Controller, FloatArray, no_state
-from ohmdrive.errors import ScenarioError
+from ohmdrive.errors import require_positive
 from ohmdrive.params import VehicleParams
 from ohmdrive.reference import LateralPath, ReferenceSample
 from ohmdrive.vehicle.base import Measurement
@@ -26,10 +26,7 @@ class StanleyGains:
     k_soft: float = 1.0
 
     def __post_init__(self) -> None:
-        for key in ("k", "k_soft"):
-            value = getattr(self, key)
-            if not math.isfinite(value) or value <= 0:
-                raise ScenarioError(f"must be finite and > 0, got {value!r}", key=key)
+        require_positive(self, "k", "k_soft")
 
 
 class StanleyController(Controller):
