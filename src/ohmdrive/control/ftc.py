@@ -218,18 +218,19 @@ class RBFFaultTolerantController(Controller):
         nu = err.nu - f1_nom
         n = 2 + self.n_w
         w_hat = z[2:n]
-        e2_adapt = err.e2 - float(z[n + 1]) if self.aux else err.e2
-        v, _, _, _ = ftc_law(nu, err.e2, float(w_hat @ h), float(z[1]), float(z[0]),
-                             self.theta_min, self.theta_max, g.r1, g.r2, g.r3)
-        _, d_theta, d_h, c_w = ftc_law(nu, e2_adapt, float(w_hat @ h), float(z[1]),
-                                       float(z[0]), self.theta_min, self.theta_max,
-                                       g.r1, g.r2, g.r3)
+        w_dot_h, h_hat, theta_raw = float(w_hat @ h), float(z[1]), float(z[0])
+        v, d_theta, d_h, c_w = ftc_law(nu, err.e2, w_dot_h, h_hat, theta_raw, self.theta_min,
+                                       self.theta_max, g.r1, g.r2, g.r3)
+        if self.aux:  # adapt on e2 - xi: the error the actuator could have removed
+            _, d_theta, d_h, c_w = ftc_law(nu, err.e2 - float(z[n + 1]), w_dot_h, h_hat,
+                                           theta_raw, self.theta_min, self.theta_max,
+                                           g.r1, g.r2, g.r3)
         dz = np.empty_like(z)
         dz[0], dz[1] = d_theta, d_h
         dz[2:n] = c_w * h
         if g.uses_sigma:
-            dz[0] -= g.sigma * (float(z[0]) - self.theta0) / g.r1
-            dz[1] -= g.sigma * float(z[1]) / g.r2
+            dz[0] -= g.sigma * (theta_raw - self.theta0) / g.r1
+            dz[1] -= g.sigma * h_hat / g.r2
             dz[2:n] -= (g.sigma / g.r3) * w_hat
         if self.aux:
             lim = self.actuator
@@ -237,6 +238,6 @@ class RBFFaultTolerantController(Controller):
             d_model, xi = float(z[n]), float(z[n + 1])
             target = actuator_target(v, 1.0, 0.0, lim.steer_max)
             dz[n] = actuator_rate(target, d_model, lim.bandwidth, lim.rate_max)
-            theta_hat = min(max(float(z[0]), self.theta_min), self.theta_max)
+            theta_hat = min(max(theta_raw, self.theta_min), self.theta_max)
             dz[n + 1] = -g.aux_gain * xi + theta_hat * (d_model - v)
         return v, dz
