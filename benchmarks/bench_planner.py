@@ -16,6 +16,7 @@ import json
 import resource
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -43,6 +44,44 @@ def paper_scale(repeats: int = 300) -> tuple[float, float]:
     return float(np.median(times)), float(np.median(plan_times))
 
 
+_STARTUP = """
+import json, time
+t0 = time.perf_counter()
+from ohmdrive.planning import Ego, Obstacle, PlannerConfig, Road, plan, smooth
+t1 = time.perf_counter()
+road, obs = Road(2, 3.5, 100.0), [Obstacle(50.0, 1.75, 4.5, 1.8)]
+ego = Ego(length=4.5, width=1.8, speed=10.0, margin=0.3)
+for method in ("current", "min-resistance"):
+    p = plan(road, obs, PlannerConfig(start_y=1.75, target_lane=1, method=method), ego)
+    smooth(p, "g2", road, obs, ego)
+t2 = time.perf_counter()
+p = plan(road, obs, PlannerConfig(start_y=1.75, target_lane=1), ego)
+smooth(p, "g2", road, obs, ego)
+t3 = time.perf_counter()
+print(json.dumps({"import_s": t1 - t0, "first_s": t2 - t1, "second_s": t3 - t2}))
+"""
+
+
+def startup() -> tuple[dict[str, float], dict[str, float]]:
+    """First plan + smooth of a fresh process with an empty numba cache (compiles the
+    kernels) and of a second process that loads them from that cache (warm start)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        runs = [
+            json.loads(
+                subprocess.run(
+                    [sys.executable, "-c", _STARTUP],
+                    capture_output=True,
+                    text=True,
+                    check=True,
+                    env=env,
+                ).stdout
+            )
+            for _ in range(2)
+        ]
+    return runs[0], runs[1]
+
+
 def big_case() -> dict[str, float]:
     """~1e6 nodes: 12,500 stations x 80 offsets (6 lanes of 3.5 m, 0.25 m lateral step)."""
     road = Road(6, 3.5, 12_499.0)
@@ -52,6 +91,10 @@ def big_case() -> dict[str, float]:
         for x in np.arange(200.0, 12_400.0, 400.0)
     ]
     cfg = PlannerConfig(start_y=road.lane_center(0), target_lane=3)
+    # load the compiled smoothing kernels from the numba cache first (reported on its own:
+    # the same once-per-process cost as the paper-scale warm start)
+    tw = time.perf_counter()
+    smooth((np.array([0.0, 50.0, 100.0]), np.array([1.75, 1.75, 5.25])), "g2", road, [], EGO)
     t0 = time.perf_counter()
     p = plan(road, obs, cfg, EGO)
     t1 = time.perf_counter()
@@ -62,6 +105,7 @@ def big_case() -> dict[str, float]:
         "nodes": float(p.stations.size * p.offsets.size),
         "stations": float(p.stations.size),
         "offsets": float(p.offsets.size),
+        "kernel_load_s": t0 - tw,
         "plan_s": t1 - t0,
         "smooth_s": t2 - t1,
         "peak_rss_mib": rss,
@@ -124,12 +168,18 @@ def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--big":
         print(json.dumps(big_case()))
         return
+    cold, warm = startup()
     total, plan_only = paper_scale()
     print("case                                   value")
     print(
         f"paper scale plan+smooth (median)  {total * 1e3:8.3f} ms"
         f"  (plan {plan_only * 1e3:.3f} ms)"
     )
+    for name, run in (("cold numba cache (compile)", cold), ("warm start (cached)", warm)):
+        print(
+            f"first plan+smooth, {name}: {run['first_s']:.3f} s"
+            f" (import {run['import_s']:.3f} s; next call {run['second_s'] * 1e3:.2f} ms)"
+        )
     # fresh subprocesses: first-touch page faults are part of the cost, and on a VM they vary
     # with the host (the same run took 0.9-1.8 s): report the median of BIG_RUNS runs
     runs = []
@@ -154,6 +204,8 @@ def main() -> None:
         f"  (min {plan_s[0]:.3f}, max {plan_s[-1]:.3f})"
     )
     print(f"  smooth (median)                      {smooth_s[BIG_RUNS // 2]:8.3f} s")
+    load = sorted(r["kernel_load_s"] for r in runs)[BIG_RUNS // 2]
+    print(f"  smoothing kernels from cache (median) {load:8.3f} s  (before the timed plan)")
     rss = max(r["peak_rss_mib"] for r in runs)
     print(f"  peak RSS (subprocess, max)           {rss:8.0f} MiB")
     rows = scaling([100.0, 300.0, 1000.0, 3000.0, 10_000.0])

@@ -503,22 +503,41 @@ def path_samples(
 ) -> tuple[Any, Any, Any, Any, Any]:
     """Samples ``x`` (grid and transition ends), ``y``, ``y'``, ``psi``, ``kappa`` of the
     piecewise flat/blended path (as ``evaluate_transitions``)."""
-    xs = np.unique(np.concatenate((grid, x_start, x_end)))
-    n = xs.size
+    n_tr = x_start.size
+    ends = np.empty(2 * n_tr)  # sorted: transitions are sorted and do not overlap
+    for i in range(n_tr):
+        ends[2 * i] = x_start[i]
+        ends[2 * i + 1] = x_end[i]
+    xs = np.empty(grid.size + ends.size)  # sorted union of the grid and the ends
+    n = 0
+    a = 0
+    b = 0
+    while a < grid.size or b < ends.size:
+        if b >= ends.size or (a < grid.size and grid[a] <= ends[b]):
+            v = grid[a]
+            a += 1
+        else:
+            v = ends[b]
+            b += 1
+        if n == 0 or v != xs[n - 1]:
+            xs[n] = v
+            n += 1
+    xs = xs[:n]
     ys = np.empty(n)
     dy = np.zeros(n)
     psi = np.zeros(n)
     kappa = np.zeros(n)
-    n_tr = x_start.size
+    i = -1  # the last transition starting at or before x (xs increases)
     for k in range(n):
         x = xs[k]
-        i = int(np.searchsorted(x_start, x, side="right")) - 1
+        while i + 1 < n_tr and x_start[i + 1] <= x:
+            i += 1
         ys[k] = y0 if i < 0 else y_end[i]
-        if i >= 0 and x < x_end[i] and n_tr:
+        if i >= 0 and x < x_end[i]:
             span = x_end[i] - x_start[i]
             rise = y_end[i] - y_start[i]
-            b, db, d2b = _blend3((x - x_start[i]) / span, g2)
-            ys[k] = y_start[i] + rise * b
+            b0, db, d2b = _blend3((x - x_start[i]) / span, g2)
+            ys[k] = y_start[i] + rise * b0
             d1 = rise * db / span
             d2 = rise * d2b / (span * span)
             dy[k] = d1
