@@ -118,3 +118,16 @@ def test_failure_outline_follows_cell_edges() -> None:
     assert len(segs) == 8
     assert ((1.0, 0.0), (1.0, 1.0)) in segs  # between the failed (0,0) and the free (0,1)
     assert ((0.0, 0.0), (0.0, 1.0)) in segs  # the border
+
+
+def test_random_axes_are_binned_for_the_heat_map() -> None:
+    from ohmdrive.plots.sweep import _cells
+
+    grid = np.repeat([0.5, 0.75, 1.0], 4)
+    cells, values = _cells(grid)
+    assert list(values) == [0.5, 0.75, 1.0] and (cells == grid).all()
+    rnd = np.linspace(0.0, 1.0, 101)
+    cells, values = _cells(rnd)
+    assert len(values) == 20 and values[0] == pytest.approx(0.025)
+    assert cells[0] == values[0] and cells[-1] == values[-1]  # the ends fall in the end bins
+    assert set(np.unique(cells)) <= set(values)

@@ -14,15 +14,16 @@ if TYPE_CHECKING:
 def heatmap_figure(df: pd.DataFrame, controller: str, x: str, y: str) -> Figure:
     """Median RMS error over the axes ``x`` and ``y`` for one controller (log colour scale).
 
-    Runs that share an (x, y) cell (other axes) are reduced to their median RMS error; the
-    failure region (cells where at least half the runs failed) is outlined in red along the
-    cell edges. Diverged runs have no RMS error and count as failures only.
+    Random axes are binned (20 bins). Runs that share an (x, y) cell (other axes) are
+    reduced to their median RMS error; the failure region (cells where at least half the
+    runs failed) is outlined in red along the cell edges. Diverged runs have no RMS error
+    and count as failures only.
     """
     from matplotlib.colors import LogNorm
 
-    d = df[df["controller"] == controller]
-    xs = np.sort(d[x].unique())
-    ys = np.sort(d[y].unique())
+    d = df[df["controller"] == controller].copy()
+    d[x], xs = _cells(d[x].to_numpy(dtype=float))
+    d[y], ys = _cells(d[y].to_numpy(dtype=float))
     g = d.groupby([y, x])
     rms = g["rms_error"].median().unstack().reindex(index=ys, columns=xs)
     fail = g["failed"].mean().unstack().reindex(index=ys, columns=xs)
@@ -47,6 +48,18 @@ def heatmap_figure(df: pd.DataFrame, controller: str, x: str, y: str) -> Figure:
     ax.set_ylabel(y)
     ax.set_title(f"{controller}: RMS error over {x} and {y} ({len(d)} runs)")
     return fig
+
+
+def _cells(v: np.ndarray, max_cells: int = 40) -> tuple[np.ndarray, np.ndarray]:
+    """Cell of each value and the sorted cell values: the values themselves on a grid axis,
+    the centres of ``max_cells // 2`` equal bins on a random axis (many distinct values)."""
+    u = np.unique(v)
+    if u.size <= max_cells:
+        return v, u
+    n = max_cells // 2
+    edges = np.linspace(u[0], u[-1], n + 1)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    return centres[np.clip(np.searchsorted(edges, v, side="right") - 1, 0, n - 1)], centres
 
 
 def _outline(mask: np.ndarray, xe: np.ndarray, ye: np.ndarray
