@@ -230,7 +230,7 @@ def plan_kernel(
                         pruned[k, j, d] = True
                         n_edges += 1
     last_row = n_br
-    current = np.zeros((n_br, n_off, 3))
+    v = np.zeros((0, 0))  # node voltages ("current" only)
     path = np.empty(n_st, dtype=np.int64)
     if by_current:
         # --- nodal analysis: odd stations eliminated exactly, banded Cholesky on the even
@@ -265,7 +265,7 @@ def plan_kernel(
                     if unknown[2 * i, j]:
                         cidx[i, j] = size
                         size += 1
-        nb_idx = np.full((n_odd, n_off, 6), -1, dtype=np.int64)
+        nb_idx = np.full((n_odd, n_off, 6), -1, dtype=np.int32)
         odd_c = np.zeros((n_odd, n_off, 6))  # couplings to the even neighbours
         kd = 0
         for i in range(n_odd):
@@ -337,18 +337,13 @@ def plan_kernel(
                     if nb_idx[i, j, 3 + d] >= 0:
                         s += odd_c[i, j, 3 + d] * x[nb_idx[i, j, 3 + d]]
                 v[ko, j] = s / diag[ko, j]
-        for k in range(n_br):
-            for j in range(n_off):
-                for d in range(3):
-                    if pruned[k, j, d]:
-                        current[k, j, d] = (v[k, j] - v[k + 1, j + d - 1]) * g[k, j, d]
         # --- the largest outgoing current from the start (first maximum wins)
         j = start
         path[0] = j
         for k in range(n_br):
-            c0 = current[k, j, 0] if pruned[k, j, 0] else -np.inf
-            c1 = current[k, j, 1] if pruned[k, j, 1] else -np.inf
-            c2 = current[k, j, 2] if pruned[k, j, 2] else -np.inf
+            c0 = (v[k, j] - v[k + 1, j - 1]) * g[k, j, 0] if pruned[k, j, 0] else -np.inf
+            c1 = (v[k, j] - v[k + 1, j]) * g[k, j, 1] if pruned[k, j, 1] else -np.inf
+            c2 = (v[k, j] - v[k + 1, j + 1]) * g[k, j, 2] if pruned[k, j, 2] else -np.inf
             best = 1 if c1 > c0 else 0
             if c2 > max(c0, c1):
                 best = 2
@@ -402,7 +397,7 @@ def plan_kernel(
                     edge_dir[e] = d - 1
                     edge_res[e] = 1.0 / g[k, j, d]
                     if by_current:
-                        edge_cur[e] = current[k, j, d]
+                        edge_cur[e] = (v[k, j] - v[k + 1, j + d - 1]) * g[k, j, d]
                     e += 1
     return True, path, resistance, edge_from, edge_dir, edge_res, edge_cur
 
