@@ -6,8 +6,8 @@ import time
 from pathlib import Path
 
 import pytest
+from sweep_helpers import BASE, SMALL
 
-from conftest import BASE, SMALL
 from ohmdrive.cli import main
 from ohmdrive.errors import ScenarioError
 from ohmdrive.sweep import load_sweep
