@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -59,26 +60,35 @@ def run_scenario(scenario: Scenario, progress: Progress | None = None,
     return Run(scenario, result, compute_metrics(result, scenario.settle_time))
 
 
-def _steps(s: Scenario) -> int:
-    return round(s.duration / s.dt)
+def _run_pair(pair: tuple[str, str]) -> Run:
+    """Simulate a shipped scenario with one controller (a process-pool task)."""
+    name, controller = pair
+    return run_scenario(load_scenario(scenario_path(name), {"controller.kind": controller}))
 
 
-def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | None = None
-              ) -> dict[str, dict[str, Run]]:
+def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | None = None,
+              workers: int = 2) -> dict[str, dict[str, Run]]:
     """Run the paper's scenarios with both controllers and write figures, metrics and report.
 
     Writes ``fig6_tracking.png`` ... ``fig9_error_fault.png``, ``fig_estimates.png``,
     ``metrics.json`` (``{"scenarios": {scenario: {controller: metrics}}}``) and ``report.md``
     into ``out``. Every file is written atomically, after all simulations have succeeded.
+    The 8 simulations run on ``workers`` processes; the progress counts finished runs.
     """
     folder = ensure_writable_dir(out)
-    names = REPRODUCED
-    scenarios = {n: {c: load_scenario(scenario_path(n), {"controller.kind": c})
-                     for c in CONTROLLERS} for n in names}
-    total = sum(_steps(s) for per in scenarios.values() for s in per.values())
-    progress = progress_factory(total) if progress_factory else None
-    runs = {n: {c: run_scenario(s, progress) for c, s in per.items()}
-            for n, per in scenarios.items()}
+    pairs = [(n, c) for n in REPRODUCED for c in CONTROLLERS]
+    for name in REPRODUCED:  # validate (and plan, compiling the planner once) up front
+        build_closed_loop(load_scenario(scenario_path(name)))
+    progress = progress_factory(len(pairs)) if progress_factory else None
+    done: list[Run] = []
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for run in pool.map(_run_pair, pairs):
+            done.append(run)
+            if progress is not None:
+                progress(1)
+    runs: dict[str, dict[str, Run]] = {n: {} for n in REPRODUCED}
+    for (name, controller), run in zip(pairs, done, strict=True):
+        runs[name][controller] = run
     figures = _figures(runs)
     for fname, fig in figures.items():
         write_bytes_atomic(folder / fname, png_bytes(fig))
