@@ -103,3 +103,13 @@ def test_installed_command_has_no_traceback(tmp_path: Path) -> None:
     assert proc.returncode == 2
     assert proc.stderr.splitlines() == [f"ohmdrive: error: {tmp_path / 'bad.toml'}: fault.p: "
                                         "must be in (0, 1], got 1.5"]
+
+
+def test_unreachable_initial_state(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # a 12 m/s lateral rate at t = 0 cannot be had at 10 m/s: an input error, not a crash
+    out = tmp_path / "o"
+    assert main(["simulate", str(_write(tmp_path, GOOD)), "--out", str(out),
+                 "--set", "vehicle.model=bicycle", "--set", "reference.amplitude=12"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "simulation.start" in err
+    assert not out.exists()

@@ -39,6 +39,14 @@ class Reference(ABC):
         """The desired position and its first two time derivatives."""
 
 
+def sine_values(amplitude: float, omega: float, s: float, c: float
+                ) -> tuple[float, float, float, float]:
+    """``x_d = A sin(omega t)`` and its first three derivatives, given ``s = sin(omega t)`` and
+    ``c = cos(omega t)`` (scalar kernel, shared with the batch runner)."""
+    a, w = amplitude, omega
+    return a * s, a * w * c, -a * w * w * s, -a * w**3 * c
+
+
 @dataclass(frozen=True)
 class SineReference(Reference):
     """``x_d = amplitude sin(omega t)`` (the paper's ``4 sin t``)."""
@@ -53,9 +61,9 @@ class SineReference(Reference):
             raise ScenarioError(f"must be finite and > 0 rad/s, got {self.omega!r}", key="omega")
 
     def sample(self, t: float, m: Measurement) -> ReferenceSample:
-        s, c = math.sin(self.omega * t), math.cos(self.omega * t)
-        a, w = self.amplitude, self.omega
-        return ReferenceSample(a * s, a * w * c, -a * w * w * s, -a * w**3 * c)
+        wt = self.omega * t
+        return ReferenceSample(*sine_values(self.amplitude, self.omega, math.sin(wt),
+                                            math.cos(wt)))
 
 
 @dataclass(frozen=True)

@@ -441,6 +441,8 @@ def build_closed_loop(s: Scenario) -> ClosedLoop:
         else:
             reference = s.reference
         controller = _make_controller(s, model, path)
-    return ClosedLoop(model=model, actuator=actuator, controller=controller,
+    loop = ClosedLoop(model=model, actuator=actuator, controller=controller,
                       reference=reference, speed=s.speed, start=s.start, sensors=s.sensors)
+    loop.initial_state()  # an unreachable initial state is an input error: raise it now
+    return loop
 

@@ -29,6 +29,7 @@ import numpy as np
 from ohmdrive.control.base import error_values
 from ohmdrive.control.ftc import ftc_law
 from ohmdrive.faults import actuator_rate, actuator_target
+from ohmdrive.reference import sine_values
 from ohmdrive.vehicle.base import coefficient_values
 from ohmdrive.vehicle.bicycle import bicycle_drift, bicycle_rhs
 from ohmdrive.vehicle.paper import paper_drift, paper_rhs
@@ -119,7 +120,7 @@ def _leaf_digest() -> int:
     """A digest of the sources the kernel compiles (see the module docstring)."""
     h = hashlib.sha256()
     for fn in (coefficient_values, paper_rhs, paper_drift, bicycle_rhs, bicycle_drift,
-               error_values, ftc_law, actuator_target, actuator_rate, rbf_axis):
+               error_values, ftc_law, actuator_target, actuator_rate, sine_values, rbf_axis):
         h.update(inspect.getsource(fn).encode())
     return int.from_bytes(h.digest()[:7], "big")
 
@@ -134,6 +135,7 @@ _errors = numba.njit(nogil=True, error_model="numpy")(error_values)
 _law = numba.njit(nogil=True, error_model="numpy")(ftc_law)
 _target = numba.njit(nogil=True, error_model="numpy")(actuator_target)
 _rate = numba.njit(nogil=True, error_model="numpy")(actuator_rate)
+_sine = numba.njit(nogil=True, error_model="numpy")(sine_values)
 _axis = numba.njit(nogil=True, error_model="numpy", inline="always")(rbf_axis)
 
 
@@ -155,7 +157,7 @@ def _stage(model: int, ctrl: int, limits: bool, npts: int, t: float, s: float, c
     a22, a24, a42, a44, g1, g2 = c[0], c[1], c[2], c[3], c[4], c[5]
     vx = p[P_VX]
     amp, om = p[P_AMP], p[P_OMEGA]
-    rp, rv, ra = amp * s, amp * om * co, -amp * om * om * s  # SineReference.sample
+    rp, rv, ra, _ = _sine(amp, om, s, co)  # SineReference.sample
     if model == MODEL_PAPER:
         pos, vel, yaw, r, vy = z[0], z[1], z[2], z[3], z[1]
         n_plant = 4

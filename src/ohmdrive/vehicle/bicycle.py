@@ -12,6 +12,7 @@ import math
 import control
 import numpy as np
 
+from ohmdrive.errors import ScenarioError
 from ohmdrive.vehicle.base import FloatArray, Measurement, VehicleModel, lateral_coefficients
 
 
@@ -44,7 +45,9 @@ class BicycleModel(VehicleModel):
     def state_on_reference(self, pos: float, vel: float, vx: float) -> FloatArray:
         """Heading such that ``Y' = vel`` with no sideslip (``|vel| < vx`` required)."""
         if abs(vel) >= vx:
-            raise ValueError(f"lateral rate {vel} m/s is not reachable at vx = {vx} m/s")
+            raise ScenarioError(f"the reference starts with a lateral rate of {vel:g} m/s, "
+                                f"more than the speed vx = {vx:g} m/s allows: use "
+                                "start = 'rest'", key="simulation.start")
         return np.array([0.0, pos, 0.0, math.asin(vel / vx), 0.0])
 
     def derivatives(self, x: FloatArray, delta: float, vx: float, station: float) -> FloatArray:
