@@ -90,6 +90,8 @@ PLANNER_ERRORS = {
     "unknown-planner-key": ({"planner.metod": "current"}, "planner.metod"),
     "bad-method": ({"planner.method": "shortest"}, "planner.method"),
     "lane-change-without-road": ({"road": None}, "road"),
+    "lattice-too-fine": ({"planner.station_step": 0.05, "planner.lateral_step": 0.01,
+                          "road.length": 1000.0}, "planner.station_step"),
 }
 
 

@@ -81,6 +81,9 @@ class PlannerConfig:
     target_weight
         Target-lane pull ``target_weight * |y - y_target| / lane_width`` [-] (V-shaped: a
         quadratic pull is too flat near the centre line to channel the current).
+    max_nodes
+        Largest lattice accepted (default 10 million nodes, about 5.5 GB at the measured
+        ~550 bytes per node); a finer one is an error rather than an out-of-memory crash.
     obstacle_weight, obstacle_scale
         Obstacle potential ``obstacle_weight * exp(-d / obstacle_scale)`` [-, m] with ``d``
         the distance from the inflated obstacle.
@@ -100,8 +103,13 @@ class PlannerConfig:
     target_weight: float = 3.0
     obstacle_weight: float = 1.0
     obstacle_scale: float = 1.0
+    max_nodes: int = 10_000_000
 
     def __post_init__(self) -> None:
+        if isinstance(self.max_nodes, bool) or not isinstance(self.max_nodes, int) \
+                or self.max_nodes < 1:
+            raise ScenarioError(f"must be a positive integer, got {self.max_nodes!r}",
+                                key="max_nodes")
         for key in ("start_y", "station_step", "lateral_step", "beta"):
             value = getattr(self, key)
             if not math.isfinite(value) or (key != "start_y" and value <= 0.0):

@@ -349,6 +349,15 @@ def _check_layout(
             f"{cfg.lateral_step:g} m is larger than the free road width {width - ego.width:g} m",
             key="planner.lateral_step",
         )
+    nodes = (math.ceil(road.length / cfg.station_step) + 1) * (
+        math.floor((width - ego.width) / cfg.lateral_step) + 1)
+    if nodes > cfg.max_nodes:
+        raise ScenarioError(
+            f"this lattice would have {nodes:,} nodes, more than planner.max_nodes = "
+            f"{cfg.max_nodes:,} (~550 bytes each): use a coarser station_step or "
+            "lateral_step, or raise max_nodes",
+            key="planner.station_step",
+        )
     if not half <= cfg.start_y <= width - half:
         raise ScenarioError(
             f"start y = {cfg.start_y:g} m puts the ego outside the road "
