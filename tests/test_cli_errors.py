@@ -113,3 +113,43 @@ def test_unreachable_initial_state(tmp_path: Path, capsys: pytest.CaptureFixture
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "simulation.start" in err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("sets,key", [
+    (["simulation.duration=1e9"], "simulation.duration"),  # traces would not fit in memory
+    (["reference.omega=1e6"], "reference.omega"),  # the step cannot resolve the sine
+    (["sensors.delay=100", "sensors.seed=1"], "sensors.delay"),  # longer than the run
+    (["sensors.seed=-1"], "sensors.seed"),
+])
+def test_runs_the_grid_cannot_hold(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                   sets: list[str], key: str) -> None:
+    out = tmp_path / "o"
+    args = ["simulate", str(_write(tmp_path, GOOD)), "--out", str(out)]
+    for item in sets:
+        args += ["--set", item]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and key in err and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_a_diverging_run_is_flagged_not_hidden(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    # the paper's gains at 20 m/s on the paper model: the adaptive loop diverges
+    out = tmp_path / "o"
+    assert main(["simulate", str(_write(tmp_path, GOOD)), "--out", str(out),
+                 "--set", "vehicle.vx=20"]) == 0
+    assert "DIVERGED" in capsys.readouterr().out
+    import json
+
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["diverged"] is True and 0 < metrics["diverged_at"] < 20
+    assert (out / "trace.csv").stat().st_mode & 0o777 == 0o644 & ~_umask()
+
+
+def _umask() -> int:
+    import os
+
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask

@@ -23,7 +23,8 @@ def test_simulate_writes_trace_and_metrics(tmp_path: Path) -> None:
         assert col in trace.columns
     assert len(trace) == 5001 and trace["t"].iloc[-1] == pytest.approx(5.0)
     metrics = json.loads((out / "metrics.json").read_text())
-    assert set(metrics) == set(METRIC_NAMES)
+    assert set(metrics) == {*METRIC_NAMES, "diverged", "diverged_at"}
+    assert metrics["diverged"] is False and metrics["diverged_at"] is None
     assert metrics["rms_error_after_fault"] < 0.05
     assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "trace.csv"]
 

@@ -90,6 +90,9 @@ PLANNER_ERRORS = {
     "unknown-planner-key": ({"planner.metod": "current"}, "planner.metod"),
     "bad-method": ({"planner.method": "shortest"}, "planner.method"),
     "lane-change-without-road": ({"road": None}, "road"),
+    "obstacle-beyond-road-end": ({"obstacles": [{"x": 500.0, "y": 1.75, "length": 4.5,
+                                                 "width": 1.8}]}, "obstacles[0].x"),
+    "off-the-end-of-the-road": ({"vehicle.vx": 60.0}, "simulation.duration"),
     "lattice-too-fine": ({"planner.station_step": 0.05, "planner.lateral_step": 0.01,
                           "road.length": 1000.0}, "planner.station_step"),
 }

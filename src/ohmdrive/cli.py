@@ -12,9 +12,10 @@ from typing import Any
 
 from ohmdrive import __version__
 from ohmdrive.errors import OhmdriveError, ScenarioError
-from ohmdrive.outputs import ensure_writable_dir, write_text_atomic
+from ohmdrive.outputs import check_output_target, ensure_writable_dir, write_text_atomic
 from ohmdrive.report import CONTROLLERS, reproduce, run_scenario
 from ohmdrive.scenario import CONTROLLER_KINDS, build_closed_loop, load_scenario
+from ohmdrive.sim.simulate import DIVERGENCE_BOUND
 from ohmdrive.sweep.cli import add_sweep_parser
 
 EXIT_USAGE = 2
@@ -58,13 +59,21 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         loop = build_closed_loop(scenario)  # plans a lane change: may raise NoPathError
     except OhmdriveError as exc:
         raise exc.in_file(str(args.scenario)) from None
-    out = ensure_writable_dir(args.out)
+    check_output_target(args.out)
     total = round(scenario.duration / scenario.dt)
-    run = run_scenario(scenario, _progress(scenario.name)(total), loop)
+    try:
+        run = run_scenario(scenario, _progress(scenario.name)(total), loop)
+    except OhmdriveError as exc:
+        raise exc.in_file(str(args.scenario)) from None
+    out = ensure_writable_dir(args.out)
     run.result.to_csv(out / "trace.csv")
     write_text_atomic(out / "metrics.json", json.dumps(run.metrics, indent=2) + "\n")
     print(f"{scenario.name} ({scenario.model}, {scenario.controller}): "
-          + ", ".join(f"{k}={v:.4g}" for k, v in run.metrics.items() if v is not None))
+          + ", ".join(f"{k}={v:.4g}" for k, v in run.metrics.items()
+                      if isinstance(v, float)))
+    if run.metrics["diverged"]:
+        print(f"DIVERGED: |error| passed {DIVERGENCE_BOUND:g} m or the state overflowed at "
+              f"t = {run.metrics['diverged_at']:.3f} s; the rest of the trace is NaN")
     print(f"wrote {out / 'trace.csv'} and {out / 'metrics.json'}")
     return 0
 

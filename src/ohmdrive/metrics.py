@@ -20,14 +20,21 @@ METRIC_NAMES = ("rms_error", "max_error", "rms_error_after_fault", "peak_steer",
 
 
 def _rms(x: FloatArray) -> float:
-    return float(np.sqrt(np.mean(x**2)))
+    """RMS, NaN (reported as None) for no samples (a run that diverged before the window)."""
+    return float(np.sqrt(np.mean(x**2))) if x.size else math.nan
+
+
+def _peak(x: FloatArray) -> float:
+    """Largest magnitude, NaN (reported as None) for no samples."""
+    return float(np.max(np.abs(x))) if x.size else math.nan
 
 
 def _or_none(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def compute_metrics(result: SimulationResult, settle_time: float) -> dict[str, float | None]:
+def compute_metrics(result: SimulationResult, settle_time: float
+                    ) -> dict[str, float | bool | None]:
     """Metrics of ``result`` with the initial transient ``t < settle_time`` excluded.
 
     Returns
@@ -36,22 +43,30 @@ def compute_metrics(result: SimulationResult, settle_time: float) -> dict[str, f
         ``rms_error`` [m], ``max_error`` [m] (largest ``|e|``), ``rms_error_after_fault`` [m],
         ``peak_steer`` [rad] (largest applied road-wheel ``|delta|``), ``peak_steer_cmd``
         [rad] (largest commanded ``|v|``), ``peak_steer_rate`` [rad/s] (largest
-        ``|d delta/dt|`` by forward differences between samples).
+        ``|d delta/dt|`` by forward differences between samples); ``diverged`` (bool) and
+        ``diverged_at`` [s]. The metrics of a diverged run are taken over the samples before
+        it stopped.
     """
-    t = result.t
+    last = (len(result.t) if result.diverged_at is None
+            else int(np.searchsorted(result.t, result.diverged_at)) + 1)
+    t = result.t[:last]
     window = t >= settle_time - 1e-12
-    err = result["error"]
-    closed_loop = bool(np.all(np.isfinite(result["y_ref"])))
-    delta = result["delta"]
+    err = result["error"][:last]
+    closed_loop = bool(np.all(np.isfinite(result["y_ref"][:last])))
+    delta = result["delta"][:last]
     rate = np.abs(np.diff(delta)) / np.diff(t)
     out: dict[str, float | None] = {
         "rms_error": _rms(err[window]) if closed_loop else None,
-        "max_error": float(np.max(np.abs(err[window]))) if closed_loop else None,
+        "max_error": _peak(err[window]) if closed_loop else None,
         "rms_error_after_fault": None,
-        "peak_steer": float(np.max(np.abs(delta[window]))),
-        "peak_steer_cmd": float(np.max(np.abs(result["delta_cmd"][window]))),
-        "peak_steer_rate": float(np.max(rate[window[1:]])) if np.any(window[1:]) else 0.0,
+        "peak_steer": _peak(delta[window]),
+        "peak_steer_cmd": _peak(result["delta_cmd"][:last][window]),
+        "peak_steer_rate": _peak(rate[window[1:]]),
     }
     if result.fault is not None and closed_loop:
         out["rms_error_after_fault"] = _rms(err[t >= result.fault.t - 1e-12])
-    return {k: (None if v is None else _or_none(v)) for k, v in out.items()}
+    metrics: dict[str, float | bool | None] = {
+        k: (None if v is None else _or_none(v)) for k, v in out.items()}
+    metrics["diverged"] = result.diverged_at is not None
+    metrics["diverged_at"] = result.diverged_at
+    return metrics

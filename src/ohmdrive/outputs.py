@@ -28,6 +28,31 @@ def ensure_writable_dir(path: str | Path) -> Path:
     return folder
 
 
+def check_output_target(path: str | Path) -> Path:
+    """Check, without creating anything, that the folder ``path`` could be written.
+
+    The nearest existing ancestor must be a writable folder (and ``path`` itself, if it
+    exists, a folder). Call :func:`ensure_writable_dir` when the results are in hand.
+    """
+    folder = Path(path)
+    probe = folder
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir() or not os.access(probe, os.W_OK | os.X_OK):
+        what = "is not a folder" if probe.exists() and not probe.is_dir() else "is not writable"
+        raise OutputError(f"cannot write to this folder: {probe} {what}", file=str(folder))
+    return folder
+
+
+def _file_mode() -> int:
+    """``0o666`` less the process umask: the mode ``open()`` would give a new file."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def write_bytes_atomic(path: str | Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file and an atomic rename."""
     target = Path(path)
@@ -39,6 +64,7 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> None:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp_name, _file_mode())
         os.replace(tmp_name, target)
         tmp_name = None
     except OSError as exc:

@@ -243,6 +243,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
         raise ScenarioError("a preview point needs a model with a global pose (bicycle or "
                             "nonlinear): the paper model's y is not a position",
                             key="controller.preview_time")
+    _check_resolution(reference, sensors, planning, speed, duration, dt)
     if fault is not None and fault.t >= duration:
         raise ScenarioError(f"fault at {fault.t} s is after the end of the run ({duration} s)",
                             key="fault.t")
@@ -251,6 +252,29 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
                     gains=gains, fault=fault, tyres=tyres, sensors=sensors, limits=limits,
                     duration=duration, dt=dt,
                     settle_time=settle, start=start)  # type: ignore[arg-type]
+
+
+MAX_PHASE_PER_STEP = 0.05  # rad: a sine needs >= 126 steps per period to be resolved
+
+
+def _check_resolution(reference: SineReference | StepSteer | LaneChange,
+                      sensors: Sensors | None, planning: PlanningProblem | None,
+                      speed: SpeedProfile, duration: float, dt: float) -> None:
+    """Refuse runs the grid cannot represent: too fast a sine, a delay longer than the
+    run, a lane change driven off the end of its road."""
+    if isinstance(reference, SineReference) and reference.omega * dt > MAX_PHASE_PER_STEP:
+        raise ScenarioError(f"omega dt = {reference.omega * dt:.3g} rad per step: the step "
+                            f"cannot resolve the sine (at most {MAX_PHASE_PER_STEP} rad per "
+                            "step; lower omega or dt)", key="reference.omega")
+    if sensors is not None and sensors.delay >= duration:
+        raise ScenarioError(f"a {sensors.delay:g} s delay is not shorter than the run "
+                            f"({duration:g} s)", key="sensors.delay")
+    if planning is not None and isinstance(reference, LaneChange):
+        travelled = speed.distance(duration)
+        if travelled > planning.road.length + 1e-9:
+            raise ScenarioError(f"the car drives {travelled:g} m in {duration:g} s, off the "
+                                f"end of the {planning.road.length:g} m road",
+                                key="simulation.duration")
 
 
 def _vehicle_params(vehicle: Table) -> VehicleParams:

@@ -61,6 +61,8 @@ class Sensors:
     def __post_init__(self) -> None:
         if not math.isfinite(self.delay) or self.delay < 0:
             raise ScenarioError(f"must be finite and >= 0 s, got {self.delay}", key="delay")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ScenarioError(f"must be an integer >= 0, got {self.seed!r}", key="seed")
 
     @property
     def ideal(self) -> bool:

@@ -63,7 +63,7 @@ def test_start_inside_an_obstacle() -> None:
 def test_ego_wider_than_a_lane() -> None:
     with pytest.raises(ScenarioError) as exc:
         plan(ROAD, [], PlannerConfig(start_y=1.75, target_lane=0), Ego(4.5, 3.6, 10.0, 0.3))
-    assert exc.value.key == "ego.width"
+    assert exc.value.key == "vehicle.width"
 
 
 @pytest.mark.parametrize(

@@ -309,7 +309,8 @@ def validate_layout(
     Raises
     ------
     ScenarioError
-        With key ``obstacles[i].y`` (obstacle off the road), ``ego.width`` (ego wider than a
+        With key ``obstacles[i].y`` or ``.x`` (obstacle off the road), ``vehicle.width`` (ego
+        wider than a
         lane), ``planner.target_lane`` (no such lane), ``planner.station_step`` (longer than
         the road), ``planner.lateral_step`` (no lattice offset fits on the road) or
         ``planner.start_y`` (start off the road, or inside an inflated obstacle).
@@ -327,10 +328,15 @@ def _check_layout(
                 f"y = {obstacle.y:g} m is outside the road (0 to {width:g} m)",
                 key=f"obstacles[{i}].y",
             )
+        if not 0.0 <= obstacle.x <= road.length:
+            raise ScenarioError(
+                f"x = {obstacle.x:g} m is beyond the road (0 to {road.length:g} m)",
+                key=f"obstacles[{i}].x",
+            )
     if ego.width >= road.lane_width:
         raise ScenarioError(
             f"ego width {ego.width:g} m does not fit in a {road.lane_width:g} m lane",
-            key="ego.width",
+            key="vehicle.width",
         )
     cfg = planner_config
     if not 0 <= cfg.target_lane < road.lanes:

@@ -49,6 +49,8 @@ class SimulationResult(Mapping[str, FloatArray]):
         Full augmented state (plant, actuator, controller) at every sample.
     state_names : tuple of str
         Names of the columns of :attr:`states`.
+    diverged_at : float or None
+        Time [s] the run diverged and stopped (later samples are NaN), or None.
     """
 
     signals: dict[str, FloatArray]
@@ -57,6 +59,7 @@ class SimulationResult(Mapping[str, FloatArray]):
     fault: ActuatorFault | None
     states: FloatArray = field(repr=False)
     state_names: tuple[str, ...]
+    diverged_at: float | None = None
 
     @property
     def t(self) -> FloatArray:

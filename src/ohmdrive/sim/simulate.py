@@ -23,6 +23,8 @@ from ohmdrive.vehicle.base import VehicleModel, lateral_coefficients
 from ohmdrive.vehicle.speed import SpeedProfile
 
 ProgressCallback = Callable[[int, int], None]
+DIVERGENCE_BOUND = 50.0  # m of tracking error: the run has diverged (as the batch runner's)
+MAX_TRACE_BYTES = 4 * 2**30  # the traces of one run must fit in 4 GiB
 _NAN_REF = ReferenceSample(math.nan, math.nan, math.nan)
 
 
@@ -150,34 +152,59 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
     Returns
     -------
     SimulationResult
-        Signals sampled at every step, ``t = 0, dt, ..., duration``.
+        Signals sampled at every step, ``t = 0, dt, ..., duration``. A run whose tracking
+        error passes :data:`DIVERGENCE_BOUND` or whose state overflows stops there: the
+        rest of its samples are NaN and ``diverged_at`` says when.
+
+    Raises
+    ------
+    ScenarioError
+        If the grid is invalid or the traces would not fit in :data:`MAX_TRACE_BYTES`.
     """
     steps = check_grid(duration, dt)
-    f = _Dynamics(loop, steps, dt)
     z = loop.initial_state()
-    states = np.empty((steps + 1, z.size))
-    rec = np.empty((steps + 1, 8))
+    need = (steps + 1) * (z.size + 8) * 8
+    if need > MAX_TRACE_BYTES:
+        raise ScenarioError(f"{steps:,} steps would need {need / 2**30:.0f} GiB of traces "
+                            f"(limit {MAX_TRACE_BYTES / 2**30:.0f} GiB): shorten the run or "
+                            "raise dt (a sweep keeps no traces)", key="simulation.duration")
+    f = _Dynamics(loop, steps, dt)
+    states = np.full((steps + 1, z.size), np.nan)
+    rec = np.full((steps + 1, 8), np.nan)
     every = max(1, steps // 100)
+    diverged_at: float | None = None
     for k in range(steps + 1):
         t = k * dt
-        f.begin_step(k, t, z)
-        s1 = f(t, z)
+        with np.errstate(all="ignore"):
+            f.begin_step(k, t, z)
+            s1 = f(t, z)
         states[k] = z
         rec[k] = (s1.v, s1.delta, s1.ref.pos, s1.ref.vel, s1.ref.acc, s1.pos, s1.vel, s1.vx)
+        if _diverged(z, s1):
+            diverged_at = t
+            break
         if k == steps:
             break
-        s2 = f(t + 0.5 * dt, z + (0.5 * dt) * s1.dz)
-        s3 = f(t + 0.5 * dt, z + (0.5 * dt) * s2.dz)
-        s4 = f(t + dt, z + dt * s3.dz)
-        z = z + (dt / 6.0) * (s1.dz + 2.0 * s2.dz + 2.0 * s3.dz + s4.dz)
+        with np.errstate(all="ignore"):
+            s2 = f(t + 0.5 * dt, z + (0.5 * dt) * s1.dz)
+            s3 = f(t + 0.5 * dt, z + (0.5 * dt) * s2.dz)
+            s4 = f(t + dt, z + dt * s3.dz)
+            z = z + (dt / 6.0) * (s1.dz + 2.0 * s2.dz + 2.0 * s3.dz + s4.dz)
         if progress is not None and (k + 1) % every == 0:
             progress(k + 1, steps)
     times = np.arange(steps + 1, dtype=np.float64) * np.float64(dt)
-    return _result(loop, times, states, rec)
+    return _result(loop, times, states, rec, diverged_at)
 
 
-def _result(loop: ClosedLoop, t: FloatArray, states: FloatArray, rec: FloatArray
-            ) -> SimulationResult:
+def _diverged(z: FloatArray, stage: _Stage) -> bool:
+    """Non-finite state or command, or a tracking error past the divergence bound."""
+    if not (np.all(np.isfinite(z)) and math.isfinite(stage.v)):
+        return True
+    return abs(stage.pos - stage.ref.pos) > DIVERGENCE_BOUND
+
+
+def _result(loop: ClosedLoop, t: FloatArray, states: FloatArray, rec: FloatArray,
+            diverged_at: float | None) -> SimulationResult:
     names = loop.state_names
     sig: dict[str, FloatArray] = {"t": t, "y_ref": rec[:, 2], "y_ref_dot": rec[:, 3],
                                   "y_ref_ddot": rec[:, 4], "y": rec[:, 5], "y_dot": rec[:, 6],
@@ -200,4 +227,5 @@ def _result(loop: ClosedLoop, t: FloatArray, states: FloatArray, rec: FloatArray
     sig["theta_f"], sig["h_f"] = g1 * pd_[:, 0], g1 * pd_[:, 1]  # eq. (12)
     has_fault = fault.p != 1.0 or fault.d != 0.0
     return SimulationResult(signals=sig, model=loop.model.name, controller=loop.controller.kind,
-                            fault=fault if has_fault else None, states=states, state_names=names)
+                            fault=fault if has_fault else None, states=states, state_names=names,
+                            diverged_at=diverged_at)
