@@ -115,10 +115,12 @@ def _figures(runs: dict[str, dict[str, Run]]) -> dict[str, Figure]:
             wf["rbf-ftc"], "Adaptive estimates of the RBF-FTC controller (not in the paper)"),
         "fig10_lane_change_fault.png": lane_change_figure(
             _results(runs["paper-lane-change-fault"]),
-            "Fig. 10: planned lane change tracked through the fault (paper model, eq. 7)"),
+            "Fig. 10: planned lane change tracked through the fault (paper model, eq. 7)",
+            runs["paper-lane-change-fault"]["rbf-ftc"].scenario.planning),
         "fig_lane_change_bicycle.png": lane_change_figure(
             _results(runs["lane-change-fault"]),
-            "Lane change: bicycle model, G2 path, steering limits, d = 0.02 rad (not in paper)"),
+            "Lane change: bicycle model, G2 path, steering limits, d = 0.02 rad (not in paper)",
+            runs["lane-change-fault"]["rbf-ftc"].scenario.planning),
     }
 
 
@@ -144,7 +146,9 @@ def _report(runs: dict[str, dict[str, Run]], figures: Sequence[str]) -> str:
         "(eqs. 1-6 as printed); `lane-change-fault` uses the bicycle model with global pose, "
         "steering limits and a 0.02 rad bias. Errors in metres, steering in rad; metrics "
         "exclude t < settle_time (2 s for the sines, 0 for the lane changes) except "
-        "`rms_error_after_fault` (t >= 3 s). Definitions: `docs/metrics.md`.",
+        "`rms_error_after_fault` (t >= 3 s). Definitions: `docs/metrics.md`. In `paper` mode "
+        "the actuator has no rate limit, so `peak_steer_rate` there is the one-sample jump "
+        "of the bias step at the fault instant (~d / dt), not a physical rate.",
         "",
         metrics_table(runs),
         "",

@@ -48,14 +48,14 @@ def plot_plan(
     fig = Figure(figsize=(11, 6.5), layout="constrained")
     ax, ax_k = fig.subplots(2, 1, sharex=True, height_ratios=[2.2, 1])
     _draw_currents(fig, ax, plan, min_fraction)
-    _draw_road(ax, road)
-    _draw_obstacles(ax, obstacles, ego)
+    draw_road(ax, road)
+    draw_obstacles(ax, obstacles, ego)
     ax.plot(plan.x, plan.y, color="0.2", lw=1.0, ls="--", label=f"raw ({plan.method})")
     ax.plot(path.x, path.y, color="tab:red", lw=2.0, label=f"smoothed ({path.method})")
-    ax.set_ylim(-0.3, road.width + 0.3)
+    ax.set_ylim(min(-0.3, ax.get_ylim()[0]), road.width + 0.3)
     ax.set_xlim(0.0, road.length)
     ax.set_ylabel("y [m] (from right road edge)")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=6, fontsize=8)
     ax.set_title("Diamond resistance network: branch currents and planned path")
     ax_k.plot(path.x, path.kappa, color="tab:red", lw=1.5)
     ax_k.axhline(0.0, color="0.5", lw=0.5)
@@ -78,29 +78,30 @@ def _draw_currents(fig: Figure, ax: Axes, plan: Plan, min_fraction: float) -> No
     fig.colorbar(lines, ax=ax, label="branch current [A] (unit source)", pad=0.01)
 
 
-def _draw_road(ax: Axes, road: Road) -> None:
-    for y in (0.0, road.width):
-        ax.axhline(y, color="k", lw=1.5)
-    for y in road.lane_lines():
-        ax.axhline(float(y), color="0.4", lw=1.0, ls=(0, (6, 6)))
+def draw_road(ax: Axes, road: Road) -> None:
+    """Road edges (solid) and lane lines (dashed)."""
+    for i, y in enumerate((0.0, road.width)):
+        ax.axhline(y, color="k", lw=1.5, label="road edge" if i == 0 else None)
+    for i, y in enumerate(road.lane_lines()):
+        ax.axhline(float(y), color="0.4", lw=1.0, ls=(0, (6, 6)),
+                   label="lane line" if i == 0 else None)
 
 
-def _draw_obstacles(ax: Axes, obstacles: Sequence[Obstacle], ego: Ego) -> None:
+def draw_obstacles(ax: Axes, obstacles: Sequence[Obstacle], ego: Ego) -> None:
+    """Each obstacle as it is (dark) and inflated by the ego footprint and margin (light),
+    where it is when the ego passes it; numbered as in the scenario."""
     boxes = inflate(obstacles, ego)
     for i, o in enumerate(obstacles):
         span = boxes.x_interval(i)
         if span is None or not np.isfinite(span[0]) or not np.isfinite(span[1]):
             continue
         hw = float(boxes.half_width[i])
-        ax.add_patch(
-            Rectangle(
-                (span[0], o.y - hw),
-                span[1] - span[0],
-                2 * hw,
-                facecolor="tab:gray",
-                alpha=0.35,
-                edgecolor="k",
-                lw=0.8,
-            )
-        )
-        ax.text(0.5 * (span[0] + span[1]), o.y, str(i), ha="center", va="center")
+        ax.add_patch(Rectangle((span[0], o.y - hw), span[1] - span[0], 2 * hw,
+                               facecolor="tab:gray", alpha=0.25, edgecolor="k", lw=0.8,
+                               ls="--", label="obstacle + ego footprint + margin"
+                               if i == 0 else None))
+        centre = 0.5 * (span[0] + span[1])
+        ax.add_patch(Rectangle((centre - 0.5 * o.length, o.y - 0.5 * o.width), o.length,
+                               o.width, facecolor="0.25", edgecolor="k", lw=0.8,
+                               label="obstacle" if i == 0 else None))
+        ax.text(centre, o.y, str(i), ha="center", va="center", color="w")

@@ -9,6 +9,8 @@ from typing import Any
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from ohmdrive.plots.planning import draw_obstacles, draw_road
+from ohmdrive.scenario import PlanningProblem
 from ohmdrive.sim.result import SimulationResult
 
 _STYLE: dict[str, dict[str, Any]] = {"backstepping": {"color": "tab:red", "ls": "-"},
@@ -38,7 +40,7 @@ def tracking_figure(results: Mapping[str, SimulationResult], title: str) -> Figu
     _mark_fault(ax, results)
     ax.set(xlabel="time t [s]", ylabel=_position_label(results), title=title)
     ax.grid(alpha=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    _legend_below(ax)
     return fig
 
 
@@ -57,7 +59,7 @@ def error_figure(results: Mapping[str, SimulationResult], title: str) -> Figure:
     ax_zoom.set_ylim(-0.1, 0.1)
     ax_zoom.set_title("zoom: |error| <= 0.1 m", fontsize=9)
     ax_full.set_title(title)
-    ax_full.legend(loc="upper right", fontsize=8)
+    _legend_below(ax_zoom)
     ax_zoom.set_xlabel("time t [s]")
     return fig
 
@@ -88,10 +90,17 @@ def png_bytes(fig: Figure, dpi: int = 120) -> bytes:
     return buf.getvalue()
 
 
-def lane_change_figure(results: Mapping[str, SimulationResult], title: str) -> Figure:
-    """Fig. 10: the planned, smoothed path and each controller's track, and the errors."""
-    fig = Figure(figsize=(8, 6), layout="constrained")
+def lane_change_figure(results: Mapping[str, SimulationResult], title: str,
+                       planning: PlanningProblem | None = None) -> Figure:
+    """Fig. 10: the planned, smoothed path and each controller's track, and the errors.
+
+    With ``planning`` the road edges, lane lines and obstacles are drawn too.
+    """
+    fig = Figure(figsize=(8, 6.5), layout="constrained")
     ax_path, ax_err = fig.subplots(2, 1)
+    if planning is not None:
+        draw_road(ax_path, planning.road)
+        draw_obstacles(ax_path, planning.obstacles, planning.ego)
     first = next(iter(results.values()))
     station = first["X"] if "X" in first else first["vx"] * first.t
     ax_path.plot(station, first["y_ref"], color="k", lw=2.5, alpha=0.35, label="planned path")
@@ -106,5 +115,10 @@ def lane_change_figure(results: Mapping[str, SimulationResult], title: str) -> F
     ax_err.set(xlabel="time t [s]", ylabel="tracking error [m]")
     for ax in (ax_path, ax_err):
         ax.grid(alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
+        _legend_below(ax)
     return fig
+
+
+def _legend_below(ax: Axes) -> None:
+    """A legend under the axes, where it cannot hide the data."""
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.18), ncol=4, fontsize=8)
