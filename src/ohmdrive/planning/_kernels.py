@@ -123,6 +123,109 @@ def _band_cholesky_solve(lb: Any, rhs: Any) -> bool:
 
 
 @_jit
+def _schur_cholesky_solve(
+    lb: Any, rhs: Any, diag: Any, cidx: Any, nb_idx: Any, odd_c: Any, unknown: Any
+) -> bool:
+    """Assemble the odd-station Schur complement into ``lb`` and solve ``S x = rhs`` in
+    place: :func:`_band_cholesky_solve` on the assembled band, streamed.
+
+    ``lb`` (uninitialised) gets, per even station, its diagonal and then the products of
+    odd station ``i`` (rows of even stations ``i`` and ``i + 1``), odd stations in order,
+    only just before the factorisation reaches a column whose updates touch those rows;
+    the forward substitution step of each column follows its factorisation. Every entry
+    receives the same operations in the same order as assembling everything, factoring,
+    then solving (bitwise equal results), but each band row is touched while it is in
+    cache instead of in three passes over the whole band (10 km road: 20 MB of band).
+    """
+    n, w = lb.shape
+    kd = w - 1
+    n_even, n_off = cidx.shape
+    n_odd = nb_idx.shape[0]
+    n_st = unknown.shape[0]
+    # stop[e]: first compressed index after even station e (unknowns are numbered in order)
+    stop = np.zeros(n_even, dtype=np.int64)
+    count = 0
+    for e in range(n_even):
+        if 2 * e < n_st:
+            for j in range(n_off):
+                if cidx[e, j] >= 0:
+                    count += 1
+        stop[e] = count
+    col = np.empty(w)
+    inited = 0  # even stations whose rows hold their diagonal and zeros
+    done = 0  # odd stations assembled
+    complete = 0  # rows that have received all their Schur products
+    for p in range(n):
+        need = min(p + kd, n - 1)
+        while complete <= need:
+            # odd station `done` adds to even stations done and done + 1: initialise them
+            top = min(done + 1, n_even - 1)
+            while inited <= top:
+                e = inited
+                lo = stop[e - 1] if e > 0 else 0
+                for q in range(lo, stop[e]):
+                    for t in range(w):
+                        lb[q, t] = 0.0
+                if 2 * e < n_st:
+                    for j in range(n_off):
+                        if cidx[e, j] >= 0:
+                            lb[cidx[e, j], 0] = diag[2 * e, j]
+                inited += 1
+            if done < n_odd:
+                i = done
+                ko = 2 * i + 1
+                for j in range(n_off):
+                    if not unknown[ko, j]:
+                        continue
+                    wo = 1.0 / diag[ko, j]
+                    for a in range(6):
+                        pa = nb_idx[i, j, a]
+                        if pa < 0:
+                            continue
+                        ca = odd_c[i, j, a] * wo
+                        for b in range(6):
+                            pb = nb_idx[i, j, b]
+                            if pb >= pa:
+                                lb[pa, pb - pa] -= ca * odd_c[i, j, b]
+                done += 1
+            complete = n if done >= n_odd else stop[done - 1]
+        # column p: as _band_cholesky_solve's factorisation step, then its L y = rhs step
+        d = lb[p, 0]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        lb[p, 0] = d
+        inv = 1.0 / d
+        m = min(kd, n - 1 - p)
+        last = 0
+        for t in range(1, m + 1):
+            v = lb[p, t]
+            if v != 0.0:
+                v *= inv
+                lb[p, t] = v
+                last = t
+            col[t] = v
+        for t in range(1, last + 1):
+            v = col[t]
+            if v != 0.0:
+                q = p + t
+                for s in range(t, last + 1):
+                    lb[q, s - t] -= v * col[s]
+        y = rhs[p] / lb[p, 0]
+        rhs[p] = y
+        if y != 0.0:
+            for t in range(1, m + 1):
+                rhs[p + t] -= lb[p, t] * y
+    for p in range(n - 1, -1, -1):  # L^T x = y
+        acc = rhs[p]
+        m = min(kd, n - 1 - p)
+        for t in range(1, m + 1):
+            acc -= lb[p, t] * rhs[p + t]
+        rhs[p] = acc / lb[p, 0]
+    return True
+
+
+@_jit
 def plan_kernel(
     stations: Any,
     length: Any,
@@ -294,30 +397,10 @@ def plan_kernel(
                         lo = min(lo, cidx[i + 1, jq])
                         hi = max(hi, cidx[i + 1, jq])
                 kd = max(kd, hi - lo)
-        lb = np.zeros((size, kd + 1))
-        for i in range(n_even):
-            if 2 * i < n_st:
-                for j in range(n_off):
-                    if cidx[i, j] >= 0:
-                        lb[cidx[i, j], 0] = diag[2 * i, j]
-        for i in range(n_odd):
-            ko = 2 * i + 1
-            for j in range(n_off):
-                if not unknown[ko, j]:
-                    continue
-                w = 1.0 / diag[ko, j]
-                for a in range(6):
-                    pa = nb_idx[i, j, a]
-                    if pa < 0:
-                        continue
-                    ca = odd_c[i, j, a] * w
-                    for b in range(6):
-                        pb = nb_idx[i, j, b]
-                        if pb >= pa:
-                            lb[pa, pb - pa] -= ca * odd_c[i, j, b]
+        lb = np.empty((size, kd + 1))  # filled as the factorisation reaches it
         x = np.zeros(size)
         x[cidx[0, start]] = 1.0
-        if not _band_cholesky_solve(lb, x):
+        if not _schur_cholesky_solve(lb, x, diag, cidx, nb_idx, odd_c, unknown):
             raise np.linalg.LinAlgError("banded Cholesky failed")
         v = np.zeros((n_st, n_off))
         for i in range(n_even):
