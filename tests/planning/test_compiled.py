@@ -86,3 +86,79 @@ def test_compiled_no_path_error_is_the_numpy_one(monkeypatch: pytest.MonkeyPatch
 def test_wide_lattices_use_the_numpy_path() -> None:
     assert not network._compiled_enabled(6 * 3.5, EGO.width, 0.25)  # 77 offsets
     assert network._compiled_enabled(2 * 3.5, EGO.width, 0.25)  # 21 offsets
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_streamed_schur_solve_is_bitwise_the_assembled_one(seed: int) -> None:
+    """Assembling the Schur complement while factoring (``_schur_cholesky_solve``) gives
+    exactly the numbers of assembling it all, then ``_band_cholesky_solve``."""
+    from ohmdrive.planning._kernels import _band_cholesky_solve, _schur_cholesky_solve
+
+    rng = np.random.default_rng(seed)
+    n_st = int(rng.integers(2, 40))
+    n_off = int(rng.integers(2, 9))
+    n_pad = n_st | 1
+    n_odd = (n_pad - 1) // 2
+    n_even = n_odd + 1
+    unknown = np.zeros((n_pad, n_off), dtype=bool)
+    unknown[:n_st] = rng.random((n_st, n_off)) < 0.85
+    unknown[0, int(rng.integers(0, n_off))] = True
+    cidx = np.full((n_even, n_off), -1, dtype=np.int64)
+    size = 0
+    for i in range(n_even):
+        for j in range(n_off):
+            if unknown[2 * i, j]:
+                cidx[i, j] = size
+                size += 1
+    nb_idx = np.full((n_odd, n_off, 6), -1, dtype=np.int32)
+    odd_c = np.zeros((n_odd, n_off, 6))
+    kd = 0
+    for i in range(n_odd):
+        for j in range(n_off):
+            if not unknown[2 * i + 1, j]:
+                continue
+            for a, (e, jj) in enumerate(
+                [(i, j + 1), (i, j), (i, j - 1), (i + 1, j - 1), (i + 1, j), (i + 1, j + 1)]
+            ):
+                if 0 <= jj < n_off and cidx[e, jj] >= 0 and rng.random() < 0.9:
+                    nb_idx[i, j, a] = cidx[e, jj]
+                    odd_c[i, j, a] = rng.uniform(0.1, 2.0)
+            used = nb_idx[i, j][nb_idx[i, j] >= 0]
+            if used.size:
+                kd = max(kd, int(used.max() - used.min()))
+    # diagonally dominant: each node's diagonal exceeds the sum of its couplings
+    diag = np.ones((n_pad, n_off))
+    diag[1::2] = odd_c.sum(axis=2) + rng.uniform(0.0, 1.0, (n_odd, n_off))
+    for i in range(n_even):
+        for j in range(n_off):
+            p = cidx[i, j]
+            if p >= 0:
+                diag[2 * i, j] = float(odd_c[nb_idx == p].sum()) + rng.uniform(0.1, 1.0)
+    start = int(cidx[0][cidx[0] >= 0][0])
+    ref = np.zeros((size, kd + 1))
+    for i in range(n_even):
+        for j in range(n_off):
+            if cidx[i, j] >= 0:
+                ref[cidx[i, j], 0] = diag[2 * i, j]
+    for i in range(n_odd):
+        for j in range(n_off):
+            if not unknown[2 * i + 1, j]:
+                continue
+            w = 1.0 / diag[2 * i + 1, j]
+            for a in range(6):
+                pa = nb_idx[i, j, a]
+                if pa < 0:
+                    continue
+                for b in range(6):
+                    pb = nb_idx[i, j, b]
+                    if pb >= pa:
+                        ref[pa, pb - pa] -= odd_c[i, j, a] * w * odd_c[i, j, b]
+    x_ref = np.zeros(size)
+    x_ref[start] = 1.0
+    assert _band_cholesky_solve(ref, x_ref)
+    lb = np.full((size, kd + 1), np.nan)  # must be initialised by the solver
+    x = np.zeros(size)
+    x[start] = 1.0
+    assert _schur_cholesky_solve(lb, x, diag, cidx, nb_idx, odd_c, unknown)
+    np.testing.assert_array_equal(lb, ref)
+    np.testing.assert_array_equal(x, x_ref)
