@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from ohmdrive.errors import ScenarioError
-from ohmdrive.metrics import compute_metrics
+from ohmdrive.metrics import METRIC_NAMES, compute_metrics
 from ohmdrive.rbf import RBFNetwork
 from ohmdrive.report import scenario_path
 from ohmdrive.scenario import Scenario, build_closed_loop, load_scenario
@@ -76,7 +76,9 @@ def test_trajectories_equal_the_single_simulator(batch_vs_single: list[Any], cas
 def test_metrics_equal_compute_metrics(batch_vs_single: list[Any], case: int) -> None:
     s, res, single, i = batch_vs_single[case]
     expected = compute_metrics(single, s.settle_time)
-    for name, value in expected.items():
+    assert expected["diverged"] is False  # the batch flags divergence in its failure bits
+    for name in METRIC_NAMES:
+        value = expected[name]
         assert value is not None
         assert res.metrics[name][i] == pytest.approx(value, rel=REL, abs=1e-12)
 

@@ -13,7 +13,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from ohmdrive.metrics import compute_metrics
+from ohmdrive.metrics import METRIC_NAMES, compute_metrics
 from ohmdrive.scenario import build_closed_loop
 from ohmdrive.sim import simulate
 from ohmdrive.sweep import load_sweep, run_sweep
@@ -38,8 +38,9 @@ def test_table_rows_and_values(small_spec: Path, tmp_path: Path) -> None:
     assert row["fault.p"] == values["fault.p"] and row["fault.t"] == values["fault.t"]
     s = spec.build(values, "rbf-ftc")
     expected = compute_metrics(simulate(build_closed_loop(s), s.duration, s.dt), s.settle_time)
-    for name, value in expected.items():
-        assert row[name] == pytest.approx(value, rel=1e-9)
+    assert expected["diverged"] is bool(row["failure"] == "diverged")
+    for name in METRIC_NAMES:
+        assert row[name] == pytest.approx(expected[name], rel=1e-9)
     # failures: flag and reason agree
     assert (table["failed"] == (table["failure"] != "")).all()
     # requested traces, decimated: 3 s / 1 ms / 50 + 1 samples

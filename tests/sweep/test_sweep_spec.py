@@ -116,3 +116,18 @@ def test_folder_of_another_sweep_or_changed_spec_is_refused(
     err = capsys.readouterr().err.strip()
     assert err == (f"ohmdrive: error: {out}: the sweep spec {one} changed since the partial "
                    "run in this folder: use another --out folder or delete this one")
+
+
+def test_a_run_the_batch_runner_refuses_leaves_no_output(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    # the second run starts with a 12 m/s lateral rate at 10 m/s: every run is checked
+    # before anything is written
+    spec = (f'[sweep]\nname = "omega"\nbase = "{BASE.as_posix()}"\n'
+            'controllers = ["rbf-ftc"]\n[set]\n"vehicle.model" = "bicycle"\n'
+            '"simulation.duration" = 4.0\n[axes]\n"reference.omega" = {values = [1.0, 3.0]}\n')
+    path = _write(tmp_path, spec)
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"ohmdrive: error: {path}: axes: scenario 1 (reference.omega=3.0")
+    assert not out.exists()

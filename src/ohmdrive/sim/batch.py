@@ -196,6 +196,11 @@ def _pack(s: Scenario) -> _Packed:
     return _Packed((model, ctrl, s.limits is not None, npts, steps, s.dt), row, tuple(names))
 
 
+def check_batchable(scenario: Scenario) -> None:
+    """Raise the :class:`ScenarioError` :func:`simulate_batch` would raise for ``scenario``."""
+    _pack(scenario)
+
+
 def default_threads() -> int:
     """Threads to use: the CPUs this process may run on."""
     try:

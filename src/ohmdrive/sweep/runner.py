@@ -24,10 +24,16 @@ from typing import Any
 
 import numpy as np
 
-from ohmdrive.errors import OhmdriveError, OutputError
+from ohmdrive.errors import OhmdriveError, OutputError, ScenarioError
 from ohmdrive.outputs import ensure_writable_dir, write_bytes_atomic, write_text_atomic
 from ohmdrive.scenario import Scenario
-from ohmdrive.sim.batch import BATCH_METRICS, default_threads, failure_reason, simulate_batch
+from ohmdrive.sim.batch import (
+    BATCH_METRICS,
+    check_batchable,
+    default_threads,
+    failure_reason,
+    simulate_batch,
+)
 from ohmdrive.sweep.spec import SweepSpec, spec_from_payload
 
 MANIFEST = "sweep.json"
@@ -102,6 +108,28 @@ def compute_chunk(payload: dict[str, Any], k: int, threads: int | None = None
         traces[name] = tb.getvalue()
     steps = float(sum(round(s.duration / s.dt) for s in scenarios))
     return buf.getvalue(), traces, steps
+
+
+def validate_runs(spec: SweepSpec) -> None:
+    """Check that every run of the sweep is a valid scenario the batch runner accepts.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the sweep file, the run's axis values and what is wrong.
+    """
+    draws = spec.random_values() if spec.random_axes else None
+    for i in range(spec.n_scenarios):
+        values = spec.axis_values(i, draws)
+        for ctrl in spec.controllers:
+            scenario = spec.build(values, ctrl)
+            try:
+                check_batchable(scenario)
+            except OhmdriveError as exc:
+                where = ", ".join(f"{k}={v!r}" for k, v in values.items())
+                raise ScenarioError(f"scenario {i} ({where}, controller={ctrl!r}) cannot run: "
+                                    f"{exc.key + ': ' if exc.key else ''}{exc.message}",
+                                    key="axes", file=spec.source) from None
 
 
 def chunk_path(out: Path, k: int) -> Path:
@@ -200,6 +228,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
         The folder holds another sweep, the scheduler cannot be reached, Dask is missing.
     """
     folder = Path(out)
+    validate_runs(spec)  # every run, before anything is written: no partial output
     todo = _prepare(spec, folder)
     n_ctrl = len(spec.controllers)
     if on_start is not None:
