@@ -314,7 +314,7 @@ def _planning(root: Table, params: VehicleParams, speed: SpeedProfile) -> Planni
     road_t = root.table("road")
     road = build(Road, "road", **read_fields(Road, road_t))
     road_t.done()
-    raw = root._raw("obstacles", [])
+    raw = root.raw("obstacles", [])
     if not isinstance(raw, list):
         raise ScenarioError("must be an array of tables ([[obstacles]])", key="obstacles")
     obstacles = []

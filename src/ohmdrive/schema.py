@@ -39,6 +39,10 @@ class Table:
         """Whether the table sets ``name``."""
         return name in self.data
 
+    def raw(self, name: str, default: Any = _MISSING) -> Any:
+        """The untyped value of ``name`` (marked as used); the caller checks its type."""
+        return self._raw(name, default)
+
     def _raw(self, name: str, default: Any) -> Any:
         self.used.add(name)
         if name in self.data:

@@ -212,7 +212,7 @@ def spec_from_payload(p: Mapping[str, Any]) -> SweepSpec:
 def _axis(name: str, raw: object) -> Axis:
     t = Table(raw, f"axes.{name}")
     if t.has("values"):
-        values = t._raw("values", None)
+        values = t.raw("values", None)
         if not isinstance(values, list) or not values:
             raise ScenarioError("must be a non-empty array", key=t.key("values"))
         t.done()
@@ -248,7 +248,7 @@ def parse_sweep(data: Mapping[str, Any], source: str, folder: Path) -> SweepSpec
         base = read_toml(base_path)
         base_source = str(base_path)
     else:
-        raw_base = root._raw("base", None)
+        raw_base = root.raw("base", None)
         base = dict(raw_base) if isinstance(raw_base, Mapping) else {}
         if not base:
             raise ScenarioError("a sweep needs a base scenario: sweep.base = FILE or a [base] "
@@ -259,7 +259,7 @@ def parse_sweep(data: Mapping[str, Any], source: str, folder: Path) -> SweepSpec
     fixed_t.used.update(fixed)
     base = apply_overrides(base, fixed)
     default_ctrl = str(base.get("controller", {}).get("kind", "rbf-ftc"))
-    ctrl_raw = sweep._raw("controllers", [default_ctrl])
+    ctrl_raw = sweep.raw("controllers", [default_ctrl])
     if not isinstance(ctrl_raw, list) or not ctrl_raw \
             or not all(isinstance(c, str) for c in ctrl_raw):
         raise ScenarioError("must be a non-empty array of controller kinds",
@@ -286,7 +286,7 @@ def parse_sweep(data: Mapping[str, Any], source: str, folder: Path) -> SweepSpec
                                                          positive=True))
     fail_t.done()
     tr = root.table("traces", {})
-    tr_raw = tr._raw("scenarios", [])
+    tr_raw = tr.raw("scenarios", [])
     if not isinstance(tr_raw, list) or not all(
             isinstance(i, int) and not isinstance(i, bool) for i in tr_raw):
         raise ScenarioError("must be an array of scenario numbers", key="traces.scenarios")
