@@ -131,3 +131,17 @@ def test_a_run_the_batch_runner_refuses_leaves_no_output(
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"ohmdrive: error: {path}: axes: scenario 1 (reference.omega=3.0")
     assert not out.exists()
+
+
+def test_nan_in_the_base_is_an_error_even_under_an_axis(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]
+                                                        ) -> None:
+    spec = ('[sweep]\nname = "nan"\ncontrollers = ["rbf-ftc"]\n[base]\nname = "b"\n'
+            '[base.vehicle]\nvx = nan\n[base.reference]\nkind = "sine"\namplitude = 4.0\n'
+            'omega = 1.0\n[base.controller]\nkind = "rbf-ftc"\n[base.simulation]\n'
+            'duration = 3.0\ndt = 1e-3\n[axes]\n"vehicle.vx" = {values = [10.0, 12.0]}\n')
+    path = _write(tmp_path, spec)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    assert capsys.readouterr().err.strip() == (f"ohmdrive: error: {path}: base.vehicle.vx: "
+                                               "must be finite, got nan")
+    assert not (tmp_path / "out").exists()

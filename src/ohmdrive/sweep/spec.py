@@ -257,6 +257,9 @@ def parse_sweep(data: Mapping[str, Any], source: str, folder: Path) -> SweepSpec
     fixed_t = root.table("set", {})
     fixed = dict(fixed_t.data)
     fixed_t.used.update(fixed)
+    _refuse_non_finite(base, "base" if not sweep.has("base") else "",
+                       source if not sweep.has("base") else base_source)
+    _refuse_non_finite(fixed, "set", source)
     base = apply_overrides(base, fixed)
     default_ctrl = str(base.get("controller", {}).get("kind", "rbf-ftc"))
     ctrl_raw = sweep.raw("controllers", [default_ctrl])
@@ -312,6 +315,19 @@ def parse_sweep(data: Mapping[str, Any], source: str, folder: Path) -> SweepSpec
                                 key="traces.scenarios", file=source)
     _check_axes(spec)
     return spec
+
+
+def _refuse_non_finite(data: Any, prefix: str, file: str) -> None:
+    """NaN or infinity anywhere in a base or [set] table is an error, even where an axis
+    would later replace the value."""
+    if isinstance(data, Mapping):
+        for k, v in data.items():
+            _refuse_non_finite(v, f"{prefix}.{k}" if prefix else str(k), file)
+    elif isinstance(data, list):
+        for i, v in enumerate(data):
+            _refuse_non_finite(v, f"{prefix}[{i}]", file)
+    elif isinstance(data, float) and not math.isfinite(data):
+        raise ScenarioError(f"must be finite, got {data}", key=prefix, file=file)
 
 
 def _blame(spec: SweepSpec, values: Mapping[str, Any], ctrl: str) -> None:
