@@ -26,6 +26,11 @@ def _jit(fn: _F) -> _F:
     return cast(_F, njit(cache=True, nogil=True, error_model="numpy")(fn))
 
 
+def _jit_inline(fn: _F) -> _F:
+    """:func:`_jit`, inlined into its callers (hot inner steps shared by two kernels)."""
+    return cast(_F, njit(cache=True, nogil=True, error_model="numpy", inline="always")(fn))
+
+
 @_jit
 def _slab(p: float, dp: float, half: float) -> tuple[float, float]:
     """Parameter interval in [0, 1] where ``|p + t dp| <= half`` (empty: lo > hi)."""
@@ -74,6 +79,45 @@ def _window(
     return k_lo, k_hi
 
 
+@_jit_inline
+def _factor_column(lb: Any, p: int, kd: int, n: int, col: Any) -> bool:
+    """Cholesky step of column ``p`` of the lower band ``lb`` (scale, then the rank-1 update
+    of the trailing triangle); ``col`` is scratch. False if the pivot is not positive."""
+    d = lb[p, 0]
+    if not d > 0.0:
+        return False
+    d = math.sqrt(d)
+    lb[p, 0] = d
+    inv = 1.0 / d
+    m = min(kd, n - 1 - p)
+    last = 0
+    for t in range(1, m + 1):
+        v = lb[p, t]
+        if v != 0.0:
+            v *= inv
+            lb[p, t] = v
+            last = t
+        col[t] = v
+    for t in range(1, last + 1):  # rank-1 update of the trailing triangle
+        v = col[t]
+        if v != 0.0:
+            q = p + t
+            for s in range(t, last + 1):
+                lb[q, s - t] -= v * col[s]
+    return True
+
+
+@_jit_inline
+def _back_substitute(lb: Any, rhs: Any, kd: int, n: int) -> None:
+    """``L^T x = y`` in place on ``rhs`` for the factor in ``lb``."""
+    for p in range(n - 1, -1, -1):  # L^T x = y
+        acc = rhs[p]
+        m = min(kd, n - 1 - p)
+        for t in range(1, m + 1):
+            acc -= lb[p, t] * rhs[p + t]
+        rhs[p] = acc / lb[p, 0]
+
+
 @_jit
 def _band_cholesky_solve(lb: Any, rhs: Any) -> bool:
     """Solve ``S x = rhs`` in place; ``lb[p, t] = S[p + t, p]`` (lower band, row per column).
@@ -85,27 +129,8 @@ def _band_cholesky_solve(lb: Any, rhs: Any) -> bool:
     kd = w - 1
     col = np.empty(w)
     for p in range(n):
-        d = lb[p, 0]
-        if not d > 0.0:
+        if not _factor_column(lb, p, kd, n, col):
             return False
-        d = math.sqrt(d)
-        lb[p, 0] = d
-        inv = 1.0 / d
-        m = min(kd, n - 1 - p)
-        last = 0
-        for t in range(1, m + 1):
-            v = lb[p, t]
-            if v != 0.0:
-                v *= inv
-                lb[p, t] = v
-                last = t
-            col[t] = v
-        for t in range(1, last + 1):  # rank-1 update of the trailing triangle
-            v = col[t]
-            if v != 0.0:
-                q = p + t
-                for s in range(t, last + 1):
-                    lb[q, s - t] -= v * col[s]
     for p in range(n):  # L y = rhs
         y = rhs[p] / lb[p, 0]
         rhs[p] = y
@@ -113,12 +138,7 @@ def _band_cholesky_solve(lb: Any, rhs: Any) -> bool:
             m = min(kd, n - 1 - p)
             for t in range(1, m + 1):
                 rhs[p + t] -= lb[p, t] * y
-    for p in range(n - 1, -1, -1):  # L^T x = y
-        acc = rhs[p]
-        m = min(kd, n - 1 - p)
-        for t in range(1, m + 1):
-            acc -= lb[p, t] * rhs[p + t]
-        rhs[p] = acc / lb[p, 0]
+    _back_substitute(lb, rhs, kd, n)
     return True
 
 
@@ -190,38 +210,15 @@ def _schur_cholesky_solve(
                 done += 1
             complete = n if done >= n_odd else stop[done - 1]
         # column p: as _band_cholesky_solve's factorisation step, then its L y = rhs step
-        d = lb[p, 0]
-        if not d > 0.0:
+        if not _factor_column(lb, p, kd, n, col):
             return False
-        d = math.sqrt(d)
-        lb[p, 0] = d
-        inv = 1.0 / d
         m = min(kd, n - 1 - p)
-        last = 0
-        for t in range(1, m + 1):
-            v = lb[p, t]
-            if v != 0.0:
-                v *= inv
-                lb[p, t] = v
-                last = t
-            col[t] = v
-        for t in range(1, last + 1):
-            v = col[t]
-            if v != 0.0:
-                q = p + t
-                for s in range(t, last + 1):
-                    lb[q, s - t] -= v * col[s]
         y = rhs[p] / lb[p, 0]
         rhs[p] = y
         if y != 0.0:
             for t in range(1, m + 1):
                 rhs[p + t] -= lb[p, t] * y
-    for p in range(n - 1, -1, -1):  # L^T x = y
-        acc = rhs[p]
-        m = min(kd, n - 1 - p)
-        for t in range(1, m + 1):
-            acc -= lb[p, t] * rhs[p + t]
-        rhs[p] = acc / lb[p, 0]
+    _back_substitute(lb, rhs, kd, n)
     return True
 
 
