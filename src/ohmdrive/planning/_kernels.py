@@ -18,6 +18,8 @@ from typing import Any, TypeVar, cast
 import numpy as np
 from numba import njit
 
+from ohmdrive.planning._prefetch import prefetch_read, prefetch_write
+
 _F = TypeVar("_F", bound=Callable[..., Any])
 
 
@@ -107,10 +109,40 @@ def _factor_column(lb: Any, p: int, kd: int, n: int, col: Any) -> bool:
     return True
 
 
+#: Rows the back substitution prefetches ahead of the row it works on (see ``_prefetch``).
+_AHEAD = 16
+#: Rows past the factorisation window (``kd``) prefetched for writing: the assembly zeroes
+#: a whole even station's rows (one band row per unknown) about one station ahead.
+_AHEAD_WRITE = 96
+
+
+@_jit_inline
+def _prefetch_span(a: Any, start: int, count: int, write: bool) -> None:
+    """Prefetch the cache lines of ``a.flat[start : start + count]`` (64-byte lines)."""
+    step = max(64 // a.itemsize, 1)
+    for t in range(start, start + count, step):
+        if write:
+            prefetch_write(a, t)
+        else:
+            prefetch_read(a, t)
+    if write:
+        prefetch_write(a, start + count - 1)
+    else:
+        prefetch_read(a, start + count - 1)
+
+
+@_jit_inline
+def _prefetch_row(lb: Any, q: int, write: bool) -> None:
+    """Prefetch every cache line of row ``q`` of the 2-D array ``lb``."""
+    _prefetch_span(lb, q * lb.shape[1], lb.shape[1], write)
+
+
 @_jit_inline
 def _back_substitute(lb: Any, rhs: Any, kd: int, n: int) -> None:
     """``L^T x = y`` in place on ``rhs`` for the factor in ``lb``."""
     for p in range(n - 1, -1, -1):  # L^T x = y
+        if p >= _AHEAD:
+            _prefetch_row(lb, p - _AHEAD, False)
         acc = rhs[p]
         m = min(kd, n - 1 - p)
         for t in range(1, m + 1):
@@ -194,6 +226,11 @@ def _schur_cholesky_solve(
             if done < n_odd:
                 i = done
                 ko = 2 * i + 1
+                if i + 2 < n_odd:  # the next odd stations' couplings
+                    span = n_off * 6
+                    _prefetch_span(odd_c, (i + 2) * span, span, False)
+                    _prefetch_span(nb_idx, (i + 2) * span, span, False)
+                    _prefetch_span(diag, (ko + 4) * n_off, n_off, False)
                 for j in range(n_off):
                     if not unknown[ko, j]:
                         continue
@@ -209,6 +246,8 @@ def _schur_cholesky_solve(
                                 lb[pa, pb - pa] -= ca * odd_c[i, j, b]
                 done += 1
             complete = n if done >= n_odd else stop[done - 1]
+        if p + kd + _AHEAD_WRITE < n:  # rows about to be zeroed and assembled
+            _prefetch_row(lb, p + kd + _AHEAD_WRITE, True)
         # column p: as _band_cholesky_solve's factorisation step, then its L y = rhs step
         if not _factor_column(lb, p, kd, n, col):
             return False
