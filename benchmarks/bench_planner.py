@@ -113,23 +113,47 @@ def big_case() -> dict[str, float]:
     }
 
 
-def scaling(lengths: list[float]) -> list[tuple[float, float, float]]:
-    rows = []
-    for length in lengths:
-        road = Road(2, 3.5, length)
-        obs = [
-            Obstacle(x, 1.75 if i % 2 else 5.25, 4.5, 1.8)
-            for i, x in enumerate(np.arange(60.0, length - 40.0, 120.0))
-        ]
-        cfg = PlannerConfig(start_y=1.75, target_lane=0)
-        reps = max(3, int(2000 / length))
-        ts = []
-        for _ in range(reps):
+def _scaling_case(length: float) -> tuple[Road, list[Obstacle], PlannerConfig]:
+    road = Road(2, 3.5, length)
+    obs = [
+        Obstacle(x, 1.75 if i % 2 else 5.25, 4.5, 1.8)
+        for i, x in enumerate(np.arange(60.0, length - 40.0, 120.0))
+    ]
+    return road, obs, PlannerConfig(start_y=1.75, target_lane=0)
+
+
+def scaling(
+    lengths: list[float], rounds: int = 9, passes: int = 3, interleave: bool = False
+) -> list[tuple[float, float, float]]:
+    """Steady-state plan time per road length: ``(length, nodes, seconds)``.
+
+    Each length is planned twice first, untimed (the first call at a new size grows the
+    heap and pays its page faults), then timed ``rounds`` times, each new plan made while
+    the previous one is still held, as in a replanning loop. ``interleave=False``: the
+    repetitions of one length run back to back (its data warm in the caches, as when one
+    road is replanned in a tight loop); ``True``: rounds of every length in turn (each
+    call starts with caches holding another length's data, as when planning shares the
+    machine with other work). The whole is done ``passes`` times and the smallest of the
+    per-pass medians is reported (a slow spell of the VM spoils one pass, not all).
+    """
+    cases = [_scaling_case(length) for length in lengths]
+    held = [plan(*case, EGO) for case in cases]
+    held = [plan(*case, EGO) for case in cases]
+    best = [np.inf] * len(cases)
+    for _ in range(passes):
+        times: list[list[float]] = [[] for _ in lengths]
+        order = [i for _ in range(rounds) for i in range(len(cases))]
+        if not interleave:
+            order.sort()
+        for i in order:
             t0 = time.perf_counter()
-            p = plan(road, obs, cfg, EGO)
-            ts.append(time.perf_counter() - t0)
-        rows.append((length, float(p.stations.size * p.offsets.size), float(np.median(ts))))
-    return rows
+            held[i] = plan(*cases[i], EGO)
+            times[i].append(time.perf_counter() - t0)
+        best = [min(b, float(np.median(ts))) for b, ts in zip(best, times)]
+    return [
+        (length, float(p.stations.size * p.offsets.size), t)
+        for length, p, t in zip(lengths, held, best)
+    ]
 
 
 def current_vs_min(n_layouts: int = 400, seed: int = 7) -> dict[str, object]:
@@ -208,15 +232,21 @@ def main() -> None:
     print(f"  smoothing kernels from cache (median) {load:8.3f} s  (before the timed plan)")
     rss = max(r["peak_rss_mib"] for r in runs)
     print(f"  peak RSS (subprocess, max)           {rss:8.0f} MiB")
-    rows = scaling([100.0, 300.0, 1000.0, 3000.0, 10_000.0])
-    print("road length [m]   nodes      plan time [ms]")
-    for length, nodes, t in rows:
-        print(f"{length:12.0f} {nodes:10.0f} {t * 1e3:14.3f}")
-    lx = np.log([r[1] for r in rows])
-    ly = np.log([r[2] for r in rows])
-    slope = float(np.polyfit(lx, ly, 1)[0])
-    slope_hi = float(np.polyfit(lx[2:], ly[2:], 1)[0])
-    print(f"log-log exponent (all) {slope:.3f}; (>= 1000 m) {slope_hi:.3f}")
+    lengths = [100.0, 300.0, 1000.0, 3000.0, 10_000.0]
+    for interleave in (False, True):
+        rows = scaling(lengths, interleave=interleave)
+        print(
+            "plan time vs road length, "
+            + ("rounds interleaved (caches cold)" if interleave else "back to back (caches warm)")
+        )
+        print("road length [m]   nodes      plan time [ms]   per node [ns]")
+        for length, nodes, t in rows:
+            print(f"{length:12.0f} {nodes:10.0f} {t * 1e3:14.3f} {t / nodes * 1e9:15.1f}")
+        lx = np.log([r[0] for r in rows])
+        ly = np.log([r[2] for r in rows])
+        slope = float(np.polyfit(lx, ly, 1)[0])
+        slope_hi = float(np.polyfit(lx[2:], ly[2:], 1)[0])
+        print(f"log-log exponent (100 m-10 km) {slope:.3f}; (>= 1000 m) {slope_hi:.3f}")
     stats = current_vs_min()
     print("obstacles  layouts  max-current excess resistance over min-resistance")
     for k, v in stats.items():
