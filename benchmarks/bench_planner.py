@@ -149,10 +149,10 @@ def scaling(
             t0 = time.perf_counter()
             held[i] = plan(*cases[i], EGO)
             times[i].append(time.perf_counter() - t0)
-        best = [min(b, float(np.median(ts))) for b, ts in zip(best, times)]
+        best = [min(b, float(np.median(ts))) for b, ts in zip(best, times, strict=True)]
     return [
         (length, float(p.stations.size * p.offsets.size), t)
-        for length, p, t in zip(lengths, held, best)
+        for length, p, t in zip(lengths, held, best, strict=True)
     ]
 
 

@@ -162,3 +162,27 @@ def test_streamed_schur_solve_is_bitwise_the_assembled_one(seed: int) -> None:
     assert _schur_cholesky_solve(lb, x, diag, cidx, nb_idx, odd_c, unknown)
     np.testing.assert_array_equal(lb, ref)
     np.testing.assert_array_equal(x, x_ref)
+
+
+def test_wide_plans_switch_numpy_huge_pages_off_and_restore_the_switch(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The NumPy path runs without NumPy's huge-page hint (docs/planner.md: first-touch
+    stalls of 0.2-0.9 s) and leaves the process-wide switch as it found it."""
+    switch = network._hugepage_switch()
+    assert switch is not None
+    seen: list[bool] = []
+    inner = network._plan_numpy
+
+    def spy(*args: object) -> Plan:
+        seen.append(bool(switch(False)))  # the previous value: the state inside
+        return inner(*args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(network, "_plan_numpy", spy)
+    road = Road(6, 3.5, 30.0)  # 77 offsets: the NumPy path
+    cfg = PlannerConfig(start_y=road.lane_center(0), target_lane=1)
+    for state in (True, False):
+        switch(state)
+        plan(road, [], cfg, EGO)
+        assert bool(switch(True)) is state
+    assert seen == [False, False]

@@ -15,9 +15,10 @@ follows the largest outgoing branch current from the start to the goal. See
 from __future__ import annotations
 
 import functools
+import importlib
 import math
-from collections.abc import Sequence
-from contextlib import AbstractContextManager, nullcontext
+from collections.abc import Iterator, Sequence
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -223,6 +224,12 @@ def plan(road: Road, obstacles: Sequence[Obstacle], config: PlannerConfig, ego: 
         compiled = _plan_compiled(road, boxes, config, ego)
         if compiled is not None:
             return compiled
+    with _small_pages():
+        return _plan_numpy(road, boxes, config, ego)
+
+
+def _plan_numpy(road: Road, boxes: InflatedBoxes, config: PlannerConfig, ego: Ego) -> Plan:
+    """:func:`plan` by NumPy and LAPACK (any lattice width)."""
     lat = _build_lattice(road, boxes, config, ego)
     active, pruned = _prune(lat)
     if not active[0, lat.start]:
@@ -308,6 +315,41 @@ def _plan_compiled(
         edge_current=edge_cur if by_current else None,
         goal=(stations.size - 1) * n_off + np.flatnonzero(goal_mask),
     )
+
+
+@contextmanager
+def _small_pages() -> Iterator[None]:
+    """Switch off NumPy's huge-page hint for the arrays allocated inside (restored after).
+
+    NumPy asks the kernel to back every array of 4 MB or more with transparent huge pages
+    (``madvise(MADV_HUGEPAGE)``). Where the kernel compacts memory on the spot for such
+    regions (``transparent_hugepage/defrag = madvise``, this VM's setting) the first touch
+    of the million-node lattice's ~0.5 GB of short-lived arrays stalled for 0.2-0.9 s of
+    system time, varying run to run: plan 0.94-1.78 s with the hint, 0.79-0.84 s without
+    (``docs/planner.md``). The hint is process-wide while a wide lattice is planned; the
+    results do not depend on it.
+    """
+    toggle = _hugepage_switch()
+    if toggle is None:  # pragma: no cover - a NumPy without the switch
+        yield
+        return
+    previous = toggle(False)
+    try:
+        yield
+    finally:
+        toggle(previous)
+
+
+def _hugepage_switch() -> Any:
+    """NumPy's ``_set_madvise_hugepage(enabled) -> previous`` (``None`` if it has none);
+    the switch behind the documented ``NUMPY_MADVISE_HUGEPAGE`` variable."""
+    for name in ("numpy._core.multiarray", "numpy.core.multiarray"):  # NumPy 2, then 1
+        try:
+            module = importlib.import_module(name)
+        except ImportError:  # pragma: no cover - depends on the NumPy version
+            continue
+        return getattr(module, "_set_madvise_hugepage", None)
+    return None  # pragma: no cover
 
 
 def _one_blas_thread() -> AbstractContextManager[Any]:
