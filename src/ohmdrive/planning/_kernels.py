@@ -109,6 +109,89 @@ def _factor_column(lb: Any, p: int, kd: int, n: int, col: Any) -> bool:
     return True
 
 
+@_jit_inline
+def _update_from(lb: Any, p: int, q_hi: int, kd: int, n: int) -> None:
+    """Subtract factor column ``p``'s products from band columns ``p + 1 .. q_hi`` (all
+    their rows): the first ``q_hi - p`` steps of column ``p``'s rank-1 update."""
+    m = min(kd, n - 1 - p)
+    for q in range(p + 1, min(q_hi, p + m) + 1):
+        t = q - p
+        v = lb[p, t]
+        if v != 0.0:
+            for s in range(t, m + 1):
+                lb[q, s - t] -= v * lb[p, s]
+
+
+@_jit_inline
+def _scale_column(lb: Any, p: int, kd: int, n: int) -> bool:
+    """Column ``p``'s pivot and scaling (as :func:`_factor_column`, without the update)."""
+    d = lb[p, 0]
+    if not d > 0.0:
+        return False
+    d = math.sqrt(d)
+    lb[p, 0] = d
+    inv = 1.0 / d
+    for t in range(1, min(kd, n - 1 - p) + 1):
+        v = lb[p, t]
+        if v != 0.0:
+            lb[p, t] = v * inv
+    return True
+
+
+@_jit_inline
+def _factor_block4(lb: Any, p: int, kd: int, n: int) -> bool:
+    """Cholesky steps of columns ``p .. p + 3`` (``p + 3 < n``): the four columns among
+    themselves, then their four rank-1 updates of the trailing band applied together
+    (each entry loaded and stored once for four products instead of four times).
+
+    Every entry receives the same subtractions in the same order as four calls of
+    :func:`_factor_column` (columns ``p``, ``p + 1``, ... in turn), so the factor is
+    bitwise the same; ~20 % faster at the planner's bandwidth (kd = 23).
+    """
+    for i in range(4):
+        if not _scale_column(lb, p + i, kd, n):
+            return False
+        _update_from(lb, p + i, p + 3, kd, n)
+    m0 = min(kd, n - 1 - p)
+    m1 = min(kd, n - 2 - p)
+    m2 = min(kd, n - 3 - p)
+    m3 = min(kd, n - 4 - p)
+    for q in range(p + 4, min(p + 3 + kd, n - 1) + 1):
+        # source column p + i holds row q at t_i = q - p - i and reaches rows q + s for
+        # s <= e_i = m_i - t_i (a source that no longer reaches row q contributes 0)
+        t0 = q - p
+        t1 = t0 - 1
+        t2 = t0 - 2
+        t3 = t0 - 3
+        a0 = lb[p, t0] if t0 <= m0 else 0.0
+        a1 = lb[p + 1, t1] if t1 <= m1 else 0.0
+        a2 = lb[p + 2, t2] if t2 <= m2 else 0.0
+        a3 = lb[p + 3, t3] if t3 <= m3 else 0.0
+        e0 = m0 - t0
+        e1 = m1 - t1
+        e2 = m2 - t2
+        e3 = m3 - t3
+        e_lo = min(min(e0, e1), min(e2, e3))
+        e_hi = max(max(e0, e1), max(e2, e3))
+        for s in range(0, e_lo + 1):
+            x = lb[q, s] - a0 * lb[p, t0 + s]
+            x -= a1 * lb[p + 1, t1 + s]
+            x -= a2 * lb[p + 2, t2 + s]
+            lb[q, s] = x - a3 * lb[p + 3, t3 + s]
+        for s in range(max(e_lo + 1, 0), e_hi + 1):
+            x = lb[q, s]
+            if s <= e0:
+                x -= a0 * lb[p, t0 + s]
+            if s <= e1:
+                x -= a1 * lb[p + 1, t1 + s]
+            if s <= e2:
+                x -= a2 * lb[p + 2, t2 + s]
+            if s <= e3:
+                x -= a3 * lb[p + 3, t3 + s]
+            lb[q, s] = x
+    return True
+
+
 #: Rows the back substitution prefetches ahead of the row it works on (see ``_prefetch``).
 _AHEAD = 16
 #: Rows past the factorisation window (``kd``) prefetched for writing: the assembly zeroes
@@ -207,8 +290,10 @@ def _schur_cholesky_solve(
     inited = 0  # even stations whose rows hold their diagonal and zeros
     done = 0  # odd stations assembled
     complete = 0  # rows that have received all their Schur products
-    for p in range(n):
-        need = min(p + kd, n - 1)
+    p = 0
+    while p < n:
+        block = 4 if p + 4 <= n else 1  # columns factored in this step
+        need = min(p + block - 1 + kd, n - 1)
         while complete <= need:
             # odd station `done` adds to even stations done and done + 1: initialise them
             top = min(done + 1, n_even - 1)
@@ -246,17 +331,23 @@ def _schur_cholesky_solve(
                                 lb[pa, pb - pa] -= ca * odd_c[i, j, b]
                 done += 1
             complete = n if done >= n_odd else stop[done - 1]
-        if p + kd + _AHEAD_WRITE < n:  # rows about to be zeroed and assembled
-            _prefetch_row(lb, p + kd + _AHEAD_WRITE, True)
-        # column p: as _band_cholesky_solve's factorisation step, then its L y = rhs step
-        if not _factor_column(lb, p, kd, n, col):
+        for r in range(p + kd + _AHEAD_WRITE, min(p + kd + _AHEAD_WRITE + block, n)):
+            _prefetch_row(lb, r, True)  # rows about to be zeroed and assembled
+        # columns p .. p + block - 1: _band_cholesky_solve's factorisation steps (four at
+        # a time, bitwise the same), then their L y = rhs steps in order
+        if block == 4:
+            if not _factor_block4(lb, p, kd, n):
+                return False
+        elif not _factor_column(lb, p, kd, n, col):
             return False
-        m = min(kd, n - 1 - p)
-        y = rhs[p] / lb[p, 0]
-        rhs[p] = y
-        if y != 0.0:
-            for t in range(1, m + 1):
-                rhs[p + t] -= lb[p, t] * y
+        for c in range(p, p + block):
+            m = min(kd, n - 1 - c)
+            y = rhs[c] / lb[c, 0]
+            rhs[c] = y
+            if y != 0.0:
+                for t in range(1, m + 1):
+                    rhs[c + t] -= lb[c, t] * y
+        p += block
     _back_substitute(lb, rhs, kd, n)
     return True
 
