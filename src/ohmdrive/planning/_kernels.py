@@ -352,6 +352,62 @@ def _schur_cholesky_solve(
     return True
 
 
+@_jit_inline
+def _station_voltages(
+    row: Any, k: int, x: Any, cidx: Any, unknown: Any, nb_idx: Any, odd_c: Any, diag: Any
+) -> None:
+    """Node voltages of station ``k`` into ``row``: even stations from the solution ``x``,
+    odd ones from their (diagonal) rows of the nodal equations; 0 where not unknown."""
+    n_off = row.size
+    i = k // 2
+    for j in range(n_off):
+        row[j] = 0.0
+        if k % 2 == 0:
+            if cidx[i, j] >= 0:
+                row[j] = x[cidx[i, j]]
+        elif unknown[k, j]:
+            s = 0.0
+            for d in range(3):
+                if nb_idx[i, j, d] >= 0:
+                    s += odd_c[i, j, d] * x[nb_idx[i, j, d]]
+                if nb_idx[i, j, 3 + d] >= 0:
+                    s += odd_c[i, j, 3 + d] * x[nb_idx[i, j, 3 + d]]
+            row[j] = s / diag[k, j]
+
+
+@_jit_inline
+def _edge_arrays(n_edges: int, with_current: bool) -> tuple[Any, Any, Any, Any]:
+    """Edge arrays of the pruned network, in (node, direction) order: rear node, lateral
+    step, resistance, current (empty without ``with_current``)."""
+    return (
+        np.empty(n_edges, dtype=np.int32),
+        np.empty(n_edges, dtype=np.int8),
+        np.empty(n_edges),
+        np.empty(n_edges if with_current else 0),
+    )
+
+
+@_jit_inline
+def _station_edges(
+    k: int, e: int, g: Any, pruned: Any, v_k: Any, v_next: Any, with_current: bool, edges: Any
+) -> int:
+    """Write the pruned branches of station ``k`` to ``edges`` from index ``e`` (rear node,
+    lateral step, resistance and, ``with_current``, the current from the voltages of
+    stations ``k`` and ``k + 1``); returns the next free index."""
+    edge_from, edge_dir, edge_res, edge_cur = edges
+    n_off = g.shape[1]
+    for j in range(n_off):
+        for d in range(3):
+            if pruned[k, j, d]:
+                edge_from[e] = k * n_off + j
+                edge_dir[e] = d - 1
+                edge_res[e] = 1.0 / g[k, j, d]
+                if with_current:
+                    edge_cur[e] = (v_k[j] - v_next[j + d - 1]) * g[k, j, d]
+                e += 1
+    return e
+
+
 @_jit
 def plan_kernel(
     stations: Any,
@@ -460,7 +516,6 @@ def plan_kernel(
                         pruned[k, j, d] = True
                         n_edges += 1
     last_row = n_br
-    v = np.zeros((0, 0))  # node voltages ("current" only)
     path = np.empty(n_st, dtype=np.int64)
     if by_current:
         # --- nodal analysis: odd stations eliminated exactly, banded Cholesky on the even
@@ -529,36 +584,31 @@ def plan_kernel(
         x[cidx[0, start]] = 1.0
         if not _schur_cholesky_solve(lb, x, diag, cidx, nb_idx, odd_c, unknown):
             raise np.linalg.LinAlgError("banded Cholesky failed")
-        v = np.zeros((n_st, n_off))
-        for i in range(n_even):
-            if 2 * i < n_st:
-                for j in range(n_off):
-                    if cidx[i, j] >= 0:
-                        v[2 * i, j] = x[cidx[i, j]]
-        for i in range(n_odd):
-            ko = 2 * i + 1
-            for j in range(n_off):
-                if not unknown[ko, j]:
-                    continue
-                s = 0.0
-                for d in range(3):
-                    if nb_idx[i, j, d] >= 0:
-                        s += odd_c[i, j, d] * x[nb_idx[i, j, d]]
-                    if nb_idx[i, j, 3 + d] >= 0:
-                        s += odd_c[i, j, 3 + d] * x[nb_idx[i, j, 3 + d]]
-                v[ko, j] = s / diag[ko, j]
-        # --- the largest outgoing current from the start (first maximum wins)
+        # --- one pass: the voltages of station k + 1, the walk's step from station k (the
+        # largest outgoing current, first maximum wins) and station k's edge arrays
+        # (allocated after the solve's scratch arrays: freed, those then leave a hole
+        # under the outputs that the next call reuses, instead of a heap top that the
+        # allocator returns to the system and the next call faults in again: +18 % at
+        # 10 km when allocated first)
+        edges = _edge_arrays(n_edges, True)
+        v_k = np.empty(n_off)
+        v_next = np.empty(n_off)
+        _station_voltages(v_k, 0, x, cidx, unknown, nb_idx, odd_c, diag)
         j = start
         path[0] = j
+        e = 0
         for k in range(n_br):
-            c0 = (v[k, j] - v[k + 1, j - 1]) * g[k, j, 0] if pruned[k, j, 0] else -np.inf
-            c1 = (v[k, j] - v[k + 1, j]) * g[k, j, 1] if pruned[k, j, 1] else -np.inf
-            c2 = (v[k, j] - v[k + 1, j + 1]) * g[k, j, 2] if pruned[k, j, 2] else -np.inf
+            _station_voltages(v_next, k + 1, x, cidx, unknown, nb_idx, odd_c, diag)
+            c0 = (v_k[j] - v_next[j - 1]) * g[k, j, 0] if pruned[k, j, 0] else -np.inf
+            c1 = (v_k[j] - v_next[j]) * g[k, j, 1] if pruned[k, j, 1] else -np.inf
+            c2 = (v_k[j] - v_next[j + 1]) * g[k, j, 2] if pruned[k, j, 2] else -np.inf
             best = 1 if c1 > c0 else 0
             if c2 > max(c0, c1):
                 best = 2
             j += best - 1
             path[k + 1] = j
+            e = _station_edges(k, e, g, pruned, v_k, v_next, True, edges)
+            v_k, v_next = v_next, v_k
     else:
         # --- minimum resistance: dynamic programme over the stations
         cost = np.full(n_off, np.inf)
@@ -590,25 +640,15 @@ def plan_kernel(
         for k in range(n_br - 1, -1, -1):
             j -= choice[k, j] - 1
             path[k] = j
+        edges = _edge_arrays(n_edges, False)
+        no_voltages = np.zeros(0)
+        e = 0
+        for k in range(n_br):
+            e = _station_edges(k, e, g, pruned, no_voltages, no_voltages, False, edges)
     resistance = 0.0
     for k in range(n_br):
         resistance += 1.0 / g[k, path[k], path[k + 1] - path[k] + 1]
-    # --- edge arrays of the pruned network, in (node, direction) order
-    edge_from = np.empty(n_edges, dtype=np.int32)
-    edge_dir = np.empty(n_edges, dtype=np.int8)
-    edge_res = np.empty(n_edges)
-    edge_cur = np.empty(n_edges if by_current else 0)
-    e = 0
-    for k in range(n_br):
-        for j in range(n_off):
-            for d in range(3):
-                if pruned[k, j, d]:
-                    edge_from[e] = k * n_off + j
-                    edge_dir[e] = d - 1
-                    edge_res[e] = 1.0 / g[k, j, d]
-                    if by_current:
-                        edge_cur[e] = (v[k, j] - v[k + 1, j + d - 1]) * g[k, j, d]
-                    e += 1
+    edge_from, edge_dir, edge_res, edge_cur = edges
     return True, path, resistance, edge_from, edge_dir, edge_res, edge_cur
 
 
