@@ -485,10 +485,24 @@ def plan_kernel(
             empty_f, empty_f,
         )
     # --- potential, h = exp(-beta U / 2), conductances of the pruned branches
+    # stations no obstacle reaches share one row, exp(-beta U_lat / 2), computed once
+    # (the same numbers: exp of the same argument); the others get U_lat plus their
+    # obstacle terms, then their own exponentials
+    scale = -0.5 * beta
+    near = np.zeros(n_st, dtype=np.bool_)
+    for i in range(n_box):
+        rate, x0, hl = brate[i], bx0[i], bhl[i]
+        k_lo, k_hi = _window(stations, rate, x0, hl + reach)
+        for k in range(k_lo, k_hi):
+            if abs(stations[k] * rate - x0) <= hl + reach:
+                near[k] = True
+    h_lat = np.empty(n_off)
+    for j in range(n_off):
+        h_lat[j] = math.exp(u_lat[j] * scale)
     h = np.empty((n_st, n_off))
     for k in range(n_st):
         for j in range(n_off):
-            h[k, j] = u_lat[j]
+            h[k, j] = u_lat[j] if near[k] else h_lat[j]
     for i in range(n_box):
         rate, x0, hl, hw, y0 = brate[i], bx0[i], bhl[i], bhw[i], by0[i]
         k_lo, k_hi = _window(stations, rate, x0, hl + reach)
@@ -500,21 +514,25 @@ def plan_kernel(
                     dv = max(abs(offsets[j] - y0) - hw, 0.0)
                     dist = math.hypot(du, dv)
                     h[k, j] += obstacle_weight * math.exp(-dist / obstacle_scale)
-    scale = -0.5 * beta
     for k in range(n_st):
-        for j in range(n_off):
-            h[k, j] = math.exp(h[k, j] * scale)
-    g = np.zeros((n_br, n_off, 3))
-    pruned = np.zeros((n_br, n_off, 3), dtype=np.bool_)
+        if near[k]:
+            for j in range(n_off):
+                h[k, j] = math.exp(h[k, j] * scale)
+    # (arrays below are written in full by their loops: no zero-fill pass, which on a long
+    # road is one more trip through memory)
+    g = np.empty((n_br, n_off, 3))
+    pruned = np.empty((n_br, n_off, 3), dtype=np.bool_)
     n_edges = 0
     for k in range(n_br):
         for j in range(n_off):
-            if active[k, j]:
-                for d in range(3):
-                    if alive[k, j, d] and active[k + 1, j + d - 1]:
-                        g[k, j, d] = (h[k, j] * h[k + 1, j + d - 1]) * (1.0 / length[k, d])
-                        pruned[k, j, d] = True
-                        n_edges += 1
+            for d in range(3):
+                if active[k, j] and alive[k, j, d] and active[k + 1, j + d - 1]:
+                    g[k, j, d] = (h[k, j] * h[k + 1, j + d - 1]) * (1.0 / length[k, d])
+                    pruned[k, j, d] = True
+                    n_edges += 1
+                else:
+                    g[k, j, d] = 0.0
+                    pruned[k, j, d] = False
     last_row = n_br
     path = np.empty(n_st, dtype=np.int64)
     if by_current:
@@ -526,10 +544,11 @@ def plan_kernel(
         n_pad = n_st | 1
         n_odd = (n_pad - 1) // 2
         n_even = n_odd + 1
-        diag = np.ones((n_pad, n_off))
-        for k in range(n_st):
+        diag = np.empty((n_pad, n_off))
+        for k in range(n_pad):
             for j in range(n_off):
-                if unknown[k, j]:
+                diag[k, j] = 1.0
+                if k < n_st and unknown[k, j]:
                     s = 0.0
                     if k < n_br:
                         s = (g[k, j, 0] + g[k, j, 1]) + g[k, j, 2]
@@ -542,20 +561,23 @@ def plan_kernel(
                     diag[k, j] = s
         # even unknowns only, station-major (inactive and grounded nodes drop out: a
         # shorter system and, where few nodes are active, a narrower band)
-        cidx = np.full((n_even, n_off), -1, dtype=np.int64)
+        cidx = np.empty((n_even, n_off), dtype=np.int64)
         size = 0
         for i in range(n_even):
-            if 2 * i < n_st:
-                for j in range(n_off):
-                    if unknown[2 * i, j]:
-                        cidx[i, j] = size
-                        size += 1
-        nb_idx = np.full((n_odd, n_off, 6), -1, dtype=np.int32)
-        odd_c = np.zeros((n_odd, n_off, 6))  # couplings to the even neighbours
+            for j in range(n_off):
+                cidx[i, j] = -1
+                if 2 * i < n_st and unknown[2 * i, j]:
+                    cidx[i, j] = size
+                    size += 1
+        nb_idx = np.empty((n_odd, n_off, 6), dtype=np.int32)
+        odd_c = np.empty((n_odd, n_off, 6))  # couplings to the even neighbours
         kd = 0
         for i in range(n_odd):
             ko = 2 * i + 1
             for j in range(n_off):
+                for a in range(6):
+                    nb_idx[i, j, a] = -1
+                    odd_c[i, j, a] = 0.0
                 if not unknown[ko, j]:
                     continue
                 lo = size
