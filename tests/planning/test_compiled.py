@@ -164,6 +164,49 @@ def test_streamed_schur_solve_is_bitwise_the_assembled_one(seed: int) -> None:
     np.testing.assert_array_equal(x, x_ref)
 
 
+@pytest.mark.parametrize(("n", "kd"), [(4, 1), (5, 3), (6, 23), (9, 2), (13, 5), (61, 23), (64, 7)])
+def test_four_column_cholesky_step_is_bitwise_four_single_steps(n: int, kd: int) -> None:
+    """``_factor_block4`` gives bitwise the factor of four ``_factor_column`` steps, also
+    where the band is wider than the rows left (the last columns) and with zero entries
+    (couplings cut by obstacles), and equals ``numpy.linalg.cholesky`` to rounding."""
+    from ohmdrive.planning._kernels import _factor_block4, _factor_column
+
+    rng = np.random.default_rng(n * 100 + kd)
+    lb = rng.uniform(-1.0, 0.0, (n, kd + 1)) / (2.0 * kd)
+    lb[rng.random((n, kd + 1)) < 0.2] = 0.0
+    lb[:, 0] = 1.0 + rng.random(n)  # diagonally dominant: positive definite
+    for p in range(n):  # entries below the last row are not part of the matrix
+        lb[p, min(kd, n - 1 - p) + 1 :] = 0.0
+    single, block = lb.copy(), lb.copy()
+    col = np.empty(kd + 1)
+    for p in range(n):
+        assert _factor_column(single, p, kd, n, col)
+    p = 0
+    while p + 4 <= n:
+        assert _factor_block4(block, p, kd, n)
+        p += 4
+    for q in range(p, n):
+        assert _factor_column(block, q, kd, n, col)
+    np.testing.assert_array_equal(block, single)
+    dense = np.zeros((n, n))
+    for q in range(n):
+        for t in range(min(kd, n - 1 - q) + 1):
+            dense[q + t, q] = lb[q, t]
+            dense[q, q + t] = lb[q, t]
+    chol = np.linalg.cholesky(dense)
+    for q in range(n):
+        for t in range(min(kd, n - 1 - q) + 1):
+            assert block[q, t] == pytest.approx(chol[q + t, q], rel=1e-12, abs=1e-14)
+
+
+def test_four_column_cholesky_step_reports_a_non_positive_pivot() -> None:
+    from ohmdrive.planning._kernels import _factor_block4
+
+    # tridiagonal, off-diagonal 0.9: pivots 1, 1 - 0.81, then 0.5 - 0.81 / 0.19 < 0
+    lb = np.array([[1.0, 0.9], [1.0, 0.9], [0.5, 0.0], [1.0, 0.0]])
+    assert not _factor_block4(lb, 0, 1, 4)
+
+
 def test_wide_plans_switch_numpy_huge_pages_off_and_restore_the_switch(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
