@@ -164,7 +164,9 @@ def test_streamed_schur_solve_is_bitwise_the_assembled_one(seed: int) -> None:
     np.testing.assert_array_equal(x, x_ref)
 
 
-@pytest.mark.parametrize(("n", "kd"), [(4, 1), (5, 3), (6, 23), (9, 2), (13, 5), (61, 23), (64, 7)])
+@pytest.mark.parametrize(
+    ("n", "kd"), [(4, 0), (7, 0), (4, 1), (5, 3), (6, 23), (9, 2), (13, 5), (61, 23), (64, 7)]
+)
 def test_four_column_cholesky_step_is_bitwise_four_single_steps(n: int, kd: int) -> None:
     """``_factor_block4`` gives bitwise the factor of four ``_factor_column`` steps, also
     where the band is wider than the rows left (the last columns) and with zero entries
@@ -172,7 +174,7 @@ def test_four_column_cholesky_step_is_bitwise_four_single_steps(n: int, kd: int)
     from ohmdrive.planning._kernels import _factor_block4, _factor_column
 
     rng = np.random.default_rng(n * 100 + kd)
-    lb = rng.uniform(-1.0, 0.0, (n, kd + 1)) / (2.0 * kd)
+    lb = rng.uniform(-1.0, 0.0, (n, kd + 1)) / (2.0 * max(kd, 1))
     lb[rng.random((n, kd + 1)) < 0.2] = 0.0
     lb[:, 0] = 1.0 + rng.random(n)  # diagonally dominant: positive definite
     for p in range(n):  # entries below the last row are not part of the matrix
@@ -224,8 +226,32 @@ def test_wide_plans_switch_numpy_huge_pages_off_and_restore_the_switch(
     monkeypatch.setattr(network, "_plan_numpy", spy)
     road = Road(6, 3.5, 30.0)  # 77 offsets: the NumPy path
     cfg = PlannerConfig(start_y=road.lane_center(0), target_lane=1)
-    for state in (True, False):
-        switch(state)
-        plan(road, [], cfg, EGO)
-        assert bool(switch(True)) is state
-    assert seen == [False, False]
+    wall = [Obstacle(15.0, road.lane_center(i), 4.5, 1.8) for i in range(6)]
+    original = bool(switch(True))
+    try:
+        for state in (True, False):
+            switch(state)
+            plan(road, [], cfg, EGO)
+            assert bool(switch(state)) is state
+            with pytest.raises(NoPathError):  # raised inside: the switch is still restored
+                plan(road, wall, cfg, EGO)
+            assert bool(switch(True)) is state
+    finally:
+        switch(original)
+    assert seen == [False, False, False, False]
+
+
+def test_paper_scenario_plan_matches_its_frozen_reference() -> None:
+    """Frozen reference values of the paper scenario's plan (compiled path, session 2; equal
+    to the NumPy path to 1e-12), and Kirchhoff: every station's branches carry the unit
+    source current between them."""
+    road = Road(2, 3.5, 100.0)
+    p = plan(road, [Obstacle(50.0, 1.75, 4.5, 1.8)], PlannerConfig(1.75, 1), EGO)
+    assert p.resistance == pytest.approx(13204.347373623563, rel=1e-10)
+    assert p.edge_from.size == 4538
+    assert p.edge_current is not None
+    assert np.abs(p.edge_current).max() == pytest.approx(0.5025527509516671, rel=1e-10)
+    station = p.edge_from // p.offsets.size
+    cut = np.bincount(station, weights=p.edge_current, minlength=p.stations.size - 1)
+    np.testing.assert_allclose(cut, 1.0, rtol=1e-9)
+    assert (p.y[0], p.y[-1]) == (1.75, 5.25)

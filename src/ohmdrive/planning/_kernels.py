@@ -144,9 +144,11 @@ def _factor_block4(lb: Any, p: int, kd: int, n: int) -> bool:
     themselves, then their four rank-1 updates of the trailing band applied together
     (each entry loaded and stored once for four products instead of four times).
 
-    Every entry receives the same subtractions in the same order as four calls of
-    :func:`_factor_column` (columns ``p``, ``p + 1``, ... in turn), so the factor is
-    bitwise the same; ~20 % faster at the planner's bandwidth (kd = 23).
+    Every entry receives the same non-zero subtractions in the same order as four calls of
+    :func:`_factor_column` (columns ``p``, ``p + 1``, ... in turn), plus subtractions of
+    exact zeros where :func:`_factor_column` skips a zero factor (``x - 0 * y == x`` for
+    finite ``y``), so for a finite band the factor is bitwise the same; ~20 % faster at
+    the planner's bandwidth (kd = 23).
     """
     for i in range(4):
         if not _scale_column(lb, p + i, kd, n):
@@ -195,13 +197,16 @@ def _factor_block4(lb: Any, p: int, kd: int, n: int) -> bool:
 #: Rows the back substitution prefetches ahead of the row it works on (see ``_prefetch``).
 _AHEAD = 16
 #: Rows past the factorisation window (``kd``) prefetched for writing: the assembly zeroes
-#: a whole even station's rows (one band row per unknown) about one station ahead.
+#: a whole even station's rows (one band row per unknown) about one station ahead; 96 rows
+#: are ~4.5 stations of the paper's 21 offsets, ~2.4 of the compiled path's widest (40).
 _AHEAD_WRITE = 96
 
 
 @_jit_inline
 def _prefetch_span(a: Any, start: int, count: int, write: bool) -> None:
     """Prefetch the cache lines of ``a.flat[start : start + count]`` (64-byte lines)."""
+    if count <= 0:
+        return
     step = max(64 // a.itemsize, 1)
     for t in range(start, start + count, step):
         if write:
@@ -237,8 +242,9 @@ def _back_substitute(lb: Any, rhs: Any, kd: int, n: int) -> None:
 def _band_cholesky_solve(lb: Any, rhs: Any) -> bool:
     """Solve ``S x = rhs`` in place; ``lb[p, t] = S[p + t, p]`` (lower band, row per column).
 
-    Right-looking banded Cholesky (LAPACK ``pbtf2``'s order), then the two triangular
-    solves. Columns without sub-diagonal entries (inactive and grounded nodes) cost nothing.
+    Right-looking banded Cholesky (LAPACK ``pbtf2``'s order), one column at a time, then
+    the two triangular solves. The reference the tests hold the streamed, blocked solve
+    (:func:`_schur_cholesky_solve`) to, bitwise; the planner does not call it.
     """
     n, w = lb.shape
     kd = w - 1

@@ -5,6 +5,10 @@ it once, back to front. On a long road the band leaves the L2 cache (10 km: 20 M
 sweeps wait for memory although the next rows they need are known in advance. A prefetch a
 few rows ahead hides that latency; it is only a hint (no effect on results, a no-op where
 the target has no prefetch instruction). Measured in ``docs/planner.md`` ("Scaling").
+
+numba's on-disk cache keys a kernel on the contents of its own source file only: after
+editing this module, delete the kernels' cache (``*.nbi``/``*.nbc`` in the ``__pycache__``
+next to ``_kernels.py``, or in ``NUMBA_CACHE_DIR``) so that they are rebuilt with it.
 """
 
 from __future__ import annotations
@@ -27,6 +31,10 @@ def _prefetch_intrinsic(write: bool) -> Any:
 
     @intrinsic
     def prefetch(typingctx: Any, arr: Any, i: Any) -> Any:
+        if not (
+            isinstance(arr, types.Array) and arr.layout == "C" and isinstance(i, types.Integer)
+        ):
+            return None  # numba reports a typing error: C-contiguous array and an integer
         sig = types.void(arr, i)
 
         def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:

@@ -326,8 +326,11 @@ def _small_pages() -> Iterator[None]:
     regions (``transparent_hugepage/defrag = madvise``, this VM's setting) the first touch
     of the million-node lattice's ~0.5 GB of short-lived arrays stalled for 0.2-0.9 s of
     system time, varying run to run: plan 0.94-1.78 s with the hint, 0.79-0.84 s without
-    (``docs/planner.md``). The hint is process-wide while a wide lattice is planned; the
-    results do not depend on it.
+    (``docs/planner.md``). The switch is process-wide: while a wide lattice is planned,
+    other threads' large arrays get 4 KB pages too, and if two threads' wide plans overlap
+    the one that leaves last restores the state *it* saw, so the hint can stay off for the
+    rest of the process (set ``NUMPY_MADVISE_HUGEPAGE`` or the switch yourself if that
+    matters). Results never depend on it.
     """
     toggle = _hugepage_switch()
     if toggle is None:  # pragma: no cover - a NumPy without the switch
