@@ -31,14 +31,25 @@ from ohmdrive.control.ftc import ftc_law
 from ohmdrive.faults import actuator_rate, actuator_target
 from ohmdrive.reference import sine_values
 from ohmdrive.vehicle.base import coefficient_values
-from ohmdrive.vehicle.bicycle import bicycle_drift, bicycle_rhs
-from ohmdrive.vehicle.paper import paper_drift, paper_rhs
+from ohmdrive.vehicle.bicycle import BicycleModel, bicycle_drift, bicycle_rhs
+from ohmdrive.vehicle.paper import PaperModel, paper_drift, paper_rhs
 
 # Structure codes (compile-time constants of the kernel).
 MODEL_PAPER = 0
 MODEL_BICYCLE = 1
 CTRL_BACKSTEPPING = 0
 CTRL_RBF_FTC = 1
+
+# Plant state positions, read from the models' own ``state_names`` (the order their ``*_rhs``
+# kernels return the derivatives in), not written here as numbers.
+PAPER_Y, PAPER_VY, PAPER_PSI, PAPER_R = (
+    PaperModel.state_names.index(name) for name in ("y", "vy", "psi", "r")
+)
+N_PAPER = len(PaperModel.state_names)
+BIKE_X, BIKE_Y, BIKE_VY, BIKE_PSI, BIKE_R = (
+    BicycleModel.state_names.index(name) for name in ("X", "Y", "vy", "psi", "r")
+)
+N_BICYCLE = len(BicycleModel.state_names)
 
 # Columns of the per-scenario parameter matrix.
 PARAM_NAMES: tuple[str, ...] = (
@@ -122,6 +133,7 @@ def _leaf_digest() -> int:
     for fn in (coefficient_values, paper_rhs, paper_drift, bicycle_rhs, bicycle_drift,
                error_values, ftc_law, actuator_target, actuator_rate, sine_values, rbf_axis):
         h.update(inspect.getsource(fn).encode())
+    h.update(repr((PaperModel.state_names, BicycleModel.state_names)).encode())  # the layout
     return int.from_bytes(h.digest()[:7], "big")
 
 
@@ -159,12 +171,13 @@ def _stage(model: int, ctrl: int, limits: bool, npts: int, t: float, s: float, c
     amp, om = p[P_AMP], p[P_OMEGA]
     rp, rv, ra, _ = _sine(amp, om, s, co)  # SineReference.sample
     if model == MODEL_PAPER:
-        pos, vel, yaw, r, vy = z[0], z[1], z[2], z[3], z[1]
-        n_plant = 4
+        pos, vy, yaw, r = z[PAPER_Y], z[PAPER_VY], z[PAPER_PSI], z[PAPER_R]
+        vel = vy  # y' = vy, eq. (3)
+        n_plant = N_PAPER
     else:
-        pos, vy, yaw, r = z[1], z[2], z[3], z[4]
-        vel = _b_rhs(vy, yaw, r, 0.0, vx, a22, a24, a42, a44, g1, g2)[1]  # Y'
-        n_plant = 5
+        pos, vy, yaw, r = z[BIKE_Y], z[BIKE_VY], z[BIKE_PSI], z[BIKE_R]
+        vel = _b_rhs(vy, yaw, r, 0.0, vx, a22, a24, a42, a44, g1, g2)[BIKE_Y]  # Y'
+        n_plant = N_BICYCLE
     ic = n_plant + 1 if limits else n_plant
     _e1, e2, nu = _errors(pos, vel, rp, rv, ra, p[P_K1], p[P_K2])
     c_w = 0.0
@@ -205,11 +218,15 @@ def _stage(model: int, ctrl: int, limits: bool, npts: int, t: float, s: float, c
     else:
         delta = _target(v, fp, fd, math.inf)
     if model == MODEL_PAPER:
-        d0, d1, d2, d3 = _p_rhs(vy, r, delta, a22, a24, a42, a44, g1, g2)
-        dz[0], dz[1], dz[2], dz[3] = d0, d1, d2, d3
+        d = _p_rhs(vy, r, delta, a22, a24, a42, a44, g1, g2)
+        dz[PAPER_Y], dz[PAPER_VY], dz[PAPER_PSI], dz[PAPER_R] = (
+            d[PAPER_Y], d[PAPER_VY], d[PAPER_PSI], d[PAPER_R]
+        )
     else:
-        d0, d1, d2, d3, d4 = _b_rhs(vy, yaw, r, delta, vx, a22, a24, a42, a44, g1, g2)
-        dz[0], dz[1], dz[2], dz[3], dz[4] = d0, d1, d2, d3, d4
+        d5 = _b_rhs(vy, yaw, r, delta, vx, a22, a24, a42, a44, g1, g2)
+        dz[BIKE_X], dz[BIKE_Y], dz[BIKE_VY], dz[BIKE_PSI], dz[BIKE_R] = (
+            d5[BIKE_X], d5[BIKE_Y], d5[BIKE_VY], d5[BIKE_PSI], d5[BIKE_R]
+        )
     return v, delta, rp, rv, ra, pos, vel, c_w
 
 @numba.njit(cache=False, nogil=True, error_model="numpy")
@@ -223,7 +240,7 @@ def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: i
     c = np.empty(6)
     c[0], c[1], c[2], c[3], c[4], c[5] = _coefficients(p[P_M], p[P_IZ], p[P_CF], p[P_CR],
                                                       p[P_LF], p[P_LR], p[P_VX])
-    n_plant = 4 if model == MODEL_PAPER else 5
+    n_plant = N_PAPER if model == MODEL_PAPER else N_BICYCLE
     ic = n_plant + 1 if limits else n_plant
     rbf = ctrl == CTRL_RBF_FTC
     nz = ic + 2 if rbf else ic  # small state; the weights live in w
@@ -240,10 +257,10 @@ def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: i
     amp, om = p[P_AMP], p[P_OMEGA]
     pos0 = amp * math.sin(om * 0.0)
     vel0 = amp * om * math.cos(om * 0.0) if p[P_ONREF] != 0.0 else 0.0
-    if model == MODEL_PAPER:
-        z[0], z[1] = pos0, vel0
-    else:
-        z[1], z[3] = pos0, math.asin(vel0 / p[P_VX])
+    if model == MODEL_PAPER:  # PaperModel.state_on_reference
+        z[PAPER_Y], z[PAPER_VY] = pos0, vel0
+    else:  # BicycleModel.state_on_reference: no sideslip, heading with Y' = vel
+        z[BIKE_Y], z[BIKE_PSI] = pos0, math.asin(vel0 / p[P_VX])
     if rbf:
         z[ic] = p[P_TH0] * c[4]
     settle = p[P_SETTLE] - 1e-12
