@@ -82,15 +82,24 @@ def _window(
 
 
 @_jit_inline
+def _pivot(lb: Any, p: int) -> float:
+    """Replace column ``p``'s diagonal by its square root; returns its inverse, or 0.0 (and
+    leaves the entry) if the pivot is not positive."""
+    d = lb[p, 0]
+    if not d > 0.0:
+        return 0.0
+    d = math.sqrt(d)
+    lb[p, 0] = d
+    return 1.0 / d
+
+
+@_jit_inline
 def _factor_column(lb: Any, p: int, kd: int, n: int, col: Any) -> bool:
     """Cholesky step of column ``p`` of the lower band ``lb`` (scale, then the rank-1 update
     of the trailing triangle); ``col`` is scratch. False if the pivot is not positive."""
-    d = lb[p, 0]
-    if not d > 0.0:
+    inv = _pivot(lb, p)
+    if inv == 0.0:
         return False
-    d = math.sqrt(d)
-    lb[p, 0] = d
-    inv = 1.0 / d
     m = min(kd, n - 1 - p)
     last = 0
     for t in range(1, m + 1):
@@ -125,12 +134,9 @@ def _update_from(lb: Any, p: int, q_hi: int, kd: int, n: int) -> None:
 @_jit_inline
 def _scale_column(lb: Any, p: int, kd: int, n: int) -> bool:
     """Column ``p``'s pivot and scaling (as :func:`_factor_column`, without the update)."""
-    d = lb[p, 0]
-    if not d > 0.0:
+    inv = _pivot(lb, p)
+    if inv == 0.0:
         return False
-    d = math.sqrt(d)
-    lb[p, 0] = d
-    inv = 1.0 / d
     for t in range(1, min(kd, n - 1 - p) + 1):
         v = lb[p, t]
         if v != 0.0:
