@@ -267,19 +267,7 @@ def _plan_compiled(
     start = int(np.abs(offsets - config.start_y).argmin())
     center = road.lane_center(config.target_lane)
     goal_mask = _goal_mask(offsets, center, road.lane_width, ego.width)
-    u_lat = _lateral_potential(
-        offsets.tobytes(),
-        road.width,
-        road.lane_width,
-        road.lanes,
-        center,
-        0.5 * ego.width,
-        config.edge_weight,
-        config.edge_scale,
-        config.line_weight,
-        config.line_scale,
-        config.target_weight,
-    )
+    u_lat = _lateral_row(offsets, road, config, ego)
     by_current = config.method == "current"
     ok, path_j, resistance, edge_from, edge_dir, edge_res, edge_cur = plan_kernel(
         stations,
@@ -511,19 +499,7 @@ def _potential(
 ) -> FloatArray:
     """Potential ``U`` [-] at every node, shape ``(K, J)``; see :class:`PlannerConfig`."""
     y = lat.offsets
-    u_lat = _lateral_potential(
-        y.tobytes(),
-        road.width,
-        road.lane_width,
-        road.lanes,
-        road.lane_center(config.target_lane),
-        0.5 * ego.width,
-        config.edge_weight,
-        config.edge_scale,
-        config.line_weight,
-        config.line_scale,
-        config.target_weight,
-    )
+    u_lat = _lateral_row(y, road, config, ego)
     potential = np.empty((lat.stations.size, y.size))
     potential[...] = u_lat
     reach = _OBSTACLE_CUTOFF * config.obstacle_scale
@@ -539,6 +515,25 @@ def _potential(
         dist = np.hypot(du, dv)
         potential[ks] += config.obstacle_weight * np.exp(-dist / config.obstacle_scale)
     return potential
+
+
+def _lateral_row(
+    offsets: FloatArray, road: Road, config: PlannerConfig, ego: Ego
+) -> FloatArray:
+    """:func:`_lateral_potential` of the offsets for this road, target lane and config."""
+    return _lateral_potential(
+        offsets.tobytes(),
+        road.width,
+        road.lane_width,
+        road.lanes,
+        road.lane_center(config.target_lane),
+        0.5 * ego.width,
+        config.edge_weight,
+        config.edge_scale,
+        config.line_weight,
+        config.line_scale,
+        config.target_weight,
+    )
 
 
 @functools.lru_cache(maxsize=32)
