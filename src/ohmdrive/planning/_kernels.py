@@ -498,29 +498,27 @@ def plan_kernel(
         )
     # --- potential, h = exp(-beta U / 2), conductances of the pruned branches
     # stations no obstacle reaches share one row, exp(-beta U_lat / 2), computed once
-    # (the same numbers: exp of the same argument); the others get U_lat plus their
-    # obstacle terms, then their own exponentials
+    # (the same numbers: exp of the same argument); a station an obstacle reaches restarts
+    # from U_lat at its first obstacle, gets all their terms, then its own exponentials
     scale = -0.5 * beta
-    near = np.zeros(n_st, dtype=np.bool_)
-    for i in range(n_box):
-        rate, x0, hl = brate[i], bx0[i], bhl[i]
-        k_lo, k_hi = _window(stations, rate, x0, hl + reach)
-        for k in range(k_lo, k_hi):
-            if abs(stations[k] * rate - x0) <= hl + reach:
-                near[k] = True
     h_lat = np.empty(n_off)
     for j in range(n_off):
         h_lat[j] = math.exp(u_lat[j] * scale)
     h = np.empty((n_st, n_off))
     for k in range(n_st):
         for j in range(n_off):
-            h[k, j] = u_lat[j] if near[k] else h_lat[j]
+            h[k, j] = h_lat[j]
+    near = np.zeros(n_st, dtype=np.bool_)
     for i in range(n_box):
         rate, x0, hl, hw, y0 = brate[i], bx0[i], bhl[i], bhw[i], by0[i]
         k_lo, k_hi = _window(stations, rate, x0, hl + reach)
         for k in range(k_lo, k_hi):
             u = stations[k] * rate - x0
             if abs(u) <= hl + reach:
+                if not near[k]:
+                    near[k] = True
+                    for j in range(n_off):
+                        h[k, j] = u_lat[j]
                 du = max(abs(u) - hl, 0.0)
                 for j in range(n_off):
                     dv = max(abs(offsets[j] - y0) - hw, 0.0)
