@@ -113,7 +113,8 @@ def big_case() -> dict[str, float]:
     }
 
 
-def _scaling_case(length: float) -> tuple[Road, list[Obstacle], PlannerConfig]:
+def scaling_case(length: float) -> tuple[Road, list[Obstacle], PlannerConfig]:
+    """The scaling layout: 2 lanes, an obstacle every 120 m in alternate lanes."""
     road = Road(2, 3.5, length)
     obs = [
         Obstacle(x, 1.75 if i % 2 else 5.25, 4.5, 1.8)
@@ -136,9 +137,9 @@ def scaling(
     machine with other work). The whole is done ``passes`` times and the smallest of the
     per-pass medians is reported (a slow spell of the VM spoils one pass, not all).
     """
-    cases = [_scaling_case(length) for length in lengths]
-    held = [plan(*case, EGO) for case in cases]
-    held = [plan(*case, EGO) for case in cases]
+    cases = [scaling_case(length) for length in lengths]
+    for _ in range(2):  # untimed: the heap grows to each size
+        held = [plan(*case, EGO) for case in cases]
     best = [np.inf] * len(cases)
     for _ in range(passes):
         times: list[list[float]] = [[] for _ in lengths]

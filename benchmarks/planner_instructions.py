@@ -25,20 +25,17 @@ import numpy as np
 #: road length [m] -> plans per process (about 2e6 nodes planned in each)
 LENGTHS = {100.0: 1000, 300.0: 330, 1000.0: 100, 3000.0: 33, 10_000.0: 10}
 
-_CHILD = """
+_CHILD = f"""
 import os, sys
 os.environ["OPENBLAS_NUM_THREADS"] = "1"
-import numpy as np
-from ohmdrive.planning import Ego, Obstacle, PlannerConfig, Road, plan
-ego = Ego(length=4.5, width=1.8, speed=10.0, margin=0.3)
+sys.path.insert(0, {os.path.dirname(os.path.abspath(__file__))!r})
+from bench_planner import EGO, scaling_case
+from ohmdrive.planning import plan
 length, reps = float(sys.argv[1]), int(sys.argv[2])
-road = Road(2, 3.5, length)
-obs = [Obstacle(x, 1.75 if i % 2 else 5.25, 4.5, 1.8)
-       for i, x in enumerate(np.arange(60.0, length - 40.0, 120.0))]
-cfg = PlannerConfig(start_y=1.75, target_lane=0)
-p = plan(Road(2, 3.5, 100.0), [], cfg, ego)  # loads the kernels in every process
+case = scaling_case(length)
+p = plan(*scaling_case(100.0), EGO)  # loads the kernels in every process
 for _ in range(reps):
-    p = plan(road, obs, cfg, ego)
+    p = plan(*case, EGO)
 print(p.stations.size * p.offsets.size)
 """
 

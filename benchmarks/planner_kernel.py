@@ -32,9 +32,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 import ohmdrive.planning._kernels as kernels
-from ohmdrive.planning import Ego, Obstacle, PlannerConfig, Road, plan
+from bench_planner import EGO, scaling_case
+from ohmdrive.planning import plan
 
-EGO = Ego(length=4.5, width=1.8, speed=10.0, margin=0.3)
 KERNEL = Path(kernels.__file__)
 REPO = KERNEL.parents[3]
 #: (line the early return goes before, stage that ends there); the last stage ends at the
@@ -76,12 +76,7 @@ def _inputs(lengths: list[float]) -> dict[float, tuple[Any, ...]]:
     try:
         out = {}
         for length in lengths:
-            road = Road(2, 3.5, length)
-            obs = [
-                Obstacle(x, 1.75 if i % 2 else 5.25, 4.5, 1.8)
-                for i, x in enumerate(np.arange(60.0, length - 40.0, 120.0))
-            ]
-            plan(road, obs, PlannerConfig(start_y=1.75, target_lane=0), EGO)
+            plan(*scaling_case(length), EGO)
             out[length] = captured["args"]
         return out
     finally:
