@@ -107,9 +107,11 @@ def test_installed_command_has_no_traceback(tmp_path: Path) -> None:
 
 def test_unreachable_initial_state(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     # a 12 m/s lateral rate at t = 0 cannot be had at 10 m/s: an input error, not a crash
+    # (start written: by default such a run starts at rest, tests/test_defaults.py)
     out = tmp_path / "o"
     assert main(["simulate", str(_write(tmp_path, GOOD)), "--out", str(out),
-                 "--set", "vehicle.model=bicycle", "--set", "reference.amplitude=12"]) == 2
+                 "--set", "vehicle.model=bicycle", "--set", "reference.amplitude=12",
+                 "--set", "simulation.start=on-reference"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "simulation.start" in err
     assert not out.exists()

@@ -97,25 +97,21 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from ohmdrive.outputs import write_bytes_atomic
     from ohmdrive.plots.planning import plot_plan
     from ohmdrive.plots.tracking import png_bytes
-    from ohmdrive.scenario import plan_scenario
+    from ohmdrive.scenario import load_planning, plan_problem
 
-    scenario = load_scenario(args.scenario, _parse_set(args.set))
-    if scenario.planning is None:
-        raise ScenarioError("the scenario has no [road] table to plan on", key="road",
-                            file=str(args.scenario))
+    name, pb = load_planning(args.scenario, _parse_set(args.set))  # no [simulation] needed
     try:
-        raw, path = plan_scenario(scenario)
+        raw, path = plan_problem(pb)
     except OhmdriveError as exc:
         raise exc.in_file(str(args.scenario)) from None
     out = ensure_writable_dir(args.out)
-    pb = scenario.planning
     fig = plot_plan(raw, path, pb.road, pb.obstacles, pb.ego)
     path_csv = pd.DataFrame({"x": path.x, "y": path.y, "psi": path.psi, "kappa": path.kappa})
     raw_csv = pd.DataFrame({"x": raw.x, "y": raw.y})
     write_text_atomic(out / "path.csv", path_csv.to_csv(index=False, float_format="%.9g"))
     write_text_atomic(out / "raw_path.csv", raw_csv.to_csv(index=False, float_format="%.9g"))
     write_bytes_atomic(out / "plan.png", png_bytes(fig))
-    print(f"{scenario.name}: {pb.config.method} path, resistance {raw.resistance:.4g}, "
+    print(f"{name}: {pb.config.method} path, resistance {raw.resistance:.4g}, "
           f"{len(path.x_start)} transition(s), peak curvature "
           f"{float(np.max(np.abs(path.kappa))):.4g} 1/m")
     print(f"wrote {out / 'path.csv'}, {out / 'raw_path.csv'} and {out / 'plan.png'}")

@@ -67,6 +67,9 @@ PATH_CONTROLLERS: tuple[str, ...] = ("pure-pursuit", "stanley", "lqr")
 REFERENCE_KINDS: tuple[str, ...] = ("sine", "step-steer", "lane-change")
 DEFAULT_MARGIN = 0.3  # m, safety margin around obstacles (planner.margin)
 DEFAULT_LATERAL_ACCEL = 2.0  # m/s^2, comfortable lane change (planner.max_lateral_accel)
+DEFAULT_MODEL = "bicycle"  # physical by default; the paper-* scenarios name model = "paper"
+DEFAULT_SETTLE_TIME = 2.0  # s, the longest default metrics window start (simulation.settle_time)
+SETTLE_FRACTION = 0.2  # the default settle time is at most this fraction of the run
 _GAINS: dict[str, type[Any]] = {
     "backstepping": BacksteppingGains, "rbf-ftc": RBFFTCGains, "pure-pursuit": PurePursuitGains,
     "stanley": StanleyGains, "lqr": LQRGains, "smc": SMCGains,
@@ -208,17 +211,15 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
     """Validate a scenario given as a mapping (the parsed TOML)."""
     root = Table(data, "")
     name = root.string("name")
-    vehicle = root.table("vehicle")
-    model = vehicle.choice("model", MODEL_KINDS, "paper")
-    params = _vehicle_params(vehicle)
-    tyres = _tyres(vehicle, model)
-    speed = _speed(vehicle)
-    vehicle.done()
+    model, params, tyres, speed = _vehicle(root.table("vehicle"))
     reference = _reference(root.table("reference"))
     planning = _planning(root, params, speed) if root.has("road") else None
     if isinstance(reference, LaneChange) and planning is None:
         raise ScenarioError("a lane-change reference needs a [road] table", key="road")
-    controller, gains = _controller(root.table("controller"), reference)
+    # [controller] may be left out of an open-loop manoeuvre: open-loop is the only kind it takes
+    ctrl_table = root.table("controller", {}) if isinstance(reference, StepSteer) \
+        else root.table("controller")
+    controller, gains = _controller(ctrl_table, reference)
     fault = _fault(root.table("fault", None)) if root.has("fault") else None
     limits = _limits(root.table("actuator", None), params, model)
     sensors = _sensors(root.table("sensors", None))
@@ -228,15 +229,15 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
     try:
         check_grid(duration, dt)
     except ScenarioError as exc:
-        assert exc.key is not None
-        exc.key = exc.key.replace("simulation.", "")
+        exc.key = (exc.key or "").replace("simulation.", "")
         raise exc.under("simulation") from None
-    settle = sim.number("settle_time", 2.0, nonnegative=True)
+    settle = sim.number("settle_time", default_settle_time(reference, duration),
+                        nonnegative=True)
     if settle >= duration:
         raise ScenarioError(f"must be shorter than the duration {duration} s, got {settle}",
                             key="simulation.settle_time")
     start = sim.choice("start", ("rest", "on-reference"),
-                       "rest" if model == "paper" else "on-reference")
+                       default_start(model, reference, speed))
     sim.done()
     root.done()
     if model == "paper" and getattr(gains, "preview_time", 0.0) > 0:
@@ -252,6 +253,35 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
                     gains=gains, fault=fault, tyres=tyres, sensors=sensors, limits=limits,
                     duration=duration, dt=dt,
                     settle_time=settle, start=start)  # type: ignore[arg-type]
+
+
+def default_settle_time(reference: SineReference | StepSteer | LaneChange,
+                        duration: float) -> float:
+    """``simulation.settle_time`` when the file does not set it (docs/scenarios.md).
+
+    No window for an open-loop manoeuvre (it has no tracking error to settle); otherwise
+    the smaller of :data:`DEFAULT_SETTLE_TIME` and :data:`SETTLE_FRACTION` of the run, so
+    the default never reaches the end of a short run.
+    """
+    if isinstance(reference, StepSteer):
+        return 0.0
+    return min(DEFAULT_SETTLE_TIME, SETTLE_FRACTION * duration)
+
+
+def default_start(model: str, reference: SineReference | StepSteer | LaneChange,
+                  speed: SpeedProfile) -> str:
+    """``simulation.start`` when the file does not set it (docs/scenarios.md).
+
+    ``rest`` for the paper model (the paper's runs) and ``on-reference`` otherwise, unless
+    the reference starts faster sideways than the car can drive (a sine with
+    ``amplitude * omega >= vx`` on a model with a global pose): then ``rest``.
+    """
+    if model == "paper":
+        return "rest"
+    if isinstance(reference, SineReference) and \
+            abs(reference.amplitude * reference.omega) >= speed.speeds[0]:
+        return "rest"
+    return "on-reference"
 
 
 MAX_PHASE_PER_STEP = 0.05  # rad: a sine needs >= 126 steps per period to be resolved
@@ -275,6 +305,47 @@ def _check_resolution(reference: SineReference | StepSteer | LaneChange,
             raise ScenarioError(f"the car drives {travelled:g} m in {duration:g} s, off the "
                                 f"end of the {planning.road.length:g} m road",
                                 key="simulation.duration")
+
+
+def _vehicle(vehicle: Table) -> tuple[str, VehicleParams, TyreParams | None, SpeedProfile]:
+    """The ``[vehicle]`` table: model kind, parameters, tyres and speed."""
+    model = vehicle.choice("model", MODEL_KINDS, DEFAULT_MODEL)
+    params = _vehicle_params(vehicle)
+    tyres = _tyres(vehicle, model)
+    speed = _speed(vehicle)
+    vehicle.done()
+    return model, params, tyres, speed
+
+
+PLAN_ONLY_IGNORED = ("reference", "controller", "fault", "actuator", "sensors", "simulation")
+
+
+def load_planning(path: str | Path, overrides: Mapping[str, Any] | None = None
+                  ) -> tuple[str, PlanningProblem]:
+    """Read the planning problem of a file: its name and :class:`PlanningProblem`.
+
+    Planning needs only ``[vehicle]``, ``[road]``, ``[[obstacles]]`` and ``[planner]``
+    (and ``name``, default the file's stem). The tables only a simulation reads
+    (:data:`PLAN_ONLY_IGNORED`) may stand in the file and are not read here:
+    ``load_scenario`` validates them. Any other key is an error.
+
+    Raises
+    ------
+    ScenarioError
+        With the file and key of the first problem found.
+    """
+    data = apply_overrides(read_toml(path), overrides or {})
+    try:
+        root = Table(data, "")
+        name = root.string("name", Path(path).stem)
+        _, params, _, speed = _vehicle(root.table("vehicle", {}))
+        if not root.has("road"):
+            raise ScenarioError("is required: planning needs a [road] table", key="road")
+        problem = _planning(root, params, speed)
+        root.done(allowed_extra=PLAN_ONLY_IGNORED)
+    except OhmdriveError as exc:
+        raise exc.in_file(str(path)) from None
+    return name, problem
 
 
 def _vehicle_params(vehicle: Table) -> VehicleParams:
@@ -344,7 +415,17 @@ def plan_scenario(s: Scenario) -> tuple[Plan, PlannedPath]:
     """
     if s.planning is None:
         raise ScenarioError("the scenario has no [road] table to plan on", key="road")
-    pb = s.planning
+    return plan_problem(s.planning)
+
+
+def plan_problem(pb: PlanningProblem) -> tuple[Plan, PlannedPath]:
+    """Plan and smooth a lane change (:func:`plan_scenario` without the scenario).
+
+    Raises
+    ------
+    NoPathError
+        When no collision-free path exists.
+    """
     raw = plan(pb.road, pb.obstacles, pb.config, pb.ego)
     return raw, smooth(raw, pb.config.smoothing, pb.road, pb.obstacles, pb.ego,
                        max_curvature=pb.max_curvature)
@@ -352,7 +433,8 @@ def plan_scenario(s: Scenario) -> tuple[Plan, PlannedPath]:
 
 def _controller(ctrl: Table, reference: SineReference | StepSteer | LaneChange
                 ) -> tuple[str, Gains | None]:
-    kind = ctrl.choice("kind", CONTROLLER_KINDS)
+    kind = (ctrl.choice("kind", CONTROLLER_KINDS, "open-loop") if isinstance(reference, StepSteer)
+            else ctrl.choice("kind", CONTROLLER_KINDS))
     if kind in PATH_CONTROLLERS and not isinstance(reference, LaneChange):
         raise ScenarioError(f"{kind!r} tracks a planned path: needs reference.kind = "
                             "'lane-change'", key="controller.kind")
@@ -436,12 +518,16 @@ def _make_controller(s: Scenario, model: VehicleModel, path: PlannedPath | None
         return BacksteppingController(g, model.nominal_drift, model.nominal_yaw_drift)
     if isinstance(g, SMCGains):
         return SlidingModeController(g, model.nominal_drift, model.nominal_yaw_drift)
-    assert path is not None, "path controllers are validated to have a lane-change reference"
+    if path is None:
+        raise ScenarioError(f"{s.controller!r} tracks a planned path: needs reference.kind = "
+                            "'lane-change'", key="controller.kind", file=s.source)
     if isinstance(g, PurePursuitGains):
         return PurePursuitController(g, s.params, path)
     if isinstance(g, StanleyGains):
         return StanleyController(g, s.params, path)
-    assert isinstance(g, LQRGains)
+    if not isinstance(g, LQRGains):
+        raise ScenarioError(f"no controller for gains {type(g).__name__}", key="controller",
+                            file=s.source)
     return LQRController(g, s.params, path)
 
 

@@ -166,7 +166,8 @@ def test_unsupported_scenarios_are_refused() -> None:
         simulate_batch([lane])
     assert err.value.key == "reference.kind"
     assert "sine reference only" in str(err.value)
-    bike = _scenario("paper-sine", vehicle__model="bicycle", reference__amplitude=12.0)
+    bike = _scenario("paper-sine", vehicle__model="bicycle", reference__amplitude=12.0,
+                     simulation__start="on-reference")
     with pytest.raises(ScenarioError, match="not reachable") as err:
         simulate_batch([bike])
     assert err.value.key == "reference.amplitude"

@@ -120,10 +120,11 @@ def test_folder_of_another_sweep_or_changed_spec_is_refused(
 
 def test_a_run_the_batch_runner_refuses_leaves_no_output(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    # the second run starts with a 12 m/s lateral rate at 10 m/s: every run is checked
-    # before anything is written
+    # the second run starts (start = on-reference written) with a 12 m/s lateral rate at
+    # 10 m/s: every run is checked before anything is written
     spec = (f'[sweep]\nname = "omega"\nbase = "{BASE.as_posix()}"\n'
             'controllers = ["rbf-ftc"]\n[set]\n"vehicle.model" = "bicycle"\n'
+            '"simulation.start" = "on-reference"\n'
             '"simulation.duration" = 4.0\n[axes]\n"reference.omega" = {values = [1.0, 3.0]}\n')
     path = _write(tmp_path, spec)
     out = tmp_path / "out"
