@@ -3,26 +3,67 @@
 With V of eq. (13), the corrected control law and adaptation laws give
 ``dV/dt = -k1 e1^2 - k2 e2^2 + e2 eps`` with ``eps = f1 - w*^T h(x)``, for any choice of w*,
 wherever the projection of theta^ is inactive and the fault does not switch.
+
+The test runs with ``r2 != r3`` so that it tells eq. (17)'s printed ``1/r2`` from the
+correct ``1/r3``: each printed form is put back into the corrected law as a mutation, and
+the identity must then fail by exactly the term the mutation leaves in ``V'``
+(``(r3/r2 - 1) e2 w~^T h`` for ``1/r2``, ``e1 e2`` without ``-e1``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 import pytest
 
+import ohmdrive.control.ftc as ftc
+from ohmdrive.control.base import TrackingErrors
 from ohmdrive.control.ftc import RBFFaultTolerantController
 from ohmdrive.report import scenario_path
 from ohmdrive.scenario import build_closed_loop, load_scenario
 from ohmdrive.sim import simulate
 from ohmdrive.vehicle import lateral_coefficients
 
+R2, R3 = 2e-3, 5e-3  # eq. (13)'s weights of h~ and w~, different on purpose
+_LAW, _ERRORS = ftc.ftc_law, ftc.tracking_errors  # the corrected kernels the mutants wrap
 
-@pytest.fixture(scope="module")
-def trajectory():
-    s = load_scenario(scenario_path("paper-sine-fault"), {"simulation.duration": 8.0})
-    loop = build_closed_loop(s)
-    res = simulate(loop, s.duration, s.dt)
-    return s, loop, res
+
+def _law_with_1_over_r2(*args: float) -> tuple[float, float, float, float]:
+    v, d_theta, d_h, _ = _LAW(*args)
+    e2, r2 = args[1], args[8]
+    return v, d_theta, d_h, e2 / r2  # eq. (17) as printed
+
+
+def _errors_without_e1(*args: Any) -> TrackingErrors:
+    err = _ERRORS(*args)
+    return TrackingErrors(err.e1, err.e2, err.nu + err.e1)  # eq. (18) as printed
+
+
+MUTATIONS: dict[str, tuple[str, Callable[..., Any]] | None] = {
+    "corrected": None,
+    "1/r2 in eq. 17": ("ftc_law", _law_with_1_over_r2),
+    "no -e1 in eq. 18": ("tracking_errors", _errors_without_e1),
+}
+_CACHE: dict[str, Any] = {}
+
+
+def _trajectory(mutation: str) -> Any:
+    if mutation not in _CACHE:
+        s = load_scenario(scenario_path("paper-sine-fault"),
+                          {"simulation.duration": 8.0, "controller.r2": R2, "controller.r3": R3})
+        loop = build_closed_loop(s)
+        mp = pytest.MonkeyPatch()
+        patch = MUTATIONS[mutation]
+        if patch is not None:
+            mp.setattr(ftc, *patch)
+        try:
+            res = simulate(loop, s.duration, s.dt)
+        finally:
+            mp.undo()
+        _CACHE[mutation] = (s, loop, res)
+    return _CACHE[mutation]
 
 
 def _derivative(x: np.ndarray, dt: float) -> np.ndarray:
@@ -32,12 +73,13 @@ def _derivative(x: np.ndarray, dt: float) -> np.ndarray:
     return d
 
 
-@pytest.mark.parametrize("w_star_kind", ["zero", "final"])
-def test_dv_dt_equals_the_identity(trajectory, w_star_kind: str) -> None:
-    s, loop, res = trajectory
+def _identity(mutation: str, w_star_kind: str) -> dict[str, np.ndarray]:
+    """dV/dt by differentiation, the identity's right-hand side and the mutants' terms."""
+    s, loop, res = _trajectory(mutation)
     ctrl = loop.controller
     assert isinstance(ctrl, RBFFaultTolerantController)
     g = ctrl.gains
+    assert (g.r2, g.r3) == (R2, R3)
     w_names = [n for n in res.state_names if n.startswith("w")]
     w_hat = np.stack([res.state(n) for n in w_names], axis=1)
     w_star = np.zeros(len(w_names)) if w_star_kind == "zero" else w_hat[-1]
@@ -52,14 +94,34 @@ def test_dv_dt_equals_the_identity(trajectory, w_star_kind: str) -> None:
     f1 = c.a22 * res["vy"] + c.a24 * res["r"]  # eq. (4)
     h = ctrl.net.activations(np.stack([res["y_dot"], res["r"]], axis=1))
     eps = f1 - h @ w_star
-    rhs = -g.k1 * e1**2 - g.k2 * e2**2 + e2 * eps
-    dv = _derivative(v, s.dt)
     # V jumps at the fault (theta_f, h_f switch): leave out the samples around it
-    t_fault = s.fault.t
-    keep = (np.abs(res.t - t_fault) > 5e-3) & (res.t > 5e-3) & (res.t < res.t[-1] - 5e-3)
+    keep = (np.abs(res.t - s.fault.t) > 5e-3) & (res.t > 5e-3) & (res.t < res.t[-1] - 5e-3)
     assert np.all(res["theta_hat"] > ctrl.theta_min)  # projection inactive throughout
-    scale = np.abs(rhs[keep]).max()
-    residual = np.max(np.abs(dv[keep] - rhs[keep]))
+    return {
+        "dv": _derivative(v, s.dt)[keep],
+        "rhs": (-g.k1 * e1**2 - g.k2 * e2**2 + e2 * eps)[keep],
+        "1/r2 in eq. 17": ((g.r3 / g.r2 - 1) * e2 * np.sum(w_t * h, axis=1))[keep],
+        "no -e1 in eq. 18": (e1 * e2)[keep],
+    }
+
+
+@pytest.mark.parametrize("w_star_kind", ["zero", "final"])
+def test_dv_dt_equals_the_identity(w_star_kind: str) -> None:
+    terms = _identity("corrected", w_star_kind)
+    scale = np.abs(terms["rhs"]).max()
+    residual = np.max(np.abs(terms["dv"] - terms["rhs"]))
     assert residual < 1e-4 * scale
-    # the cross term e1 e2 that the printed law (without -e1) would leave is far larger
-    assert np.max(np.abs(e1 * e2)[keep]) > 10 * residual
+    # what either printed form would leave in V' is far larger than the residual
+    for mutation in ("1/r2 in eq. 17", "no -e1 in eq. 18"):
+        assert np.max(np.abs(terms[mutation])) > 10 * residual
+
+
+@pytest.mark.parametrize("mutation", ["1/r2 in eq. 17", "no -e1 in eq. 18"])
+def test_the_identity_catches_each_printed_form(mutation: str) -> None:
+    terms = _identity(mutation, "zero")
+    scale = np.abs(terms["rhs"]).max()
+    residual = np.max(np.abs(terms["dv"] - terms["rhs"]))
+    assert residual > 10 * 1e-4 * scale  # the identity fails: ten times its tolerance
+    # ... by exactly the term the mutation leaves in V'
+    explained = np.max(np.abs(terms["dv"] - terms["rhs"] - terms[mutation]))
+    assert explained < 1e-4 * scale

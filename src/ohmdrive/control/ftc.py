@@ -70,7 +70,20 @@ def ftc_law(nu: float, e2: float, w_dot_h: float, h_hat: float, theta_raw: float
     return v, d_theta, e2 / r2, e2 / r3  # eqs. (16) and (17), corrected: 1/r3
 
 
+def printed_law(nu_printed: float, e2: float, w_dot_h: float, h_hat: float,
+                theta_hat: float, r1: float, r2: float) -> tuple[float, float, float, float]:
+    """Eqs. (15)-(18) exactly as printed: ``(v, theta^', h^', c)`` with ``w^' = c h(x)``.
+
+    ``nu_printed = -k2 e2 - k1 e1' + x_d''`` (eq. 18 without the ``-e1`` term), ``theta^``
+    unprojected and eq. (17) with ``1/r2``. ``controller.law = "printed"``: the paper's
+    laws for reproduction; docs/paper-errata.md shows where they fail.
+    """
+    v = (nu_printed - w_dot_h - h_hat) / theta_hat  # eq. (18) as printed
+    return v, e2 * v / r1, e2 / r2, e2 / r2  # eqs. (15), (16) and (17) as printed
+
+
 ANTIWINDUP = ("none", "sigma", "auxiliary", "both")
+LAWS = ("corrected", "printed")
 
 
 @dataclass(frozen=True)
@@ -107,6 +120,10 @@ class RBFFTCGains:
     preview_time : float
         Track a point ``preview_time * Vx`` ahead of the CG [s], >= 0 (0: the CG, as the
         paper); ``g1_nominal`` should then be the preview point's input gain.
+    law : {"corrected", "printed"}
+        ``"corrected"``: the laws above (module docstring). ``"printed"``: eqs. (15)-(18)
+        exactly as printed (:func:`printed_law`: no ``-e1`` term, ``1/r2`` in eq. 17, no
+        projection of ``theta^``); needs ``antiwindup = "none"``.
     """
 
     k1: float = 5.0
@@ -126,6 +143,7 @@ class RBFFTCGains:
     aux_gain: float = 10.0
     nominal_model: bool = False
     preview_time: float = 0.0
+    law: str = "corrected"
 
     def __post_init__(self) -> None:
         require_positive(self, "k1", "k2", "r1", "r2", "r3", "theta0_ratio", "theta_min_ratio",
@@ -142,6 +160,13 @@ class RBFFTCGains:
         if self.antiwindup not in ANTIWINDUP:
             raise ScenarioError(f"must be one of {', '.join(map(repr, ANTIWINDUP))}, got "
                                 f"{self.antiwindup!r}", key="antiwindup")
+        if self.law not in LAWS:
+            raise ScenarioError(f"must be one of {', '.join(map(repr, LAWS))}, got "
+                                f"{self.law!r}", key="law")
+        if self.law == "printed" and self.antiwindup != "none":
+            raise ScenarioError("the printed laws (law = 'printed') have no saturation-aware "
+                                f"adaptation: needs antiwindup = 'none', got {self.antiwindup!r}",
+                                key="antiwindup")
         if not math.isfinite(self.sigma) or self.sigma < 0:
             raise ScenarioError(f"must be finite and >= 0, got {self.sigma!r}", key="sigma")
         if not math.isfinite(self.aux_gain) or self.aux_gain <= 0:
@@ -219,6 +244,12 @@ class RBFFaultTolerantController(Controller):
         n = 2 + self.n_w
         w_hat = z[2:n]
         w_dot_h, h_hat, theta_raw = float(w_hat @ h), float(z[1]), float(z[0])
+        if g.law == "printed":
+            v, d_theta, d_h, c_w = printed_law(nu + err.e1, err.e2, w_dot_h, h_hat, theta_raw,
+                                               g.r1, g.r2)
+            dz = np.empty_like(z)
+            dz[0], dz[1], dz[2:n] = d_theta, d_h, c_w * h
+            return v, dz
         v, d_theta, d_h, c_w = ftc_law(nu, err.e2, w_dot_h, h_hat, theta_raw, self.theta_min,
                                        self.theta_max, g.r1, g.r2, g.r3)
         if self.aux:  # adapt on e2 - xi: the error the actuator could have removed

@@ -173,7 +173,8 @@ def _pack(s: Scenario) -> _Packed:
     npts = 1
     plant = PaperModel if s.model == "paper" else BicycleModel
     names = [*plant.state_names, *(("delta",) if s.limits is not None else ())]
-    for key, plain in (("preview_time", 0.0), ("nominal_model", False), ("antiwindup", "none")):
+    for key, plain in (("preview_time", 0.0), ("nominal_model", False), ("antiwindup", "none"),
+                       ("law", "corrected")):
         if getattr(g, key, plain) != plain:
             raise ScenarioError(f"the batch runner supports only {key} = {plain!r}",
                                 key=f"controller.{key}", file=where)
