@@ -69,4 +69,5 @@ def compute_metrics(result: SimulationResult, settle_time: float
         k: (None if v is None else _or_none(v)) for k, v in out.items()}
     metrics["diverged"] = result.diverged_at is not None
     metrics["diverged_at"] = result.diverged_at
+    metrics.update(result.diagnostics)  # controller counters (MPC: docs/metrics.md)
     return metrics

@@ -14,18 +14,9 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Literal
 
-from ohmdrive.control import (
-    BacksteppingController,
-    BacksteppingGains,
-    Controller,
-    OpenLoopController,
-    RBFFaultTolerantController,
-    RBFFTCGains,
-)
-from ohmdrive.control.lqr import LQRController, LQRGains
-from ohmdrive.control.pure_pursuit import PurePursuitController, PurePursuitGains
-from ohmdrive.control.smc import SlidingModeController, SMCGains
-from ohmdrive.control.stanley import StanleyController, StanleyGains
+from ohmdrive.control import Controller, OpenLoopController
+from ohmdrive.control.context import ControllerContext
+from ohmdrive.control.registry import CONTROLLERS, gain_keys
 from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.faults import NO_FAULT, Actuator, ActuatorFault, SteeringLimits
 from ohmdrive.params import VehicleParams, preset
@@ -52,27 +43,18 @@ from ohmdrive.vehicle import (
     TyreParams,
     VehicleModel,
 )
-from ohmdrive.vehicle.base import lateral_coefficients
 
 ModelKind = Literal["paper", "bicycle", "nonlinear"]
-ControllerKind = Literal["backstepping", "rbf-ftc", "open-loop", "pure-pursuit", "stanley",
-                         "lqr", "smc"]
+ControllerKind = str  # a key of ohmdrive.control.registry.CONTROLLERS
 MODEL_KINDS: tuple[str, ...] = ("paper", "bicycle", "nonlinear")
 DEFAULT_TIME_CONSTANT = 0.05  # s, steering servo lag of the nonlinear plant (docs/model.md)
 DEFAULT_SERVO_BANDWIDTH = 100.0  # 1/s, near-ideal rate-limited servo of the bicycle mode
 _TYRE_KEYS = {"mu": "mu", "tyre_shape": "shape", "tyre_curvature": "curvature"}
-CONTROLLER_KINDS: tuple[str, ...] = ("backstepping", "rbf-ftc", "open-loop", "pure-pursuit",
-                                     "stanley", "lqr", "smc")
-PATH_CONTROLLERS: tuple[str, ...] = ("pure-pursuit", "stanley", "lqr")
+CONTROLLER_KINDS: tuple[str, ...] = tuple(CONTROLLERS)  # derived from the registry
 REFERENCE_KINDS: tuple[str, ...] = ("sine", "step-steer", "lane-change")
 DEFAULT_MARGIN = 0.3  # m, safety margin around obstacles (planner.margin)
 DEFAULT_LATERAL_ACCEL = 2.0  # m/s^2, comfortable lane change (planner.max_lateral_accel)
-_GAINS: dict[str, type[Any]] = {
-    "backstepping": BacksteppingGains, "rbf-ftc": RBFFTCGains, "pure-pursuit": PurePursuitGains,
-    "stanley": StanleyGains, "lqr": LQRGains, "smc": SMCGains,
-}
-Gains = (BacksteppingGains | RBFFTCGains | PurePursuitGains | StanleyGains | LQRGains
-         | SMCGains)
+Gains = Any  # the gains dataclass of the kind (ohmdrive.control.registry)
 _PARAM_FIELDS = tuple(f.name for f in fields(VehicleParams) if f.name != "source")
 
 
@@ -248,7 +230,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
         raise ScenarioError(f"fault at {fault.t} s is after the end of the run ({duration} s)",
                             key="fault.t")
     return Scenario(name=name, source=source, params=params, model=model,  # type: ignore[arg-type]
-                    speed=speed, reference=reference, planning=planning, controller=controller,  # type: ignore[arg-type]
+                    speed=speed, reference=reference, planning=planning, controller=controller,
                     gains=gains, fault=fault, tyres=tyres, sensors=sensors, limits=limits,
                     duration=duration, dt=dt,
                     settle_time=settle, start=start)  # type: ignore[arg-type]
@@ -353,7 +335,8 @@ def plan_scenario(s: Scenario) -> tuple[Plan, PlannedPath]:
 def _controller(ctrl: Table, reference: SineReference | StepSteer | LaneChange
                 ) -> tuple[str, Gains | None]:
     kind = ctrl.choice("kind", CONTROLLER_KINDS)
-    if kind in PATH_CONTROLLERS and not isinstance(reference, LaneChange):
+    spec = CONTROLLERS[kind]
+    if spec.needs_path and not isinstance(reference, LaneChange):
         raise ScenarioError(f"{kind!r} tracks a planned path: needs reference.kind = "
                             "'lane-change'", key="controller.kind")
     if (kind == "open-loop") != isinstance(reference, StepSteer):
@@ -362,12 +345,10 @@ def _controller(ctrl: Table, reference: SineReference | StepSteer | LaneChange
                             key="controller.kind")
     # Gains of every controller kind may stand in the table, so one file serves a comparison;
     # those of the chosen kind are used, a key that belongs to no kind is an error.
-    known = {f.name for cls in _GAINS.values() for f in fields(cls)}
     gains = None
-    if kind in _GAINS:
-        cls = _GAINS[kind]
-        gains = build(cls, "controller", **read_fields(cls, ctrl))
-    ctrl.done(allowed_extra=known)
+    if spec.gains is not None:
+        gains = build(spec.gains, "controller", **read_fields(spec.gains, ctrl))
+    ctrl.done(allowed_extra=set(gain_keys()))
     return kind, gains
 
 
@@ -427,22 +408,9 @@ def _sensors(table: Table) -> Sensors | None:
 
 def _make_controller(s: Scenario, model: VehicleModel, path: PlannedPath | None
                      ) -> Controller:
-    g = s.gains
-    if isinstance(g, RBFFTCGains):
-        c = lateral_coefficients(s.params, s.speed.speeds[0])
-        gain = c.g1 + g.preview_time * s.speed.speeds[0] * c.g2  # the tracked point's
-        return RBFFaultTolerantController(g, gain, s.limits, model.nominal_drift)
-    if isinstance(g, BacksteppingGains):
-        return BacksteppingController(g, model.nominal_drift, model.nominal_yaw_drift)
-    if isinstance(g, SMCGains):
-        return SlidingModeController(g, model.nominal_drift, model.nominal_yaw_drift)
-    assert path is not None, "path controllers are validated to have a lane-change reference"
-    if isinstance(g, PurePursuitGains):
-        return PurePursuitController(g, s.params, path)
-    if isinstance(g, StanleyGains):
-        return StanleyController(g, s.params, path)
-    assert isinstance(g, LQRGains)
-    return LQRController(g, s.params, path)
+    ctx = ControllerContext(gains=s.gains, params=s.params, vx=s.speed.speeds[0],
+                            limits=s.limits, model=model, path=path)
+    return CONTROLLERS[s.controller].factory(ctx)
 
 
 def build_closed_loop(s: Scenario) -> ClosedLoop:

@@ -30,6 +30,18 @@ class Controller(ABC):
         """Initial controller state (adaptive estimates)."""
         return np.zeros(len(self.state_names))
 
+    def sample(self, t: float, m: Measurement, ref: ReferenceSample | None) -> None:
+        """Called once at the start of every integration step with its measurement.
+
+        A sampled-data controller (MPC) computes and holds its command here; continuous
+        controllers ignore it.
+        """
+        return None
+
+    def diagnostics(self) -> dict[str, float]:
+        """Counters of the run so far (MPC: solves, infeasible QPs), added to the metrics."""
+        return {}
+
     @abstractmethod
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:

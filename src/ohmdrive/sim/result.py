@@ -51,6 +51,8 @@ class SimulationResult(Mapping[str, FloatArray]):
         Names of the columns of :attr:`states`.
     diverged_at : float or None
         Time [s] the run diverged and stopped (later samples are NaN), or None.
+    diagnostics : dict of str to float
+        The controller's run counters (``Controller.diagnostics``; MPC: solves, infeasible QPs).
     """
 
     signals: dict[str, FloatArray]
@@ -60,6 +62,7 @@ class SimulationResult(Mapping[str, FloatArray]):
     states: FloatArray = field(repr=False)
     state_names: tuple[str, ...]
     diverged_at: float | None = None
+    diagnostics: dict[str, float] = field(default_factory=dict)
 
     @property
     def t(self) -> FloatArray:

@@ -102,7 +102,8 @@ class _Dynamics:
             self.sampler.begin_step(k, self.loop.model.measure(z[: self.n_plant], vx, ax,
                                                                station))
 
-    def __call__(self, t: float, z: FloatArray) -> _Stage:
+    def __call__(self, t: float, z: FloatArray, first: bool = False) -> _Stage:
+        """The stage at ``(t, z)``; ``first``: the step's first stage (the controller samples)."""
         loop = self.loop
         xp = z[: self.n_plant]
         xc = z[self.n_plant + self.n_act:]
@@ -110,6 +111,8 @@ class _Dynamics:
         m = loop.model.measure(xp, vx, ax, station)
         ref = loop.reference.sample(t, m) if loop.reference is not None else None
         sensed = m if self.sampler is None else self.sampler.sense(m)
+        if first:
+            loop.controller.sample(t, sensed, ref)
         v, dxc = loop.controller.evaluate(t, xc, sensed, ref)
         act_state = float(z[self.n_plant]) if self.n_act else 0.0
         delta = loop.actuator.angle(t, v, act_state)
@@ -177,7 +180,7 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
         t = k * dt
         with np.errstate(all="ignore"):
             f.begin_step(k, t, z)
-            s1 = f(t, z)
+            s1 = f(t, z, first=True)
         states[k] = z
         rec[k] = (s1.v, s1.delta, s1.ref.pos, s1.ref.vel, s1.ref.acc, s1.pos, s1.vel, s1.vx)
         if _diverged(z, s1):
@@ -228,4 +231,4 @@ def _result(loop: ClosedLoop, t: FloatArray, states: FloatArray, rec: FloatArray
     has_fault = fault.p != 1.0 or fault.d != 0.0
     return SimulationResult(signals=sig, model=loop.model.name, controller=loop.controller.kind,
                             fault=fault if has_fault else None, states=states, state_names=names,
-                            diverged_at=diverged_at)
+                            diverged_at=diverged_at, diagnostics=loop.controller.diagnostics())

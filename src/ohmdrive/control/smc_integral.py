@@ -1,0 +1,50 @@
+"""Sliding-mode control with an integral sliding surface (kind ``smc-integral``).
+
+Slotine and Li, *Applied Nonlinear Control* (1991), sec. 7.1: for a second-order error
+``e1`` the surface ``s = (d/dt + lam)^2 int e1 = e1' + 2 lam e1 + lam^2 xi`` with
+``xi = int e1 dt`` (the controller's state). ``s' = -eta sat(s / phi)`` on the nominal model
+``x2' = f1 + g1 delta`` gives
+``delta = (x_d'' - 2 lam e1' - lam^2 e1 - f1 - eta sat(s / phi)) / g1``. In the boundary
+layer a constant disturbance leaves ``s`` at a constant, which the integral term turns into
+zero steady error (the plain ``smc``'s ``s = e1' + lam e1`` keeps an offset ``e1 = s / lam``).
+Same nominal model, tuning defaults and preview point as ``smc``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ohmdrive.control.base import Controller, FloatArray, NominalDrift, tracked_output
+from ohmdrive.control.context import ControllerContext
+from ohmdrive.control.smc import SMCGains
+from ohmdrive.reference import ReferenceSample
+from ohmdrive.vehicle.base import Measurement
+
+
+class IntegralSlidingModeController(Controller):
+    """Boundary-layer SMC on ``s = e1' + 2 lam e1 + lam^2 int e1``."""
+
+    kind = "smc-integral"
+    state_names = ("smc_integral",)
+
+    def __init__(self, gains: SMCGains, nominal: NominalDrift, yaw_nominal: NominalDrift
+                 ) -> None:
+        self.gains, self.nominal, self.yaw_nominal = gains, nominal, yaw_nominal
+
+    def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
+                 ) -> tuple[float, FloatArray]:
+        if ref is None:
+            raise TypeError("smc-integral needs a trajectory reference")
+        g = self.gains
+        m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal, g.preview_time)
+        e1, e1_dot = m.pos - ref.pos, m.vel - ref.vel
+        s = e1_dot + 2.0 * g.lam * e1 + g.lam**2 * float(z[0])
+        switching = g.eta * max(-1.0, min(1.0, s / g.phi))
+        v = (ref.acc - 2.0 * g.lam * e1_dot - g.lam**2 * e1 - f1 - switching) / g1
+        return v, np.array([e1])
+
+
+def build_smc_integral(ctx: ControllerContext) -> IntegralSlidingModeController:
+    """The ``smc-integral`` controller of a scenario."""
+    return IntegralSlidingModeController(ctx.gains, ctx.model.nominal_drift,
+                                         ctx.model.nominal_yaw_drift)
