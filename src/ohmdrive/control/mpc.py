@@ -79,7 +79,7 @@ class MPCGains:
     max_lateral_error : float
         Soft bound on the lateral error [m] (default 0.5 m).
     slack_weight : float
-        L1 penalty on its violation [1/m] (quadratic penalty: its square; default 1e4).
+        L1 penalty on its violation [1/m], and as much on its square [1/m^2] (default 100).
     max_iter : int
         OSQP iteration limit per solve (default 4000).
     """
@@ -92,7 +92,7 @@ class MPCGains:
     max_yaw_rate: float = 0.1
     max_steer: float = 0.05
     max_lateral_error: float = 0.5
-    slack_weight: float = 1e4
+    slack_weight: float = 100.0
     max_iter: int = 4000
 
     def __post_init__(self) -> None:
@@ -357,13 +357,13 @@ class LateralMPC:
         q, r = weights(self.gains)
         pv = np.concatenate([*(q.ravel() for _ in range(self.big_n - 1)),
                              models[-1].p.ravel(), np.full(self.big_n, r),
-                             np.full(self.big_n, self.gains.slack_weight**2)])
+                             np.full(self.big_n, self.gains.slack_weight)])
         if self.solver is None:
             self.solver = osqp.OSQP()
             self.solver.setup(P=self.p_pattern.csc(pv), q=self.q,
                               A=self.a_pattern.csc(self.a_vals), l=self.lower, u=self.upper,
                               verbose=False, warm_starting=True, polishing=False,
-                              eps_abs=1e-6, eps_rel=1e-6, max_iter=self.gains.max_iter,
+                              eps_abs=1e-5, eps_rel=1e-5, max_iter=self.gains.max_iter,
                               check_termination=10)
         else:
             self.solver.update(Px=self.p_pattern.values(pv),
@@ -414,7 +414,7 @@ class LateralMPC:
         if self._last is not None:
             solver.warm_start(x=self._shifted(self._last))
         start = time.perf_counter()
-        res = solver.solve()
+        res = solver.solve(raise_error=False)
         self.stats.times.append(time.perf_counter() - start)
         self.stats.solves += 1
         solved = res.info.status_val == osqp.SolverStatus.OSQP_SOLVED
