@@ -10,8 +10,9 @@ from ohmdrive.compare import COMPARED, FAULTS, PLANTS, SPEEDS, Case, cases, mark
 
 def test_the_matrix_covers_every_combination_once() -> None:
     matrix = [c for c in cases() if c.study == "matrix"]
-    assert len(matrix) == len(COMPARED) * len(FAULTS) * len(PLANTS) * len(SPEEDS) == 96
-    assert len({(c.controller, c.fault, c.plant, c.vx) for c in matrix}) == 96
+    assert len(matrix) == len(COMPARED) * len(FAULTS) * len(PLANTS) * len(SPEEDS) == 160
+    assert len({(c.controller, c.fault, c.plant, c.vx) for c in matrix}) == 160
+    assert set(COMPARED) >= {"mpc", "mpc-offset-free", "lqi", "smc-integral"}
     both = [c for c in matrix if c.fault == "both"]
     assert {(c.p, c.d) for c in both} == {(0.5, 0.03)}
 
@@ -24,6 +25,7 @@ def test_one_case_measures_what_the_table_reports() -> None:
     assert row["left_lane"] is (row["max_error"] > 1.0)
     table = markdown([row])
     assert "| linear | 10 | bias | lqr |" in table
+    assert row["mpc_slack_steps"] == row["mpc_fallbacks"] == 0 and table.endswith("| - |\n")
 
 
 def test_compare_refuses_zero_workers(capsys: pytest.CaptureFixture[str]) -> None:

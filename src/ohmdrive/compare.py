@@ -32,7 +32,8 @@ from ohmdrive.scenario import build_closed_loop, load_scenario, read_toml
 from ohmdrive.sim import simulate
 
 BASE = "lane-change-nonlinear"
-COMPARED = ("rbf-ftc", "backstepping", "lqr", "smc", "stanley", "pure-pursuit")
+COMPARED = ("rbf-ftc", "backstepping", "lqr", "smc", "stanley", "pure-pursuit", "lqi",
+            "smc-integral", "mpc", "mpc-offset-free")
 FAULTS = {"none": (1.0, 0.0), "effectiveness": (0.5, 0.0), "bias": (1.0, 0.03),
           "both": (0.5, 0.03)}
 PLANTS = {"linear": "bicycle", "nonlinear": "nonlinear"}
@@ -91,7 +92,9 @@ def run_case(case: Case) -> dict[str, Any]:
             float("inf"),
             "peak_steer": float(np.max(np.abs(res["delta"]))),
             "peak_steer_rate": float(np.max(rate)),
-            "left_lane": bool(max_err > LEFT_LANE)}
+            "left_lane": bool(max_err > LEFT_LANE),
+            "mpc_slack_steps": int(res.diagnostics.get("mpc_slack_steps", 0)),
+            "mpc_fallbacks": int(res.diagnostics.get("mpc_fallbacks", 0))}
 
 
 def cases() -> list[Case]:
@@ -145,16 +148,25 @@ def _fmt(value: float) -> str:
     return "diverged" if not np.isfinite(value) or value > 1e3 else f"{value:.3f}"
 
 
+def _qp(row: dict[str, Any]) -> str:
+    """Slack and fallback steps of an MPC row, ``-`` for the other controllers."""
+    if not str(row["controller"]).startswith("mpc"):
+        return "-"
+    return f"{row.get('mpc_slack_steps', 0)} / {row.get('mpc_fallbacks', 0)}"
+
+
 def markdown(rows: Iterable[dict[str, Any]]) -> str:
     """The comparison matrix as a markdown table."""
     head = ("| plant | vx [m/s] | fault | controller | RMS error [m] | max error [m] | "
-            "max error after fault [m] | peak steer [rad] | peak rate [rad/s] | left lane |")
-    lines = ["# ohmdrive compare: lane change, " + BASE, "", head, "|" + "---|" * 10]
+            "max error after fault [m] | peak steer [rad] | peak rate [rad/s] | left lane | "
+            "MPC slack / fallback steps |")
+    lines = ["# ohmdrive compare: lane change, " + BASE, "", head, "|" + "---|" * 11]
     for r in rows:
         if r["study"] != "matrix":
             continue
         lines.append(f"| {r['plant']} | {r['vx']:g} | {r['fault']} | {r['controller']} | "
                      f"{_fmt(r['rms_error'])} | {_fmt(r['max_error'])} | "
                      f"{_fmt(r['max_error_after_fault'])} | {r['peak_steer']:.3f} | "
-                     f"{r['peak_steer_rate']:.3f} | {'yes' if r['left_lane'] else 'no'} |")
+                     f"{r['peak_steer_rate']:.3f} | {'yes' if r['left_lane'] else 'no'} | "
+                     f"{_qp(r)} |")
     return "\n".join(lines) + "\n"

@@ -7,7 +7,9 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 _COLORS = {"rbf-ftc": "tab:blue", "backstepping": "tab:red", "lqr": "tab:green",
-           "smc": "tab:purple", "stanley": "tab:orange", "pure-pursuit": "tab:brown"}
+           "smc": "tab:purple", "stanley": "tab:orange", "pure-pursuit": "tab:brown",
+           "lqi": "tab:olive", "smc-integral": "tab:pink", "mpc": "tab:gray",
+           "mpc-offset-free": "tab:cyan"}
 
 
 def error_bars_figure(matrix: pd.DataFrame) -> Figure:
@@ -26,13 +28,13 @@ def error_bars_figure(matrix: pd.DataFrame) -> Figure:
                     for f in faults]
             shown = np.clip(np.nan_to_num(vals, nan=1e3, posinf=1e3), 1e-4, 1e3)
             ax.bar(np.arange(len(faults)) + i * width, shown, width, label=ctrl,
-                   color=_COLORS.get(ctrl))
+                   color=_COLORS.get(ctrl), hatch="//" if i >= 6 else None)
         ax.set_yscale("log")
         ax.axhline(1.0, color="k", ls=":", lw=1, label="1 m: left the lane")
         ax.set_xticks(np.arange(len(faults)) + 0.4 - width / 2, faults)
         ax.set(ylabel="RMS lateral error [m]", title=f"{plant} plant, {vx:g} m/s")
         ax.grid(alpha=0.3, axis="y")
-    axes[0].legend(ncol=4, fontsize=8, loc="upper left")
+    axes[0].legend(ncol=6, fontsize=8, loc="upper left")
     return fig
 
 
