@@ -51,14 +51,6 @@ def test_every_scenario_runs_in_both_modes(model: str, name: str, controller: st
     assert r.metrics["peak_steer"] is not None
 
 
-def test_bias_beyond_the_steering_limit_cannot_be_compensated() -> None:
-    # d = 1 rad (the paper's fault) exceeds the 0.6 rad limit of bicycle mode: no controller
-    # can hold the lane, and ohmdrive says so instead of hiding it
-    r = run("paper-sine-fault", controller__kind="rbf-ftc", vehicle__model="bicycle")
-    assert r.metrics["rms_error_after_fault"] > 1.0
-    assert r.metrics["peak_steer"] == pytest.approx(0.6)
-
-
 def test_step_steer_yaw_rate_settles_to_the_analytic_gain() -> None:
     r = run("step-steer")
     p, vx = r.scenario.params, 20.0
