@@ -513,7 +513,8 @@ def _make_controller(s: Scenario, model: VehicleModel, path: PlannedPath | None
     if isinstance(g, RBFFTCGains):
         c = lateral_coefficients(s.params, s.speed.speeds[0])
         gain = c.g1 + g.preview_time * s.speed.speeds[0] * c.g2  # the tracked point's
-        return RBFFaultTolerantController(g, gain, s.limits, model.nominal_drift)
+        return RBFFaultTolerantController(g, gain, s.limits, model.nominal_drift,
+                                          model.nominal_yaw_drift)
     if isinstance(g, BacksteppingGains):
         return BacksteppingController(g, model.nominal_drift, model.nominal_yaw_drift)
     if isinstance(g, SMCGains):

@@ -15,6 +15,7 @@ from ohmdrive.control.base import (
     NominalDrift,
     check_preview_time,
     no_state,
+    require_reference,
     tracked_output,
     tracking_errors,
 )
@@ -55,10 +56,11 @@ class BacksteppingController(Controller):
     def __init__(self, gains: BacksteppingGains, nominal: NominalDrift,
                  yaw_nominal: NominalDrift) -> None:
         self.gains, self.nominal, self.yaw_nominal = gains, nominal, yaw_nominal
+        self.preview_time = gains.preview_time
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
-        assert ref is not None, "backstepping needs a trajectory reference"
+        ref = require_reference(ref, self.kind)
         m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal,
                                         self.gains.preview_time)
         err = tracking_errors(m, ref, self.gains.k1, self.gains.k2)

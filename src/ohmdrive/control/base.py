@@ -20,11 +20,13 @@ FloatArray = NDArray[np.float64]
 class Controller(ABC):
     """A lateral controller: a command from measurements and a reference, and its own states.
 
-    A controller never sees the plant's internals or the true fault.
+    A controller never sees the plant's internals or the true fault. ``preview_time`` [s]
+    says which output it tracks (:func:`preview`; 0: the CG).
     """
 
     kind: str
     state_names: tuple[str, ...] = ()
+    preview_time: float = 0.0
 
     def initial_state(self) -> FloatArray:
         """Initial controller state (adaptive estimates)."""
@@ -69,6 +71,14 @@ def error_values(pos: float, vel: float, ref_pos: float, ref_vel: float, ref_acc
     return e1, e2, nu
 
 
+def require_reference(ref: ReferenceSample | None, kind: str) -> ReferenceSample:
+    """The reference sample a tracking controller needs (a real error, not an assert)."""
+    if ref is None:
+        raise ScenarioError(f"{kind!r} tracks a trajectory: it needs a reference (an "
+                            "open-loop manoeuvre has none)", key="reference")
+    return ref
+
+
 def check_preview_time(value: float) -> None:
     """A preview time must be finite and >= 0 s."""
     if not math.isfinite(value) or value < 0:
@@ -111,6 +121,19 @@ def preview_drift(f1: float, g1: float, f2: float, g2: float, m: Measurement,
 
 NominalDrift = Callable[[Measurement], tuple[float, float]]
 """A nominal model ``m -> (f, g)`` of a second-order channel ``x'' = f + g delta``."""
+
+
+def tracked_gain(m: Measurement, nominal: NominalDrift, yaw_nominal: NominalDrift,
+                 preview_time: float) -> float:
+    """Nominal input gain ``g`` of the tracked output (``x'' = f + g delta``).
+
+    ``g1 cos psi`` of the CG's ``Y`` on a model with a global pose (``g1`` on the paper
+    model), plus ``d cos psi g2`` for a preview point ``d = preview_time * Vx`` ahead.
+    """
+    g = nominal(m)[1]
+    if preview_time > 0:
+        g = preview_drift(0.0, g, 0.0, yaw_nominal(m)[1], m, preview_time)[1]
+    return g
 
 
 def tracked_output(m: Measurement, ref: ReferenceSample, nominal: NominalDrift,

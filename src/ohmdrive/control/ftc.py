@@ -23,8 +23,11 @@ saturation or rate limiting the laws above integrate an error the actuator canno
 and the estimates wind up (paper-notes section 3). Two remedies, selectable:
 
 - ``"sigma"``: sigma-modification (Ioannou), a leakage toward the initial estimates,
-  ``theta^' = Proj((e2 v - sigma (theta^ - theta0)) / r1)``, ``h^' = (e2 - sigma h^) / r2``,
-  ``w^' = (e2 h - sigma w^) / r3``: the estimates stay bounded whatever e2 does.
+  ``theta^' = Proj(e2 v / r1) - sigma (theta^ - theta0) / r1`` (the leak acts on the
+  unprojected state, outside the projection: it pulls toward ``theta0``, inside the
+  bounds), ``h^' = (e2 - sigma h^) / r2``, ``w^' = (e2 h - sigma w^) / r3``: the estimates
+  stay bounded whatever e2 does (``tests/test_ftc_details.py``). Holding a bias estimate
+  ``h^`` then needs a standing ``e2 = sigma h^``.
 - ``"auxiliary"``: an auxiliary system driven by the steering the actuator does not deliver.
   The controller runs a model of its own actuator (the known angle and rate limits and servo
   bandwidth, not the fault), ``dbar' = clip(bw (sat(v) - dbar), +-rate)``, and
@@ -46,6 +49,8 @@ from ohmdrive.control.base import (
     NominalDrift,
     check_preview_time,
     preview,
+    require_reference,
+    tracked_output,
     tracking_errors,
 )
 from ohmdrive.errors import ScenarioError, require_positive
@@ -201,23 +206,32 @@ class RBFFaultTolerantController(Controller):
     actuator
         The limits of the steering actuator as specified by its maker (not the fault): the
         auxiliary anti-windup system's model. ``None``: an unlimited actuator.
+    nominal, yaw_nominal
+        The plant model's nominal drifts ``m -> (f1, g1)`` of ``x2'`` and ``(f2, g2)`` of
+        ``r'``: needed with ``nominal_model`` (the yaw drift only with a preview point, whose
+        drift :func:`~ohmdrive.control.base.tracked_output` combines from both).
     """
 
     kind = "rbf-ftc"
 
     def __init__(self, gains: RBFFTCGains, g1_nominal: float,
                  actuator: SteeringLimits | None = None,
-                 nominal: NominalDrift | None = None) -> None:
-        if gains.nominal_model and nominal is None:
-            raise ValueError("nominal_model needs the nominal drift of the plant model")
+                 nominal: NominalDrift | None = None,
+                 yaw_nominal: NominalDrift | None = None) -> None:
+        if gains.nominal_model and (nominal is None or (gains.preview_time > 0
+                                                        and yaw_nominal is None)):
+            raise ScenarioError("nominal_model needs the nominal drifts of the plant model",
+                                key="controller.nominal_model")
         self.nominal = nominal if gains.nominal_model else None
+        self.yaw_nominal = yaw_nominal
         self.gains = gains
+        self.preview_time = gains.preview_time
         self.net = gains.network()
         self.theta_min = gains.theta_min_ratio * g1_nominal
         self.theta_max = gains.theta_max_ratio * g1_nominal
         self.theta0 = gains.theta0_ratio * g1_nominal
-        self.actuator = actuator
-        self.aux = gains.uses_auxiliary and actuator is not None
+        self.actuator = actuator if gains.uses_auxiliary else None
+        self.aux = self.actuator is not None
         aux_names = ("delta_model", "xi") if self.aux else ()
         self.n_w = self.net.size
         self.state_names = ("theta_hat", "h_hat", *(f"w{j}" for j in range(self.n_w)),
@@ -234,10 +248,14 @@ class RBFFaultTolerantController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
-        assert ref is not None, "rbf-ftc needs a trajectory reference"
+        ref = require_reference(ref, self.kind)
         g = self.gains
-        f1_nom = self.nominal(m)[0] if self.nominal is not None else 0.0
-        m, ref = preview(m, ref, g.preview_time)
+        f1_nom = 0.0
+        if self.nominal is None:
+            m, ref = preview(m, ref, g.preview_time)
+        else:  # the nominal drift of the tracked output (the preview point's), as backstepping
+            m, ref, f1_nom, _ = tracked_output(m, ref, self.nominal, self.yaw_nominal or
+                                               self.nominal, g.preview_time)
         h = self.features(m)
         err = tracking_errors(m, ref, g.k1, g.k2)
         nu = err.nu - f1_nom
@@ -263,9 +281,8 @@ class RBFFaultTolerantController(Controller):
             dz[0] -= g.sigma * (theta_raw - self.theta0) / g.r1
             dz[1] -= g.sigma * h_hat / g.r2
             dz[2:n] -= (g.sigma / g.r3) * w_hat
-        if self.aux:
-            lim = self.actuator
-            assert lim is not None
+        lim = self.actuator
+        if lim is not None:  # the auxiliary system
             d_model, xi = float(z[n]), float(z[n + 1])
             target = actuator_target(v, 1.0, 0.0, lim.steer_max)
             dz[n] = actuator_rate(target, d_model, lim.bandwidth, lim.rate_max)

@@ -19,6 +19,7 @@ from ohmdrive.control.base import (
     NominalDrift,
     check_preview_time,
     no_state,
+    require_reference,
     tracked_output,
 )
 from ohmdrive.errors import require_positive
@@ -51,7 +52,7 @@ class SlidingModeController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
-        assert ref is not None, "smc needs a trajectory reference"
+        ref = require_reference(ref, self.kind)
         g = self.gains
         m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal, g.preview_time)
         e1, e1_dot = m.pos - ref.pos, m.vel - ref.vel

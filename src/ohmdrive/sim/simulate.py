@@ -13,13 +13,13 @@ from typing import Literal
 
 import numpy as np
 
-from ohmdrive.control.base import Controller, FloatArray
+from ohmdrive.control.base import Controller, FloatArray, tracked_gain
 from ohmdrive.errors import ScenarioError
 from ohmdrive.faults import Actuator
 from ohmdrive.reference import Reference, ReferenceSample
 from ohmdrive.sensors import Sensors, SensorSampler
 from ohmdrive.sim.result import SimulationResult
-from ohmdrive.vehicle.base import VehicleModel, lateral_coefficients
+from ohmdrive.vehicle.base import Measurement, VehicleModel
 from ohmdrive.vehicle.speed import SpeedProfile
 
 ProgressCallback = Callable[[int, int], None]
@@ -75,6 +75,7 @@ class _Stage:
     pos: float
     vel: float
     vx: float
+    m: Measurement
 
 
 class _Dynamics:
@@ -117,7 +118,18 @@ class _Dynamics:
         parts = [dxp, dxc]
         if self.n_act:
             parts.insert(1, np.array([loop.actuator.derivative(t, v, act_state)]))
-        return _Stage(np.concatenate(parts), v, delta, ref or _NAN_REF, m.pos, m.vel, vx)
+        return _Stage(np.concatenate(parts), v, delta, ref or _NAN_REF, m.pos, m.vel, vx, m)
+
+    def tracked_gain(self, stage: _Stage) -> float:
+        """Nominal input gain of the controller's tracked output at ``stage``.
+
+        ``g1`` on the paper model, ``g1 cos psi`` for the CG's ``Y`` on a model with a
+        global pose, plus ``d cos psi g2`` for a preview point: what ``theta_f = g p`` and
+        ``h_f = g d`` of eq. (12) multiply in the traces.
+        """
+        model = self.loop.model
+        return tracked_gain(stage.m, model.nominal_drift, model.nominal_yaw_drift,
+                            self.loop.controller.preview_time)
 
 
 def check_grid(duration: float, dt: float) -> int:
@@ -163,14 +175,14 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
     """
     steps = check_grid(duration, dt)
     z = loop.initial_state()
-    need = (steps + 1) * (z.size + 8) * 8
+    need = (steps + 1) * (z.size + 9) * 8
     if need > MAX_TRACE_BYTES:
         raise ScenarioError(f"{steps:,} steps would need {need / 2**30:.0f} GiB of traces "
                             f"(limit {MAX_TRACE_BYTES / 2**30:.0f} GiB): shorten the run or "
                             "raise dt (a sweep keeps no traces)", key="simulation.duration")
     f = _Dynamics(loop, steps, dt)
     states = np.full((steps + 1, z.size), np.nan)
-    rec = np.full((steps + 1, 8), np.nan)
+    rec = np.full((steps + 1, 9), np.nan)
     every = max(1, steps // 100)
     diverged_at: float | None = None
     for k in range(steps + 1):
@@ -179,7 +191,8 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
             f.begin_step(k, t, z)
             s1 = f(t, z)
         states[k] = z
-        rec[k] = (s1.v, s1.delta, s1.ref.pos, s1.ref.vel, s1.ref.acc, s1.pos, s1.vel, s1.vx)
+        rec[k] = (s1.v, s1.delta, s1.ref.pos, s1.ref.vel, s1.ref.acc, s1.pos, s1.vel, s1.vx,
+                  f.tracked_gain(s1))
         if _diverged(z, s1):
             diverged_at = t
             break
@@ -222,9 +235,9 @@ def _result(loop: ClosedLoop, t: FloatArray, states: FloatArray, rec: FloatArray
         sig["w_norm"] = np.linalg.norm(states[:, w_cols], axis=1)
     fault = loop.actuator.fault
     pd_ = np.array([fault.at(float(tk)) for tk in t])
-    g1 = np.array([lateral_coefficients(loop.model.params, float(v)).g1 for v in rec[:, 7]])
+    gain = rec[:, 8]
     sig["p"], sig["d"] = pd_[:, 0], pd_[:, 1]
-    sig["theta_f"], sig["h_f"] = g1 * pd_[:, 0], g1 * pd_[:, 1]  # eq. (12)
+    sig["theta_f"], sig["h_f"] = gain * pd_[:, 0], gain * pd_[:, 1]  # eq. (12)
     has_fault = fault.p != 1.0 or fault.d != 0.0
     return SimulationResult(signals=sig, model=loop.model.name, controller=loop.controller.kind,
                             fault=fault if has_fault else None, states=states, state_names=names,

@@ -8,7 +8,8 @@ from :func:`~ohmdrive.vehicle.tyres.magic_formula` with static axle loads
     vy' = (F_yf cos delta + F_yr) / m - Vx r
     r'  = (lf F_yf cos delta - lr F_yr) / Iz
 
-For small slips and steering this is exactly the linear bicycle (``tests/test_nonlinear.py``).
+For small slips and steering this is exactly the linear bicycle
+(``tests/test_realistic.py::test_small_slip_limit_is_the_linear_bicycle``).
 A model-based controller on this plant knows only the linear model: its nominal drift is the
 linear bicycle's.
 """
