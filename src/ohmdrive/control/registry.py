@@ -49,7 +49,8 @@ def _rbf_ftc(ctx: ControllerContext) -> Controller:
     g = ctx.gains
     c = lateral_coefficients(ctx.params, ctx.vx)
     gain = c.g1 + g.preview_time * ctx.vx * c.g2  # the tracked point's
-    return RBFFaultTolerantController(g, gain, ctx.limits, ctx.model.nominal_drift)
+    return RBFFaultTolerantController(g, gain, ctx.limits, ctx.model.nominal_drift,
+                                      ctx.model.nominal_yaw_drift)
 
 
 def _backstepping(ctx: ControllerContext) -> Controller:
