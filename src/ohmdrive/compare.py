@@ -58,9 +58,18 @@ class Case:
     d: float
 
 
+# smc-integral's class defaults (those of smc, no preview) are unstable on this plant at
+# 25 m/s: tuned on a 10-point grid (benchmarks/tune_smc_integral.py) for the largest error
+# after the fault, as rbf-ftc was (docs/control.md)
+TUNINGS: dict[str, dict[str, float]] = {"smc-integral": {"preview_time": 0.1}}
+
+
 def _controller_table(kind: str, base: dict[str, Any]) -> dict[str, Any]:
-    """rbf-ftc keeps the scenario's tuning; every other controller its own defaults."""
-    return dict(base["controller"], kind=kind) if kind == "rbf-ftc" else {"kind": kind}
+    """rbf-ftc keeps the scenario's tuning, a kind in TUNINGS its own; the rest their
+    defaults."""
+    if kind == "rbf-ftc":
+        return dict(base["controller"], kind=kind)
+    return {"kind": kind, **TUNINGS.get(kind, {})}
 
 
 def overrides(case: Case, base: dict[str, Any]) -> dict[str, Any]:

@@ -344,10 +344,11 @@ class LateralMPC:
     def _models(self, speeds: tuple[float, ...]) -> list[Discrete]:
         return [discretize(self.params, self.gains, v, self.bandwidth) for v in speeds]
 
-    def _set_speeds(self, speeds: tuple[float, ...]) -> list[Discrete]:
-        models = self._models(speeds)
+    def _set_speeds(self, speeds: tuple[float, ...]) -> None:
+        """Stage models for ``speeds``; on a change, update the ``A`` and ``P`` values."""
         if speeds == self._speeds:
-            return models
+            return
+        models = self._models(speeds)
         n = self.n
         block = n * n + n + n
         for j, mj in enumerate(models):
@@ -358,6 +359,13 @@ class LateralMPC:
         pv = np.concatenate([*(q.ravel() for _ in range(self.big_n - 1)),
                              models[-1].p.ravel(), np.full(self.big_n, r),
                              np.full(self.big_n, self.gains.slack_weight)])
+        # per-stage affine terms and linear-cost rows, stacked for the vectorised update
+        self.e_stack = np.array([mj.e for mj in models])
+        self.b_stack = np.array([mj.b for mj in models])
+        self.wx_stack = np.array([q @ mj.x_ss for mj in models])
+        self.wx_stack[-1] = models[-1].p @ models[-1].x_ss
+        self.v_ss = np.array([mj.v_ss for mj in models])
+        self.r = r
         if self.solver is None:
             self.solver = osqp.OSQP()
             self.solver.setup(P=self.p_pattern.csc(pv), q=self.q,
@@ -369,7 +377,6 @@ class LateralMPC:
             self.solver.update(Px=self.p_pattern.values(pv),
                                Ax=self.a_pattern.values(self.a_vals))
         self._speeds = speeds
-        return models
 
     def solve(self, x0: FloatArray, kappa: FloatArray, speeds: tuple[float, ...],
               v_prev: float, d_hat: float = 0.0) -> FloatArray:
@@ -389,25 +396,18 @@ class LateralMPC:
             Estimated steering bias [rad] (0 for plain MPC).
         """
         n, big_n = self.n, self.big_n
-        models = self._set_speeds(speeds)
+        self._set_speeds(speeds)
         solver = self.solver
         if solver is None:  # _set_speeds always sets up the solver
             raise RuntimeError("OSQP workspace missing")
         lo, up, q = self.lower, self.upper, self.q
         lo[:n] = up[:n] = x0
-        for j in range(big_n):
-            mj = models[j]
-            c = mj.e * kappa[j] + mj.b * d_hat
-            lo[n + n * j:n + n * (j + 1)] = up[n + n * j:n + n * (j + 1)] = c
-            lo[self.row_v + j] = -self.steer_max - d_hat
-            up[self.row_v + j] = self.steer_max - d_hat
-        qmat, r = weights(self.gains)
-        for j in range(1, big_n + 1):
-            mj = models[j - 1]
-            w = mj.p if j == big_n else qmat
-            x_ref = mj.x_ss * kappa[j]
-            q[self._x(j):self._x(j) + n] = -w @ x_ref
-            q[self._u(j - 1)] = -r * (mj.v_ss * kappa[j - 1] - d_hat)
+        c = self.e_stack * kappa[:big_n, None] + self.b_stack * d_hat
+        lo[n:n + n * big_n] = up[n:n + n * big_n] = c.ravel()
+        lo[self.row_v:self.row_v + big_n] = -self.steer_max - d_hat
+        up[self.row_v:self.row_v + big_n] = self.steer_max - d_hat
+        q[self._x(1):self._x(big_n + 1)] = -(self.wx_stack * kappa[1:, None]).ravel()
+        q[self.nx:self.nx + self.nu] = -self.r * (self.v_ss * kappa[:big_n] - d_hat)
         lo[self.row_rate] = v_prev - self.rate_step
         up[self.row_rate] = v_prev + self.rate_step
         solver.update(q=q, l=lo, u=up)
