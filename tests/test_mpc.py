@@ -3,13 +3,16 @@ the steady-state theory of offset-free MPC."""
 
 from __future__ import annotations
 
+import json
 from functools import cache
+from pathlib import Path
 from typing import Any
 
 import control
 import numpy as np
 import pytest
 
+from ohmdrive.cli import main
 from ohmdrive.control.mpc import (
     N_STATE,
     LateralMPC,
@@ -144,3 +147,13 @@ def test_offset_free_mpc_removes_the_steady_offset_of_a_bias() -> None:
     assert abs(_offset(plain)) > 0.05
     assert abs(_offset(free)) < 0.1 * abs(_offset(plain))
     assert abs(_offset(free)) < 0.005
+
+
+def test_the_counters_are_keys_of_metrics_json(tmp_path: Path) -> None:
+    out = tmp_path / "o"
+    assert main(["simulate", str(scenario_path("lane-change-nonlinear")), "--out", str(out),
+                 "--set", "controller={kind='mpc'}", "--set", "simulation.duration=1.0",
+                 "--set", "fault.t=0.5"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["mpc_solves"] == 51  # t = 0, 0.02, ..., 1 s
+    assert metrics["mpc_slack_steps"] == metrics["mpc_fallbacks"] == 0
