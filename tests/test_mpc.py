@@ -58,6 +58,20 @@ def test_unconstrained_mpc_is_the_discrete_lqr_of_python_control(vx: float, hori
     assert qp.stats.slack_steps == qp.stats.fallbacks == 0
 
 
+def test_a_speed_change_updates_the_workspace_to_a_fresh_solve() -> None:
+    """Accelerating stages (A and P values updated in place) give the plan a workspace set up
+    at those speeds gives."""
+    g = MPCGains()
+    x0 = np.array([0.1, 0.05, -0.01, 0.02, 0.0])
+    kappa = np.linspace(0.0, 0.01, g.steps + 1)
+    ramp = tuple(round(12.0 + 0.05 * j, 1) for j in range(g.steps))
+    warm = LateralMPC(PARAMS, g, steer_max=0.6, rate_max=0.4, bandwidth=BANDWIDTH)
+    warm.solve(x0, kappa, (10.0,) * g.steps, v_prev=0.0)
+    fresh = LateralMPC(PARAMS, g, steer_max=0.6, rate_max=0.4, bandwidth=BANDWIDTH)
+    np.testing.assert_allclose(warm.solve(x0, kappa, ramp, v_prev=0.0),
+                               fresh.solve(x0, kappa, ramp, v_prev=0.0), atol=1e-4)
+
+
 def test_on_a_circle_the_plan_is_the_steady_cornering_command() -> None:
     """Started in steady cornering the MPC keeps the analytic steady-state command."""
     g = MPCGains()

@@ -94,11 +94,10 @@ class Scenario:
         What to track (or the open-loop manoeuvre).
     planning : PlanningProblem or None
         The ``[road]``, ``[[obstacles]]`` and ``[planner]`` tables, when present.
-    controller : {"backstepping", "rbf-ftc", "open-loop"}
-        Controller kind.
-    gains : BacksteppingGains or RBFFTCGains or PurePursuitGains or StanleyGains or LQRGains
-        or SMCGains or None
-        Gains of the controller (None for open loop).
+    controller : str
+        Controller kind, a key of :data:`ohmdrive.control.registry.CONTROLLERS`.
+    gains : object or None
+        The kind's gains dataclass from the registry (None for open loop).
     fault : ActuatorFault or None
         Injected actuator fault.
     tyres : TyreParams or None

@@ -12,7 +12,6 @@ rescheduling as for ``lqr``.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -21,7 +20,7 @@ import numpy as np
 
 from ohmdrive.control.base import Controller, FloatArray
 from ohmdrive.control.context import ControllerContext
-from ohmdrive.control.lqr import LQRGains
+from ohmdrive.control.lqr import LQRGains, path_errors
 from ohmdrive.errors import require_positive
 from ohmdrive.params import VehicleParams
 from ohmdrive.reference import LateralPath, ReferenceSample
@@ -78,15 +77,11 @@ class LQIController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
-        p = self.params
-        y_p, slope, curv = self.path.evaluate_at(m.station)
-        kappa = curv / (1.0 + slope * slope) ** 1.5
-        k = lqi_gain(p, self.gains, round(m.vx, 1))
-        e_y = m.pos - y_p
-        err = (e_y, m.vy, m.yaw - math.atan(slope), m.yaw_rate - m.vx * kappa, float(z[0]))
-        feedforward = (p.wheelbase + p.understeer_gradient * m.vx**2) * kappa
-        return (feedforward - sum(ki * ei for ki, ei in zip(k, err, strict=True)),
-                np.array([e_y]))
+        err, feedforward = path_errors(self.params, self.path, m)
+        k = lqi_gain(self.params, self.gains, round(m.vx, 1))
+        full = (*err, float(z[0]))
+        return (feedforward - sum(ki * ei for ki, ei in zip(k, full, strict=True)),
+                np.array([err[0]]))
 
 
 def build_lqi(ctx: ControllerContext) -> LQIController:

@@ -51,6 +51,16 @@ def lqr_gain(params: VehicleParams, gains: LQRGains, vx: float) -> tuple[float, 
     return tuple(float(v) for v in np.asarray(k).ravel())
 
 
+def path_errors(p: VehicleParams, path: LateralPath, m: Measurement
+                ) -> tuple[tuple[float, float, float, float], float]:
+    """Error state ``[Y - y_p, vy, psi - psi_p, r - Vx kappa]`` and the curvature
+    feedforward ``(L + K_us Vx^2) kappa`` at the car's station (shared with ``lqi``)."""
+    y_p, slope, curv = path.evaluate_at(m.station)
+    kappa = curv / (1.0 + slope * slope) ** 1.5
+    err = (m.pos - y_p, m.vy, m.yaw - math.atan(slope), m.yaw_rate - m.vx * kappa)
+    return err, (p.wheelbase + p.understeer_gradient * m.vx**2) * kappa
+
+
 class LQRController(Controller):
     """Gain-scheduled LQR with curvature feedforward on a planned path ``y(X)``."""
 
@@ -61,10 +71,6 @@ class LQRController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
-        p = self.params
-        y_p, slope, curv = self.path.evaluate_at(m.station)
-        kappa = curv / (1.0 + slope * slope) ** 1.5
-        k = lqr_gain(p, self.gains, round(m.vx, 1))
-        err = (m.pos - y_p, m.vy, m.yaw - math.atan(slope), m.yaw_rate - m.vx * kappa)
-        feedforward = (p.wheelbase + p.understeer_gradient * m.vx**2) * kappa
+        err, feedforward = path_errors(self.params, self.path, m)
+        k = lqr_gain(self.params, self.gains, round(m.vx, 1))
         return feedforward - sum(ki * ei for ki, ei in zip(k, err, strict=True)), no_state()
