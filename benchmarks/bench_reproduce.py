@@ -1,9 +1,11 @@
 """Wall time of ``ohmdrive reproduce`` (the figure quoted in README.md and docs/metrics.md).
 
 Runs the installed ``ohmdrive reproduce`` in a fresh process ``--runs`` times into a
-temporary folder (or ``--out``) and prints each wall time, the median and the load average
-before the runs. The first run in a new checkout also compiles the planner kernels into
-Numba's cache (README: "the very first run"); later runs load them.
+temporary folder (or ``--out``) and prints each wall time and CPU time (user + system, the
+process and its workers), the medians and the load average before the runs. On a shared
+machine the wall time follows the load; the CPU time much less. The first run in a new
+checkout also compiles the planner kernels into Numba's cache (README: "the very first
+run"); later runs load them.
 
 Usage: ``python benchmarks/bench_reproduce.py [--runs 3] [--out DIR]``.
 """
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -21,12 +24,17 @@ import time
 from pathlib import Path
 
 
-def time_reproduce(out: Path) -> float:
-    """Seconds of one ``ohmdrive reproduce --out out`` in a new process."""
-    start = time.perf_counter()
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def time_reproduce(out: Path) -> tuple[float, float]:
+    """Wall and CPU seconds of one ``ohmdrive reproduce --out out`` in a new process."""
+    cpu, start = _children_cpu(), time.perf_counter()
     subprocess.run([sys.executable, "-m", "ohmdrive.cli", "reproduce", "--out", str(out)],
                    check=True, capture_output=True)
-    return time.perf_counter() - start
+    return time.perf_counter() - start, _children_cpu() - cpu
 
 
 def main() -> None:
@@ -37,12 +45,15 @@ def main() -> None:
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
     folder = Path(tempfile.mkdtemp(prefix="ohmdrive-reproduce-"))
     try:
-        times = []
+        walls, cpus = [], []
         for i in range(args.runs):
             out = args.out if (args.out is not None and i == args.runs - 1) else folder / str(i)
-            times.append(time_reproduce(out))
-            print(f"run {i + 1}: {times[-1]:.1f} s", flush=True)
-        print(f"median {statistics.median(times):.1f} s over {len(times)} runs")
+            wall, cpu = time_reproduce(out)
+            walls.append(wall)
+            cpus.append(cpu)
+            print(f"run {i + 1}: {wall:.1f} s wall, {cpu:.1f} s CPU", flush=True)
+        print(f"median {statistics.median(walls):.1f} s wall, {statistics.median(cpus):.1f} s "
+              f"CPU over {len(walls)} runs; load average now {os.getloadavg()[0]:.2f}")
     finally:
         shutil.rmtree(folder, ignore_errors=True)
 
