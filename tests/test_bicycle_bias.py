@@ -17,6 +17,7 @@ to (docs/paper-errata.md section 4; numbers from ``benchmarks/bicycle_bias_fault
 from __future__ import annotations
 
 import dataclasses
+from functools import cache
 
 import numpy as np
 import pytest
@@ -58,6 +59,7 @@ class KnownFaultCompensation(Controller):
         return ((v - self.d) / self.p if t >= self.t_on else v), dz
 
 
+@cache
 def _known_fault(delay: float) -> tuple[dict[str, float | bool | None], SimulationResult]:
     s = load_scenario(scenario_path("paper-sine-fault"),
                       {"vehicle.model": "bicycle", "controller.kind": "backstepping"})
