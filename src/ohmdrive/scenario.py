@@ -491,7 +491,10 @@ def _make_controller(s: Scenario, model: VehicleModel, path: PlannedPath | None
                      ) -> Controller:
     ctx = ControllerContext(gains=s.gains, params=s.params, vx=s.speed.speeds[0],
                             limits=s.limits, model=model, path=path)
-    return CONTROLLERS[s.controller].factory(ctx)
+    try:
+        return CONTROLLERS[s.controller].factory(ctx)
+    except ScenarioError as exc:
+        raise exc.in_file(s.source) from None
 
 
 def build_closed_loop(s: Scenario) -> ClosedLoop:

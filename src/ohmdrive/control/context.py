@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from ohmdrive.errors import ScenarioError
 from ohmdrive.faults import SteeringLimits
 from ohmdrive.params import VehicleParams
 from ohmdrive.reference import LateralPath
@@ -42,7 +43,8 @@ class ControllerContext:
     manoeuvre: Any = None
 
     def require_path(self, kind: str) -> LateralPath:
-        """The planned path (scenario validation guarantees one for path controllers)."""
+        """The planned path; a path controller built without one is an input error."""
         if self.path is None:
-            raise TypeError(f"{kind!r} tracks a planned path and was built without one")
+            raise ScenarioError(f"{kind!r} tracks a planned path: needs reference.kind = "
+                                "'lane-change'", key="controller.kind")
         return self.path
