@@ -49,6 +49,7 @@ class SlidingModeController(Controller):
     def __init__(self, gains: SMCGains, nominal: NominalDrift, yaw_nominal: NominalDrift
                  ) -> None:
         self.gains, self.nominal, self.yaw_nominal = gains, nominal, yaw_nominal
+        self.preview_time = gains.preview_time  # the traced theta_f uses the tracked point
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:

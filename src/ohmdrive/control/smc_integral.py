@@ -14,7 +14,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ohmdrive.control.base import Controller, FloatArray, NominalDrift, tracked_output
+from ohmdrive.control.base import (
+    Controller,
+    FloatArray,
+    NominalDrift,
+    require_reference,
+    tracked_output,
+)
 from ohmdrive.control.context import ControllerContext
 from ohmdrive.control.smc import SMCGains
 from ohmdrive.reference import ReferenceSample
@@ -30,11 +36,11 @@ class IntegralSlidingModeController(Controller):
     def __init__(self, gains: SMCGains, nominal: NominalDrift, yaw_nominal: NominalDrift
                  ) -> None:
         self.gains, self.nominal, self.yaw_nominal = gains, nominal, yaw_nominal
+        self.preview_time = gains.preview_time  # the traced theta_f uses the tracked point
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
-        if ref is None:
-            raise TypeError("smc-integral needs a trajectory reference")
+        ref = require_reference(ref, self.kind)
         g = self.gains
         m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal, g.preview_time)
         e1, e1_dot = m.pos - ref.pos, m.vel - ref.vel
