@@ -95,30 +95,42 @@ def cmd_plan(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from ohmdrive.outputs import write_bytes_atomic
+    from ohmdrive.planning.drivable import path_metrics
     from ohmdrive.plots.planning import plot_plan
     from ohmdrive.plots.tracking import png_bytes
-    from ohmdrive.scenario import plan_scenario
+    from ohmdrive.scenario import plan_scenario_checked
 
     scenario = load_scenario(args.scenario, _parse_set(args.set))
     if scenario.planning is None:
         raise ScenarioError("the scenario has no [road] table to plan on", key="road",
                             file=str(args.scenario))
     try:
-        raw, path = plan_scenario(scenario)
+        planned = plan_scenario_checked(scenario)
     except OhmdriveError as exc:
         raise exc.in_file(str(args.scenario)) from None
+    raw, path = planned.plan, planned.path
     out = ensure_writable_dir(args.out)
     pb = scenario.planning
+    metrics = path_metrics(planned, pb.road, pb.obstacles, pb.ego)
     fig = plot_plan(raw, path, pb.road, pb.obstacles, pb.ego)
     path_csv = pd.DataFrame({"x": path.x, "y": path.y, "psi": path.psi, "kappa": path.kappa})
     raw_csv = pd.DataFrame({"x": raw.x, "y": raw.y})
     write_text_atomic(out / "path.csv", path_csv.to_csv(index=False, float_format="%.9g"))
     write_text_atomic(out / "raw_path.csv", raw_csv.to_csv(index=False, float_format="%.9g"))
     write_bytes_atomic(out / "plan.png", png_bytes(fig))
-    print(f"{scenario.name}: {pb.config.method} path, resistance {raw.resistance:.4g}, "
-          f"{len(path.x_start)} transition(s), peak curvature "
-          f"{float(np.max(np.abs(path.kappa))):.4g} 1/m")
-    print(f"wrote {out / 'path.csv'}, {out / 'raw_path.csv'} and {out / 'plan.png'}")
+    write_text_atomic(out / "plan.json", json.dumps(metrics, indent=2) + "\n")
+    print(f"{scenario.name}: {pb.config.method} path, {path.method} smoothing, resistance "
+          f"{raw.resistance:.4g}, {metrics['lane_changes']} lane change(s), length "
+          f"{metrics['length']:.5g} m, peak curvature {float(np.max(np.abs(path.kappa))):.4g} 1/m")
+    print(f"  peak lateral acceleration {metrics['peak_lateral_accel']:.3g} m/s^2 "
+          f"(bound {pb.config.max_lateral_accel:g}), peak lateral jerk "
+          f"{metrics['peak_lateral_jerk']:.3g} m/s^3 (bound {pb.config.max_lateral_jerk:g})"
+          + ("  OVER LIMIT: " + metrics["violation"]["message"] if planned.over_limit else ""))
+    for c in metrics["clearance"]:
+        print(f"  obstacle {c['obstacle']}: clearance {c['distance']:.3g} m at x={c['x']:.4g} m "
+              f"(oriented footprint; margin {pb.ego.margin:g} m)")
+    print(f"wrote {out / 'path.csv'}, {out / 'raw_path.csv'}, {out / 'plan.png'} and "
+          f"{out / 'plan.json'}")
     return 0
 
 
@@ -156,7 +168,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("plan", help="plan and smooth a scenario's lane change",
                        description="Plan on the resistance network and smooth; write "
-                                   "DIR/path.csv, DIR/raw_path.csv and DIR/plan.png.")
+                                   "DIR/path.csv, DIR/raw_path.csv, DIR/plan.png and "
+                                   "DIR/plan.json.")
     p.add_argument("scenario", type=Path, help="scenario TOML file with [road] and [planner]")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",

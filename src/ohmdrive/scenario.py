@@ -8,6 +8,7 @@ public contract (``docs/scenarios.md``); extend it, don't rename it.
 from __future__ import annotations
 
 import copy
+import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
@@ -35,11 +36,11 @@ from ohmdrive.planning import (
     Plan,
     PlannerConfig,
     Road,
-    plan,
-    smooth,
     validate_layout,
 )
 from ohmdrive.planning import Path as PlannedPath
+from ohmdrive.planning.drivable import DrivablePlan, plan_path
+from ohmdrive.planning.network import drive_bounds
 from ohmdrive.reference import PathReference, Reference, SineReference, StepSteer
 from ohmdrive.schema import Table, build, read_fields
 from ohmdrive.sensors import CHANNELS, Channel, Sensors
@@ -325,13 +326,14 @@ def _planning(root: Table, params: VehicleParams, speed: SpeedProfile) -> Planni
     plan_t = root.table("planner")
     config = build(PlannerConfig, "planner", **read_fields(PlannerConfig, plan_t))
     margin = plan_t.number("margin", DEFAULT_MARGIN, nonnegative=True)
-    a_lat = plan_t.number("max_lateral_accel", DEFAULT_LATERAL_ACCEL, positive=True)
     plan_t.done()
+    # the vehicle's minimum turning radius bounds the curvature (issue 10)
     ego = build(Ego, "vehicle", length=params.length, width=params.width,
-                speed=speed.speeds[0], margin=margin)
+                speed=speed.speeds[0], margin=margin,
+                min_turning_radius=params.wheelbase / math.tan(params.steer_max))
     validate_layout(road, obstacles, config, ego)
     return PlanningProblem(road, tuple(obstacles), config, ego,
-                           max_curvature=a_lat / speed.speeds[0] ** 2)
+                           max_curvature=drive_bounds(config, ego).max_curvature)
 
 
 def plan_scenario(s: Scenario) -> tuple[Plan, PlannedPath]:
@@ -344,10 +346,23 @@ def plan_scenario(s: Scenario) -> tuple[Plan, PlannedPath]:
     """
     if s.planning is None:
         raise ScenarioError("the scenario has no [road] table to plan on", key="road")
+    planned = plan_scenario_checked(s)
+    return planned.plan, planned.path
+
+
+def plan_scenario_checked(s: Scenario) -> DrivablePlan:
+    """:func:`plan_scenario` with the path's drivability (peaks, over-limit flag).
+
+    Raises
+    ------
+    NoPathError
+        When no collision-free path exists, or the path breaks a drivability bound and
+        ``planner.allow_over_limit`` is not set.
+    """
+    if s.planning is None:
+        raise ScenarioError("the scenario has no [road] table to plan on", key="road")
     pb = s.planning
-    raw = plan(pb.road, pb.obstacles, pb.config, pb.ego)
-    return raw, smooth(raw, pb.config.smoothing, pb.road, pb.obstacles, pb.ego,
-                       max_curvature=pb.max_curvature)
+    return plan_path(pb.road, pb.obstacles, pb.config, pb.ego)
 
 
 def _controller(ctrl: Table, reference: SineReference | StepSteer | LaneChange

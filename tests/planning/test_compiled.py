@@ -24,7 +24,11 @@ CASES = [
             Obstacle(45.0, 8.75, 5.0, 2.0, vx=-2.0),
             Obstacle(60.0, 3.0, 4.5, 1.8, vx=10.0),  # moves with the ego
         ],
-        PlannerConfig(1.75, 2, station_step=1.5, lateral_step=0.5),
+        # the paper's potential: with the timed one (its start-lane pull on a 3-lane road)
+        # the network is ill-conditioned enough that both pipelines differ from a SuperLU
+        # solve by ~5e-8 of the largest current, and so from each other (the other cases
+        # agree to 1e-12 with either potential)
+        PlannerConfig(1.75, 2, station_step=1.5, lateral_step=0.5, potential="paper"),
     ),
     (
         Road(2, 3.5, 40.0),
@@ -246,7 +250,8 @@ def test_paper_scenario_plan_matches_its_frozen_reference() -> None:
     to the NumPy path to 1e-12), and Kirchhoff: every station's branches carry the unit
     source current between them."""
     road = Road(2, 3.5, 100.0)
-    p = plan(road, [Obstacle(50.0, 1.75, 4.5, 1.8)], PlannerConfig(1.75, 1), EGO)
+    p = plan(road, [Obstacle(50.0, 1.75, 4.5, 1.8)], PlannerConfig(1.75, 1, potential="paper"),
+             EGO)
     assert p.resistance == pytest.approx(13204.347373623563, rel=1e-10)
     assert p.edge_from.size == 4538
     assert p.edge_current is not None

@@ -10,6 +10,7 @@ from planning_oracle import polyline_clear
 
 from ohmdrive.errors import ScenarioError
 from ohmdrive.planning import Ego, Obstacle, PlannerConfig, Road, plan, smooth, transitions
+from ohmdrive.planning.footprint import oriented_hits
 from ohmdrive.planning.path import evaluate_transitions
 from ohmdrive.planning.smoothing import lane_changes, min_transition_length
 
@@ -113,11 +114,13 @@ def test_clipping_transition_is_lengthened_forwards() -> None:
     assert polyline_clear(path.x, path.y, obs, EGO)
     assert path.x_start[0] == 20.0
     assert path.x_end[0] > 34.0
-    # the rule: the smallest extension (in stations) that clears, so one station less clips
-    shorter, _, _ = evaluate_transitions(
+    # the rule: the smallest extension (in stations) that the planner's oriented-footprint
+    # test clears, so one station less does not clear it
+    shorter, dy, d2y = evaluate_transitions(
         path.x, "g2", 1.75, path.x_start, path.x_end - 1.0, path.y_start, path.y_end
     )
-    assert not polyline_clear(path.x, shorter, obs, EGO)
+    assert oriented_hits(path.x, shorter, np.arctan(dy), obs, EGO,
+                         max_d2y=float(np.abs(d2y).max())) == [0]
 
 
 def test_plot_plan_renders(tmp_path: object) -> None:

@@ -433,6 +433,7 @@ def plan_kernel(
     bhw: Any,
     brate: Any,
     u_lat: Any,
+    u_row: Any,
     obstacle_weight: float,
     obstacle_scale: float,
     reach: float,
@@ -500,14 +501,17 @@ def plan_kernel(
     # stations no obstacle reaches share one row, exp(-beta U_lat / 2), computed once
     # (the same numbers: exp of the same argument); a station an obstacle reaches restarts
     # from U_lat at its first obstacle, gets all their terms, then its own exponentials
+    # (u_lat holds one lateral row per target-pull choice, u_row[k] is station k's row)
     scale = -0.5 * beta
-    h_lat = np.empty(n_off)
-    for j in range(n_off):
-        h_lat[j] = math.exp(u_lat[j] * scale)
+    h_lat = np.empty(u_lat.shape)
+    for r in range(u_lat.shape[0]):
+        for j in range(n_off):
+            h_lat[r, j] = math.exp(u_lat[r, j] * scale)
     h = np.empty((n_st, n_off))
     for k in range(n_st):
+        r = u_row[k]
         for j in range(n_off):
-            h[k, j] = h_lat[j]
+            h[k, j] = h_lat[r, j]
     near = np.zeros(n_st, dtype=np.bool_)
     for i in range(n_box):
         rate, x0, hl, hw, y0 = brate[i], bx0[i], bhl[i], bhw[i], by0[i]
@@ -518,7 +522,7 @@ def plan_kernel(
                 if not near[k]:
                     near[k] = True
                     for j in range(n_off):
-                        h[k, j] = u_lat[j]
+                        h[k, j] = u_lat[u_row[k], j]
                 du = max(abs(u) - hl, 0.0)
                 for j in range(n_off):
                     dv = max(abs(offsets[j] - y0) - hw, 0.0)

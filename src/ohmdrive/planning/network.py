@@ -28,6 +28,7 @@ from scipy.linalg.lapack import dpbsv as _pbsv
 
 from ohmdrive.errors import NoPathError, ScenarioError
 from ohmdrive.planning._bits import ints_to_rows, rows_to_ints
+from ohmdrive.planning.bounds import DriveBounds
 from ohmdrive.planning.road import (
     Ego,
     InflatedBoxes,
@@ -42,7 +43,13 @@ IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
 Method = Literal["current", "min-resistance"]
-Smoothing = Literal["paper", "g2"]
+Smoothing = Literal["paper", "g2", "qp"]
+Potential = Literal["timed", "paper"]
+#: The smoothing methods (``"qp"``: the piecewise-jerk path optimizer).
+SMOOTHINGS: tuple[str, ...] = ("qp", "g2", "paper")
+#: The potentials: ``"timed"`` (lateral-motion cost and a target-lane pull that waits for
+#: the target lane to be free; default) and ``"paper"`` (the paper's field, Fig. 10).
+POTENTIALS: tuple[str, ...] = ("timed", "paper")
 
 #: Branch offsets ``j -> j + d`` of the three forward branches, in the last axis' order.
 DIRECTIONS = (-1, 0, 1)
@@ -71,7 +78,23 @@ class PlannerConfig:
         ``"current"`` (the paper's largest-branch-current walk) or ``"min-resistance"``
         (shortest path by resistance on the same network).
     smoothing
-        ``"g2"`` (quintic, curvature-continuous; default) or ``"paper"`` (eq. 7, corrected).
+        ``"qp"`` (piecewise-jerk path optimizer inside the network's corridor; default),
+        ``"g2"`` (quintic blends) or ``"paper"`` (eq. 7, corrected).
+    potential
+        ``"timed"`` (default): lateral motion costs ``lateral_weight`` and the target-lane
+        pull is switched to the start lane at the stations from which the target lane is
+        occupied (where the ego will be, moving obstacles included) within one lane-change
+        length; ``"paper"``: the paper's field (a target pull everywhere, no lateral cost).
+    lateral_weight
+        Lateral-motion potential ``lateral_weight * |dy/dx|`` added to a diagonal branch's
+        ``U`` [-] (``"timed"`` only).
+    max_lateral_accel
+        Lateral acceleration bound [m/s^2] at the ego speed (curvature ``a / v^2``).
+    max_lateral_jerk
+        Lateral jerk bound [m/s^3] (curvature rate ``j / v^3``).
+    allow_over_limit
+        Return the best path even if it breaks a bound (flagged) instead of raising
+        :class:`ohmdrive.errors.NoPathError`.
     beta
         Exponent of the resistance law ``R = length * exp(beta * U)`` [-].
     edge_weight, edge_scale
@@ -95,7 +118,12 @@ class PlannerConfig:
     station_step: float = 1.0
     lateral_step: float = 0.25
     method: Method = "current"
-    smoothing: Smoothing = "g2"
+    smoothing: Smoothing = "qp"
+    potential: Potential = "timed"
+    lateral_weight: float = 1.0
+    max_lateral_accel: float = 2.0
+    max_lateral_jerk: float = 3.0
+    allow_over_limit: bool = False
     beta: float = 3.0
     edge_weight: float = 1.0
     edge_scale: float = 0.15
@@ -115,7 +143,19 @@ class PlannerConfig:
             value = getattr(self, key)
             if not math.isfinite(value) or (key != "start_y" and value <= 0.0):
                 raise ScenarioError(f"must be a positive finite number, got {value!r}", key=key)
-        for key in ("edge_weight", "line_weight", "target_weight", "obstacle_weight"):
+        for key in ("max_lateral_accel", "max_lateral_jerk"):
+            value = getattr(self, key)
+            if isinstance(value, bool) or not isinstance(value, int | float) \
+                    or not math.isfinite(value) or value <= 0.0:
+                raise ScenarioError(f"must be a positive finite number, got {value!r}", key=key)
+        if not isinstance(self.allow_over_limit, bool):
+            raise ScenarioError(f"must be true or false, got {self.allow_over_limit!r}",
+                                key="allow_over_limit")
+        if self.potential not in POTENTIALS:
+            raise ScenarioError(f"unknown potential {self.potential!r} (use "
+                                + " or ".join(repr(p) for p in POTENTIALS) + ")", key="potential")
+        for key in ("edge_weight", "line_weight", "target_weight", "obstacle_weight",
+                    "lateral_weight"):
             if not getattr(self, key) >= 0.0:
                 raise ScenarioError(f"must be non-negative, got {getattr(self, key)!r}", key=key)
         for key in ("edge_scale", "line_scale", "obstacle_scale"):
@@ -127,10 +167,9 @@ class PlannerConfig:
             raise ScenarioError(
                 f"unknown method {self.method!r} (use 'current' or 'min-resistance')", key="method"
             )
-        if self.smoothing not in ("paper", "g2"):
-            raise ScenarioError(
-                f"unknown smoothing {self.smoothing!r} (use 'paper' or 'g2')", key="smoothing"
-            )
+        if self.smoothing not in SMOOTHINGS:
+            raise ScenarioError(f"unknown smoothing {self.smoothing!r} (use "
+                                + ", ".join(repr(m) for m in SMOOTHINGS) + ")", key="smoothing")
 
 
 @dataclass(frozen=True)
@@ -267,11 +306,11 @@ def _plan_compiled(
     start = int(np.abs(offsets - config.start_y).argmin())
     center = road.lane_center(config.target_lane)
     goal_mask = _goal_mask(offsets, center, road.lane_width, ego.width)
-    u_lat = _lateral_row(offsets, road, config, ego)
+    u_lat, u_row = _lateral_rows(stations, offsets, start, road, boxes, config, ego)
     by_current = config.method == "current"
     ok, path_j, resistance, edge_from, edge_dir, edge_res, edge_cur = plan_kernel(
         stations,
-        length,
+        _branch_scale(length, config),
         offsets,
         start,
         goal_mask,
@@ -281,6 +320,7 @@ def _plan_compiled(
         boxes.half_width,
         boxes.rate,
         u_lat,
+        u_row,
         float(config.obstacle_weight),
         float(config.obstacle_scale),
         _OBSTACLE_CUTOFF * config.obstacle_scale,
@@ -372,7 +412,7 @@ def _build_lattice(road: Road, boxes: InflatedBoxes, config: PlannerConfig, ego:
     alive = _inside(stations.size - 1, offsets.size).copy()
     if boxes.count:
         _cut_obstacles(alive, stations, offsets, boxes)
-    return _Lattice(stations, offsets, start, goal_mask, alive, length)
+    return _Lattice(stations, offsets, start, goal_mask, alive, _branch_scale(length, config))
 
 
 def _frozen(a: NDArray[Any]) -> NDArray[Any]:
@@ -499,9 +539,12 @@ def _potential(
 ) -> FloatArray:
     """Potential ``U`` [-] at every node, shape ``(K, J)``; see :class:`PlannerConfig`."""
     y = lat.offsets
-    u_lat = _lateral_row(y, road, config, ego)
+    u_lat, u_row = _lateral_rows(lat.stations, y, lat.start, road, boxes, config, ego)
     potential = np.empty((lat.stations.size, y.size))
-    potential[...] = u_lat
+    if u_lat.shape[0] == 1:
+        potential[...] = u_lat[0]
+    else:
+        np.take(u_lat, u_row, axis=0, out=potential)
     reach = _OBSTACLE_CUTOFF * config.obstacle_scale
     for i in range(boxes.count):
         window = _station_window(lat.stations, boxes, i, reach)
@@ -517,16 +560,85 @@ def _potential(
     return potential
 
 
+def _branch_scale(length: FloatArray, config: PlannerConfig) -> FloatArray:
+    """Branch lengths times the lateral-motion factor ``exp(beta lateral_weight |dy/dx|)``
+    (``"timed"`` potential; the paper's lengths otherwise): ``R = scaled length * exp(beta
+    U_mid)``."""
+    if config.potential == "paper" or config.lateral_weight == 0.0:
+        return length
+    return _scaled_lengths(length.tobytes(), length.shape[0],
+                           config.beta * config.lateral_weight)
+
+
+@functools.lru_cache(maxsize=32)
+def _scaled_lengths(length: bytes, n_br: int, weight: float) -> FloatArray:
+    """:func:`_branch_scale` (cached, read-only): ``weight = beta * lateral_weight``."""
+    lengths = np.frombuffer(length, dtype=np.float64).reshape(n_br, 3)
+    dx = lengths[:, 1:2]
+    slope = np.sqrt(np.maximum(lengths * lengths - dx * dx, 0.0)) / dx
+    return _frozen(lengths * np.exp(weight * slope))
+
+
+def _lateral_rows(
+    stations: FloatArray,
+    offsets: FloatArray,
+    start: int,
+    road: Road,
+    boxes: InflatedBoxes,
+    config: PlannerConfig,
+    ego: Ego,
+) -> tuple[FloatArray, IntArray]:
+    """Lateral potential rows ``(R, J)`` and each station's row ``(K,)``.
+
+    Row 0 pulls to the target lane. With the ``"timed"`` potential, row 1 pulls to the start
+    offset instead, at every station from which the target lane is occupied within one
+    lane-change length (:meth:`DriveBounds.quintic_length` of the lateral distance): where
+    an inflated obstacle overlaps the target lane's goal band at the positions ``x`` the
+    ego reaches it (moving obstacles in space-time, as the branch cuts).
+    """
+    center = road.lane_center(config.target_lane)
+    target = _lateral_row(offsets, road, config, ego, center)[None, :]
+    rows = np.zeros(stations.size, dtype=np.int64)
+    if config.potential == "paper" or boxes.count == 0:
+        return target, rows
+    bounds = drive_bounds(config, ego)
+    reach = bounds.quintic_length(center - offsets[start])
+    band = 0.5 * (road.lane_width - ego.width)
+    blocked = False
+    for i in range(boxes.count):
+        if abs(float(boxes.y0[i]) - center) > float(boxes.half_width[i]) + band:
+            continue
+        span = boxes.x_interval(i)
+        if span is None:
+            continue
+        k0 = int(np.searchsorted(stations, span[0] - reach))
+        k1 = int(np.searchsorted(stations, span[1], side="right"))
+        if k1 > k0:
+            rows[k0:k1] = 1
+            blocked = True
+    if not blocked:
+        return target, rows
+    stay = _lateral_row(offsets, road, config, ego, float(offsets[start]))[None, :]
+    return np.concatenate((target, stay)), rows
+
+
+def drive_bounds(config: PlannerConfig, ego: Ego) -> DriveBounds:
+    """The :class:`DriveBounds` of a plan: the config's bounds at the ego's speed and turning
+    radius."""
+    return DriveBounds(ego.speed, config.max_lateral_accel, config.max_lateral_jerk,
+                       ego.min_turning_radius)
+
+
 def _lateral_row(
-    offsets: FloatArray, road: Road, config: PlannerConfig, ego: Ego
+    offsets: FloatArray, road: Road, config: PlannerConfig, ego: Ego, center: float
 ) -> FloatArray:
-    """:func:`_lateral_potential` of the offsets for this road, target lane and config."""
+    """:func:`_lateral_potential` of the offsets for this road, pull centre and config."""
     return _lateral_potential(
         offsets.tobytes(),
         road.width,
         road.lane_width,
         road.lanes,
-        road.lane_center(config.target_lane),
+        center,
         0.5 * ego.width,
         config.edge_weight,
         config.edge_scale,

@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 Blend = Literal["paper", "g2"]
+PathMethod = Literal["paper", "g2", "qp"]
 
 
 def blend(method: Blend, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -35,6 +36,14 @@ def blend(method: Blend, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatAr
     return b, db, d2b
 
 
+def blend_third(method: Blend, s: FloatArray) -> FloatArray:
+    """Third derivative of the unit blend (see :func:`blend`)."""
+    if method == "paper":
+        result: FloatArray = -0.5 * math.pi**3 * np.cos(math.pi * (s - 0.5))
+        return result
+    return 60.0 * (1.0 - 6.0 * s + 6.0 * s * s)
+
+
 @dataclass(frozen=True)
 class Path:
     """A smoothed path ``y(x)`` with heading and curvature samples.
@@ -51,23 +60,29 @@ class Path:
     kappa
         Curvature ``y'' / (1 + y'^2)^1.5`` at the samples [1/m].
     method
-        Blend used: ``"paper"`` (eq. 7 corrected) or ``"g2"``.
+        Blend used: ``"paper"`` (eq. 7 corrected) or ``"g2"``; ``"qp"``: the piecewise-jerk
+        optimizer's path (``spline``).
     y0
         Lateral position before the first transition [m].
     x_start, x_end, y_start, y_end
-        Transition end points [m], sorted and non-overlapping.
+        Transition end points [m], sorted and non-overlapping (``"qp"``: the lane changes
+        of the network's path, for reporting; the path itself is ``spline``).
+    spline
+        ``"qp"`` only: ``(n, 4)`` knots ``x, y, y', y''`` [m, m, -, 1/m]; between knots the
+        third derivative is constant (``y''`` linear); beyond the ends the path is flat.
     """
 
     x: FloatArray
     y: FloatArray
     psi: FloatArray
     kappa: FloatArray
-    method: Blend
+    method: PathMethod
     y0: float
     x_start: FloatArray
     x_end: FloatArray
     y_start: FloatArray
     y_end: FloatArray
+    spline: FloatArray | None = None
 
     def evaluate(self, x: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Analytic ``y``, ``dy/dx`` and ``d2y/dx2`` at ``x`` [m] (vectorized).
@@ -83,9 +98,12 @@ class Path:
         y, dy, d2y
             Lateral position [m], slope [-] and second derivative [1/m], shaped like ``x``.
         """
+        if self.spline is not None:
+            y, dy, d2y, _ = evaluate_spline(self.spline, np.asarray(x, dtype=np.float64))
+            return y, dy, d2y
         return evaluate_transitions(
             np.asarray(x, dtype=np.float64),
-            self.method,
+            self.method,  # type: ignore[arg-type]
             self.y0,
             self.x_start,
             self.x_end,
@@ -99,6 +117,9 @@ class Path:
         The same piecewise rule and blend, without array overhead (a controller evaluates
         the path several times per integration step).
         """
+        if self.spline is not None:
+            y, dy, d2y, _ = evaluate_spline(self.spline, np.asarray([x], dtype=np.float64))
+            return float(y[0]), float(dy[0]), float(d2y[0])
         starts = self._starts
         i = bisect.bisect_right(starts, x) - 1
         if i < 0:
@@ -109,6 +130,48 @@ class Path:
         span, rise = x1 - x0, y1 - y0
         b, db, d2b = blend(self.method, (x - x0) / span)  # type: ignore[arg-type]
         return y0 + rise * float(b), rise * float(db) / span, rise * float(d2b) / span**2
+
+    def third_derivative(self, x: ArrayLike) -> FloatArray:
+        """Third derivative of ``y`` [1/m^2] at ``x`` [m]: the blends' (the ``"paper"``
+        curvature also steps at the transition ends, see :meth:`curvature_steps`), or the
+        spline's (constant between knots; at a knot, the piece to its right)."""
+        xs = np.asarray(x, dtype=np.float64)
+        if self.spline is not None:
+            return evaluate_spline(self.spline, xs)[3]
+        out = np.zeros_like(xs)
+        if self.x_start.size:
+            idx = np.searchsorted(self.x_start, xs, side="right") - 1
+            safe = np.maximum(idx, 0)
+            inside = (idx >= 0) & (xs < self.x_end[safe])
+            i = safe[inside]
+            span = self.x_end[i] - self.x_start[i]
+            rise = self.y_end[i] - self.y_start[i]
+            s = (xs[inside] - self.x_start[i]) / span
+            method: Blend = "paper" if self.method == "paper" else "g2"
+            out[inside] = rise * blend_third(method, s) / span**3
+        return out
+
+    def curvature_steps(self) -> FloatArray:
+        """Positions [m] where the curvature is discontinuous (unbounded jerk): the ends of
+        the ``"paper"`` half-sine blends (``y''`` jumps from 0 to ``+-rise/2 (pi/L)^2``)."""
+        if self.method != "paper":
+            return np.zeros(0)
+        return np.concatenate((self.x_start, self.x_end))
+
+    def check_points(self) -> FloatArray:
+        """Positions [m] that resolve the path's extremes: the samples, 65 points per
+        transition (blends) or the knots and mid-knots (``"qp"``), sorted."""
+        parts = [self.x]
+        if self.spline is not None:
+            k = self.spline[:, 0]
+            parts += [k, 0.5 * (k[1:] + k[:-1])]
+        else:
+            s = np.linspace(0.0, 1.0, 65)
+            for a, b in zip(self.x_start, self.x_end, strict=True):
+                parts.append(a + (b - a) * s)
+        xs = np.unique(np.concatenate(parts))
+        result: FloatArray = xs[(xs >= self.x[0]) & (xs <= self.x[-1])]
+        return result
 
     @cached_property
     def _starts(self) -> list[float]:
@@ -154,3 +217,25 @@ def evaluate_transitions(
         dy[inside] = rise * db / span
         d2y[inside] = rise * d2b / span**2
     return np.asarray(y, dtype=np.float64), dy, d2y
+
+
+def evaluate_spline(
+    spline: FloatArray, x: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """y and its first three derivatives for the piecewise-cubic (constant-jerk) path with
+    knots ``spline = [x, y, y', y'']``, at ``x`` [m]; flat (the end value) outside the knots."""
+    kx = spline[:, 0]
+    n = kx.size
+    jerk = np.diff(spline[:, 3]) / np.diff(kx)
+    i = np.clip(np.searchsorted(kx, x, side="right") - 1, 0, n - 2)
+    inside = (x >= kx[0]) & (x <= kx[-1])
+    h = np.clip(x - kx[i], 0.0, kx[i + 1] - kx[i])
+    y0, p0, c0, j = spline[i, 1], spline[i, 2], spline[i, 3], jerk[i]
+    y = y0 + h * (p0 + h * (0.5 * c0 + h * j / 6.0))
+    dy = p0 + h * (c0 + 0.5 * h * j)
+    d2y = c0 + h * j
+    y = np.where(x < kx[0], spline[0, 1], y)
+    dy = np.where(inside, dy, 0.0)
+    d2y = np.where(inside, d2y, 0.0)
+    d3y = np.where(inside & (x < kx[-1]), j, 0.0)
+    return y, dy, d2y, d3y

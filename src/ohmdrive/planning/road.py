@@ -127,18 +127,22 @@ class Ego:
         Constant longitudinal speed [m/s] (> 0), used to place moving obstacles.
     margin
         Safety margin [m] (>= 0) added around every obstacle.
+    min_turning_radius
+        Minimum turning radius [m] (>= 0; 0: no limit), ``wheelbase / tan(steer_max)``.
     """
 
     length: float
     width: float
     speed: float
     margin: float
+    min_turning_radius: float = 0.0
 
     def __post_init__(self) -> None:
         _check(self.length, "length")
         _check(self.width, "width")
         _check(self.speed, "speed")
         _check(self.margin, "margin", allow_zero=True)
+        _check(self.min_turning_radius, "min_turning_radius", allow_zero=True)
 
 
 @dataclass(frozen=True)

@@ -40,6 +40,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from ohmdrive.errors import NoPathError, ScenarioError
 from ohmdrive.planning._kernels import blend_clear, path_samples, polyline_clear
+from ohmdrive.planning.bounds import QUINTIC_PEAK_D3
+from ohmdrive.planning.footprint import max_half_extents, oriented_hits
 from ohmdrive.planning.network import Plan
 from ohmdrive.planning.path import Blend, Path, blend
 from ohmdrive.planning.road import Ego, InflatedBoxes, Obstacle, Road, inflate, polyline_hits
@@ -49,6 +51,8 @@ FloatArray = NDArray[np.float64]
 
 #: Peak ``|b''(s)|`` of the unit blends: quintic ``10 / sqrt(3)``, half-sine ``pi^2 / 2``.
 PEAK_SECOND_DERIVATIVE: dict[str, float] = {"g2": 10.0 / math.sqrt(3.0), "paper": math.pi**2 / 2}
+#: Peak slope of the unit blends: quintic ``15/8``, half-sine ``pi/2``.
+PEAK_SLOPE: dict[str, float] = {"g2": 1.875, "paper": math.pi / 2}
 _FLAT = 1e-9  # [m] lateral changes up to this count as flat
 
 
@@ -68,9 +72,13 @@ class _Context:
     grid: FloatArray
     boxes: InflatedBoxes
     max_curvature: float
+    max_curvature_rate: float
+    ego: Ego
 
 
-def min_transition_length(method: Blend, rise: float, max_curvature: float) -> float:
+def min_transition_length(
+    method: Blend, rise: float, max_curvature: float, max_curvature_rate: float = math.inf
+) -> float:
     """Shortest blend [m] whose peak ``|y''|`` for a lateral ``rise`` [m] is ``max_curvature``.
 
     Parameters
@@ -81,13 +89,19 @@ def min_transition_length(method: Blend, rise: float, max_curvature: float) -> f
         Lateral displacement of the transition [m].
     max_curvature
         Curvature bound [1/m] (``inf``: no bound, length 0).
+    max_curvature_rate
+        Bound of the third derivative of ``y`` [1/m^2] (``"g2"``: peak ``60 |rise| / L^3``;
+        ``inf``: none). The half-sine's curvature steps at its ends at any length: unused.
 
     Returns
     -------
     float
-        ``sqrt(c |rise| / max_curvature)`` [m].
+        ``sqrt(c |rise| / max_curvature)`` [m], or the jerk length if longer.
     """
-    return math.sqrt(PEAK_SECOND_DERIVATIVE[method] * abs(rise) / max_curvature)
+    length = math.sqrt(PEAK_SECOND_DERIVATIVE[method] * abs(rise) / max_curvature)
+    if method == "g2" and math.isfinite(max_curvature_rate):
+        length = max(length, (QUINTIC_PEAK_D3 * abs(rise) / max_curvature_rate) ** (1 / 3))
+    return length
 
 
 def transitions(y: FloatArray, tol: float = 1e-9) -> list[tuple[int, int]]:
@@ -198,6 +212,7 @@ def smooth(
     *,
     sample_step: float = 0.25,
     max_curvature: float = 0.02,
+    max_curvature_rate: float = math.inf,
     settle_length: float = 5.0,
     overshoot: float | None = None,
 ) -> Path:
@@ -221,6 +236,9 @@ def smooth(
         Curvature bound [1/m] that sets the minimum transition length (``inf``: none). Met
         wherever the free stretch and the obstacles allow it; ``v^2 * max_curvature`` is the
         lateral acceleration at speed ``v`` (0.02 1/m: 2 m/s^2 at 10 m/s).
+    max_curvature_rate
+        Bound of the third derivative of ``y`` [1/m^2] that also sets the minimum ``"g2"``
+        transition length (``v^3`` times it bounds the lateral jerk); default none.
     settle_length
         A lateral position held at least this long [m] ends a manoeuvre.
     overshoot
@@ -245,6 +263,7 @@ def smooth(
     for key, value in (
         ("sample_step", sample_step),
         ("max_curvature", max_curvature),
+        ("max_curvature_rate", max_curvature_rate),
         ("settle_length", settle_length),
     ):
         if not value > 0.0:
@@ -254,14 +273,32 @@ def smooth(
     x, y = _raw_xy(plan_or_raw_xy)
     grid = np.arange(x[0], min(x[-1], road.length), sample_step)
     grid = np.append(grid, x[-1])
-    ctx = _Context(x, y, method, grid, inflate(obstacles, ego), max_curvature)
+    ctx = _Context(x, y, method, grid, inflate(obstacles, ego), max_curvature,
+                   max_curvature_rate, ego)
     spans = _spans(x, y, settle_length, overshoot)
     placed: list[_Transition] = []
     for n, (a, b) in enumerate(spans):
         lo = placed[-1].b if placed else 0
         hi = spans[n + 1][0] if n + 1 < len(spans) else x.size - 1
         placed.extend(_place_span(ctx, a, b, lo, hi))
-    return _build_path(x, y, placed, method, grid, ctx.boxes)
+    path = _build_path(x, y, placed, method, grid, ctx.boxes)
+    check_oriented(path, obstacles, ego)
+    return path
+
+
+def check_oriented(path: Path, obstacles: Sequence[Obstacle], ego: Ego) -> None:
+    """Raise :class:`NoPathError` unless the oriented ego footprint (heading ``psi`` at every
+    sample, :func:`ohmdrive.planning.footprint.oriented_hits`) clears every obstacle."""
+    if not obstacles:
+        return
+    _, _, d2y = path.evaluate(path.check_points())
+    hits = oriented_hits(path.x, path.y, path.psi, obstacles, ego,
+                         max_d2y=1.05 * float(np.max(np.abs(d2y), initial=0.0)) + 1e-9)
+    if hits:
+        names = ", ".join(str(i) for i in hits)
+        raise NoPathError(f"the {path.method} path's oriented footprint (heading up to "
+                          f"{float(np.max(np.abs(path.psi))):.3g} rad) touches obstacle(s) "
+                          f"{names} with the margin {ego.margin:g} m", key="obstacles")
 
 
 def _raw_xy(raw: Plan | tuple[ArrayLike, ArrayLike]) -> tuple[FloatArray, FloatArray]:
@@ -285,12 +322,34 @@ def _clips(ctx: _Context, t: _Transition) -> list[int]:
     b, _, _ = blend(ctx.method, (xs - xa) / (xb - xa))
     ys = t.y_a + (t.y_b - t.y_a) * b
     ys[-1] = t.y_b
-    return polyline_hits(xs, ys, ctx.boxes)
+    return polyline_hits(xs, ys, _grown(ctx, t))
+
+
+def _grown(ctx: _Context, t: _Transition) -> InflatedBoxes:
+    """The inflated boxes grown for the oriented footprint at blend ``t``'s peak heading
+    (plus the heading change over one sample step) and by the most the blend can leave the
+    chords of its samples (``step^2 max|y''| / 8``)."""
+    boxes = ctx.boxes
+    span = float(ctx.x[t.b] - ctx.x[t.a])
+    rise = abs(float(t.y_b - t.y_a))
+    if rise == 0.0 or not boxes.count:
+        return boxes
+    step = float(ctx.grid[1] - ctx.grid[0]) if ctx.grid.size > 1 else span
+    d2y = PEAK_SECOND_DERIVATIVE[ctx.method] * rise / span**2
+    psi = math.atan(PEAK_SLOPE[ctx.method] * rise / span) + step * d2y
+    hx, hy = max_half_extents(ctx.ego.length, ctx.ego.width, np.asarray(psi))
+    return InflatedBoxes(boxes.x0, boxes.y0,
+                         boxes.half_length + (float(hx) - 0.5 * ctx.ego.length),
+                         boxes.half_width + (float(hy) - 0.5 * ctx.ego.width)
+                         + 0.125 * step**2 * d2y,
+                         boxes.rate)
 
 
 def _clear(ctx: _Context, t: _Transition) -> bool:
-    """Whether the blended transition ``t`` clears every obstacle (compiled :func:`_clips`)."""
-    boxes = ctx.boxes
+    """Whether the blended transition ``t`` clears every obstacle (compiled :func:`_clips`),
+    the boxes grown for the oriented footprint at the blend's peak heading and by the most
+    the blend can leave its sampled chords."""
+    boxes = _grown(ctx, t)
     return blend_clear(
         float(ctx.x[t.a]),
         float(ctx.x[t.b]),
@@ -345,7 +404,8 @@ def _place(
     Returns ``None`` if no candidate containing ``[a, b]`` clears the obstacles.
     """
     x = ctx.x
-    need = min(min_transition_length(ctx.method, y_b - y_a, ctx.max_curvature), x[hi] - x[lo])
+    need = min(min_transition_length(ctx.method, y_b - y_a, ctx.max_curvature,
+                                     ctx.max_curvature_rate), x[hi] - x[lo])
     a0, b0 = _preferred(x, a, b, lo, hi, need)
     first = _Transition(a0, b0, y_a, y_b)
     if _clear(ctx, first):
