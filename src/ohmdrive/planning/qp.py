@@ -12,7 +12,8 @@ second derivative ``l''_i``; between stations the third derivative is constant,
 
 are equality constraints (the path is then exactly a C2 piecewise cubic). Bounds: the
 corridor on ``l_i``, ``|l''_i| <= max_curvature`` (``|kappa| <= |l''|``), ``|l''_{i+1} -
-l''_i| <= d j`` with ``j`` the curvature-rate bound, ``|l'_i| <= tan(0.5)``, the start
+l''_i| <= d j`` with ``j`` the curvature-rate bound, ``|l'_i| <= tan(0.5)`` and of the sign of each manoeuvre (monotone: no overshoot to
+undo), the start
 state ``(start_y, 0, 0)``, zero slope and ``l''`` at the end and the end inside the target
 lane. Cost: ``w_l sum (l_i - r_i)^2 + w_dl sum l'^2 + w_ddl sum l''^2 + w_dddl sum
 ((l''_{i+1} - l''_i) / d)^2``, ``r_i`` the centre of the lane the network's path is in.
@@ -124,7 +125,7 @@ class PiecewiseJerkQP:
         lo = np.full(self.rows, -np.inf)
         hi = np.full(self.rows, np.inf)
         self._solver.setup(self._p, np.zeros(3 * n), a, lo, hi, warm_starting=True,
-                           polishing=True, eps_abs=1e-6, eps_rel=1e-6, max_iter=20000,
+                           polishing=True, eps_abs=1e-5, eps_rel=1e-5, max_iter=20000, adaptive_rho_interval=25,
                            verbose=False)
 
     def solve(self, q: FloatArray, lo: FloatArray, hi: FloatArray) -> tuple[str, FloatArray]:
@@ -132,7 +133,7 @@ class PiecewiseJerkQP:
         and ``z = [l, l', l'']``."""
         with self._lock:
             self._solver.update(q=q, l=lo, u=hi)
-            result = self._solver.solve()
+            result = self._solver.solve(raise_error=False)
             status = str(result.info.status)
             z = np.array(result.x, dtype=np.float64) if result.x is not None else np.zeros(0)
         return status, z
@@ -200,14 +201,36 @@ def _reference(raw: Plan, road: Road) -> FloatArray:
     return result
 
 
+def _directions(ref: FloatArray) -> FloatArray:
+    """Allowed sign of the slope at each station: that of the reference's previous and next
+    changes where they agree (or only one exists), 0 (either) between opposite changes.
+    A manoeuvre is then monotone: no overshoot or dip that the path has to undo."""
+    n = ref.size
+    step = np.sign(np.diff(ref))
+    idx = np.flatnonzero(step)
+    out = np.zeros(n)
+    if idx.size == 0:
+        return out
+    # the change at or after each station, and the one before it
+    nxt = np.searchsorted(idx, np.arange(n), side="left")
+    after = step[idx[np.minimum(nxt, idx.size - 1)]]
+    before = step[idx[np.maximum(nxt - 1, 0)]]
+    after = np.where(nxt < idx.size, after, before)
+    before = np.where(nxt > 0, before, after)
+    out[after == before] = after[after == before]
+    return out
+
+
 def _bounds_vector(
     n: int, lo_l: FloatArray, hi_l: FloatArray, start_y: float, end: tuple[float, float],
-    max_curvature: float, jerk_step: float,
+    max_curvature: float, jerk_step: float, direction: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
     slope = math.tan(MAX_HEADING)
-    lo = np.concatenate((lo_l, np.full(n, -slope), np.full(n, -max_curvature),
+    lo_p = np.where(direction > 0, 0.0, -slope)
+    hi_p = np.where(direction < 0, 0.0, slope)
+    lo = np.concatenate((lo_l, lo_p, np.full(n, -max_curvature),
                          np.full(n - 1, -jerk_step), np.zeros(2 * (n - 1))))
-    hi = np.concatenate((hi_l, np.full(n, slope), np.full(n, max_curvature),
+    hi = np.concatenate((hi_l, hi_p, np.full(n, max_curvature),
                          np.full(n - 1, jerk_step), np.zeros(2 * (n - 1))))
     lo[0] = hi[0] = start_y  # start state (start_y, 0, 0)
     for row in (n, 2 * n, 2 * n - 1, 3 * n - 1):  # l'_0, l''_0, l'_end, l''_end = 0
@@ -300,6 +323,7 @@ def optimize_path(
     step = float(x[1] - x[0])
     solver = qp_solver(n, step, weights or QPWeights())
     ref = _reference(raw, road)
+    direction = _directions(ref)
     q = np.concatenate((-2.0 * solver.weights.offset * ref, np.zeros(2 * n)))
     centre = road.lane_center(config.target_lane)
     band = 0.5 * (road.lane_width - ego.width)
@@ -315,9 +339,10 @@ def optimize_path(
                 f"the corridor of the network's path closes at x={x[closed[0]]:.4g} m for "
                 f"the ego footprint at heading {psi[closed[0]]:.3g} rad with margin "
                 f"{ego.margin:g} m", key="obstacles")
-        lo, hi = _bounds_vector(n, lo_l, hi_l, start_y, end, bounds.max_curvature, jerk * step)
+        lo, hi = _bounds_vector(n, lo_l, hi_l, start_y, end, bounds.max_curvature,
+                                jerk * step, direction)
         status, z = solver.solve(q, lo, hi)
-        if status != "solved":
+        if status not in ("solved", "solved inaccurate"):  # the checks below decide
             raise _infeasible(solver, q, lo, hi, status, x, n, step, bounds)
         spline = _integrate(x, z, start_y)
         xs = np.unique(np.concatenate((x, 0.5 * (x[1:] + x[:-1]))))
