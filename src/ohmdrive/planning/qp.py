@@ -12,10 +12,9 @@ second derivative ``l''_i``; between stations the third derivative is constant,
 
 are equality constraints (the path is then exactly a C2 piecewise cubic). Bounds: the
 corridor on ``l_i``, ``|l''_i| <= max_curvature`` (``|kappa| <= |l''|``), ``|l''_{i+1} -
-l''_i| <= d j`` with ``j`` the curvature-rate bound, ``|l'_i| <= tan(0.5)`` and of the sign of each manoeuvre (monotone: no overshoot to
-undo), the start
-state ``(start_y, 0, 0)``, zero slope and ``l''`` at the end and the end inside the target
-lane. Cost: ``w_l sum (l_i - r_i)^2 + w_dl sum l'^2 + w_ddl sum l''^2 + w_dddl sum
+l''_i| <= d j`` with ``j`` the curvature-rate bound, ``|l'_i| <= tan(0.5)``, the sign of
+``l'`` within each manoeuvre (monotone: no overshoot to undo), the start state
+``(start_y, 0, 0)``, zero slope and ``l''`` at the end and the end inside the target lane. Cost: ``w_l sum (l_i - r_i)^2 + w_dl sum l'^2 + w_ddl sum l''^2 + w_dddl sum
 ((l''_{i+1} - l''_i) / d)^2``, ``r_i`` the centre of the lane the network's path is in.
 
 Solved by OSQP: the matrices depend only on the station count and step, so one solver is
@@ -125,8 +124,8 @@ class PiecewiseJerkQP:
         lo = np.full(self.rows, -np.inf)
         hi = np.full(self.rows, np.inf)
         self._solver.setup(self._p, np.zeros(3 * n), a, lo, hi, warm_starting=True,
-                           polishing=True, eps_abs=1e-5, eps_rel=1e-5, max_iter=20000, adaptive_rho_interval=25,
-                           verbose=False)
+                           polishing=True, eps_abs=1e-5, eps_rel=1e-5, max_iter=20000,
+                           adaptive_rho_interval=25, verbose=False)
 
     def solve(self, q: FloatArray, lo: FloatArray, hi: FloatArray) -> tuple[str, FloatArray]:
         """Solve with linear cost ``q`` and bounds ``lo <= A z <= hi``; returns OSQP's status
