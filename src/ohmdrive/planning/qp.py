@@ -14,7 +14,8 @@ are equality constraints (the path is then exactly a C2 piecewise cubic). Bounds
 corridor on ``l_i``, ``|l''_i| <= max_curvature`` (``|kappa| <= |l''|``), ``|l''_{i+1} -
 l''_i| <= d j`` with ``j`` the curvature-rate bound, ``|l'_i| <= tan(0.5)``, the sign of
 ``l'`` within each manoeuvre (monotone: no overshoot to undo), the start state
-``(start_y, 0, 0)``, zero slope and ``l''`` at the end and the end inside the target lane. Cost: ``w_l sum (l_i - r_i)^2 + w_dl sum l'^2 + w_ddl sum l''^2 + w_dddl sum
+``(start_y, 0, 0)``, zero slope and ``l''`` at the end and the end inside the target lane.
+Cost: ``w_l sum (l_i - r_i)^2 + w_dl sum l'^2 + w_ddl sum l''^2 + w_dddl sum
 ((l''_{i+1} - l''_i) / d)^2``, ``r_i`` the centre of the lane the network's path is in.
 
 Solved by OSQP: the matrices depend only on the station count and step, so one solver is
