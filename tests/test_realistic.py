@@ -113,7 +113,10 @@ def test_saturation_forced_estimates_bounded_and_error_recovers() -> None:
     for aw in ("none", "both"):
         s = load_scenario(NL, {"controller.antiwindup": aw, "actuator.steer_max": 0.04,
                                "fault": {"t": 1.0, "p": 1.0, "d": 0.0}, "sensors": {},
-                               "simulation.duration": 8.0})
+                               "simulation.duration": 8.0,
+                               # the 32 m lane change this test was built on (the default
+                               # 3 m/s^3 jerk bound stretches it to 41 m: no saturation)
+                               "planner.max_lateral_jerk": 50.0})
         _, path = plan_scenario(s)
         res = simulate(build_closed_loop(s), s.duration, s.dt)
         saturated = res.t[np.abs(res["delta"]) >= 0.04 - 1e-9]

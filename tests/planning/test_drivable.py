@@ -234,3 +234,40 @@ def test_every_returned_path_is_drivable_clear_and_ends_in_the_target_lane(layou
     _check_drivable(planned, obstacles, cfg)
     end = float(planned.path.evaluate(np.array([ROAD.length]))[0][0])
     assert abs(end - ROAD.lane_center(1)) <= 0.5 * (ROAD.lane_width - EGO.width) + 1e-6
+
+
+def test_shipped_avoidance_scenario_leaves_the_lane_before_the_car_not_at_the_start() -> None:
+    from ohmdrive.scenario import load_scenario, plan_scenario_checked
+
+    here = __import__("pathlib").Path(__file__).resolve().parents[2]
+    s = load_scenario(here / "scenarios" / "avoid-stopped-car.toml")
+    planned = plan_scenario_checked(s)
+    pb = s.planning
+    assert pb is not None
+    _check_drivable(planned, list(pb.obstacles), pb.config, pb.ego)
+    x, y = planned.path.x, planned.path.y
+    leaves = float(x[np.argmax(np.abs(y - 1.75) > 0.05)])
+    assert 20.0 <= 80.0 - leaves <= 45.0  # 20-45 m before the car, not at the start
+    assert abs(y[-1] - 1.75) <= 0.8 and lane_sequence(planned.path, 3.5, 2) == [0, 1, 0]
+
+
+def test_cli_plan_writes_plan_json_and_bad_bounds_exit_2(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    import json
+    from pathlib import Path
+
+    from ohmdrive.cli import main
+
+    scen = Path(__file__).resolve().parents[2] / "scenarios" / "avoid-stopped-car.toml"
+    out = tmp_path / "ok"
+    assert main(["plan", str(scen), "--out", str(out)]) == 0
+    data = json.loads((out / "plan.json").read_text())
+    assert data["lane_changes"] == 2 and data["margin"] == 0.3
+    assert data["peak_lateral_accel"] <= 2.0 * (1 + 1e-6)
+    assert data["clearance"][0]["distance"] >= 0.3
+    assert "peak lateral jerk" in capsys.readouterr().out
+    bad = tmp_path / "bad"
+    assert main(["plan", str(scen), "--out", str(bad), "--set",
+                 "planner.max_lateral_accel=0.02"]) == 2
+    line = capsys.readouterr().err.strip()
+    assert "planner.max_lateral_accel" in line and "\n" not in line
+    assert not bad.exists() or not any(bad.iterdir())  # nothing partial written

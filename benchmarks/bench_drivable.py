@@ -1,0 +1,139 @@
+"""Drivable-plan benchmarks (issue 10): speed of plan + path optimizer, and the table of
+peak lateral acceleration, jerk, clearance and resistance over random layouts.
+
+Run: ``python benchmarks/bench_drivable.py`` (speed and table), ``... speed`` or
+``... table [N]``. The million-node case is ``python benchmarks/bench_planner.py --big``
+(run it in fresh processes: ``bench_planner.py`` reports the median of 5).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import sys
+import time
+
+import numpy as np
+
+from ohmdrive.errors import NoPathError, ScenarioError
+from ohmdrive.planning import Ego, Obstacle, PlannerConfig, Road, plan
+from ohmdrive.planning.drivable import path_metrics, plan_path
+
+EGO = Ego(length=4.8, width=1.9, speed=10.0, margin=0.3)  # the DYNA footprint
+
+
+def _median_time(fn: object, repeats: int) -> float:
+    call = fn  # type: ignore[assignment]
+    call()  # type: ignore[operator]
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        call()  # type: ignore[operator]
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
+
+
+def kilometre_case() -> tuple[Road, list[Obstacle], PlannerConfig]:
+    """1 km, 2 lanes, 10 obstacles (stopped and moving) that the plan must respect."""
+    road = Road(2, 3.5, 1000.0)
+    obs = [
+        Obstacle(float(x), 1.75 if i % 2 else 5.25, 4.5, 1.8, vx=float((-4.0, 0.0, 3.0)[i % 3]))
+        for i, x in enumerate(np.linspace(60.0, 940.0, 10))
+    ]
+    return road, obs, PlannerConfig(start_y=1.75, target_lane=1)
+
+
+def speed(repeats: int = 300) -> None:
+    road = Road(2, 3.5, 100.0)
+    obs = [Obstacle(50.0, 1.75, 4.5, 1.8)]
+    print("case                                                   median")
+    for smoothing in ("qp", "g2"):
+        cfg = PlannerConfig(start_y=1.75, target_lane=1, smoothing=smoothing)
+        t = _median_time(lambda cfg=cfg: plan_path(road, obs, cfg, EGO), repeats)
+        print(f"paper scale, plan + {smoothing} + checks (plan_path)       {t * 1e3:8.3f} ms")
+    cfg = PlannerConfig(start_y=1.75, target_lane=1)
+    t = _median_time(lambda: plan(road, obs, cfg, EGO), repeats)
+    print(f"paper scale, network plan only                        {t * 1e3:8.3f} ms")
+    road_k, obs_k, cfg_k = kilometre_case()
+    for smoothing in ("qp", "g2"):
+        c = PlannerConfig(**{**cfg_k.__dict__, "smoothing": smoothing})
+        t = _median_time(lambda c=c: plan_path(road_k, obs_k, c, EGO), max(repeats // 10, 9))
+        print(f"1 km, 10 obstacles, plan + {smoothing} + checks              {t * 1e3:8.3f} ms")
+    print(f"(load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores)")
+
+
+def random_layout(rng: np.random.Generator) -> tuple[Road, list[Obstacle], float, int]:
+    lanes = int(rng.integers(2, 4))
+    road = Road(lanes, 3.5, 100.0)
+    obs = [
+        Obstacle(float(rng.uniform(15, 95)), road.lane_center(int(rng.integers(0, lanes))),
+                 float(rng.uniform(3.5, 5.0)), 1.8,
+                 vx=float(rng.choice([0.0, 0.0, 4.0, -6.0])))
+        for _ in range(int(rng.integers(0, 4)))
+    ]
+    start_lane = int(rng.integers(0, lanes))
+    target = int(np.clip(start_lane + rng.choice([-1, 1]), 0, lanes - 1))
+    return road, obs, road.lane_center(start_lane), target
+
+
+COMBOS = [(p, m, s) for p in ("paper", "timed") for m in ("current", "min-resistance")
+          for s in ("paper", "g2", "qp")]
+
+
+def table(n_layouts: int = 200, seed: int = 10) -> None:
+    """Over the same random layouts, every potential x method x smoothing with
+    ``allow_over_limit`` (so over-limit paths are returned and counted)."""
+    rng = np.random.default_rng(seed)
+    layouts = [random_layout(rng) for _ in range(n_layouts)]
+    rows = []
+    for potential, method, smoothing in COMBOS:
+        acc, jerk, clear, res = [], [], [], []
+        over_a = over_j = failed = 0
+        for road, obs, start, target in layouts:
+            cfg = PlannerConfig(start_y=start, target_lane=target, method=method,
+                                smoothing=smoothing, potential=potential, allow_over_limit=True)
+            try:
+                planned = plan_path(road, obs, cfg, EGO)
+            except ScenarioError:
+                continue
+            except NoPathError:
+                failed += 1
+                continue
+            m = path_metrics(planned, road, obs, EGO)
+            acc.append(m["peak_lateral_accel"])
+            jerk.append(m["peak_lateral_jerk"])
+            clear.append(min((c["distance"] for c in m["clearance"]), default=np.inf))
+            res.append(m["resistance"])
+            over_a += m["peak_lateral_accel"] > cfg.max_lateral_accel * (1 + 1e-6)
+            over_j += m["peak_lateral_jerk"] > cfg.max_lateral_jerk * (1 + 1e-6)
+        n = len(acc)
+        finite = [c for c in clear if np.isfinite(c)]
+        rows.append((potential, method, smoothing, n, failed, np.median(acc), np.max(acc),
+                     over_a / max(n, 1), np.median(jerk), over_j / max(n, 1),
+                     np.min(finite) if finite else np.nan, np.median(res)))
+    print(f"{n_layouts} random layouts (seed {seed}): 100 m, 2-3 lanes, 0-3 cars (stopped or "
+          f"moving), one lane change left or right; ego 4.8 x 1.9 m at 10 m/s, margin 0.3 m; "
+          f"bounds 2 m/s^2, 3 m/s^3")
+    print("| potential | method | smoothing | paths | NoPathError | lat. accel median / max "
+          "[m/s^2] | > 2 m/s^2 | lat. jerk median [m/s^3] | > 3 m/s^3 | min clearance [m] | "
+          "resistance median |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for r in rows:
+        print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]} | {r[5]:.2f} / {r[6]:.2f} | "
+              f"{r[7] * 100:.0f} % | {r[8]:.2f} | {r[9] * 100:.0f} % | {r[10]:.2f} | "
+              f"{r[11]:.4g} |")
+
+
+def main() -> None:
+    what = sys.argv[1] if len(sys.argv) > 1 else "all"
+    if what in ("all", "speed"):
+        speed()
+    if what in ("all", "table"):
+        table(int(sys.argv[2]) if len(sys.argv) > 2 else 200)
+
+
+if __name__ == "__main__":
+    main()
