@@ -160,6 +160,12 @@ class Path:
 
     def check_points(self) -> FloatArray:
         """Positions [m] that resolve the path's extremes: the samples, 65 points per
+        transition (blends) or the knots and mid-knots (``"qp"``), sorted (cached)."""
+        return self._check_points
+
+    @cached_property
+    def _check_points(self) -> FloatArray:
+        """Positions [m] that resolve the path's extremes: the samples, 65 points per
         transition (blends) or the knots and mid-knots (``"qp"``), sorted."""
         parts = [self.x]
         if self.spline is not None:

@@ -18,7 +18,10 @@ l''_i| <= d j`` with ``j`` the curvature-rate bound, ``|l'_i| <= tan(0.5)``, the
 Cost: ``w_l sum (l_i - r_i)^2 + w_dl sum l'^2 + w_ddl sum l''^2 + w_dddl sum
 ((l''_{i+1} - l''_i) / d)^2``, ``r_i`` the centre of the lane the network's path is in.
 
-Solved by OSQP: the matrices depend only on the station count and step, so one solver is
+Solved by OSQP (ADMM to 1e-5, no polishing: it fails on the degenerate monotone rows; every
+solution is checked exactly and the curvature or jerk bound tightened by the excess when the
+solver's tolerance overshoots it). The matrices depend only on the station count and step,
+so one solver is
 set up per shape (cached) and each plan updates the bounds and the linear cost and warm
 starts. The corridor is first built for the footprint at heading 0; the oriented
 footprint at the solution's heading then narrows it where needed and the QP is solved
@@ -55,6 +58,9 @@ MAX_ROUNDS = 5
 #: Heading added to each station's when the corridor is narrowed [rad]: room for the next
 #: solution to turn a little more without another round.
 HEADING_PAD = 0.02
+#: The corridor and the end band are narrowed by this much [m] on each side: the ADMM
+#: solution meets a bound to ~1e-5 and the integrated offsets drift by ~1e-4 m.
+TOLERANCE_PAD = 1e-3
 
 
 @dataclass(frozen=True)
@@ -125,14 +131,17 @@ class PiecewiseJerkQP:
         lo = np.full(self.rows, -np.inf)
         hi = np.full(self.rows, np.inf)
         self._solver.setup(self._p, np.zeros(3 * n), a, lo, hi, warm_starting=True,
-                           polishing=True, eps_abs=1e-5, eps_rel=1e-5, max_iter=20000,
+                           polishing=False, eps_abs=1e-5, eps_rel=1e-5, max_iter=20000,
                            adaptive_rho_interval=25, verbose=False)
 
     def solve(self, q: FloatArray, lo: FloatArray, hi: FloatArray) -> tuple[str, FloatArray]:
         """Solve with linear cost ``q`` and bounds ``lo <= A z <= hi``; returns OSQP's status
         and ``z = [l, l', l'']``."""
+        if not bool(np.all(lo <= hi)):
+            raise ValueError("lower bounds above upper bounds")
         with self._lock:
-            self._solver.update(q=q, l=lo, u=hi)
+            if self._solver.update(q=q, l=lo, u=hi) not in (0, None):
+                raise ValueError("OSQP rejected the bounds")
             result = self._solver.solve(raise_error=False)
             status = str(result.info.status)
             z = np.array(result.x, dtype=np.float64) if result.x is not None else np.zeros(0)
@@ -172,18 +181,23 @@ def corridor(
     passes it, inflated by the footprint's half-extents at that heading and the margin, over
     the stations within one station of where it overlaps the ego along the road."""
     x = raw.x
-    d = float(x[1] - x[0])
     hx, hy = max_half_extents(ego.length, ego.width, psi)
     lo = hy.copy()
     hi = road.width - hy
     hx_max = float(hx.max())
+    x_prev = np.r_[x[0], x[:-1]]
+    x_next = np.r_[x[1:], x[-1]]
     for o, (_, side) in zip(obstacles, _sides(raw, obstacles, ego), strict=True):
         rate = 1.0 - o.vx / ego.speed
         half = 0.5 * o.length + ego.margin + hx_max + COLLISION_TOL
-        u = x * rate - o.x
-        # a station is constrained if the obstacle overlaps the ego anywhere within one
-        # station step of it: the piecewise cubic between stations is then inside too
-        near = np.abs(u) <= half + abs(rate) * d
+        # station i is constrained if the obstacle overlaps the ego anywhere between its
+        # neighbours x[i-1] and x[i+1] (on the road): the cubic between two stations is
+        # then bounded at both
+        if abs(rate) < 1e-12:
+            near = np.full(x.size, abs(o.x) <= half)
+        else:
+            a, b = sorted(((o.x - half) / rate, (o.x + half) / rate))
+            near = (a <= x_next) & (b >= x_prev)
         if not near.any():
             continue
         reach = 0.5 * o.width + ego.margin + hy[near] + COLLISION_TOL
@@ -327,41 +341,56 @@ def optimize_path(
     q = np.concatenate((-2.0 * solver.weights.offset * ref, np.zeros(2 * n)))
     centre = road.lane_center(config.target_lane)
     band = 0.5 * (road.lane_width - ego.width)
-    end = (centre - band, centre + band)
+    end = (centre - band + TOLERANCE_PAD, centre + band - TOLERANCE_PAD)
     start_y = float(raw.y[0])
     psi = np.zeros(n)
-    jerk = bounds.max_curvature_rate
+    jerk, curv = bounds.max_curvature_rate, bounds.max_curvature
+    problem = "its bounds"
     for _ in range(MAX_ROUNDS):
         lo_l, hi_l = corridor(raw, road, obstacles, ego, psi)
+        lo_l, hi_l = lo_l + TOLERANCE_PAD, hi_l - TOLERANCE_PAD
+        lo_l[0], hi_l[0] = min(lo_l[0], start_y), max(hi_l[0], start_y)
         closed = np.flatnonzero(lo_l > hi_l + 1e-12)
         if closed.size:
             raise NoPathError(
                 f"the corridor of the network's path closes at x={x[closed[0]]:.4g} m for "
                 f"the ego footprint at heading {psi[closed[0]]:.3g} rad with margin "
                 f"{ego.margin:g} m", key="obstacles")
-        lo, hi = _bounds_vector(n, lo_l, hi_l, start_y, end, bounds.max_curvature,
-                                jerk * step, direction)
+        lo, hi = _bounds_vector(n, lo_l, hi_l, start_y, end, curv, jerk * step, direction)
+        if lo[n - 1] > hi[n - 1]:
+            raise NoPathError(
+                f"the target lane is not free at the road end x={x[-1]:.4g} m for the ego "
+                f"footprint with margin {ego.margin:g} m", key="obstacles")
         status, z = solver.solve(q, lo, hi)
         if status not in ("solved", "solved inaccurate"):  # the checks below decide
             raise _infeasible(solver, q, lo, hi, status, x, n, step, bounds)
         spline = _integrate(x, z, start_y)
-        xs = np.unique(np.concatenate((x, 0.5 * (x[1:] + x[:-1]))))
-        _, dy, d2y, d3y = evaluate_spline(spline, xs)
+        path = _path(spline, sample_step)
+        # the curvature rate where the drivability check evaluates it (samples, knots, mids)
+        _, dy, d2y, d3y = evaluate_spline(spline, path.check_points())
         _, rate = curvature_and_rate(dy, d2y, d3y)
         peak_rate = float(np.max(np.abs(rate)))
-        path = _path(spline, sample_step)
-        peak_d2y = float(np.max(np.abs(spline[:, 3]))) + 1e-12
-        hits = oriented_hits(path.x, path.y, path.psi, obstacles, ego, max_d2y=peak_d2y)
-        if not hits and peak_rate <= bounds.max_curvature_rate * (1.0 + 1e-6):
+        peak_d2y = float(np.max(np.abs(spline[:, 3])))  # |kappa| <= |l''|, linear: at knots
+        hits = oriented_hits(path.x, path.y, path.psi, obstacles, ego, max_d2y=peak_d2y + 1e-12)
+        rate_ok = peak_rate <= bounds.max_curvature_rate * (1.0 + 1e-6)
+        curv_ok = peak_d2y <= bounds.max_curvature * (1.0 + 1e-9)
+        if not hits and rate_ok and curv_ok:
             return path
-        if peak_rate > bounds.max_curvature_rate:  # the slope term of dkappa/ds
+        # the solver's tolerance (1e-5 on each row) or the slope term of dkappa/ds: tighten
+        if not rate_ok:
             jerk *= 0.999 * bounds.max_curvature_rate / peak_rate
-        heading = np.abs(np.arctan(spline[:, 2]))
-        wide = np.maximum(heading, np.maximum(np.r_[heading[1:], 0.0], np.r_[0.0, heading[:-1]]))
-        psi = np.maximum(psi, wide + HEADING_PAD)
-    raise NoPathError(
-        f"the path optimizer found no path whose oriented footprint clears obstacle(s) "
-        f"{', '.join(str(i) for i in hits)} within {MAX_ROUNDS} rounds", key="obstacles")
+        if not curv_ok:
+            curv *= 0.999 * bounds.max_curvature / peak_d2y
+        if hits:
+            heading = np.abs(np.arctan(spline[:, 2]))
+            wide = np.maximum(heading, np.maximum(np.r_[heading[1:], 0.0],
+                                                  np.r_[0.0, heading[:-1]]))
+            psi = np.maximum(psi, wide + HEADING_PAD)
+            problem = "an oriented footprint clear of obstacle(s) " + ", ".join(map(str, hits))
+        else:
+            problem = "its curvature and jerk bounds"
+    raise NoPathError(f"the path optimizer found no path with {problem} within {MAX_ROUNDS} "
+                      "rounds", key="obstacles" if hits else "planner.max_lateral_jerk")
 
 
 def _infeasible(
