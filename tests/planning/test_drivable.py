@@ -93,7 +93,7 @@ def test_qp_path_is_c2_and_meets_the_bounds_on_the_paper_layout() -> None:
     # ends: start state (1.75, 0, 0), end in the target lane with zero slope and curvature
     y, dy, d2y = path.evaluate(np.array([0.0, 100.0]))
     assert y[0] == pytest.approx(1.75) and abs(y[1] - 5.25) <= 0.8
-    np.testing.assert_allclose(dy, 0.0, atol=1e-7)  # integrated: the solver's tolerance
+    np.testing.assert_allclose(dy, 0.0, atol=1e-5)  # integrated: the solver's tolerance
     np.testing.assert_allclose(d2y, 0.0, atol=1e-12)
     # the spline is continuous in y and y' at the knots (integrated, not the solver's rows)
     k = path.spline[1:-1, 0]

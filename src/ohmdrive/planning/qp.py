@@ -12,15 +12,17 @@ second derivative ``l''_i``; between stations the third derivative is constant,
 
 are equality constraints (the path is then exactly a C2 piecewise cubic). Bounds: the
 corridor on ``l_i``, ``|l''_i| <= max_curvature`` (``|kappa| <= |l''|``), ``|l''_{i+1} -
-l''_i| <= d j`` with ``j`` the curvature-rate bound, ``|l'_i| <= tan(0.5)``, the sign of
-``l'`` within each manoeuvre (monotone: no overshoot to undo), the start state
+l''_i| <= d j`` with ``j`` the curvature-rate bound less ``3 tan(0.3) max_curvature^2``,
+``|l'_i| <= tan(0.3)`` (so the exact curvature rate meets the bound), the sign of ``l'``
+within each manoeuvre (monotone: no overshoot to undo), the start state
 ``(start_y, 0, 0)``, zero slope and ``l''`` at the end and the end inside the target lane.
 Cost: ``w_l sum (l_i - r_i)^2 + w_dl sum l'^2 + w_ddl sum l''^2 + w_dddl sum
 ((l''_{i+1} - l''_i) / d)^2``, ``r_i`` the centre of the lane the network's path is in.
 
-Solved by OSQP (ADMM to 1e-5, no polishing: it fails on the degenerate monotone rows; every
-solution is checked exactly and the curvature or jerk bound tightened by the excess when the
-solver's tolerance overshoots it). The matrices depend only on the station count and step,
+Solved by OSQP (ADMM to 1e-4 on scaled unknowns; no polishing: it fails on the degenerate
+monotone rows). The QP's curvature and jerk bounds are 99 % of the exact ones, every solution
+is checked exactly, and a bound is tightened by the excess if the tolerance still overshoots
+it. The matrices depend only on the station count and step,
 so one solver is
 set up per shape (cached) and each plan updates the bounds and the linear cost and warm
 starts. The corridor is first built for the footprint at heading 0; the oriented
@@ -51,8 +53,14 @@ from ohmdrive.planning.road import COLLISION_TOL, Ego, Obstacle, Road
 
 FloatArray = NDArray[np.float64]
 
+#: Scales of the slope [-] and second-derivative [1/m] unknowns inside the solver.
+SLOPE_SCALE = 0.1
+CURVATURE_SCALE = 0.01
 #: Largest heading the optimizer allows [rad] (slope ``tan`` of it).
-MAX_HEADING = 0.5
+MAX_HEADING = 0.3
+#: The QP's own curvature and curvature-rate bounds are this fraction of the bounds (after
+#: the slope term below): the ADMM tolerance stays inside them.
+BOUND_SHARE = 0.99
 #: Rounds of "solve, narrow the corridor for the heading found" before giving up.
 MAX_ROUNDS = 5
 #: Heading added to each station's when the corridor is narrowed [rad]: room for the next
@@ -127,12 +135,21 @@ class PiecewiseJerkQP:
         ], format="csc")
         self._a = a
         self.rows = a.shape[0]
+        # variables scaled to like magnitudes (l [m], l' / 0.1, l'' / 0.01 1/m) and the
+        # bound rows of l', l'' and the l'' steps to the scaled units: ADMM needs 5-10x
+        # fewer iterations on the long integration chain than unscaled
+        scale = np.r_[np.ones(n), np.full(n, SLOPE_SCALE), np.full(n, CURVATURE_SCALE)]
+        self._col = scale
+        self._row = np.r_[np.ones(n), np.full(n, 1.0 / SLOPE_SCALE),
+                          np.full(2 * n - 1, 1.0 / CURVATURE_SCALE), np.ones(2 * (n - 1))]
+        col, row = sp.diags(scale), sp.diags(self._row)
         self._solver: Any = osqp.OSQP()
         lo = np.full(self.rows, -np.inf)
         hi = np.full(self.rows, np.inf)
-        self._solver.setup(self._p, np.zeros(3 * n), a, lo, hi, warm_starting=True,
-                           polishing=False, eps_abs=1e-5, eps_rel=1e-5, max_iter=20000,
-                           adaptive_rho_interval=25, verbose=False)
+        self._solver.setup((col @ self._p @ col).tocsc(), np.zeros(3 * n),
+                           (row @ a @ col).tocsc(), lo, hi, warm_starting=True,
+                           polishing=False, eps_abs=1e-4, eps_rel=1e-4, max_iter=20000,
+                           check_termination=5, verbose=False)
 
     def solve(self, q: FloatArray, lo: FloatArray, hi: FloatArray) -> tuple[str, FloatArray]:
         """Solve with linear cost ``q`` and bounds ``lo <= A z <= hi``; returns OSQP's status
@@ -140,11 +157,13 @@ class PiecewiseJerkQP:
         if not bool(np.all(lo <= hi)):
             raise ValueError("lower bounds above upper bounds")
         with self._lock:
-            if self._solver.update(q=q, l=lo, u=hi) not in (0, None):
+            if self._solver.update(q=q * self._col, l=lo * self._row,
+                                   u=hi * self._row) not in (0, None):
                 raise ValueError("OSQP rejected the bounds")
             result = self._solver.solve(raise_error=False)
             status = str(result.info.status)
-            z = np.array(result.x, dtype=np.float64) if result.x is not None else np.zeros(0)
+            z = (np.array(result.x, dtype=np.float64) * self._col if result.x is not None
+                 else np.zeros(0))
         return status, z
 
 
@@ -344,7 +363,16 @@ def optimize_path(
     end = (centre - band + TOLERANCE_PAD, centre + band - TOLERANCE_PAD)
     start_y = float(raw.y[0])
     psi = np.zeros(n)
-    jerk, curv = bounds.max_curvature_rate, bounds.max_curvature
+    # |dkappa/ds| <= |y3| + 3 |l'| l''^2 (y3 the third derivative; bounds.py): with |l'| <=
+    # tan(MAX_HEADING) the QP's bounds below keep the exact ones a priori
+    curv = BOUND_SHARE * bounds.max_curvature
+    jerk = BOUND_SHARE * (bounds.max_curvature_rate
+                          - 3.0 * math.tan(MAX_HEADING) * curv * curv)
+    if jerk <= 0.0:
+        raise NoPathError(
+            f"max_lateral_jerk = {bounds.max_lateral_jerk:g} m/s^3 at {bounds.speed:g} m/s "
+            "leaves no curvature rate for a path at the curvature bound",
+            key="planner.max_lateral_jerk")
     problem = "its bounds"
     for _ in range(MAX_ROUNDS):
         lo_l, hi_l = corridor(raw, road, obstacles, ego, psi)
@@ -376,7 +404,7 @@ def optimize_path(
         curv_ok = peak_d2y <= bounds.max_curvature * (1.0 + 1e-9)
         if not hits and rate_ok and curv_ok:
             return path
-        # the solver's tolerance (1e-5 on each row) or the slope term of dkappa/ds: tighten
+        # (not expected: the bounds above hold a priori) the solver overshot: tighten
         if not rate_ok:
             jerk *= 0.999 * bounds.max_curvature_rate / peak_rate
         if not curv_ok:
