@@ -49,9 +49,8 @@ class DrivablePlan:
 def path_drivability(path: Path, bounds: DriveBounds) -> Drivability:
     """Peak lateral acceleration and jerk of ``path`` at ``bounds.speed`` and the first bound
     it breaks; a ``"paper"`` blend's curvature steps count as unbounded jerk."""
-    xs = path.check_points()
-    _, dy, d2y = path.evaluate(xs)
-    kappa, rate = curvature_and_rate(dy, d2y, path.third_derivative(xs))
+    xs, dy, d2y, d3y = path.check_derivatives()
+    kappa, rate = curvature_and_rate(dy, d2y, d3y)
     steps = path.curvature_steps()
     if steps.size:
         xs = np.concatenate((xs, steps))

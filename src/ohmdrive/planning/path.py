@@ -163,6 +163,19 @@ class Path:
         transition (blends) or the knots and mid-knots (``"qp"``), sorted (cached)."""
         return self._check_points
 
+    def check_derivatives(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """:meth:`check_points` and the first three derivatives of ``y`` there (cached)."""
+        return self._check_derivatives
+
+    @cached_property
+    def _check_derivatives(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        xs = self.check_points()
+        if self.spline is not None:
+            _, dy, d2y, d3y = evaluate_spline(self.spline, xs)
+            return xs, dy, d2y, d3y
+        _, dy, d2y = self.evaluate(xs)
+        return xs, dy, d2y, self.third_derivative(xs)
+
     @cached_property
     def _check_points(self) -> FloatArray:
         """Positions [m] that resolve the path's extremes: the samples, 65 points per

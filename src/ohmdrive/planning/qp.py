@@ -395,7 +395,7 @@ def optimize_path(
         spline = _integrate(x, z, start_y)
         path = _path(spline, sample_step)
         # the curvature rate where the drivability check evaluates it (samples, knots, mids)
-        _, dy, d2y, d3y = evaluate_spline(spline, path.check_points())
+        _, dy, d2y, d3y = path.check_derivatives()
         _, rate = curvature_and_rate(dy, d2y, d3y)
         peak_rate = float(np.max(np.abs(rate)))
         peak_d2y = float(np.max(np.abs(spline[:, 3])))  # |kappa| <= |l''|, linear: at knots
