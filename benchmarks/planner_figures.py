@@ -52,6 +52,9 @@ def currents_figure(name: str) -> Figure:
             planned = plan_path(ROAD, obs, PlannerConfig(**{**cfg.__dict__,
                                                            "allow_over_limit": True}), EGO)
             d = planned.drivability
+            print(f"{name} {potential}: qp path {d.peak_lateral_accel:.2f} m/s^2, "
+                  f"{d.peak_lateral_jerk:.2f} m/s^3, raw path from y=1.75 at "
+                  f"x={float(raw.x[np.argmax(raw.y != raw.y[0])]):.0f} m")
             ax.plot(planned.path.x, planned.path.y, color="tab:red", lw=2.0,
                     label=f"qp path: {d.peak_lateral_accel:.2f} m/s^2, "
                           f"{d.peak_lateral_jerk:.2f} m/s^3")
