@@ -34,6 +34,7 @@ again (at most :data:`MAX_ROUNDS` times) until the conservative oriented test of
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 import threading
 from collections.abc import Sequence
@@ -53,6 +54,8 @@ from ohmdrive.planning.road import COLLISION_TOL, Ego, Obstacle, Road
 
 FloatArray = NDArray[np.float64]
 
+#: Obstacles whose side the fallback may change (2^6 = 64 homotopies at most).
+MAX_FLIPPED = 6
 #: Scales of the slope [-] and second-derivative [1/m] unknowns inside the solver.
 SLOPE_SCALE = 0.1
 CURVATURE_SCALE = 0.01
@@ -194,11 +197,13 @@ def corridor(
     obstacles: Sequence[Obstacle],
     ego: Ego,
     psi: FloatArray,
+    sides: Sequence[int] | None = None,
 ) -> tuple[FloatArray, FloatArray]:
     """Lower and upper bounds [m] of the ego centre at the stations for headings up to
     ``psi`` [rad] per station: the road, and each obstacle on the side the network's path
-    passes it, inflated by the footprint's half-extents at that heading and the margin, over
-    the stations within one station of where it overlaps the ego along the road."""
+    passes it (or ``sides[i]``: +1 left, -1 right), inflated by the footprint's half-extents
+    at that heading and the margin, over the stations within one station of where it
+    overlaps the ego along the road."""
     x = raw.x
     hx, hy = max_half_extents(ego.length, ego.width, psi)
     lo = hy.copy()
@@ -206,7 +211,9 @@ def corridor(
     hx_max = float(hx.max())
     x_prev = np.r_[x[0], x[:-1]]
     x_next = np.r_[x[1:], x[-1]]
-    for o, (_, side) in zip(obstacles, _sides(raw, obstacles, ego), strict=True):
+    if sides is None:
+        sides = [side for _, side in _sides(raw, obstacles, ego)]
+    for o, side in zip(obstacles, sides, strict=True):
         rate = 1.0 - o.vx / ego.speed
         half = 0.5 * o.length + ego.margin + hx_max + COLLISION_TOL
         # station i is constrained if the obstacle overlaps the ego anywhere between its
@@ -351,12 +358,47 @@ def optimize_path(
         If the corridor closes, the QP is infeasible (naming the constraint that makes it
         so) or fails to converge, or no round clears the oriented footprint.
     """
+    solver = qp_solver(raw.x.size, float(raw.x[1] - raw.x[0]), weights or QPWeights())
+    ref = _reference(raw, road)
+    try:
+        return _optimize(solver, raw, road, obstacles, config, ego, bounds, sample_step,
+                         None, ref, _directions(ref))
+    except NoPathError as first:
+        # the network's homotopy has no drivable path: try the other sides of the obstacles
+        # the road meets (fewest changes first), pulled to the target lane, not monotone
+        centre = road.lane_center(config.target_lane)
+        base = [side for _, side in _sides(raw, obstacles, ego)]
+        flips = [i for i, (at, _) in enumerate(_sides(raw, obstacles, ego))
+                 if -10.0 <= at <= road.length + 10.0][:MAX_FLIPPED]
+        for count in range(1, len(flips) + 1):
+            for chosen in itertools.combinations(flips, count):
+                sides = [-v if i in chosen else v for i, v in enumerate(base)]
+                try:
+                    return _optimize(solver, raw, road, obstacles, config, ego, bounds,
+                                     sample_step, sides, np.full(raw.x.size, centre),
+                                     np.zeros(raw.x.size))
+                except NoPathError:
+                    continue
+        raise first from None
+
+
+def _optimize(
+    solver: PiecewiseJerkQP,
+    raw: Plan,
+    road: Road,
+    obstacles: Sequence[Obstacle],
+    config: PlannerConfig,
+    ego: Ego,
+    bounds: DriveBounds,
+    sample_step: float,
+    sides: Sequence[int] | None,
+    ref: FloatArray,
+    direction: FloatArray,
+) -> Path:
+    """:func:`optimize_path` in one homotopy (``sides``: None for the network's)."""
     x = raw.x
     n = x.size
     step = float(x[1] - x[0])
-    solver = qp_solver(n, step, weights or QPWeights())
-    ref = _reference(raw, road)
-    direction = _directions(ref)
     q = np.concatenate((-2.0 * solver.weights.offset * ref, np.zeros(2 * n)))
     centre = road.lane_center(config.target_lane)
     band = 0.5 * (road.lane_width - ego.width)
@@ -375,7 +417,7 @@ def optimize_path(
             key="planner.max_lateral_jerk")
     problem = "its bounds"
     for _ in range(MAX_ROUNDS):
-        lo_l, hi_l = corridor(raw, road, obstacles, ego, psi)
+        lo_l, hi_l = corridor(raw, road, obstacles, ego, psi, sides)
         lo_l, hi_l = lo_l + TOLERANCE_PAD, hi_l - TOLERANCE_PAD
         lo_l[0], hi_l[0] = min(lo_l[0], start_y), max(hi_l[0], start_y)
         closed = np.flatnonzero(lo_l > hi_l + 1e-12)
