@@ -364,13 +364,14 @@ def optimize_path(
         return _optimize(solver, raw, road, obstacles, config, ego, bounds, sample_step,
                          None, ref, _directions(ref))
     except NoPathError as first:
-        # the network's homotopy has no drivable path: try the other sides of the obstacles
-        # the road meets (fewest changes first), pulled to the target lane, not monotone
+        # the network's homotopy has no drivable path: try its sides without the monotone
+        # rows, then the other sides of the obstacles the road meets (fewest changes
+        # first), pulled to the target lane
         centre = road.lane_center(config.target_lane)
         base = [side for _, side in _sides(raw, obstacles, ego)]
         flips = [i for i, (at, _) in enumerate(_sides(raw, obstacles, ego))
                  if -10.0 <= at <= road.length + 10.0][:MAX_FLIPPED]
-        for count in range(1, len(flips) + 1):
+        for count in range(len(flips) + 1):  # 0: the network's sides, not monotone
             for chosen in itertools.combinations(flips, count):
                 sides = [-v if i in chosen else v for i, v in enumerate(base)]
                 try:
