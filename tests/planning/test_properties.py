@@ -161,3 +161,36 @@ def test_smoothed_paths_are_clear_and_within_the_curvature_bound_where_room(layo
                 continue
             assert b - a < need
             assert hi[i] - lo[i] < need or _near_obstacle(a, b, obstacles, need), (i, a, b)
+
+
+LOOSE = {"max_lateral_accel": 10.0, "max_lateral_jerk": 50.0}  # lane changes fit in 30 m
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(layouts(), st.sampled_from(["qp", "g2"]))
+def test_drivable_plan_fails_whenever_the_lattice_has_no_path_and_is_checked_otherwise(
+    layout, smoothing: str
+) -> None:  # type: ignore[no-untyped-def]
+    """plan_path (issue 10) on the short random layouts, bounds loose enough for 30 m: a
+    NoPathError whenever the exhaustive lattice search finds no collision-free path, and
+    every returned path within the bounds (finite differences) and clear of every obstacle
+    by the margin (shapely, oriented footprint)."""
+    from drive_oracle import footprint_distances, peak_accel_and_jerk
+
+    from ohmdrive.planning.drivable import plan_path
+
+    road, obstacles, cfg = layout
+    cfg = PlannerConfig(**{**cfg.__dict__, **LOOSE, "smoothing": smoothing})
+    try:
+        planned = plan_path(road, obstacles, cfg, EGO)
+    except ScenarioError:
+        assume(False)
+        return
+    except NoPathError:
+        return
+    assert exhaustive_path_exists(road, obstacles, cfg, EGO)
+    accel, jerk = peak_accel_and_jerk(planned.path, EGO.speed)
+    assert accel <= 1.05 * cfg.max_lateral_accel
+    assert jerk <= 1.05 * cfg.max_lateral_jerk
+    for d in footprint_distances(planned.path, obstacles, EGO):
+        assert d >= EGO.margin - 1e-6
