@@ -271,3 +271,13 @@ def test_cli_plan_writes_plan_json_and_bad_bounds_exit_2(tmp_path, capsys) -> No
     line = capsys.readouterr().err.strip()
     assert "planner.max_lateral_accel" in line and "\n" not in line
     assert not bad.exists() or not any(bad.iterdir())  # nothing partial written
+
+
+def test_qp_path_scalar_evaluation_equals_the_vectorized_one() -> None:
+    planned = plan_path(ROAD, [Obstacle(50.0, 1.75, 4.5, 1.8)], _cfg(), EGO)
+    xs = np.r_[-1.0, np.linspace(0.0, 100.0, 397), 100.0, 101.0]
+    y, dy, d2y = planned.path.evaluate(xs)
+    scalar = np.array([planned.path.evaluate_at(float(v)) for v in xs])
+    np.testing.assert_allclose(scalar[:, 0], y, atol=1e-12)
+    np.testing.assert_allclose(scalar[:, 1], dy, atol=1e-12)
+    np.testing.assert_allclose(scalar[:, 2], d2y, atol=1e-12)

@@ -118,8 +118,7 @@ class Path:
         the path several times per integration step).
         """
         if self.spline is not None:
-            y, dy, d2y, _ = evaluate_spline(self.spline, np.asarray([x], dtype=np.float64))
-            return float(y[0]), float(dy[0]), float(d2y[0])
+            return self._spline_at(x)
         starts = self._starts
         i = bisect.bisect_right(starts, x) - 1
         if i < 0:
@@ -130,6 +129,26 @@ class Path:
         span, rise = x1 - x0, y1 - y0
         b, db, d2b = blend(self.method, (x - x0) / span)  # type: ignore[arg-type]
         return y0 + rise * float(b), rise * float(db) / span, rise * float(d2b) / span**2
+
+    def _spline_at(self, x: float) -> tuple[float, float, float]:
+        """:func:`evaluate_spline` at one ``x`` (same rule, Python floats)."""
+        knots, rows = self._knots
+        if x < knots[0]:
+            return rows[0][0], 0.0, 0.0
+        if x > knots[-1]:
+            return rows[-1][0], 0.0, 0.0
+        i = min(max(bisect.bisect_right(knots, x) - 1, 0), len(knots) - 2)
+        y0, p0, c0 = rows[i]
+        j = (rows[i + 1][2] - c0) / (knots[i + 1] - knots[i])
+        h = x - knots[i]
+        return (y0 + h * (p0 + h * (0.5 * c0 + h * j / 6.0)), p0 + h * (c0 + 0.5 * h * j),
+                c0 + h * j)
+
+    @cached_property
+    def _knots(self) -> tuple[list[float], list[tuple[float, float, float]]]:
+        spline = self.spline if self.spline is not None else np.zeros((0, 4))
+        return ([float(v) for v in spline[:, 0]],
+                [(float(a), float(b), float(c)) for a, b, c in spline[:, 1:4]])
 
     def third_derivative(self, x: ArrayLike) -> FloatArray:
         """Third derivative of ``y`` [1/m^2] at ``x`` [m]: the blends' (the ``"paper"``
