@@ -281,3 +281,27 @@ def test_qp_path_scalar_evaluation_equals_the_vectorized_one() -> None:
     np.testing.assert_allclose(scalar[:, 0], y, atol=1e-12)
     np.testing.assert_allclose(scalar[:, 1], dy, atol=1e-12)
     np.testing.assert_allclose(scalar[:, 2], d2y, atol=1e-12)
+
+
+def test_qp_that_does_not_converge_is_an_error_naming_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    import ohmdrive.planning.qp as qp
+
+    def stuck(self, q, lo, hi):  # type: ignore[no-untyped-def]
+        return "maximum iterations reached", np.zeros(3 * self.n)
+
+    monkeypatch.setattr(qp.PiecewiseJerkQP, "solve", stuck)
+    with pytest.raises(NoPathError) as err:
+        plan_path(ROAD, [Obstacle(50.0, 1.75, 4.5, 1.8)], _cfg(), EGO)
+    assert err.value.key == "planner.smoothing"
+    assert "did not converge" in str(err.value) and "maximum iterations" in str(err.value)
+
+
+def test_invalid_bounds_never_reach_the_solver() -> None:
+    from ohmdrive.planning.qp import QPWeights, qp_solver
+
+    solver = qp_solver(11, 1.0, QPWeights())
+    lo = np.zeros(solver.rows)
+    hi = np.zeros(solver.rows)
+    lo[3] = 1.0  # above its upper bound
+    with pytest.raises(ValueError, match="lower bounds above upper bounds"):
+        solver.solve(np.zeros(33), lo, hi)
