@@ -1,8 +1,8 @@
 """Drivable-plan benchmarks (issue 10): speed of plan + path optimizer, and the table of
 peak lateral acceleration, jerk, clearance and resistance over random layouts.
 
-Run: ``python benchmarks/bench_drivable.py`` (speed and table), ``... speed`` or
-``... table [N]``. The million-node case is ``python benchmarks/bench_planner.py --big``
+Run: ``python benchmarks/bench_drivable.py`` (speed, table, oracle), ``... speed``,
+``... table [N]`` or ``... oracle``. The million-node case is ``python benchmarks/bench_planner.py --big``
 (run it in fresh processes: ``bench_planner.py`` reports the median of 5).
 """
 
@@ -127,12 +127,46 @@ def table(n_layouts: int = 200, seed: int = 10) -> None:
               f"{r[11]:.4g} |")
 
 
+def oracle(n_layouts: int = 200, seed: int = 10) -> None:
+    """plan_path (defaults: timed, current, qp) against the exhaustive homotopy search of
+    ``tests/planning/drive_oracle.py`` (HiGHS LP per side assignment, heading-0 footprint,
+    a relaxation) on the table's layouts."""
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "planning"))
+    from drive_oracle import drivable_path_exists
+
+    from ohmdrive.planning.network import drive_bounds
+
+    rng = np.random.default_rng(seed)
+    counts = {"both a path": 0, "both none": 0, "NoPathError, oracle finds one": 0,
+              "path, oracle finds none": 0}
+    for road, obs, start, target in (random_layout(rng) for _ in range(n_layouts)):
+        cfg = PlannerConfig(start_y=start, target_lane=target)
+        b = drive_bounds(cfg, EGO)
+        try:
+            plan_path(road, obs, cfg, EGO)
+            found = True
+        except ScenarioError:
+            continue
+        except NoPathError:
+            found = False
+        exists = drivable_path_exists(road, obs, target, start, EGO, b.max_curvature,
+                                      b.max_curvature_rate)
+        key = (("both a path" if exists else "path, oracle finds none") if found
+               else ("NoPathError, oracle finds one" if exists else "both none"))
+        counts[key] += 1
+    print(f"{n_layouts} layouts (seed {seed}) against the exhaustive homotopy search: {counts}")
+
+
 def main() -> None:
     what = sys.argv[1] if len(sys.argv) > 1 else "all"
     if what in ("all", "speed"):
         speed()
     if what in ("all", "table"):
         table(int(sys.argv[2]) if len(sys.argv) > 2 else 200)
+    if what in ("all", "oracle"):
+        oracle()
 
 
 if __name__ == "__main__":

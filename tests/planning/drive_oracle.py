@@ -8,7 +8,7 @@ import numpy as np
 from shapely import affinity
 from shapely.geometry import box
 
-from ohmdrive.planning import Ego, Obstacle, Path
+from ohmdrive.planning import Ego, Obstacle, Path, Road
 
 
 def dense(path: Path, step: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
@@ -54,3 +54,71 @@ def lane_sequence(path: Path, lane_width: float, lanes: int) -> list[int]:
     lane = np.clip(np.floor(y / lane_width), 0, lanes - 1).astype(int)
     keep = np.r_[True, np.diff(lane) != 0]
     return [int(v) for v in lane[keep]]
+
+
+def drivable_path_exists(
+    road: Road, obstacles: Sequence[Obstacle], target_lane: int, start_y: float, ego: Ego,
+    max_curvature: float, max_curvature_rate: float, step: float = 1.0,
+) -> bool:
+    """Exhaustive search over the homotopies (each obstacle that meets the road passed on the
+    left or the right) for a piecewise-jerk path on stations ``step`` apart: an LP
+    feasibility problem per homotopy, solved by HiGHS (scipy ``linprog``).
+
+    A relaxation of the planner's problem: the footprint at heading 0 (the oriented one only
+    reaches further), ``|y''| <= max_curvature``, ``|y''_{i+1} - y''_i| <= step
+    max_curvature_rate``, no monotonicity; stations constrained where the obstacle overlaps
+    the ego within one station. No drivable path exists (in this model) if it finds none.
+    """
+    import itertools
+
+    import scipy.sparse as sp
+    from scipy.optimize import linprog
+
+    n = int(round(road.length / step)) + 1
+    x = np.linspace(0.0, road.length, n)
+    d = float(x[1] - x[0])
+    half_w = 0.5 * ego.width
+    relevant = []
+    for o in obstacles:
+        rate = 1.0 - o.vx / ego.speed
+        half = 0.5 * o.length + 0.5 * ego.length + ego.margin
+        if abs(rate) < 1e-12:
+            near = np.full(n, abs(o.x) <= half)
+        else:
+            a, b = sorted(((o.x - half) / rate, (o.x + half) / rate))
+            near = (a <= np.r_[x[1:], x[-1]]) & (b >= np.r_[x[0], x[:-1]])
+        if near.any():
+            relevant.append((o, near))
+    eye = sp.identity(n)
+    diff = sp.diags([-np.ones(n - 1), np.ones(n - 1)], [0, 1], shape=(n - 1, n))
+    first = sp.diags([np.ones(n - 1)], [0], shape=(n - 1, n))
+    second = sp.diags([np.ones(n - 1)], [1], shape=(n - 1, n))
+    z = sp.csr_matrix((n - 1, n))
+    a_eq = sp.vstack([sp.hstack([z, diff, -0.5 * d * (first + second)]),
+                      sp.hstack([diff, -d * first, -(d * d / 3.0) * first
+                                 - (d * d / 6.0) * second])])
+    a_ub = sp.vstack([sp.hstack([z, z, diff]), sp.hstack([z, z, -diff])])
+    b_ub = np.full(2 * (n - 1), d * max_curvature_rate)
+    centre = road.lane_center(target_lane)
+    band = 0.5 * (road.lane_width - ego.width)
+    for sides in itertools.product((-1, 1), repeat=len(relevant)):
+        lo = np.full(n, half_w)
+        hi = np.full(n, road.width - half_w)
+        for (o, near), side in zip(relevant, sides, strict=True):
+            reach = 0.5 * o.width + half_w + ego.margin
+            if side > 0:
+                lo[near] = np.maximum(lo[near], o.y + reach)
+            else:
+                hi[near] = np.minimum(hi[near], o.y - reach)
+        lo[0] = hi[0] = start_y
+        lo[-1], hi[-1] = max(lo[-1], centre - band), min(hi[-1], centre + band)
+        if np.any(lo > hi):
+            continue
+        bounds = ([(a, b) for a, b in zip(lo, hi, strict=True)]
+                  + [(0.0, 0.0)] + [(None, None)] * (n - 2) + [(0.0, 0.0)]
+                  + [(0.0, 0.0)] + [(-max_curvature, max_curvature)] * (n - 2) + [(0.0, 0.0)])
+        res = linprog(np.zeros(3 * n), A_ub=a_ub, b_ub=b_ub, A_eq=a_eq,
+                      b_eq=np.zeros(2 * (n - 1)), bounds=bounds, method="highs")
+        if res.status == 0:
+            return True
+    return False

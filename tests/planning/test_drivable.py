@@ -305,3 +305,29 @@ def test_invalid_bounds_never_reach_the_solver() -> None:
     lo[3] = 1.0  # above its upper bound
     with pytest.raises(ValueError, match="lower bounds above upper bounds"):
         solver.solve(np.zeros(33), lo, hi)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(layouts())
+def test_no_path_error_whenever_the_exhaustive_homotopy_search_finds_none(layout) -> None:  # type: ignore[no-untyped-def]
+    """The exhaustive search over homotopies (HiGHS LP per side assignment, heading-0
+    footprint: a relaxation) finds a drivable path for every path the planner returns; when
+    it finds none, the planner raises NoPathError. (The converse does not hold exactly: the
+    oriented footprint is stricter than the relaxation; docs/planner.md gives the rate.)"""
+    from drive_oracle import drivable_path_exists
+
+    from ohmdrive.planning.network import drive_bounds
+
+    obstacles, cfg = layout
+    b = drive_bounds(cfg, EGO)
+    try:
+        plan_path(ROAD, obstacles, cfg, EGO)
+        found = True
+    except ScenarioError:
+        assume(False)
+        return
+    except NoPathError:
+        found = False
+    if found:
+        assert drivable_path_exists(ROAD, obstacles, 1, 1.75, EGO, b.max_curvature,
+                                    b.max_curvature_rate)

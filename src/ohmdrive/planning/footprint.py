@@ -52,6 +52,7 @@ def oriented_hits(
     ego: Ego,
     *,
     max_d2y: float,
+    touched: NDArray[np.bool_] | None = None,
 ) -> list[int]:
     """Obstacles that the oriented ego footprint (with ``ego.margin``) may touch along a path.
 
@@ -66,6 +67,8 @@ def oriented_hits(
     max_d2y
         An upper bound of ``|y''|`` [1/m] along the path (bounds the heading change within a
         segment and the curve's distance from the chord).
+    touched
+        Optional ``(len(x) - 1,)`` output: set True at the segments that may touch.
 
     Returns
     -------
@@ -91,8 +94,11 @@ def oriented_hits(
             ub = xb * rate - o.x
             lo, hi = _slab(ua, ub - ua, hl)
             lo2, hi2 = _slab(ya - o.y, yb - ya, hw)
-            if bool(np.any(np.maximum(lo, lo2) <= np.minimum(hi, hi2))):
+            seg = np.maximum(lo, lo2) <= np.minimum(hi, hi2)
+            if bool(np.any(seg)):
                 hits.append(i)
+                if touched is not None:
+                    touched |= seg
     return hits
 
 

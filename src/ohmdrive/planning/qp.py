@@ -442,7 +442,9 @@ def _optimize(
         _, rate = curvature_and_rate(dy, d2y, d3y)
         peak_rate = float(np.max(np.abs(rate)))
         peak_d2y = float(np.max(np.abs(spline[:, 3])))  # |kappa| <= |l''|, linear: at knots
-        hits = oriented_hits(path.x, path.y, path.psi, obstacles, ego, max_d2y=peak_d2y + 1e-12)
+        touched = np.zeros(path.x.size - 1, dtype=np.bool_)
+        hits = oriented_hits(path.x, path.y, path.psi, obstacles, ego, max_d2y=peak_d2y + 1e-12,
+                             touched=touched)
         rate_ok = peak_rate <= bounds.max_curvature_rate * (1.0 + 1e-6)
         curv_ok = peak_d2y <= bounds.max_curvature * (1.0 + 1e-9)
         if not hits and rate_ok and curv_ok:
@@ -453,10 +455,15 @@ def _optimize(
         if not curv_ok:
             curv *= 0.999 * bounds.max_curvature / peak_d2y
         if hits:
+            # narrow for the heading found, at the stations next to the segments that touch
             heading = np.abs(np.arctan(spline[:, 2]))
             wide = np.maximum(heading, np.maximum(np.r_[heading[1:], 0.0],
                                                   np.r_[0.0, heading[:-1]]))
-            psi = np.maximum(psi, wide + HEADING_PAD)
+            seg_x = path.x[:-1][touched], path.x[1:][touched]
+            at = np.zeros(n, dtype=np.bool_)
+            for a, b in zip(*seg_x, strict=True):
+                at |= (x >= a - step) & (x <= b + step)
+            psi = np.where(at, np.maximum(psi, wide + HEADING_PAD), psi)
             problem = "an oriented footprint clear of obstacle(s) " + ", ".join(map(str, hits))
         else:
             problem = "its curvature and jerk bounds"
