@@ -2,8 +2,9 @@
 peak lateral acceleration, jerk, clearance and resistance over random layouts.
 
 Run: ``python benchmarks/bench_drivable.py`` (speed, table, oracle), ``... speed``,
-``... table [N]`` or ``... oracle``. The million-node case is ``python benchmarks/bench_planner.py --big``
-(run it in fresh processes: ``bench_planner.py`` reports the median of 5).
+``... table [N]`` or ``... oracle``. The million-node case is
+``python benchmarks/bench_planner.py --big`` (fresh processes: ``bench_planner.py`` reports
+the median of 5).
 """
 
 from __future__ import annotations

@@ -74,7 +74,7 @@ def drivable_path_exists(
     import scipy.sparse as sp
     from scipy.optimize import linprog
 
-    n = int(round(road.length / step)) + 1
+    n = round(road.length / step) + 1
     x = np.linspace(0.0, road.length, n)
     d = float(x[1] - x[0])
     half_w = 0.5 * ego.width
