@@ -89,7 +89,6 @@ def drivable_path_exists(
             near = (a <= np.r_[x[1:], x[-1]]) & (b >= np.r_[x[0], x[:-1]])
         if near.any():
             relevant.append((o, near))
-    eye = sp.identity(n)
     diff = sp.diags([-np.ones(n - 1), np.ones(n - 1)], [0, 1], shape=(n - 1, n))
     first = sp.diags([np.ones(n - 1)], [0], shape=(n - 1, n))
     second = sp.diags([np.ones(n - 1)], [1], shape=(n - 1, n))
