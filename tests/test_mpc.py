@@ -129,11 +129,12 @@ def test_a_run_respects_the_actuator_limits_and_reports_its_counters() -> None:
 
 
 def test_limits_that_cannot_hold_the_path_use_the_slack_and_count_it() -> None:
-    """0.04 rad of steering cannot hold a 0.02 m lateral-error bound through the lane change:
+    """0.024 rad of steering cannot hold a 0.02 m lateral-error bound through the drivable
+    (qp) lane change, which needs about 0.026 rad (with that the largest error is 0.018 m):
     the QP stays feasible through the slack, the run completes, the steps are counted."""
-    run = _run("mpc", actuator__steer_max=0.04, controller__max_lateral_error=0.02)
+    run = _run("mpc", actuator__steer_max=0.024, controller__max_lateral_error=0.02)
     assert not run.metrics["diverged"]
-    assert np.max(np.abs(run.result["delta_cmd"])) <= 0.04
+    assert np.max(np.abs(run.result["delta_cmd"])) <= 0.024
     assert run.metrics["max_error"] > 0.02  # the bound could not hold ...
     assert 0 < run.metrics["mpc_slack_steps"] < run.metrics["mpc_solves"]  # ... and it says so
     assert run.metrics["mpc_fallbacks"] == 0
