@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from ohmdrive.cli import main
+from ohmdrive.planning.qp import TOLERANCE_PAD
 from ohmdrive.report import REPRODUCED, scenario_path
 from ohmdrive.scenario import (
     DEFAULT_SETTLE_TIME,
@@ -137,7 +138,8 @@ def test_a_plan_only_file_plans(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert main(["plan", str(path), "--out", str(out)]) == 0
     df = pd.read_csv(out / "path.csv")
     assert df["y"].iloc[0] == pytest.approx(1.75)
-    assert df["y"].iloc[-1] == pytest.approx(problem.road.lane_center(1))
+    # the qp path ends at the target lane's centre to the optimizer's tolerance (qp.TOLERANCE_PAD)
+    assert df["y"].iloc[-1] == pytest.approx(problem.road.lane_center(1), abs=TOLERANCE_PAD)
     assert capsys.readouterr().out.startswith("road: current path")
 
 

@@ -14,6 +14,7 @@ from ohmdrive.errors import NoPathError, ScenarioError
 from ohmdrive.planning import Ego, Obstacle, PlannerConfig, Road
 from ohmdrive.planning.drivable import path_metrics, plan_path
 from ohmdrive.planning.footprint import clearances
+from ohmdrive.planning.qp import TOLERANCE_PAD
 
 ROAD = Road(2, 3.5, 100.0)
 EGO = Ego(4.8, 1.9, 10.0, 0.3)  # the DYNA footprint of the issue
@@ -101,6 +102,17 @@ def test_qp_path_is_c2_and_meets_the_bounds_on_the_paper_layout() -> None:
     right = path.evaluate(k + 1e-9)
     np.testing.assert_allclose(left[0], right[0], atol=1e-8)
     np.testing.assert_allclose(left[1], right[1], atol=1e-8)
+
+
+@pytest.mark.parametrize("obstacles", [[Obstacle(50.0, 1.75, 4.5, 1.8)], BLOCKED, ONCOMING],
+                         ids=["paper", "blocked", "oncoming"])
+def test_qp_lane_change_stops_at_the_target_lane_centre(obstacles: list[Obstacle]) -> None:
+    """A monotone manoeuvre ends at the centre of the lane it moves to: no overshoot that the
+    monotone rows would then hold to the end of the road (it reached 5.30 m for 5.25 m)."""
+    path = plan_path(ROAD, obstacles, _cfg(), EGO).path
+    y = path.evaluate(np.linspace(0.0, 100.0, 2001))[0]
+    assert float(np.max(y)) <= 5.25 + TOLERANCE_PAD
+    assert y[-1] == pytest.approx(5.25, abs=TOLERANCE_PAD)
 
 
 def test_clearance_equals_shapely_distance() -> None:

@@ -261,6 +261,29 @@ def _directions(ref: FloatArray) -> FloatArray:
     return out
 
 
+def _levels(ref: FloatArray) -> FloatArray:
+    """The lane centre each station's manoeuvre moves to: the reference after the change at
+    or after the station (the last reference past the last change)."""
+    idx = np.flatnonzero(np.diff(ref))
+    if idx.size == 0:
+        return ref.copy()
+    nxt = np.searchsorted(idx, np.arange(ref.size), side="left")
+    after = ref[idx[np.minimum(nxt, idx.size - 1)] + 1]
+    result: FloatArray = np.where(nxt < idx.size, after, ref[-1])
+    return result
+
+
+def _no_overshoot(lo_l: FloatArray, hi_l: FloatArray, ref: FloatArray, direction: FloatArray
+                  ) -> tuple[FloatArray, FloatArray]:
+    """A monotone manoeuvre stops at the lane centre it moves to: the corridor is capped
+    there (never closed by the cap: an obstacle that pushes the path past the centre wins).
+    Without it the monotone rows would hold an overshoot the cost pulls against to the end."""
+    level = _levels(ref)
+    hi = np.where(direction > 0, np.maximum(lo_l, np.minimum(hi_l, level)), hi_l)
+    lo = np.where(direction < 0, np.minimum(hi, np.maximum(lo_l, level)), lo_l)
+    return lo, hi
+
+
 def _bounds_vector(
     n: int, lo_l: FloatArray, hi_l: FloatArray, start_y: float, end: tuple[float, float],
     max_curvature: float, jerk_step: float, direction: FloatArray,
@@ -420,6 +443,7 @@ def _optimize(
     for _ in range(MAX_ROUNDS):
         lo_l, hi_l = corridor(raw, road, obstacles, ego, psi, sides)
         lo_l, hi_l = lo_l + TOLERANCE_PAD, hi_l - TOLERANCE_PAD
+        lo_l, hi_l = _no_overshoot(lo_l, hi_l, ref, direction)
         lo_l[0], hi_l[0] = min(lo_l[0], start_y), max(hi_l[0], start_y)
         closed = np.flatnonzero(lo_l > hi_l + 1e-12)
         if closed.size:
