@@ -28,6 +28,7 @@ from ohmdrive.control.smc import SlidingModeController, SMCGains
 from ohmdrive.control.stanley import StanleyController, StanleyGains
 from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.faults import NO_FAULT, Actuator, ActuatorFault, SteeringLimits
+from ohmdrive.interop.commonroad.source import CommonRoadSource, commonroad_source, is_commonroad
 from ohmdrive.params import VehicleParams, preset
 from ohmdrive.planning import (
     Ego,
@@ -131,6 +132,9 @@ class Scenario:
         Start of the metrics window [s]: the initial transient before it is excluded.
     start : {"rest", "on-reference"}
         Initial state.
+    commonroad : CommonRoadSource or None
+        ``[road] commonroad = "PATH.xml"``: road, traffic and task from a CommonRoad file
+        (``ohmdrive.interop.commonroad``; docs/commonroad.md).
     """
 
     name: str
@@ -150,6 +154,7 @@ class Scenario:
     dt: float
     settle_time: float
     start: Literal["rest", "on-reference"]
+    commonroad: CommonRoadSource | None = None
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
@@ -215,8 +220,9 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
     speed = _speed(vehicle)
     vehicle.done()
     reference = _reference(root.table("reference"))
-    planning = _planning(root, params, speed) if root.has("road") else None
-    if isinstance(reference, LaneChange) and planning is None:
+    cr = commonroad_source(root, source) if is_commonroad(root) else None
+    planning = _planning(root, params, speed) if root.has("road") and cr is None else None
+    if isinstance(reference, LaneChange) and planning is None and cr is None:
         raise ScenarioError("a lane-change reference needs a [road] table", key="road")
     controller, gains = _controller(root.table("controller"), reference)
     fault = _fault(root.table("fault", None)) if root.has("fault") else None
@@ -251,7 +257,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
                     speed=speed, reference=reference, planning=planning, controller=controller,  # type: ignore[arg-type]
                     gains=gains, fault=fault, tyres=tyres, sensors=sensors, limits=limits,
                     duration=duration, dt=dt,
-                    settle_time=settle, start=start)  # type: ignore[arg-type]
+                    settle_time=settle, start=start, commonroad=cr)  # type: ignore[arg-type]
 
 
 MAX_PHASE_PER_STEP = 0.05  # rad: a sine needs >= 126 steps per period to be resolved

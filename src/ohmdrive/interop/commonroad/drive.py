@@ -1,0 +1,151 @@
+"""Track a global planned path in closed loop: ohmdrive's controllers in a moving local frame.
+
+ohmdrive's controllers track a path ``y(X)`` on a straight road. On a curved road the path
+turns through any heading, so :class:`LocalFrameController` re-expresses, at every
+evaluation, the car and the path in the Cartesian frame tangent to the path at the car's
+foot point: there the path is a graph ``y(x)`` again (``y(0) = 0``, ``y'(0) = 0``,
+``y''(0) = kappa``: the path curvature) and the car's measurement is rotated into it. The
+inner controller and its :class:`~ohmdrive.reference.PathReference` see exactly the
+geometry of the path near the car, its curvature included, so every feed-forward their laws
+carry (LQR's ``(L + K_us Vx^2) kappa``, the backstepping designs' ``x_d'' = kappa X'^2``,
+pure pursuit's goal point, Stanley's path heading) uses the real curvature.
+The plant runs in the global CommonRoad frame.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ohmdrive.control.base import Controller
+from ohmdrive.reference import PathReference, Reference, ReferenceSample
+from ohmdrive.sim.simulate import ClosedLoop
+from ohmdrive.vehicle.base import Measurement
+
+FloatArray = NDArray[np.float64]
+_WINDOW = 400  # samples searched around the previous foot point
+
+
+class LocalPath:
+    """A global path ``(x, y, psi, kappa)`` seen from a frame anchored on it.
+
+    :meth:`anchor` moves the frame to the foot point of a global position; :meth:`evaluate_at`
+    then gives ``y``, ``dy/dx`` and ``d2y/dx2`` of the path at local abscissa ``x``
+    (the :class:`~ohmdrive.reference.LateralPath` protocol).
+    """
+
+    def __init__(self, x: FloatArray, y: FloatArray, psi: FloatArray, kappa: FloatArray
+                 ) -> None:
+        self.x, self.y, self.psi, self.kappa = x, y, psi, kappa
+        self.i0 = 0
+        self.origin = (float(x[0]), float(y[0]), float(psi[0]))
+        self._lx = np.zeros(x.size)
+        self._ly = np.zeros(x.size)
+        self._lo, self._hi = 0, x.size
+
+    def foot(self, px: float, py: float) -> tuple[int, float, float, float, float]:
+        """Segment, foot point ``(x, y)``, heading and signed offset of ``(px, py)``."""
+        lo = max(self.i0 - _WINDOW, 0)
+        hi = min(self.i0 + _WINDOW, self.x.size - 1)
+        ax, ay = self.x[lo:hi], self.y[lo:hi]
+        ex, ey = self.x[lo + 1:hi + 1] - ax, self.y[lo + 1:hi + 1] - ay
+        ll = ex * ex + ey * ey
+        t = np.clip(((px - ax) * ex + (py - ay) * ey) / ll, 0.0, 1.0)
+        dist = np.hypot(ax + t * ex - px, ay + t * ey - py)
+        k = int(np.argmin(dist))
+        i, tk = lo + k, float(t[k])
+        fx, fy = float(ax[k] + tk * ex[k]), float(ay[k] + tk * ey[k])
+        heading = float(self.psi[i] + tk * (self.psi[i + 1] - self.psi[i]))
+        offset = -(px - fx) * math.sin(heading) + (py - fy) * math.cos(heading)
+        return i, fx, fy, heading, offset
+
+    def anchor(self, px: float, py: float) -> None:
+        """Anchor the local frame at the foot point of ``(px, py)``."""
+        i, fx, fy, heading, _ = self.foot(px, py)
+        self.i0 = i
+        self.origin = (fx, fy, heading)
+        lo, hi = max(i - _WINDOW, 0), min(i + _WINDOW, self.x.size)
+        c, s = math.cos(heading), math.sin(heading)
+        dx, dy = self.x[lo:hi] - fx, self.y[lo:hi] - fy
+        self._lx, self._ly = dx * c + dy * s, -dx * s + dy * c
+        self._lo, self._hi = lo, hi
+
+    def evaluate_at(self, x: float) -> tuple[float, float, float]:
+        lx = self._lx
+        k = int(np.searchsorted(lx, x)) - 1
+        k = min(max(k, 0), lx.size - 2)
+        span = lx[k + 1] - lx[k]
+        u = (x - lx[k]) / span if span > 1e-12 else 0.0
+        j = self._lo + k
+        y = float(self._ly[k] + u * (self._ly[k + 1] - self._ly[k]))
+        rel = float(self.psi[j] + u * (self.psi[j + 1] - self.psi[j])) - self.origin[2]
+        rel = max(min(rel, 1.4), -1.4)  # the graph y(x) holds to about +-80 degrees
+        slope = math.tan(rel)
+        kap = float(self.kappa[j] + u * (self.kappa[j + 1] - self.kappa[j]))
+        return y, slope, kap * (1.0 + slope * slope) ** 1.5
+
+    def evaluate(self, x: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        xs = np.atleast_1d(np.asarray(x, dtype=np.float64))
+        vals = np.array([self.evaluate_at(float(v)) for v in xs])
+        return vals[:, 0], vals[:, 1], vals[:, 2]
+
+    def to_local(self, m: Measurement) -> Measurement:
+        """``m`` (global pose) in the anchored frame."""
+        fx, fy, heading = self.origin
+        c, s = math.cos(heading), math.sin(heading)
+        dx, dy = m.station - fx, m.pos - fy
+        yaw = m.yaw - heading
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        return Measurement(pos=-dx * s + dy * c, vel=m.vx * sy + m.vy * cy, yaw=yaw,
+                           yaw_rate=m.yaw_rate, vy=m.vy, station=dx * c + dy * s,
+                           station_rate=m.vx * cy - m.vy * sy, vx=m.vx, ax=m.ax)
+
+
+class LocalFrameController(Controller):
+    """Run ``inner`` (built on ``path``) in the frame tangent to the path at the car."""
+
+    def __init__(self, inner: Controller, path: LocalPath) -> None:
+        self.inner, self.path = inner, path
+        self.kind = inner.kind
+        self.state_names = inner.state_names
+        self._reference = PathReference(path)
+
+    def initial_state(self) -> FloatArray:
+        return self.inner.initial_state()
+
+    def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
+                 ) -> tuple[float, FloatArray]:
+        self.path.anchor(m.station, m.pos)
+        local = self.path.to_local(m)
+        return self.inner.evaluate(t, z, local, self._reference.sample(t, local))
+
+
+@dataclass(frozen=True)
+class FootPointReference(Reference):
+    """The global ``Y`` of the path's foot point (for the run's ``y_ref`` and ``error``)."""
+
+    path: LocalPath
+
+    def sample(self, t: float, m: Measurement) -> ReferenceSample:
+        _, _, fy, _, _ = self.path.foot(m.station, m.pos)
+        return ReferenceSample(fy, math.nan, math.nan)
+
+
+@dataclass(frozen=True)
+class GlobalClosedLoop(ClosedLoop):
+    """A closed loop that starts at a global pose ``(x0, y0, psi0)``, at rest laterally."""
+
+    x0: float = 0.0
+    y0: float = 0.0
+    psi0: float = 0.0
+    _names: tuple[str, ...] = field(default=("X", "Y", "psi"), repr=False)
+
+    def initial_state(self) -> FloatArray:
+        plant = self.model.initial_state()
+        for name, value in zip(self._names, (self.x0, self.y0, self.psi0), strict=True):
+            plant[self.model.index(name)] = value
+        return np.concatenate([plant, np.zeros(len(self.actuator.state_names)),
+                               self.controller.initial_state()])

@@ -1,0 +1,402 @@
+"""Plan a CommonRoad task in the curvilinear frame with ohmdrive's resistance network.
+
+Steps (docs/commonroad.md):
+
+1. Route and road (:mod:`.route`): reference path, lanes, widths, closed lane stretches.
+2. Speed profile ``v(sigma)`` along the start lane's arc length ``sigma``
+   (``d sigma = (1 - kappa_ref d0) ds``): the constant initial speed when it meets the goal's
+   time window, velocity interval and the curve-speed limit; otherwise
+   ``v = min(v_cruise, v_curve, v_goal)`` with a forward pass at ``ACCEL`` and a backward pass
+   at ``DECEL``, ``v_cruise`` found by bisection so that the ego is at the middle of the goal
+   region at the middle of its time window. ``v_curve = sqrt(ROAD_SHARE a_lat / kappa_w)``,
+   ``kappa_w`` the road curvature averaged over +-5 m (a 10 m chord, as the data README).
+3. Obstacles in ``(s, d)``: every obstacle footprint (its real polygon and orientation) is
+   projected into the frame *at the time the ego reaches each station* (from the obstacle's
+   own predicted trajectory); the stations where it overlaps the ego along the road form
+   runs, and each run becomes one box of the planner (the union of the obstacle's ``d``
+   extents over the run). Closed lane stretches are boxes too.
+4. ``plan`` + ``smooth`` on a straight :class:`~ohmdrive.planning.Road` in ``(s - s0, y)``;
+   the lane change gets the lateral-acceleration budget the road's own curvature leaves.
+5. Back to global ``(x, y, psi, kappa)`` through the frame.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ohmdrive.errors import NoPathError, OhmdriveError
+from ohmdrive.interop.commonroad.frame import Frame
+from ohmdrive.interop.commonroad.reader import Goal, Task
+from ohmdrive.interop.commonroad.route import Corridor, build_corridor, lanelets_at
+from ohmdrive.planning import Ego, Obstacle, Path, Plan, PlannerConfig, Road, plan, smooth
+from ohmdrive.vehicle.speed import SpeedProfile
+
+FloatArray = NDArray[np.float64]
+ACCEL = 1.5  # m/s^2, largest longitudinal acceleration of the profile
+DECEL = 3.0  # m/s^2, largest deceleration of the profile
+V_MIN = 1.5  # m/s, slowest speed (the linear-tyre plant needs Vx > 0)
+ROAD_SHARE = 0.75  # part of the lateral-acceleration limit the road's curvature may use
+STATION_STEP = 1.0  # m
+CURVE_WINDOW = 5.0  # m, half window of the curvature average for the curve speed
+TIME_MARGIN = 0.3  # s, kept inside the goal's time window
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """Options of the CommonRoad planner.
+
+    Parameters
+    ----------
+    max_lateral_accel
+        Lateral-acceleration limit [m/s^2], road curvature and lane change together.
+    margin
+        Safety margin around obstacles [m].
+    """
+
+    max_lateral_accel: float = 3.0
+    margin: float = 0.3
+
+
+@dataclass(frozen=True, eq=False)
+class GoalWindow:
+    """Where and when the ego should be: frame ``s`` range [m], lane, time window [s]."""
+
+    s_lo: float
+    s_hi: float
+    lane: int | None
+    t_lo: float
+    t_hi: float
+    velocity: tuple[float, float] | None
+    goal: Goal
+
+
+@dataclass(frozen=True, eq=False)
+class CRPlan:
+    """A plan for a CommonRoad task.
+
+    Attributes
+    ----------
+    corridor : Corridor
+        Route and road.
+    goal : GoalWindow
+        The goal in the frame.
+    s0, d0 : float
+        Ego start in the frame [m].
+    raw : Plan
+        The lattice plan (planner coordinates ``x = s - s0``, ``y`` from the right edge).
+    path : Path
+        The smoothed plan ``y(x)``.
+    obstacles : tuple of Obstacle
+        Boxes given to the planner.
+    s, d, x, y, psi, kappa : ndarray
+        The plan in the frame and in global coordinates [m, m, m, m, rad, 1/m].
+    speed : SpeedProfile
+        Speed schedule ``Vx(t)``.
+    v : ndarray
+        Planned speed at the samples [m/s].
+    t : ndarray
+        Planned time at the samples [s, from the initial state].
+    horizon : float
+        Time to simulate [s].
+    constant_speed : bool
+        Whether the profile is the constant initial speed.
+    peak_lateral_accel : float
+        ``max v^2 |kappa|`` of the plan [m/s^2].
+    planning_time : float
+        Wall-clock time of the plan [s].
+    """
+
+    corridor: Corridor
+    goal: GoalWindow
+    s0: float
+    d0: float
+    raw: Plan
+    path: Path
+    obstacles: tuple[Obstacle, ...]
+    s: FloatArray
+    d: FloatArray
+    x: FloatArray
+    y: FloatArray
+    psi: FloatArray
+    kappa: FloatArray
+    speed: SpeedProfile
+    v: FloatArray
+    t: FloatArray
+    horizon: float
+    constant_speed: bool
+    peak_lateral_accel: float
+    planning_time: float
+
+
+def _goal_lanelets(task: Task, goal: Goal) -> set[int]:
+    if goal.lanelets:
+        return set(goal.lanelets)
+    out: set[int] = set()
+    for poly in goal.polygons:
+        c = poly.mean(axis=0)
+        out.update(lanelets_at(task, float(c[0]), float(c[1])))
+    return out
+
+
+def _goal_window(task: Task, goal: Goal, corridor: Corridor) -> GoalWindow:
+    t0 = task.start.step * task.dt
+    t_lo, t_hi = goal.steps.lo * task.dt - t0, goal.steps.hi * task.dt - t0
+    vel = (goal.velocity.lo, goal.velocity.hi) if goal.velocity is not None else None
+    if not goal.polygons:
+        return GoalWindow(-math.inf, math.inf, None, t_lo, t_hi, vel, goal)
+    pts = np.concatenate(goal.polygons)
+    s, _ = corridor.frame.to_frenet(pts[:, 0], pts[:, 1])
+    return GoalWindow(float(s.min()), float(s.max()), corridor.goal_lane, t_lo, t_hi, vel, goal)
+
+
+def _curve_speed(frame: Frame, a_road: float) -> FloatArray:
+    k = np.abs(frame.kappa)
+    n = max(1, round(CURVE_WINDOW / float(np.median(np.diff(frame.s)))))
+    kernel = np.ones(2 * n + 1) / (2 * n + 1)
+    kw = np.convolve(np.pad(k, n, mode="edge"), kernel, mode="valid")
+    with np.errstate(divide="ignore"):
+        out: FloatArray = np.sqrt(a_road / np.maximum(kw, 1e-9))
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class _Profile:
+    s: FloatArray  # frame stations
+    sigma: FloatArray  # arc length along the start lane
+    v: FloatArray
+    t: FloatArray
+
+
+def _profile(s: FloatArray, sigma: FloatArray, v0: float, cap: FloatArray) -> _Profile:
+    v = np.minimum(cap, np.inf)
+    v[0] = min(v0, v[0]) if v[0] < v0 else v0
+    ds = np.diff(sigma)
+    for k in range(1, v.size):  # forward pass: acceleration limit
+        v[k] = min(v[k], math.sqrt(v[k - 1] ** 2 + 2.0 * ACCEL * ds[k - 1]))
+    for k in range(v.size - 2, -1, -1):  # backward pass: deceleration limit
+        v[k] = min(v[k], math.sqrt(v[k + 1] ** 2 + 2.0 * DECEL * ds[k]))
+    v = np.maximum(v, V_MIN)
+    t = np.concatenate([[0.0], np.cumsum(2.0 * ds / (v[1:] + v[:-1]))])
+    return _Profile(s, sigma, v, t)
+
+
+def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0: float,
+                opts: PlanOptions) -> tuple[_Profile, bool]:
+    frame = corridor.frame
+    s = np.arange(s0, frame.length, STATION_STEP)
+    sigma = np.concatenate([[0.0], np.cumsum(
+        (1.0 - frame.curvature(s[:-1]) * d0) * STATION_STEP)])
+    v0 = task.start.v
+    v_curve = np.interp(s, frame.s, _curve_speed(frame, ROAD_SHARE * opts.max_lateral_accel))
+    cap_goal = np.full(s.size, np.inf)
+    if goal.velocity is not None:
+        lo, hi = goal.velocity
+        cap_goal[s >= goal.s_lo] = max(min(hi, 0.5 * (lo + hi)), min(V_MIN, hi))
+    s_target = 0.5 * (max(goal.s_lo, s0) + min(goal.s_hi, s[-1])) if math.isfinite(
+        goal.s_lo) else None
+
+    def ok(p: _Profile) -> bool:
+        if s_target is None:
+            return p.t[-1] >= goal.t_hi
+        t_in = np.interp([max(goal.s_lo, s0) + 1.0, goal.s_hi - 1.0], p.s, p.t)
+        return bool(t_in[0] <= goal.t_hi - TIME_MARGIN and t_in[1] >= goal.t_lo + TIME_MARGIN)
+
+    const = _profile(s, sigma, v0, np.full(s.size, v0))
+    if bool(np.all(v_curve >= v0)) and goal.velocity is None and ok(const):
+        return const, True
+    if goal.velocity is not None and s_target is not None and not math.isfinite(goal.t_hi):
+        pass
+    hi_v = max(v0, 1.25 * v0 + 1.0)
+    if s_target is None:
+        return _profile(s, sigma, v0, np.minimum(v_curve, v0)), False
+    t_goal = 0.5 * (max(goal.t_lo, 0.0) + min(goal.t_hi, goal.t_lo + 10.0))
+
+    def arrival(vc: float) -> tuple[_Profile, float]:
+        p = _profile(s, sigma, v0, np.minimum(np.minimum(v_curve, cap_goal), vc))
+        return p, float(np.interp(s_target, p.s, p.t))
+
+    lo_v, hi_b = V_MIN, hi_v
+    best = arrival(hi_b)[0]
+    for _ in range(40):
+        mid = 0.5 * (lo_v + hi_b)
+        p, t_arr = arrival(mid)
+        if t_arr > t_goal:
+            lo_v = mid
+        else:
+            hi_b = mid
+        best = p
+    if not ok(best):
+        fastest = float(np.interp(s_target, *[arrival(hi_v)[0].s, arrival(hi_v)[0].t]))
+        raise NoPathError(
+            f"no speed profile reaches the goal region in its time window "
+            f"[{goal.t_lo:g}, {goal.t_hi:g}] s: within the lateral-acceleration limit "
+            f"{opts.max_lateral_accel:g} m/s^2 (curve speed) and the velocity goal the ego "
+            f"gets there at {fastest:.2f} s at the earliest; ohmdrive's profile is a "
+            "curve-limited cruise speed, it has no speed planning around traffic or goals "
+            "it cannot meet this way", key="goal", file=task.source)
+    return best, False
+
+
+def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, length: float,
+                    ego: Ego) -> list[Obstacle]:
+    frame, w = corridor.frame, corridor.lane_width
+    width = corridor.lanes * w
+    stations = np.arange(0.0, length + 1e-9, STATION_STEP)
+    t_st = np.interp(stations + s0, prof.s, prof.t)
+    steps = task.start.step + np.rint(t_st / task.dt).astype(np.int64)
+    reach = 0.5 * ego.length + ego.margin
+    side = 0.5 * ego.width + ego.margin
+    boxes: list[Obstacle] = []
+    for tr in task.obstacles:
+        polys = [tr.footprint(int(n)) for n in steps]
+        have = [k for k, p in enumerate(polys) if p is not None]
+        if not have:
+            continue
+        pts = np.concatenate([polys[k] for k in have])
+        ps, pd = frame.to_frenet(pts[:, 0], pts[:, 1])
+        nv = tr.outline.shape[0]
+        ps, pd = ps.reshape(-1, nv), corridor.y_of_d(pd.reshape(-1, nv))
+        s_lo, s_hi = ps.min(1) - s0, ps.max(1) - s0
+        y_lo, y_hi = pd.min(1), pd.max(1)
+        idx = np.array(have)
+        hit = (stations[idx] >= s_lo - reach) & (stations[idx] <= s_hi + reach) \
+            & (y_hi >= -side) & (y_lo <= width + side) & (s_hi - s_lo < 50.0)
+        runs = _runs(idx[hit], y_lo[hit], y_hi[hit])
+        for a, b, lo, hi in runs:
+            xa, xb = stations[a], stations[b]
+            lo_c, hi_c = max(lo, 0.0), min(hi, width)
+            if hi_c <= lo_c:  # just beside the road: a sliver at its edge
+                lo_c, hi_c = (0.0, 1e-3) if hi <= 0.0 else (width - 1e-3, width)
+            seg = (xb - xa) + STATION_STEP - 2.0 * reach
+            boxes.append(Obstacle(x=0.5 * (xa + xb), y=0.5 * (lo_c + hi_c),
+                                  length=max(seg, 1e-3), width=max(hi_c - lo_c, 1e-3)))
+    for lane, a, b in corridor.closed:
+        xa, xb = max(a - s0, 0.0), min(b - s0, length)
+        if xb > xa:
+            boxes.append(Obstacle(x=0.5 * (xa + xb), y=(lane + 0.5) * w, length=xb - xa,
+                                  width=w - 2e-3))
+    return boxes
+
+
+def _runs(k: NDArray[np.int64], lo: FloatArray, hi: FloatArray
+          ) -> list[tuple[int, int, float, float]]:
+    """Contiguous station runs with d extents within 0.5 m of the run's first."""
+    out: list[tuple[int, int, float, float]] = []
+    start = 0
+    for i in range(1, k.size + 1):
+        if i == k.size or k[i] != k[i - 1] + 1 or abs(lo[i] - lo[start]) > 0.5 \
+                or abs(hi[i] - hi[start]) > 0.5:
+            out.append((int(k[start]), int(k[i - 1]), float(lo[start:i].min()),
+                        float(hi[start:i].max())))
+            start = i
+    return out
+
+
+def plan_task(task: Task, ego_length: float, ego_width: float,
+              opts: PlanOptions | None = None) -> CRPlan:
+    """Plan the task's planning problem.
+
+    Parameters
+    ----------
+    task
+        The scenario and planning problem.
+    ego_length, ego_width
+        Ego footprint [m].
+    opts
+        Planner options.
+
+    Raises
+    ------
+    NoPathError
+        No route, no speed profile that meets the goal's time window, or no collision-free
+        path; the message names the missing capability.
+    """
+    opts = opts or PlanOptions()
+    began = time.perf_counter()
+    goal = task.goals[0]
+    st = task.start
+    lanelets = _goal_lanelets(task, goal) if goal.polygons or goal.lanelets else None
+    if goal.polygons and not lanelets:
+        raise NoPathError("the goal position lies on no lanelet", key="goal", file=task.source)
+    corridor = build_corridor(task, st.v * max(goal.steps.hi - st.step, 0) * task.dt
+                              if math.isfinite(goal.steps.hi) else 200.0, lanelets)
+    window = _goal_window(task, goal, corridor)
+    s0a, d0a = corridor.frame.to_frenet(st.x, st.y)
+    s0, d0 = float(s0a), float(d0a)
+    prof, constant = _speed_plan(task, corridor, window, s0, d0, opts)
+    horizon = _horizon(window, prof)
+    s_end = float(np.interp(horizon, prof.t, prof.s))
+    lookahead = 10.0 + 1.0 * float(prof.v.max())
+    length = min(s_end + lookahead, corridor.frame.length) - s0
+    if s_end > corridor.frame.length - 1.0:
+        raise NoPathError(f"the map ends {corridor.frame.length - s0:.0f} m ahead, before "
+                          "the horizon", key="goal", file=task.source)
+    ego = Ego(length=ego_length, width=ego_width, speed=max(st.v, V_MIN), margin=opts.margin)
+    boxes = _obstacle_boxes(task, corridor, prof, s0, length, ego)
+    w = corridor.lane_width
+    road = Road(lanes=corridor.lanes, lane_width=w, length=length)
+    start_lane = min(max(int(corridor.y_of_d(d0) // w), 0), corridor.lanes - 1)
+    target = window.lane if window.lane is not None else start_lane
+    cfg = PlannerConfig(start_y=float(corridor.y_of_d(d0)), target_lane=target,
+                        station_step=STATION_STEP, lateral_step=w / 12.0)
+    v_s = np.interp(s0 + np.arange(0.0, length, 1.0), prof.s, prof.v)
+    k_w = np.interp(s0 + np.arange(0.0, length, 1.0), corridor.frame.s,
+                    np.abs(corridor.frame.kappa))
+    budget = np.maximum(opts.max_lateral_accel - v_s**2 * k_w, 0.1 * opts.max_lateral_accel)
+    max_curv = float(np.min(budget / v_s**2))
+    try:
+        raw = plan(road, boxes, cfg, ego)
+        path = smooth(raw, cfg.smoothing, road, boxes, ego, max_curvature=max_curv)
+    except NoPathError as exc:
+        raise NoPathError(_no_path_reason(task, corridor, exc), key=exc.key,
+                          file=task.source) from None
+    except OhmdriveError as exc:
+        raise exc.in_file(task.source) from None
+    s = s0 + path.x
+    d = corridor.d_of_y(path.y)
+    gx, gy = corridor.frame.to_global(s, d)
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(gx), np.diff(gy)))])
+    psi = np.unwrap(np.arctan2(np.gradient(gy, arc), np.gradient(gx, arc)))
+    kappa = np.gradient(psi, arc)
+    v = np.interp(s, prof.s, prof.v)
+    t = np.interp(s, prof.s, prof.t)
+    speed = _speed_schedule(prof, constant, st.v)
+    return CRPlan(corridor=corridor, goal=window, s0=s0, d0=d0, raw=raw, path=path,
+                  obstacles=tuple(boxes), s=s, d=d, x=gx, y=gy, psi=psi, kappa=kappa,
+                  speed=speed, v=v, t=t, horizon=horizon, constant_speed=constant,
+                  peak_lateral_accel=float(np.max(v**2 * np.abs(kappa))),
+                  planning_time=time.perf_counter() - began)
+
+
+def _horizon(window: GoalWindow, prof: _Profile) -> float:
+    """Time to simulate [s]: until the ego is well inside the goal region in its window."""
+    if not math.isfinite(window.s_lo):
+        return window.t_hi
+    t_exit = float(np.interp(window.s_hi - 1.0, prof.s, prof.t))
+    t_in = float(np.interp(window.s_lo + 1.0, prof.s, prof.t))
+    end = min(window.t_hi, max(t_exit, window.t_lo))
+    return max(end, min(t_in, window.t_hi))
+
+
+def _speed_schedule(prof: _Profile, constant: bool, v0: float) -> SpeedProfile:
+    if constant:
+        return SpeedProfile.constant(v0)
+    keep = np.concatenate([[True], np.diff(prof.t) > 1e-6])
+    return SpeedProfile(tuple(float(x) for x in prof.t[keep]),
+                        tuple(float(x) for x in prof.v[keep]))
+
+
+def _no_path_reason(task: Task, corridor: Corridor, exc: NoPathError) -> str:
+    opposite = [ll.adj_left for lid in corridor.spine
+                if (ll := task.lanelets[lid]).adj_left is not None and not ll.adj_left_same]
+    text = f"no collision-free path on the same-direction lanes ({exc.message})"
+    if opposite:
+        text += (f"; passing would need the oncoming lane (lanelet {opposite[0]}): ohmdrive "
+                 "plans within same-direction lanes only")
+    return text + ("; the speed profile is fixed before the path (no speed planning around "
+                   "traffic: ohmdrive cannot wait behind or yield to an obstacle)")

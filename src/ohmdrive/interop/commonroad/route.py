@@ -1,0 +1,303 @@
+"""Route of lanelets from the initial state to the goal, and the road built along it.
+
+The route is a shortest path (Dijkstra, by length) over successor links and same-direction
+adjacency. The *spine* is the chain of lanelets, linked by successors, that ends in the goal
+lanelet and runs parallel to the route; the reference path is the spine's centre line,
+smoothed (a cubic smoothing spline, about 5 cm rms) and resampled every ``REF_STEP`` m.
+The lanes beside the spine are its same-direction neighbours; lane widths come from the
+lanelet bounds. A lane that does not exist along a stretch (a lane that ends or begins) is
+closed there by a blocking box, so the planner sees one multi-lane road of constant width.
+CommonRoad's route planner would need commonroad-clcs, which pins ``osqp~=0.6.5``
+(docs/commonroad.md).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from matplotlib.path import Path as MplPath
+from numpy.typing import NDArray
+from scipy.interpolate import splev, splprep
+
+from ohmdrive.errors import NoPathError
+from ohmdrive.interop.commonroad.frame import Frame
+from ohmdrive.interop.commonroad.reader import Lanelet, Task
+
+FloatArray = NDArray[np.float64]
+REF_STEP = 0.5  # m, vertex spacing of the reference path
+LANE_CHANGE_COST = 10.0  # m, cost of one lateral step in the route search
+EXTEND = 60.0  # m of road beyond the goal (or beyond the distance of a time-only goal)
+
+
+@dataclass(frozen=True, eq=False)
+class Corridor:
+    """The road along the route, in the frame of the reference path.
+
+    Attributes
+    ----------
+    frame : Frame
+        Curvilinear frame along the smoothed spine centre line.
+    route : tuple of int
+        Lanelets of the route, start to goal.
+    spine : tuple of int
+        Lanelets of the reference path.
+    lanes : int
+        Lanes of the road (same-direction lanes beside the spine, and the spine).
+    spine_lane : int
+        Index of the spine's lane (0 = rightmost).
+    lane_width : float
+        Narrowest lane width along the route [m] (from the lanelet bounds).
+    lane_offsets : tuple of float
+        Measured median offset [m] of each lane's centre line from the reference.
+    closed : tuple of (int, float, float)
+        ``(lane, s_from, s_to)`` stretches where a lane does not exist.
+    goal_lane : int or None
+        Lane of the goal lanelet (None for a goal in time only).
+    """
+
+    frame: Frame
+    route: tuple[int, ...]
+    spine: tuple[int, ...]
+    lanes: int
+    spine_lane: int
+    lane_width: float
+    lane_offsets: tuple[float, ...]
+    closed: tuple[tuple[int, float, float], ...]
+    goal_lane: int | None
+
+    def y_of_d(self, d: FloatArray | float) -> FloatArray:
+        """Planner lateral position (from the right road edge) of frame offset ``d`` [m]."""
+        return np.asarray(d, dtype=np.float64) + (self.spine_lane + 0.5) * self.lane_width
+
+    def d_of_y(self, y: FloatArray | float) -> FloatArray:
+        """Frame offset ``d`` [m] of planner lateral position ``y``."""
+        return np.asarray(y, dtype=np.float64) - (self.spine_lane + 0.5) * self.lane_width
+
+
+def _polygon(ll: Lanelet) -> MplPath:
+    return MplPath(np.concatenate([ll.left, ll.right[::-1]]))
+
+
+def _heading_at(ll: Lanelet, x: float, y: float) -> float:
+    c = ll.center
+    k = int(np.argmin(np.hypot(c[:, 0] - x, c[:, 1] - y)))
+    k = min(k, c.shape[0] - 2)
+    return math.atan2(c[k + 1, 1] - c[k, 1], c[k + 1, 0] - c[k, 0])
+
+
+def _angle(a: float) -> float:
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def lanelets_at(task: Task, x: float, y: float, psi: float | None = None) -> list[int]:
+    """Lanelets whose polygon contains ``(x, y)``, best heading match first (within 60 deg)."""
+    hits = []
+    for ll in task.lanelets.values():
+        if _polygon(ll).contains_point((x, y), radius=1e-6):
+            err = 0.0 if psi is None else abs(_angle(_heading_at(ll, x, y) - psi))
+            if err < math.radians(60.0):
+                hits.append((err, ll.id))
+    return [i for _, i in sorted(hits)]
+
+
+def _length(ll: Lanelet) -> float:
+    return float(np.sum(np.hypot(*np.diff(ll.center, axis=0).T)))
+
+
+def _neighbours(task: Task, lid: int) -> list[tuple[int, float]]:
+    ll = task.lanelets[lid]
+    out = [(n, _length(ll)) for n in ll.successors if n in task.lanelets]
+    for adj, same in ((ll.adj_left, ll.adj_left_same), (ll.adj_right, ll.adj_right_same)):
+        if adj is not None and same and adj in task.lanelets:
+            out.append((adj, LANE_CHANGE_COST))
+    return out
+
+
+def search(task: Task, start: list[int], goals: set[int]) -> list[int] | None:
+    """Shortest lanelet route from any of ``start`` to any of ``goals`` (Dijkstra)."""
+    dist = {s: 0.0 for s in start}
+    prev: dict[int, int] = {}
+    heap = [(0.0, s) for s in start]
+    while heap:
+        d, u = heapq.heappop(heap)
+        if u in goals:
+            route = [u]
+            while route[-1] in prev:
+                route.append(prev[route[-1]])
+            return route[::-1]
+        if d > dist.get(u, math.inf):
+            continue
+        for v, w in _neighbours(task, u):
+            if d + w < dist.get(v, math.inf):
+                dist[v], prev[v] = d + w, u
+                heapq.heappush(heap, (d + w, v))
+    return None
+
+
+def _lateral_group(task: Task, lid: int) -> list[int]:
+    """Same-direction lanes from the rightmost to the leftmost, through ``lid``."""
+    right: list[int] = []
+    ll = task.lanelets[lid]
+    while ll.adj_right is not None and ll.adj_right_same and ll.adj_right in task.lanelets \
+            and ll.adj_right not in right:
+        right.append(ll.adj_right)
+        ll = task.lanelets[ll.adj_right]
+    left: list[int] = []
+    ll = task.lanelets[lid]
+    while ll.adj_left is not None and ll.adj_left_same and ll.adj_left in task.lanelets \
+            and ll.adj_left not in left:
+        left.append(ll.adj_left)
+        ll = task.lanelets[ll.adj_left]
+    return [*right[::-1], lid, *left]
+
+
+def _straightest(task: Task, ll: Lanelet, options: tuple[int, ...], forward: bool) -> int:
+    """The successor (or predecessor) that continues ``ll``'s heading best."""
+    c = ll.center
+    h = math.atan2(*(c[-1] - c[-2])[::-1]) if forward else math.atan2(*(c[1] - c[0])[::-1])
+
+    def turn(n: int) -> float:
+        cc = task.lanelets[n].center
+        hn = math.atan2(*(cc[1] - cc[0])[::-1]) if forward else math.atan2(
+            *(cc[-1] - cc[-2])[::-1])
+        return abs(_angle(hn - h))
+
+    return min(options, key=turn)
+
+
+def _spine(task: Task, route: list[int], need_back: float) -> list[int]:
+    """Chain of successor-linked lanelets through the route's last lanelet, parallel to the
+    route, extended back until it reaches beside the start."""
+    spine = [route[-1]]
+    group_of = {lid: set(_lateral_group(task, lid)) for lid in route}
+    k = len(route) - 1
+    while k > 0:
+        k -= 1
+        first = task.lanelets[spine[0]]
+        if route[k] in first.predecessors:
+            spine.insert(0, route[k])
+            continue
+        if route[k] in group_of[spine[0]]:
+            continue  # a lateral step: the spine stays in its lane
+        preds = [p for p in first.predecessors if p in task.lanelets]
+        parallel = [p for p in preds if route[k] in set(_lateral_group(task, p))]
+        if not parallel:
+            break
+        spine.insert(0, parallel[0])
+    del need_back
+    return spine
+
+
+def _extend(task: Task, spine: list[int], ahead: float) -> None:
+    total = 0.0
+    while total < ahead:
+        ll = task.lanelets[spine[-1]]
+        succ = [n for n in ll.successors if n in task.lanelets and n not in spine]
+        if not succ:
+            return
+        nxt = _straightest(task, ll, tuple(succ), forward=True)
+        spine.append(nxt)
+        total += _length(task.lanelets[nxt])
+
+
+def _smooth_centre(task: Task, spine: list[int]) -> Frame:
+    pts = [task.lanelets[spine[0]].center]
+    pts += [task.lanelets[lid].center[1:] for lid in spine[1:]]
+    xy = np.concatenate(pts)
+    keep = np.concatenate([[True], np.hypot(*np.diff(xy, axis=0).T) > 1e-6])
+    xy = xy[keep]
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    grid = np.linspace(0.0, s[-1], max(4, math.ceil(s[-1] / 1.0) + 1))
+    gx, gy = np.interp(grid, s, xy[:, 0]), np.interp(grid, s, xy[:, 1])
+    tck, _ = splprep([gx, gy], u=grid, s=grid.size * 0.05**2, k=3)
+    fine = np.linspace(0.0, s[-1], max(3, math.ceil(s[-1] / REF_STEP) + 1))
+    fx, fy = splev(fine, tck)
+    return Frame.from_points(np.asarray(fx), np.asarray(fy))
+
+
+def _width(ll: Lanelet) -> float:
+    n = min(ll.left.shape[0], ll.right.shape[0])
+    if ll.left.shape[0] == ll.right.shape[0]:
+        return float(np.median(np.hypot(*(ll.left[:n] - ll.right[:n]).T)))
+    return float(np.median([np.min(np.hypot(*(ll.right - p).T)) for p in ll.left]))
+
+
+def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | None
+                   ) -> Corridor:
+    """Route, reference path and lane layout from the start to the goal.
+
+    Parameters
+    ----------
+    task
+        The scenario.
+    distance_hint
+        For a goal without lanelets (time only): the distance to cover [m].
+    goal_lanelets
+        Lanelets of the goal position (None: a goal in time only).
+
+    Raises
+    ------
+    NoPathError
+        If the start is on no lanelet or no route reaches the goal.
+    """
+    st = task.start
+    start = lanelets_at(task, st.x, st.y, st.psi)
+    if not start:
+        raise NoPathError(f"the initial state ({st.x:g}, {st.y:g}) lies on no lanelet "
+                          "driven in its direction", key="planning_problem", file=task.source)
+    if goal_lanelets:
+        route = search(task, start, goal_lanelets)
+        if route is None:
+            raise NoPathError(f"no route of successor and same-direction lanelets leads from "
+                              f"lanelet {start[0]} to the goal lanelet(s) "
+                              f"{sorted(goal_lanelets)}", key="goal", file=task.source)
+        ahead = EXTEND
+    else:
+        route = [start[0]]
+        ahead = distance_hint + EXTEND
+    spine = _spine(task, route, 0.0)
+    _extend(task, spine, ahead)
+    frame = _smooth_centre(task, spine)
+    return _layout(task, frame, route, spine, goal_lanelets)
+
+
+def _layout(task: Task, frame: Frame, route: list[int], spine: list[int],
+            goal_lanelets: set[int] | None) -> Corridor:
+    groups = [_lateral_group(task, lid) for lid in spine]
+    n_right = max(g.index(lid) for g, lid in zip(groups, spine, strict=True))
+    n_left = max(len(g) - 1 - g.index(lid) for g, lid in zip(groups, spine, strict=True))
+    lanes = n_right + 1 + n_left
+    grid = np.arange(0.0, frame.length + 1e-9, 1.0)
+    covered = np.zeros((lanes, grid.size), dtype=bool)
+    offsets: list[list[float]] = [[] for _ in range(lanes)]
+    widths = []
+    lane_of: dict[int, int] = {}
+    for g, lid in zip(groups, spine, strict=True):
+        base = n_right - g.index(lid)
+        for j, member in enumerate(g):
+            ll = task.lanelets[member]
+            lane = base + j
+            lane_of[member] = lane
+            s, d = frame.to_frenet(ll.center[:, 0], ll.center[:, 1])
+            covered[lane] |= (grid >= s.min() - 1.0) & (grid <= s.max() + 1.0)
+            offsets[lane].extend(d.tolist())
+            if member in route or member in spine:
+                widths.append(_width(ll))
+    closed = []
+    for lane in range(lanes):
+        gaps = ~covered[lane]
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], gaps.astype(int), [0]])))
+        for a, b in zip(edges[::2], edges[1::2], strict=True):
+            closed.append((lane, float(grid[a]) - 0.5, float(grid[b - 1]) + 0.5))
+    goal_lane = None
+    if goal_lanelets:
+        lanes_of_goal = [lane_of[g] for g in goal_lanelets if g in lane_of]
+        goal_lane = lanes_of_goal[0] if lanes_of_goal else n_right
+    return Corridor(frame=frame, route=tuple(route), spine=tuple(spine), lanes=lanes,
+                    spine_lane=n_right, lane_width=float(min(widths)),
+                    lane_offsets=tuple(float(np.median(o)) if o else math.nan
+                                       for o in offsets),
+                    closed=tuple(closed), goal_lane=goal_lane)

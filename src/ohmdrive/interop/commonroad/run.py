@@ -1,0 +1,292 @@
+"""Plan, drive, write and check a CommonRoad task: what ``ohmdrive plan|simulate FILE.xml`` do.
+
+Defaults for a CommonRoad file given directly (docs/commonroad.md): vehicle preset
+``commonroad2`` (the BMW 320i of the solution), the ``bicycle`` plant, the ``rbf-ftc``
+controller tracking a point 0.2 s ahead, the first planning problem, RK4 at 0.01 s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ohmdrive.errors import NoPathError, ScenarioError
+from ohmdrive.faults import NO_FAULT, Actuator
+from ohmdrive.interop.commonroad.check import check, steps_in_goal
+from ohmdrive.interop.commonroad.drive import (
+    FootPointReference,
+    GlobalClosedLoop,
+    LocalFrameController,
+    LocalPath,
+)
+from ohmdrive.interop.commonroad.planner import CRPlan, PlanOptions, plan_task
+from ohmdrive.interop.commonroad.reader import Task, read_task
+from ohmdrive.interop.commonroad.solution import PRESET, EgoTrajectory, solution_xml
+from ohmdrive.interop.commonroad.source import CommonRoadSource
+from ohmdrive.scenario import Scenario, _make_controller, apply_overrides, parse_scenario
+from ohmdrive.sim.result import SimulationResult
+from ohmdrive.sim.simulate import simulate
+from ohmdrive.vehicle import BicycleModel, NonlinearModel, VehicleModel
+
+DEFAULT_CONTROLLER = "rbf-ftc"
+DEFAULT_PREVIEW = 0.2  # s, the robust rbf-ftc tuning of docs/control.md
+DEFAULT_DT = 0.01  # s, RK4 step (the scenario's dt is a multiple of it)
+MAX_DURATION = 600.0  # s, upper bound of a run given directly as XML
+
+
+def xml_scenario(path: Path, problem_id: int | None = None,
+                 overrides: dict[str, Any] | None = None) -> Scenario:
+    """The scenario of a CommonRoad file given directly, with the documented defaults."""
+    road: dict[str, Any] = {"commonroad": str(Path(path).resolve())}
+    if problem_id is not None:
+        road["planning_problem"] = problem_id
+    data: dict[str, Any] = {
+        "name": Path(path).stem,
+        "vehicle": {"preset": PRESET, "model": "bicycle"},
+        "reference": {"kind": "lane-change"},
+        "controller": {"kind": DEFAULT_CONTROLLER, "preview_time": DEFAULT_PREVIEW},
+        "road": road,
+        "simulation": {"duration": MAX_DURATION, "dt": DEFAULT_DT},
+    }
+    try:
+        return parse_scenario(apply_overrides(data, overrides or {}), source=str(path))
+    except ScenarioError as exc:
+        raise exc.in_file(str(path)) from None
+
+
+def _source(s: Scenario) -> CommonRoadSource:
+    if s.commonroad is None:
+        raise ScenarioError("the scenario has no [road] commonroad file", key="road",
+                            file=s.source)
+    if s.model == "paper":
+        raise ScenarioError("a CommonRoad road needs a plant with a global pose: use "
+                            "vehicle.model = 'bicycle' or 'nonlinear'", key="vehicle.model",
+                            file=s.source)
+    return s.commonroad
+
+
+def plan_scenario(s: Scenario) -> tuple[Task, CRPlan]:
+    """Read the CommonRoad file of ``s`` and plan its task.
+
+    Raises
+    ------
+    ScenarioError
+        Bad input (see :func:`~ohmdrive.interop.commonroad.reader.read_task`).
+    NoPathError
+        Unroutable goal, unreachable time window, or no collision-free path.
+    """
+    src = _source(s)
+    task = read_task(src.path, src.planning_problem)
+    opts = PlanOptions(max_lateral_accel=src.max_lateral_accel, margin=src.margin)
+    return task, plan_task(task, s.params.length, s.params.width, opts)
+
+
+@dataclass(frozen=True, eq=False)
+class CRRun:
+    """A planned and driven CommonRoad task.
+
+    Attributes
+    ----------
+    task, plan
+        The task and its plan.
+    result : SimulationResult
+        The closed-loop run (RK4 step).
+    trajectory : EgoTrajectory
+        The ego at the scenario's steps, up to the first step in the goal.
+    checks : dict
+        The drivability checks (``check.json``).
+    clearance : ndarray
+        Distance to the nearest obstacle at each step of ``trajectory`` [m].
+    simulation_time : float
+        Wall-clock time of the simulation [s].
+    """
+
+    task: Task
+    plan: CRPlan
+    result: SimulationResult
+    trajectory: EgoTrajectory
+    checks: dict[str, Any]
+    clearance: np.ndarray
+    simulation_time: float
+
+    def refusal(self) -> str | None:
+        """Why this run is not a solution (None when every check passes)."""
+        c = self.checks
+        if self.result.diverged_at is not None:
+            return f"the closed loop diverged at t = {self.result.diverged_at:.2f} s"
+        if c["collision"]:
+            return (f"the driven trajectory collides at step {c['first_collision_step']} "
+                    "(the plan's speed profile is fixed: ohmdrive has no speed planning "
+                    "around traffic)")
+        if c["road_departure"]:
+            return (f"the driven trajectory leaves the road at step "
+                    f"{c['first_departure_step']} (tracking error of the controller)")
+        if not c["goal_reached"]:
+            return "the driven trajectory does not reach the goal in its time window"
+        if not c["feasible"]:
+            return (f"the trajectory is not feasible for CommonRoad's {c['vehicle_model']} "
+                    f"model of the {c['vehicle_type']}")
+        return None
+
+
+def _model(s: Scenario) -> VehicleModel:
+    if s.model == "nonlinear":
+        return NonlinearModel(s.params, s.tyres)
+    return BicycleModel(s.params)
+
+
+def simulate_scenario(s: Scenario, task: Task | None = None, plan: CRPlan | None = None
+                      ) -> CRRun:
+    """Plan (unless given), drive in closed loop, sample at the scenario's ``dt`` and check.
+
+    Raises
+    ------
+    ScenarioError, NoPathError
+        As :func:`plan_scenario`; a ``simulation.dt`` that does not divide the scenario's
+        time step is a ScenarioError.
+    """
+    if task is None or plan is None:
+        task, plan = plan_scenario(s)
+    ratio = task.dt / s.dt
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise ScenarioError(f"{s.dt:g} s does not divide the CommonRoad time step "
+                            f"{task.dt:g} s", key="simulation.dt", file=s.source)
+    every = round(ratio)
+    steps = max(1, math.ceil(min(plan.horizon, s.duration) / task.dt - 1e-9))
+    s2 = dataclasses.replace(s, speed=plan.speed)
+    model = _model(s2)
+    local = LocalPath(plan.x, plan.y, plan.psi, plan.kappa)
+    inner = _make_controller(s2, model, local)
+    loop = GlobalClosedLoop(model=model, actuator=Actuator(fault=s.fault or NO_FAULT,
+                                                            limits=s.limits),
+                            controller=LocalFrameController(inner, local),
+                            reference=FootPointReference(local), speed=plan.speed,
+                            start="rest", sensors=s.sensors, x0=task.start.x,
+                            y0=task.start.y, psi0=task.start.psi)
+    began = time.perf_counter()
+    result = simulate(loop, steps * task.dt, s.dt)
+    sim_time = time.perf_counter() - began
+    idx = np.arange(0, result.t.size, every)
+    x, y, psi = result["X"][idx], result["Y"][idx], result["psi"][idx]
+    vx, r = result["vx"][idx], result["r"][idx]
+    ok = np.isfinite(x) & np.isfinite(y) & np.isfinite(psi)
+    idx, x, y, psi, vx, r = idx[ok], x[ok], y[ok], psi[ok], vx[ok], r[ok]
+    wb = s.params.wheelbase
+    traj = EgoTrajectory(steps=task.start.step + np.arange(idx.size, dtype=np.int64), x=x,
+                         y=y, psi=psi, v=vx, steer=np.arctan(wb * r / vx),
+                         length=s.params.length, width=s.params.width, wheelbase=wb)
+    hits = steps_in_goal(task, traj)
+    if hits.size:
+        traj = _cut(traj, int(hits[0]) + 1)
+    checks = check(task, traj)
+    clearance = _clearance(task, traj)
+    return CRRun(task, plan, result, traj, checks, clearance, sim_time)
+
+
+def _cut(t: EgoTrajectory, n: int) -> EgoTrajectory:
+    return dataclasses.replace(t, steps=t.steps[:n], x=t.x[:n], y=t.y[:n], psi=t.psi[:n],
+                               v=t.v[:n], steer=t.steer[:n])
+
+
+def _clearance(task: Task, traj: EgoTrajectory) -> np.ndarray:
+    import shapely
+
+    from ohmdrive.interop.commonroad.check import _box
+
+    out = np.full(traj.steps.size, np.inf)
+    for i, k in enumerate(traj.steps):
+        ego = _box(float(traj.x[i]), float(traj.y[i]), float(traj.psi[i]), traj.length,
+                   traj.width)
+        for tr in task.obstacles:
+            poly = tr.footprint(int(k))
+            if poly is not None:
+                out[i] = min(out[i], float(shapely.distance(ego, shapely.Polygon(poly))))
+    return out
+
+
+def plan_summary(task: Task, plan: CRPlan) -> dict[str, Any]:
+    """``plan.json``: route, road, speed profile, goal window and the plan's figures."""
+    c = plan.corridor
+    return {
+        "scenario_id": task.scenario_id, "planning_problem": task.problem_id,
+        "route": list(c.route), "reference_lanelets": list(c.spine), "lanes": c.lanes,
+        "lane_width_m": round(c.lane_width, 4),
+        "lane_offsets_m": [round(o, 3) for o in c.lane_offsets],
+        "closed_lane_stretches": [list(v) for v in c.closed],
+        "start_s_m": round(plan.s0, 3), "start_d_m": round(plan.d0, 3),
+        "goal_s_m": [plan.goal.s_lo, plan.goal.s_hi] if math.isfinite(plan.goal.s_lo)
+        else None,
+        "goal_time_s": [plan.goal.t_lo, plan.goal.t_hi], "goal_lane": plan.goal.lane,
+        "constant_speed": plan.constant_speed,
+        "speed_min_mps": round(float(plan.v.min()), 3),
+        "speed_max_mps": round(float(plan.v.max()), 3),
+        "horizon_s": round(plan.horizon, 3), "planner_boxes": len(plan.obstacles),
+        "peak_lateral_accel_mps2": round(plan.peak_lateral_accel, 4),
+        "max_road_curvature_1pm": round(float(np.max(np.abs(c.frame.kappa))), 5),
+        "planning_time_s": round(plan.planning_time, 4),
+    }
+
+
+def run_summary(run: CRRun) -> dict[str, Any]:
+    """``check.json``: the drivability checks, with the run's own figures beside them."""
+    lat = np.abs(run.result["vx"] * run.result["r"])
+    lat = lat[np.isfinite(lat)]
+    err = _cross_track(run)
+    out = dict(run.checks)
+    out.update({
+        "peak_lateral_accel_mps2": round(float(lat.max()), 4) if lat.size else None,
+        "max_cross_track_error_m": round(float(np.nanmax(np.abs(err))), 4),
+        "planning_time_s": round(run.plan.planning_time, 4),
+        "simulation_time_s": round(run.simulation_time, 4),
+        "refused": run.refusal(),
+    })
+    return out
+
+
+def _cross_track(run: CRRun) -> np.ndarray:
+    local = LocalPath(run.plan.x, run.plan.y, run.plan.psi, run.plan.kappa)
+    out = np.full(run.result.t.size, np.nan)
+    for k, (px, py) in enumerate(zip(run.result["X"], run.result["Y"], strict=True)):
+        if math.isfinite(px) and math.isfinite(py):
+            i, *_rest, off = local.foot(float(px), float(py))
+            local.i0 = i
+            out[k] = off
+    return out
+
+
+def trace_frame(run: CRRun) -> Any:
+    """``trace.csv``: the run's signals with global ``x, y``, frame ``s, d`` and the
+    cross-track error to the plan."""
+    df = run.result.to_dataframe()
+    s, d = run.plan.corridor.frame.to_frenet(run.result["X"], run.result["Y"])
+    df.insert(1, "x", run.result["X"])
+    df.insert(2, "y_global", run.result["Y"])
+    df["s"] = s
+    df["d"] = d
+    df["cross_track_error"] = _cross_track(run)
+    return df
+
+
+def check_json(run: CRRun) -> str:
+    """The text of ``check.json``."""
+    return json.dumps(run_summary(run), indent=2) + "\n"
+
+
+def refuse(run: CRRun) -> None:
+    """Raise a :class:`NoPathError` naming why ``run`` is not a solution, if it is not."""
+    reason = run.refusal()
+    if reason is not None:
+        raise NoPathError(f"no solution written: {reason}", key="solution",
+                          file=run.task.source)
+
+
+def solution_text(run: CRRun) -> str:
+    """The solution file of ``run``."""
+    return solution_xml(run.task.cr_scenario.scenario_id, run.task.problem_id, run.trajectory)

@@ -1,0 +1,62 @@
+"""The ``[road] commonroad = "PATH.xml"`` table of a TOML scenario (no commonroad import)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from ohmdrive.errors import ScenarioError
+from ohmdrive.schema import Table
+
+DEFAULT_LATERAL_ACCEL = 3.0  # m/s^2, road curvature and lane change together
+DEFAULT_MARGIN = 0.3  # m
+
+
+@dataclass(frozen=True)
+class CommonRoadSource:
+    """Where a scenario's road, traffic and task come from.
+
+    Attributes
+    ----------
+    path : Path
+        The CommonRoad XML file.
+    planning_problem : int or None
+        Planning-problem id (None: the first in the file).
+    max_lateral_accel : float
+        Lateral-acceleration limit of the plan [m/s^2] (``planner.max_lateral_accel``).
+    margin : float
+        Safety margin around obstacles [m] (``planner.margin``).
+    """
+
+    path: Path
+    planning_problem: int | None = None
+    max_lateral_accel: float = DEFAULT_LATERAL_ACCEL
+    margin: float = DEFAULT_MARGIN
+
+
+def is_commonroad(root: Table) -> bool:
+    """Whether the scenario's ``[road]`` table points at a CommonRoad file."""
+    road = root.data.get("road")
+    return isinstance(road, dict) and "commonroad" in road
+
+
+def commonroad_source(root: Table, source: str) -> CommonRoadSource:
+    """Read ``[road] commonroad``, ``planning_problem`` and the optional ``[planner]``
+    ``max_lateral_accel`` and ``margin``; the path is relative to the TOML file."""
+    vehicle = root.data.get("vehicle", {})
+    for key in ("vx", "vx_profile"):
+        if isinstance(vehicle, dict) and key in vehicle:
+            raise ScenarioError("the speed of a CommonRoad scenario comes from its plan "
+                                "(initial state and goal): remove it", key=f"vehicle.{key}")
+    road = root.table("road")
+    raw = Path(road.string("commonroad"))
+    base = Path(source).parent if source != "<inline>" else Path.cwd()
+    path = raw if raw.is_absolute() else base / raw
+    pp = road.integer("planning_problem") if road.has("planning_problem") else None
+    road.done()
+    planner = root.table("planner", {})
+    a_lat = planner.number("max_lateral_accel", DEFAULT_LATERAL_ACCEL, positive=True)
+    margin = planner.number("margin", DEFAULT_MARGIN, nonnegative=True)
+    planner.done()
+    return CommonRoadSource(path=path, planning_problem=pp, max_lateral_accel=a_lat,
+                            margin=margin)
