@@ -51,10 +51,15 @@ def _progress(desc: str) -> Callable[[int], Callable[[int], None]]:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from ohmdrive.interop.commonroad import cli as cr
+
     overrides = _parse_set(args.set)
     if args.controller:
         overrides["controller.kind"] = args.controller
-    scenario = load_scenario(args.scenario, overrides)
+    scenario = (cr.scenario_of(args, overrides) if cr.is_xml(args.scenario)
+                else load_scenario(args.scenario, overrides))
+    if scenario.commonroad is not None:
+        return cr.simulate_command(scenario, args.out)
     try:
         loop = build_closed_loop(scenario)  # plans a lane change: may raise NoPathError
     except OhmdriveError as exc:
@@ -99,7 +104,12 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from ohmdrive.plots.tracking import png_bytes
     from ohmdrive.scenario import plan_scenario
 
-    scenario = load_scenario(args.scenario, _parse_set(args.set))
+    from ohmdrive.interop.commonroad import cli as cr
+
+    scenario = (cr.scenario_of(args, _parse_set(args.set)) if cr.is_xml(args.scenario)
+                else load_scenario(args.scenario, _parse_set(args.set)))
+    if scenario.commonroad is not None:
+        return cr.plan_command(scenario, args.out)
     if scenario.planning is None:
         raise ScenarioError("the scenario has no [road] table to plan on", key="road",
                             file=str(args.scenario))
@@ -135,6 +145,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _planning_problem_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--planning-problem", type=int, metavar="ID",
+                   help="CommonRoad XML: the planning problem to solve (default: the first); "
+                        "docs/commonroad.md lists the defaults (bicycle plant, rbf-ftc)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ohmdrive",
@@ -145,8 +161,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="simulate one scenario file",
                        description="Simulate a scenario; write DIR/trace.csv and "
                                    "DIR/metrics.json.")
-    p.add_argument("scenario", type=Path, help="scenario TOML file")
+    p.add_argument("scenario", type=Path, help="scenario TOML file or CommonRoad XML file")
     p.add_argument("--out", type=Path, required=True, help="output folder")
+    _planning_problem_option(p)
     p.add_argument("--controller", choices=CONTROLLER_KINDS,
                    help="override the scenario's controller.kind")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -157,8 +174,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plan", help="plan and smooth a scenario's lane change",
                        description="Plan on the resistance network and smooth; write "
                                    "DIR/path.csv, DIR/raw_path.csv and DIR/plan.png.")
-    p.add_argument("scenario", type=Path, help="scenario TOML file with [road] and [planner]")
+    p.add_argument("scenario", type=Path, help="scenario TOML file with [road] and [planner], "
+                                                "or a CommonRoad XML file")
     p.add_argument("--out", type=Path, required=True, help="output folder")
+    _planning_problem_option(p)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any scenario value, e.g. --set planner.method=min-resistance")
     p.set_defaults(func=cmd_plan)

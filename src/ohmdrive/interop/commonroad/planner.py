@@ -23,6 +23,7 @@ Steps (docs/commonroad.md):
 from __future__ import annotations
 
 import math
+import re
 import time
 from dataclasses import dataclass
 
@@ -243,7 +244,8 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
 
 
 def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, length: float,
-                    ego: Ego) -> list[Obstacle]:
+                    ego: Ego, labels: list[str]) -> list[Obstacle]:
+    """Planner boxes; ``labels`` receives what each one stands for."""
     frame, w = corridor.frame, corridor.lane_width
     width = corridor.lanes * w
     stations = np.arange(0.0, length + 1e-9, STATION_STEP)
@@ -252,6 +254,7 @@ def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, l
     reach = 0.5 * ego.length + ego.margin
     side = 0.5 * ego.width + ego.margin
     boxes: list[Obstacle] = []
+    labels.clear()
     for tr in task.obstacles:
         polys = [tr.footprint(int(n)) for n in steps]
         have = [k for k, p in enumerate(polys) if p is not None]
@@ -275,11 +278,13 @@ def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, l
             seg = (xb - xa) + STATION_STEP - 2.0 * reach
             boxes.append(Obstacle(x=0.5 * (xa + xb), y=0.5 * (lo_c + hi_c),
                                   length=max(seg, 1e-3), width=max(hi_c - lo_c, 1e-3)))
+            labels.append(f"CommonRoad obstacle {tr.id}")
     for lane, a, b in corridor.closed:
         xa, xb = max(a - s0, 0.0), min(b - s0, length)
         if xb > xa:
             boxes.append(Obstacle(x=0.5 * (xa + xb), y=(lane + 0.5) * w, length=xb - xa,
                                   width=w - 2e-3))
+            labels.append(f"lane {lane} (absent from s = {a:.0f} to {b:.0f} m)")
     return boxes
 
 
@@ -337,7 +342,8 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
         raise NoPathError(f"the map ends {corridor.frame.length - s0:.0f} m ahead, before "
                           "the horizon", key="goal", file=task.source)
     ego = Ego(length=ego_length, width=ego_width, speed=max(st.v, V_MIN), margin=opts.margin)
-    boxes = _obstacle_boxes(task, corridor, prof, s0, length, ego)
+    labels: list[str] = []
+    boxes = _obstacle_boxes(task, corridor, prof, s0, length, ego, labels)
     w = corridor.lane_width
     road = Road(lanes=corridor.lanes, lane_width=w, length=length)
     start_lane = min(max(int(corridor.y_of_d(d0) // w), 0), corridor.lanes - 1)
@@ -353,7 +359,7 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
         raw = plan(road, boxes, cfg, ego)
         path = smooth(raw, cfg.smoothing, road, boxes, ego, max_curvature=max_curv)
     except NoPathError as exc:
-        raise NoPathError(_no_path_reason(task, corridor, exc), key=exc.key,
+        raise NoPathError(_no_path_reason(task, corridor, exc, labels), key=exc.key,
                           file=task.source) from None
     except OhmdriveError as exc:
         raise exc.in_file(task.source) from None
@@ -391,10 +397,16 @@ def _speed_schedule(prof: _Profile, constant: bool, v0: float) -> SpeedProfile:
                         tuple(float(x) for x in prof.v[keep]))
 
 
-def _no_path_reason(task: Task, corridor: Corridor, exc: NoPathError) -> str:
+def _no_path_reason(task: Task, corridor: Corridor, exc: NoPathError, labels: list[str]
+                    ) -> str:
+    found = re.search(r"obstacles? ([\d, ]+) blocks?", exc.message)
+    ids = re.findall(r"\d+", found.group(1)) if found else []
+    blocking = [labels[int(i)] for i in ids if int(i) < len(labels)]
     opposite = [ll.adj_left for lid in corridor.spine
                 if (ll := task.lanelets[lid]).adj_left is not None and not ll.adj_left_same]
     text = f"no collision-free path on the same-direction lanes ({exc.message})"
+    if blocking:
+        text += f" [planner boxes: {'; '.join(blocking)}]"
     if opposite:
         text += (f"; passing would need the oncoming lane (lanelet {opposite[0]}): ohmdrive "
                  "plans within same-direction lanes only")
