@@ -99,12 +99,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
     import numpy as np
     import pandas as pd
 
+    from ohmdrive.interop.commonroad import cli as cr
     from ohmdrive.outputs import write_bytes_atomic
     from ohmdrive.plots.planning import plot_plan
     from ohmdrive.plots.tracking import png_bytes
     from ohmdrive.scenario import plan_scenario
-
-    from ohmdrive.interop.commonroad import cli as cr
 
     scenario = (cr.scenario_of(args, _parse_set(args.set)) if cr.is_xml(args.scenario)
                 else load_scenario(args.scenario, _parse_set(args.set)))

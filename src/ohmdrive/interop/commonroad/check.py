@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import importlib
 import math
 from typing import Any
 
@@ -53,7 +54,6 @@ def check(task: Task, traj: EgoTrajectory, cr_trajectory: Any | None = None,
         ``collision``, ``first_collision_step``, ``road_departure``,
         ``first_departure_step``, ``goal_reached``, ``feasible``, ``min_clearance_m``.
     """
-    import commonroad_dc.pycrcc as pycrcc
     import shapely
     from commonroad.common.solution import VehicleType
     from commonroad_dc.boundary.boundary import create_road_boundary_obstacle
@@ -63,6 +63,8 @@ def check(task: Task, traj: EgoTrajectory, cr_trajectory: Any | None = None,
     from commonroad_dc.feasibility.feasibility_checker import trajectory_feasibility
     from commonroad_dc.feasibility.vehicle_dynamics import VehicleDynamics
 
+    # imported by name: the package's pycrcc.pyi is not valid Python for type checkers
+    pycrcc: Any = importlib.import_module("commonroad_dc.pycrcc")
     scenario = task.cr_scenario
     trajectory = cr_trajectory if cr_trajectory is not None else traj.cr_trajectory()
     states = trajectory.state_list

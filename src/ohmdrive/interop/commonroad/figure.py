@@ -42,8 +42,8 @@ def figure(task: Task, plan: CRPlan, run: CRRun | None = None) -> Figure:
         ax.plot([], [], color=c, lw=6, alpha=0.35, label=f"obstacles, step {k}")
     ax.plot(plan.x, plan.y, color="tab:blue", lw=1.2, label="plan")
     if run is not None:
-        tr = run.trajectory
-        ax.plot(tr.x, tr.y, "--", color="k", lw=1.0, label="driven (solution)")
+        driven = run.trajectory
+        ax.plot(driven.x, driven.y, "--", color="k", lw=1.0, label="driven (solution)")
     pad = 15.0
     xs = np.concatenate([plan.x, [task.start.x]])
     ys = np.concatenate([plan.y, [task.start.y]])
@@ -57,12 +57,13 @@ def figure(task: Task, plan: CRPlan, run: CRRun | None = None) -> Figure:
     if run is not None:
         from ohmdrive.interop.commonroad.run import _cross_track
 
-        e = fig.add_subplot(grid[0, 1])
-        e.plot(run.result.t, _cross_track(run), color="tab:blue")
-        e.set_ylabel("cross-track error [m]")
-        e.set_xlabel("t [s]")
-        c = fig.add_subplot(grid[1, 1])
-        c.plot((run.trajectory.steps - task.start.step) * task.dt, run.clearance, color="k")
-        c.set_ylabel("clearance to nearest obstacle [m]")
-        c.set_xlabel("t [s]")
+        err_ax = fig.add_subplot(grid[0, 1])
+        err_ax.plot(run.result.t, _cross_track(run), color="tab:blue")
+        err_ax.set_ylabel("cross-track error [m]")
+        err_ax.set_xlabel("t [s]")
+        gap_ax = fig.add_subplot(grid[1, 1])
+        gap_ax.plot((run.trajectory.steps - task.start.step) * task.dt, run.clearance,
+                    color="k")
+        gap_ax.set_ylabel("clearance to nearest obstacle [m]")
+        gap_ax.set_xlabel("t [s]")
     return fig

@@ -41,10 +41,11 @@ def _arc(radius: float, angle: float, offset: float, start: float = 0.0, n: int 
 
 
 def _lanelet(lid: int, right: FloatArray, left: FloatArray, **links: Any) -> Any:
-    from commonroad.scenario.lanelet import Lanelet
+    from commonroad.scenario.lanelet import Lanelet, LaneletType
 
     return Lanelet(left_vertices=left, center_vertices=0.5 * (left + right),
-                   right_vertices=right, lanelet_id=lid, **links)
+                   right_vertices=right, lanelet_id=lid, lanelet_type={LaneletType.URBAN},
+                   **links)
 
 
 def _state(x: float, y: float, psi: float, v: float, k: int) -> Any:

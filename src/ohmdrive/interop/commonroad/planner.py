@@ -28,6 +28,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 
 from ohmdrive.errors import NoPathError, OhmdriveError
@@ -141,6 +142,9 @@ def _goal_lanelets(task: Task, goal: Goal) -> set[int]:
     for poly in goal.polygons:
         c = poly.mean(axis=0)
         out.update(lanelets_at(task, float(c[0]), float(c[1])))
+        shape = MplPath(poly)
+        out.update(ll.id for ll in task.lanelets.values()
+                   if shape.contains_points(ll.center).any())
     return out
 
 
@@ -203,15 +207,13 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
 
     def ok(p: _Profile) -> bool:
         if s_target is None:
-            return p.t[-1] >= goal.t_hi
+            return bool(p.t[-1] >= goal.t_hi)
         t_in = np.interp([max(goal.s_lo, s0) + 1.0, goal.s_hi - 1.0], p.s, p.t)
         return bool(t_in[0] <= goal.t_hi - TIME_MARGIN and t_in[1] >= goal.t_lo + TIME_MARGIN)
 
     const = _profile(s, sigma, v0, np.full(s.size, v0))
     if bool(np.all(v_curve >= v0)) and goal.velocity is None and ok(const):
         return const, True
-    if goal.velocity is not None and s_target is not None and not math.isfinite(goal.t_hi):
-        pass
     hi_v = max(v0, 1.25 * v0 + 1.0)
     if s_target is None:
         return _profile(s, sigma, v0, np.minimum(v_curve, v0)), False
@@ -232,7 +234,8 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
             hi_b = mid
         best = p
     if not ok(best):
-        fastest = float(np.interp(s_target, *[arrival(hi_v)[0].s, arrival(hi_v)[0].t]))
+        fast = arrival(hi_v)[0]
+        fastest = float(np.interp(s_target, fast.s, fast.t))
         raise NoPathError(
             f"no speed profile reaches the goal region in its time window "
             f"[{goal.t_lo:g}, {goal.t_hi:g}] s: within the lateral-acceleration limit "
@@ -279,12 +282,12 @@ def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, l
             boxes.append(Obstacle(x=0.5 * (xa + xb), y=0.5 * (lo_c + hi_c),
                                   length=max(seg, 1e-3), width=max(hi_c - lo_c, 1e-3)))
             labels.append(f"CommonRoad obstacle {tr.id}")
-    for lane, a, b in corridor.closed:
-        xa, xb = max(a - s0, 0.0), min(b - s0, length)
+    for lane, s_a, s_b in corridor.closed:
+        xa, xb = max(s_a - s0, 0.0), min(s_b - s0, length)
         if xb > xa:
             boxes.append(Obstacle(x=0.5 * (xa + xb), y=(lane + 0.5) * w, length=xb - xa,
                                   width=w - 2e-3))
-            labels.append(f"lane {lane} (absent from s = {a:.0f} to {b:.0f} m)")
+            labels.append(f"lane {lane} (absent from s = {s_a:.0f} to {s_b:.0f} m)")
     return boxes
 
 

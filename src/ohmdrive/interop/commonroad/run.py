@@ -163,7 +163,9 @@ def simulate_scenario(s: Scenario, task: Task | None = None, plan: CRPlan | None
     s2 = dataclasses.replace(s, speed=plan.speed)
     model = _model(s2)
     local = LocalPath(plan.x, plan.y, plan.psi, plan.kappa)
-    inner = _make_controller(s2, model, local)
+    # LocalPath is the LateralPath protocol the path controllers take (the factory's
+    # annotation names ohmdrive.planning.Path)
+    inner = _make_controller(s2, model, local)  # type: ignore[arg-type]
     loop = GlobalClosedLoop(model=model, actuator=Actuator(fault=s.fault or NO_FAULT,
                                                             limits=s.limits),
                             controller=LocalFrameController(inner, local),
