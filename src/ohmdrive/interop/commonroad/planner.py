@@ -369,9 +369,7 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
     s = s0 + path.x
     d = corridor.d_of_y(path.y)
     gx, gy = corridor.frame.to_global(s, d)
-    arc = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(gx), np.diff(gy)))])
-    psi = np.unwrap(np.arctan2(np.gradient(gy, arc), np.gradient(gx, arc)))
-    kappa = np.gradient(psi, arc)
+    psi, kappa = _global_heading_curvature(corridor.frame, s, d, path)
     v = np.interp(s, prof.s, prof.v)
     t = np.interp(s, prof.s, prof.t)
     speed = _speed_schedule(prof, constant, st.v)
@@ -380,6 +378,27 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
                   speed=speed, v=v, t=t, horizon=horizon, constant_speed=constant,
                   peak_lateral_accel=float(np.max(v**2 * np.abs(kappa))),
                   planning_time=time.perf_counter() - began)
+
+
+def _global_heading_curvature(frame: Frame, s: FloatArray, d: FloatArray, path: Path
+                              ) -> tuple[FloatArray, FloatArray]:
+    """Heading and curvature of the curve ``d(s)`` in the frame, from the analytic ``d'`` and
+    ``d''`` of the smoothed path (Werling et al., ICRA 2010, eqs. of the Frenet transform)::
+
+        dpsi  = atan(d' / (1 - kr d))
+        kappa = cos(dpsi) / (1 - kr d) * (kr + cos^2(dpsi) / (1 - kr d)
+                * (d'' + (kr' d + kr d') tan(dpsi)))
+    """
+    _, d1, d2 = path.evaluate(s - s[0] + path.x[0])
+    kr = frame.curvature(s)
+    kr1 = np.interp(s, frame.s, np.gradient(frame.kappa, frame.s))
+    one = 1.0 - kr * d
+    dpsi = np.arctan(d1 / one)
+    c = np.cos(dpsi)
+    kappa = c / one * (kr + c * c / one * (d2 + (kr1 * d + kr * d1) * np.tan(dpsi)))
+    psi: FloatArray = np.unwrap(frame.heading(s) + dpsi)
+    out: FloatArray = kappa
+    return psi, out
 
 
 def _horizon(window: GoalWindow, prof: _Profile) -> float:
