@@ -238,18 +238,31 @@ def test_toml_points_at_a_commonroad_file(scenarios: dict[str, Path], tmp_path: 
 # --- the public scenarios -------------------------------------------------------------
 
 @needs_shared
-@pytest.mark.parametrize("name", ["ZAM_Tutorial-1_2_T-1", "FRA_Anglet-1_1_T-1"])
+@pytest.mark.parametrize("name", ["ZAM_Tutorial-1_2_T-1", "FRA_Anglet-1_1_T-1",
+                                  "C-DEU_B471-1_3_T-1"])
 def test_public_scenarios_solved(name: str) -> None:
     run = simulate_scenario(xml_scenario(SHARED / f"{name}.xml"))
     assert run.refusal() is None
     assert run.checks["goal_reached"] and run.checks["feasible"]
+    assert not run.checks["collision"] and not run.checks["road_departure"]
+
+
+@needs_shared
+def test_b471_overtakes_through_the_oncoming_lane_after_the_overtaking_car() -> None:
+    run = simulate_scenario(xml_scenario(SHARED / "C-DEU_B471-1_3_T-1.xml"))
+    plan = run.plan
+    assert plan.corridor.oncoming == (38811,)
+    # at full speed the car overtaking in the oncoming lane blocks it: the plan slows down
+    assert plan.cruise_cap < run.task.start.v
+    # and passes the stopped 3 m wide obstacle (d = 0) in the oncoming lane
+    assert plan.d.max() >= 1.5 + 0.5 * 1.61 + 0.3
 
 
 @needs_shared
 @pytest.mark.parametrize(("name", "reason"), [
     ("USA_US101-4_1_T-1", "no speed planning around traffic"),
-    ("C-DEU_B471-1_3_T-1", "passing would need the oncoming lane (lanelet 38811)"),
-    ("DEU_Flensburg-15_1_T-1", "no speed profile reaches the goal region in its time window"),
+    ("DEU_Flensburg-15_1_T-1", "no speed profile reaches the goal region in its time window "
+                               "[9.9, 10] s"),
 ])
 def test_public_scenarios_refused_with_the_missing_capability(name: str, reason: str) -> None:
     with pytest.raises(NoPathError, match=re.escape(reason)):

@@ -46,6 +46,8 @@ ROAD_SHARE = 0.75  # part of the lateral-acceleration limit the road's curvature
 STATION_STEP = 1.0  # m
 CURVE_WINDOW = 5.0  # m, half window of the curvature average for the curve speed
 TIME_MARGIN = 0.3  # s, kept inside the goal's time window
+#: Cruise-speed caps tried in turn, as fractions of the initial speed (1.0: no cap)
+CRUISE_SCALES = (1.0, 0.75, 0.5, 0.3)
 
 
 @dataclass(frozen=True)
@@ -111,6 +113,8 @@ class CRPlan:
         ``max v^2 |kappa|`` of the plan [m/s^2].
     planning_time : float
         Wall-clock time of the plan [s].
+    cruise_cap : float
+        Cap on the cruise speed that the plan needed [m/s] (``inf``: none).
     """
 
     corridor: Corridor
@@ -133,6 +137,7 @@ class CRPlan:
     constant_speed: bool
     peak_lateral_accel: float
     planning_time: float
+    cruise_cap: float = math.inf
 
 
 def _goal_lanelets(task: Task, goal: Goal) -> set[int]:
@@ -191,17 +196,20 @@ def _profile(s: FloatArray, sigma: FloatArray, v0: float, cap: FloatArray) -> _P
 
 
 def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0: float,
-                opts: PlanOptions) -> tuple[_Profile, bool]:
+                opts: PlanOptions, v_top: float = math.inf) -> tuple[_Profile, bool]:
+    """The speed profile (and whether it is the constant initial speed); cruise speeds at
+    most ``v_top`` [m/s]."""
     frame = corridor.frame
     s = np.arange(s0, frame.length, STATION_STEP)
     sigma = np.concatenate([[0.0], np.cumsum(
         (1.0 - frame.curvature(s[:-1]) * d0) * STATION_STEP)])
     v0 = task.start.v
     v_curve = np.interp(s, frame.s, _curve_speed(frame, ROAD_SHARE * opts.max_lateral_accel))
-    cap_goal = np.full(s.size, np.inf)
+    cap = np.minimum(v_curve, v_top)
     if goal.velocity is not None:
         lo, hi = goal.velocity
-        cap_goal[s >= goal.s_lo] = max(min(hi, 0.5 * (lo + hi)), min(V_MIN, hi))
+        cap[s >= goal.s_lo] = np.minimum(cap[s >= goal.s_lo],
+                                         max(min(hi, 0.5 * (lo + hi)), min(V_MIN, hi)))
     s_target = 0.5 * (max(goal.s_lo, s0) + min(goal.s_hi, s[-1])) if math.isfinite(
         goal.s_lo) else None
 
@@ -212,37 +220,36 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
         return bool(t_in[0] <= goal.t_hi - TIME_MARGIN and t_in[1] >= goal.t_lo + TIME_MARGIN)
 
     const = _profile(s, sigma, v0, np.full(s.size, v0))
-    if bool(np.all(v_curve >= v0)) and goal.velocity is None and ok(const):
+    if bool(np.all(cap >= v0)) and ok(const):
         return const, True
-    hi_v = max(v0, 1.25 * v0 + 1.0)
     if s_target is None:
-        return _profile(s, sigma, v0, np.minimum(v_curve, v0)), False
+        return _profile(s, sigma, v0, np.minimum(cap, v0)), False
     t_goal = 0.5 * (max(goal.t_lo, 0.0) + min(goal.t_hi, goal.t_lo + 10.0))
 
     def arrival(vc: float) -> tuple[_Profile, float]:
-        p = _profile(s, sigma, v0, np.minimum(np.minimum(v_curve, cap_goal), vc))
+        p = _profile(s, sigma, v0, np.minimum(cap, vc))
         return p, float(np.interp(s_target, p.s, p.t))
 
-    lo_v, hi_b = V_MIN, hi_v
-    best = arrival(hi_b)[0]
+    lo_v, hi_v = V_MIN, min(max(v0, 1.25 * v0 + 1.0), v_top)
+    best = arrival(hi_v)[0]
     for _ in range(40):
-        mid = 0.5 * (lo_v + hi_b)
-        p, t_arr = arrival(mid)
+        mid = 0.5 * (lo_v + hi_v)
+        best, t_arr = arrival(mid)
         if t_arr > t_goal:
             lo_v = mid
         else:
-            hi_b = mid
-        best = p
+            hi_v = mid
     if not ok(best):
-        fast = arrival(hi_v)[0]
-        fastest = float(np.interp(s_target, fast.s, fast.t))
+        fast = arrival(min(max(v0, 1.25 * v0 + 1.0), v_top))[0]
+        entry = float(np.interp(max(goal.s_lo, s0) + 1.0, fast.s, fast.t))
+        limits = f"the lateral-acceleration limit {opts.max_lateral_accel:g} m/s^2 (curve speed)"
+        if goal.velocity is not None:
+            limits += " and the goal velocity"
         raise NoPathError(
             f"no speed profile reaches the goal region in its time window "
-            f"[{goal.t_lo:g}, {goal.t_hi:g}] s: within the lateral-acceleration limit "
-            f"{opts.max_lateral_accel:g} m/s^2 (curve speed) and the velocity goal the ego "
-            f"gets there at {fastest:.2f} s at the earliest; ohmdrive's profile is a "
-            "curve-limited cruise speed, it has no speed planning around traffic or goals "
-            "it cannot meet this way", key="goal", file=task.source)
+            f"[{goal.t_lo:g}, {goal.t_hi:g}] s: within {limits} the ego enters it at "
+            f"{entry:.2f} s at the earliest; ohmdrive's profile is a curve-limited cruise "
+            "speed (no speed planning beyond it)", key="goal", file=task.source)
     return best, False
 
 
@@ -327,16 +334,49 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
     opts = opts or PlanOptions()
     began = time.perf_counter()
     goal = task.goals[0]
-    st = task.start
     lanelets = _goal_lanelets(task, goal) if goal.polygons or goal.lanelets else None
     if goal.polygons and not lanelets:
         raise NoPathError("the goal position lies on no lanelet", key="goal", file=task.source)
+    first: OhmdriveError | None = None
+    for scale in CRUISE_SCALES:  # full speed first, then slower cruise speeds
+        top = math.inf if scale == 1.0 else scale * task.start.v
+        for oncoming in (False, True):
+            try:
+                return _plan_on(task, goal, lanelets, oncoming, ego_length, ego_width, opts,
+                                began, top)
+            except _Blocked as blocked:
+                first = first or blocked.error
+                if not blocked.corridor_has_oncoming:
+                    break
+            except NoPathError as exc:  # the goal window cannot be met at this speed
+                first = first or exc
+                break
+    assert first is not None
+    if isinstance(first, NoPathError) and first.key == "obstacles":
+        low = CRUISE_SCALES[-1] * task.start.v
+        raise NoPathError(f"{first.message}; nor at cruise speeds capped down to "
+                          f"{low:.3g} m/s", key=first.key, file=task.source)
+    raise first
+
+
+class _Blocked(Exception):
+    """No collision-free path on this corridor (carries the user-facing error)."""
+
+    def __init__(self, error: NoPathError, corridor_has_oncoming: bool) -> None:
+        super().__init__(str(error))
+        self.error, self.corridor_has_oncoming = error, corridor_has_oncoming
+
+
+def _plan_on(task: Task, goal: Goal, lanelets: set[int] | None, oncoming: bool,
+             ego_length: float, ego_width: float, opts: PlanOptions, began: float,
+             v_top: float) -> CRPlan:
+    st = task.start
     corridor = build_corridor(task, st.v * max(goal.steps.hi - st.step, 0) * task.dt
-                              if math.isfinite(goal.steps.hi) else 200.0, lanelets)
+                              if math.isfinite(goal.steps.hi) else 200.0, lanelets, oncoming)
     window = _goal_window(task, goal, corridor)
     s0a, d0a = corridor.frame.to_frenet(st.x, st.y)
     s0, d0 = float(s0a), float(d0a)
-    prof, constant = _speed_plan(task, corridor, window, s0, d0, opts)
+    prof, constant = _speed_plan(task, corridor, window, s0, d0, opts, v_top)
     horizon = _horizon(window, prof)
     s_end = float(np.interp(horizon, prof.t, prof.s))
     lookahead = 10.0 + 1.0 * float(prof.v.max())
@@ -362,8 +402,9 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
         raw = plan(road, boxes, cfg, ego)
         path = smooth(raw, cfg.smoothing, road, boxes, ego, max_curvature=max_curv)
     except NoPathError as exc:
-        raise NoPathError(_no_path_reason(task, corridor, exc, labels), key=exc.key,
-                          file=task.source) from None
+        error = NoPathError(_no_path_reason(task, corridor, exc, labels, oncoming),
+                            key=exc.key, file=task.source)
+        raise _Blocked(error, _oncoming_beside(task, corridor) is not None) from None
     except OhmdriveError as exc:
         raise exc.in_file(task.source) from None
     s = s0 + path.x
@@ -377,7 +418,7 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
                   obstacles=tuple(boxes), s=s, d=d, x=gx, y=gy, psi=psi, kappa=kappa,
                   speed=speed, v=v, t=t, horizon=horizon, constant_speed=constant,
                   peak_lateral_accel=float(np.max(v**2 * np.abs(kappa))),
-                  planning_time=time.perf_counter() - began)
+                  planning_time=time.perf_counter() - began, cruise_cap=v_top)
 
 
 def _global_heading_curvature(frame: Frame, s: FloatArray, d: FloatArray, path: Path
@@ -419,18 +460,27 @@ def _speed_schedule(prof: _Profile, constant: bool, v0: float) -> SpeedProfile:
                         tuple(float(x) for x in prof.v[keep]))
 
 
-def _no_path_reason(task: Task, corridor: Corridor, exc: NoPathError, labels: list[str]
-                    ) -> str:
+def _oncoming_beside(task: Task, corridor: Corridor) -> int | None:
+    """The opposite-direction lanelet left of the spine, if any (and not already used)."""
+    if corridor.oncoming:
+        return None
+    for lid in corridor.spine:
+        ll = task.lanelets[lid]
+        if ll.adj_left is not None and not ll.adj_left_same:
+            return ll.adj_left
+    return None
+
+
+def _no_path_reason(task: Task, corridor: Corridor, exc: NoPathError, labels: list[str],
+                    oncoming: bool) -> str:
     found = re.search(r"obstacles? ([\d, ]+) blocks?", exc.message)
     ids = re.findall(r"\d+", found.group(1)) if found else []
     blocking = [labels[int(i)] for i in ids if int(i) < len(labels)]
-    opposite = [ll.adj_left for lid in corridor.spine
-                if (ll := task.lanelets[lid]).adj_left is not None and not ll.adj_left_same]
-    text = f"no collision-free path on the same-direction lanes ({exc.message})"
+    where = ("the same-direction lanes and the oncoming lane (lanelets "
+             f"{', '.join(map(str, corridor.oncoming))}, its traffic as predicted)"
+             if oncoming else "the same-direction lanes")
+    text = f"no collision-free path on {where} ({exc.message})"
     if blocking:
         text += f" [planner boxes: {'; '.join(blocking)}]"
-    if opposite:
-        text += (f"; passing would need the oncoming lane (lanelet {opposite[0]}): ohmdrive "
-                 "plans within same-direction lanes only")
     return text + ("; the speed profile is fixed before the path (no speed planning around "
                    "traffic: ohmdrive cannot wait behind or yield to an obstacle)")

@@ -56,6 +56,8 @@ class Corridor:
         ``(lane, s_from, s_to)`` stretches where a lane does not exist.
     goal_lane : int or None
         Lane of the goal lanelet (None for a goal in time only).
+    oncoming : tuple of int
+        Opposite-direction lanelets made part of the road (to overtake through them).
     """
 
     frame: Frame
@@ -67,6 +69,7 @@ class Corridor:
     lane_offsets: tuple[float, ...]
     closed: tuple[tuple[int, float, float], ...]
     goal_lane: int | None
+    oncoming: tuple[int, ...] = ()
 
     def y_of_d(self, d: FloatArray | float) -> FloatArray:
         """Planner lateral position (from the right road edge) of frame offset ``d`` [m]."""
@@ -137,8 +140,9 @@ def search(task: Task, start: list[int], goals: set[int]) -> list[int] | None:
     return None
 
 
-def _lateral_group(task: Task, lid: int) -> list[int]:
-    """Same-direction lanes from the rightmost to the leftmost, through ``lid``."""
+def _lateral_group(task: Task, lid: int, oncoming: bool = False) -> list[int]:
+    """Same-direction lanes from the rightmost to the leftmost, through ``lid``; with
+    ``oncoming``, also the opposite-direction lane left of the leftmost."""
     right: list[int] = []
     ll = task.lanelets[lid]
     while ll.adj_right is not None and ll.adj_right_same and ll.adj_right in task.lanelets \
@@ -151,6 +155,9 @@ def _lateral_group(task: Task, lid: int) -> list[int]:
             and ll.adj_left not in left:
         left.append(ll.adj_left)
         ll = task.lanelets[ll.adj_left]
+    if oncoming and ll.adj_left is not None and not ll.adj_left_same \
+            and ll.adj_left in task.lanelets:
+        left.append(ll.adj_left)
     return [*right[::-1], lid, *left]
 
 
@@ -225,8 +232,8 @@ def _width(ll: Lanelet) -> float:
     return float(np.median([np.min(np.hypot(*(ll.right - p).T)) for p in ll.left]))
 
 
-def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | None
-                   ) -> Corridor:
+def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | None,
+                   oncoming: bool = False) -> Corridor:
     """Route, reference path and lane layout from the start to the goal.
 
     Parameters
@@ -237,6 +244,9 @@ def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | N
         For a goal without lanelets (time only): the distance to cover [m].
     goal_lanelets
         Lanelets of the goal position (None: a goal in time only).
+    oncoming
+        Add the opposite-direction lane beside the leftmost lane to the road (to overtake
+        through it); the route itself uses same-direction links only.
 
     Raises
     ------
@@ -261,12 +271,12 @@ def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | N
     spine = _spine(task, route, 0.0)
     _extend(task, spine, ahead)
     frame = _smooth_centre(task, spine)
-    return _layout(task, frame, route, spine, goal_lanelets)
+    return _layout(task, frame, route, spine, goal_lanelets, oncoming)
 
 
 def _layout(task: Task, frame: Frame, route: list[int], spine: list[int],
-            goal_lanelets: set[int] | None) -> Corridor:
-    groups = [_lateral_group(task, lid) for lid in spine]
+            goal_lanelets: set[int] | None, oncoming: bool) -> Corridor:
+    groups = [_lateral_group(task, lid, oncoming) for lid in spine]
     n_right = max(g.index(lid) for g, lid in zip(groups, spine, strict=True))
     n_left = max(len(g) - 1 - g.index(lid) for g, lid in zip(groups, spine, strict=True))
     lanes = n_right + 1 + n_left
@@ -300,4 +310,11 @@ def _layout(task: Task, frame: Frame, route: list[int], spine: list[int],
                     spine_lane=n_right, lane_width=float(min(widths)),
                     lane_offsets=tuple(float(np.median(o)) if o else math.nan
                                        for o in offsets),
-                    closed=tuple(closed), goal_lane=goal_lane)
+                    closed=tuple(closed), goal_lane=goal_lane,
+                    oncoming=tuple(sorted({g[-1] for g in groups if oncoming and len(g) > 1
+                                           and not _same_direction(task, g[-2], g[-1])})))
+
+
+def _same_direction(task: Task, a: int, b: int) -> bool:
+    ll = task.lanelets[a]
+    return not (ll.adj_left == b and not ll.adj_left_same)

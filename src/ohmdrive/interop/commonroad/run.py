@@ -226,6 +226,9 @@ def plan_summary(task: Task, plan: CRPlan) -> dict[str, Any]:
         "goal_s_m": [plan.goal.s_lo, plan.goal.s_hi] if math.isfinite(plan.goal.s_lo)
         else None,
         "goal_time_s": [plan.goal.t_lo, plan.goal.t_hi], "goal_lane": plan.goal.lane,
+        "oncoming_lanelets_used": list(c.oncoming),
+        "cruise_cap_mps": None if not math.isfinite(plan.cruise_cap)
+        else round(plan.cruise_cap, 3),
         "constant_speed": plan.constant_speed,
         "speed_min_mps": round(float(plan.v.min()), 3),
         "speed_max_mps": round(float(plan.v.max()), 3),
