@@ -39,6 +39,7 @@ from ohmdrive.vehicle import BicycleModel, NonlinearModel, VehicleModel
 DEFAULT_CONTROLLER = "lqr"  # rbf-ftc diverges on the curve and the merge: docs/commonroad.md
 DEFAULT_DT = 0.01  # s, RK4 step (the scenario's dt is a multiple of it)
 MAX_DURATION = 600.0  # s, upper bound of a run given directly as XML
+SETTLE = 2.0  # s: the tracking error after it excludes the start on the snapped lattice
 
 
 def xml_scenario(path: Path, problem_id: int | None = None,
@@ -244,10 +245,14 @@ def run_summary(run: CRRun) -> dict[str, Any]:
     lat = np.abs(run.result["vx"] * run.result["r"])
     lat = lat[np.isfinite(lat)]
     err = _cross_track(run)
+    after = run.result.t >= SETTLE
     out = dict(run.checks)
     out.update({
         "peak_lateral_accel_mps2": round(float(lat.max()), 4) if lat.size else None,
+        "start_offset_m": round(abs(float(err[0])), 4),
         "max_cross_track_error_m": round(float(np.nanmax(np.abs(err))), 4),
+        "max_cross_track_error_after_2s_m": round(float(np.nanmax(np.abs(err[after])), )
+                                                  if after.any() else math.nan, 4),
         "planning_time_s": round(run.plan.planning_time, 4),
         "simulation_time_s": round(run.simulation_time, 4),
         "refused": run.refusal(),

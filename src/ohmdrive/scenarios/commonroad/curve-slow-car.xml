@@ -984,7 +984,7 @@
       <lineMarking>no_marking</lineMarking>
     </rightBound>
     <adjacentLeft ref="2" drivingDir="same"/>
-    <laneletType>unknown</laneletType>
+    <laneletType>urban</laneletType>
   </lanelet>
   <lanelet id="2">
     <leftBound>
@@ -1963,7 +1963,7 @@
     </rightBound>
     <adjacentLeft ref="3" drivingDir="opposite"/>
     <adjacentRight ref="1" drivingDir="same"/>
-    <laneletType>unknown</laneletType>
+    <laneletType>urban</laneletType>
   </lanelet>
   <lanelet id="3">
     <leftBound>
@@ -2941,7 +2941,7 @@
       <lineMarking>no_marking</lineMarking>
     </rightBound>
     <adjacentLeft ref="2" drivingDir="opposite"/>
-    <laneletType>unknown</laneletType>
+    <laneletType>urban</laneletType>
   </lanelet>
   <dynamicObstacle id="20">
     <type>car</type>

@@ -344,7 +344,7 @@
       <lineMarking>no_marking</lineMarking>
     </rightBound>
     <adjacentLeft ref="2" drivingDir="same"/>
-    <laneletType>unknown</laneletType>
+    <laneletType>urban</laneletType>
   </lanelet>
   <lanelet id="2">
     <leftBound>
@@ -683,7 +683,7 @@
     </rightBound>
     <successor ref="3"/>
     <adjacentRight ref="1" drivingDir="same"/>
-    <laneletType>unknown</laneletType>
+    <laneletType>urban</laneletType>
   </lanelet>
   <lanelet id="3">
     <leftBound>
@@ -1021,7 +1021,7 @@
       <lineMarking>no_marking</lineMarking>
     </rightBound>
     <predecessor ref="2"/>
-    <laneletType>unknown</laneletType>
+    <laneletType>urban</laneletType>
   </lanelet>
   <dynamicObstacle id="30">
     <type>car</type>

@@ -344,7 +344,7 @@
       <lineMarking>no_marking</lineMarking>
     </rightBound>
     <adjacentLeft ref="2" drivingDir="same"/>
-    <laneletType>unknown</laneletType>
+    <laneletType>urban</laneletType>
   </lanelet>
   <lanelet id="2">
     <leftBound>
@@ -682,7 +682,7 @@
       <lineMarking>no_marking</lineMarking>
     </rightBound>
     <adjacentRight ref="1" drivingDir="same"/>
-    <laneletType>unknown</laneletType>
+    <laneletType>urban</laneletType>
   </lanelet>
   <staticObstacle id="10">
     <type>parkedVehicle</type>
