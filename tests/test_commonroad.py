@@ -259,11 +259,32 @@ def test_b471_overtakes_through_the_oncoming_lane_after_the_overtaking_car() -> 
 
 
 @needs_shared
-@pytest.mark.parametrize(("name", "reason"), [
-    ("USA_US101-4_1_T-1", "no speed planning around traffic"),
-    ("DEU_Flensburg-15_1_T-1", "no speed profile reaches the goal region in its time window "
-                               "[9.9, 10] s"),
-])
-def test_public_scenarios_refused_with_the_missing_capability(name: str, reason: str) -> None:
-    with pytest.raises(NoPathError, match=re.escape(reason)):
-        simulate_scenario(xml_scenario(SHARED / f"{name}.xml"))
+def test_us101_keeps_the_lane_in_the_gap_and_slows_into_the_goal() -> None:
+    # the full closed loop (RK4 refined to ~1 ms for 0.3 m/s) runs in
+    # benchmarks/commonroad_table.py: too slow for a test
+    from ohmdrive.interop.commonroad.planner import _lane_intervals
+    from ohmdrive.interop.commonroad.run import plan_scenario
+    from ohmdrive.params import preset
+
+    task, plan = plan_scenario(xml_scenario(SHARED / "USA_US101-4_1_T-1.xml"))
+    assert plan.cruise_cap == 0.0  # the gap-following profile
+    assert np.all(np.abs(plan.d) < 0.5)  # the lane is kept (d = 0: its centre)
+    ego = preset("commonroad2")
+    n = round(plan.goal.t_hi / task.dt)
+    steps = np.arange(n + 1)
+    lanes = _lane_intervals(task, plan.corridor, plan.s0, plan.d0, 0.5 * ego.width + 0.3,
+                            steps)
+    s_ego = np.interp(steps * task.dt, plan.t, plan.s) - plan.s0
+    reach = 0.5 * ego.length + 0.3
+    for k in steps:  # the ego box plus margin stays clear of every car in its lane
+        for lo, hi in lanes[k]:
+            assert s_ego[k] + reach <= lo or s_ego[k] - reach >= hi
+    v_end = np.interp(plan.goal.t_lo, plan.t, plan.v)
+    assert 0.0 <= v_end <= 3.0  # the goal's velocity interval
+
+
+@needs_shared
+def test_flensburg_refused_with_the_missing_capability() -> None:
+    with pytest.raises(NoPathError, match=re.escape(
+            "no speed profile reaches the goal region in its time window [9.9, 10] s")):
+        simulate_scenario(xml_scenario(SHARED / "DEU_Flensburg-15_1_T-1.xml"))

@@ -26,7 +26,7 @@ from ohmdrive.sim.simulate import ClosedLoop
 from ohmdrive.vehicle.base import Measurement
 
 FloatArray = NDArray[np.float64]
-_WINDOW = 400  # samples searched around the previous foot point
+_WINDOW = 60  # samples (0.25 m apart) searched around the previous foot point
 
 
 class LocalPath:

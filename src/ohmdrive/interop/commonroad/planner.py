@@ -46,6 +46,8 @@ ROAD_SHARE = 0.75  # part of the lateral-acceleration limit the road's curvature
 STATION_STEP = 1.0  # m
 CURVE_WINDOW = 5.0  # m, half window of the curvature average for the curve speed
 TIME_MARGIN = 0.3  # s, kept inside the goal's time window
+GAP_GAIN = 1.5  # 1/s, natural frequency of the gap-following law
+V_CREEP = 0.3  # m/s, slowest speed of the gap-following profile
 #: Cruise-speed caps tried in turn, as fractions of the initial speed (1.0: no cap)
 CRUISE_SCALES = (1.0, 0.75, 0.5, 0.3)
 
@@ -253,6 +255,84 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
     return best, False
 
 
+def _lane_intervals(task: Task, corridor: Corridor, s0: float, d0: float, band: float,
+                    steps: NDArray[np.int64]) -> list[list[tuple[float, float]]]:
+    """At each time step, the ``s`` extents (relative to ``s0``) of the obstacles whose
+    ``d`` extent comes within ``band`` of ``d0``."""
+    out: list[list[tuple[float, float]]] = [[] for _ in steps]
+    for tr in task.obstacles:
+        for i, k in enumerate(steps):
+            poly = tr.footprint(int(k))
+            if poly is None:
+                continue
+            ps, pd = corridor.frame.to_frenet(poly[:, 0], poly[:, 1])
+            if pd.max() >= d0 - band and pd.min() <= d0 + band:
+                out[i].append((float(ps.min()) - s0, float(ps.max()) - s0))
+    return out
+
+
+def _gap_profile(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0: float,
+                 ego_length: float, ego_width: float, opts: PlanOptions) -> _Profile:
+    """Keep the lane and ride in the middle of the gap the ego starts in.
+
+    At each step the gap is bounded by the nearest obstacle in the lane behind and ahead of
+    the ego (their predicted trajectories); the ego's station follows the gap's middle
+    through a critically damped second-order law (``GAP_GAIN``) within ``-DECEL`` to
+    ``ACCEL`` and speeds >= ``V_CREEP``; with nobody ahead it keeps its initial speed.
+
+    Raises
+    ------
+    NoPathError
+        If the ego's box (with the margin) would touch an obstacle in the lane, or the
+        gap does not carry it into the goal region within the window.
+    """
+    dt = task.dt
+    t_end = goal.t_hi if math.isfinite(goal.t_hi) else 20.0
+    n = max(1, math.ceil(t_end / dt - 1e-9))
+    steps = task.start.step + np.arange(n + 1, dtype=np.int64)
+    reach = 0.5 * ego_length + opts.margin
+    lanes = _lane_intervals(task, corridor, s0, d0, 0.5 * ego_width + opts.margin, steps)
+    v0 = task.start.v
+    pos, vel = np.zeros(n + 1), np.full(n + 1, v0)
+    mid_prev = math.nan
+    for k in range(n):
+        behind = [hi for lo, hi in lanes[k] if hi <= pos[k]]
+        ahead = [lo for lo, hi in lanes[k] if lo >= pos[k]]
+        rear = max(behind) + reach if behind else -math.inf
+        front = min(ahead) - reach if ahead else math.inf
+        if math.isfinite(front):
+            mid = 0.5 * (front + rear) if math.isfinite(rear) else front - 2.0
+        else:
+            mid = pos[k] + v0 * dt
+        rate = 0.0 if math.isnan(mid_prev) else (mid - mid_prev) / dt
+        mid_prev = mid
+        acc = GAP_GAIN**2 * (mid - pos[k]) + 2.0 * GAP_GAIN * (rate - vel[k])
+        vel[k + 1] = max(vel[k] + dt * min(max(acc, -DECEL), ACCEL), V_CREEP)
+        pos[k + 1] = pos[k] + 0.5 * dt * (vel[k] + vel[k + 1])
+    for k in range(n + 1):
+        for lo, hi in lanes[k]:
+            if pos[k] + reach > lo and pos[k] - reach < hi:
+                raise NoPathError(f"keeping the lane, the ego's gap closes at step "
+                                  f"{int(steps[k])}", key="obstacles", file=task.source)
+    t = np.arange(n + 1) * dt
+    in_goal = (t >= goal.t_lo) & (t <= goal.t_hi) & (pos + s0 >= goal.s_lo + 0.5) \
+        & (pos + s0 <= goal.s_hi - 0.5)
+    if goal.velocity is not None:
+        in_goal &= (vel >= goal.velocity[0]) & (vel <= goal.velocity[1])
+    if not in_goal.any():
+        raise NoPathError("keeping the lane, the gap does not carry the ego into the goal "
+                          "in its window", key="goal", file=task.source)
+    more = np.arange(1, 400) * dt  # beyond the window: the last speed held (for the road)
+    t = np.concatenate([t, t[-1] + more]).astype(np.float64)
+    pos = np.concatenate([pos, pos[-1] + vel[-1] * more])
+    vel = np.concatenate([vel, np.full(more.size, vel[-1])])
+    s = s0 + pos
+    sigma = np.concatenate([[0.0], np.cumsum((1.0 - corridor.frame.curvature(s[:-1]) * d0)
+                                             * np.diff(s))])
+    keep = s <= corridor.frame.length
+    return _Profile(s[keep], sigma[keep], vel[keep], t[keep])
+
+
 def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, length: float,
                     ego: Ego, labels: list[str]) -> list[Obstacle]:
     """Planner boxes; ``labels`` receives what each one stands for."""
@@ -353,6 +433,11 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
                 break
     assert first is not None
     if isinstance(first, NoPathError) and first.key == "obstacles":
+        try:  # keep the lane and follow the gap the ego starts in (docs/commonroad.md)
+            return _plan_on(task, goal, lanelets, False, ego_length, ego_width, opts, began,
+                            0.0)
+        except (_Blocked, NoPathError):
+            pass
         low = CRUISE_SCALES[-1] * task.start.v
         raise NoPathError(f"{first.message}; nor at cruise speeds capped down to "
                           f"{low:.3g} m/s", key=first.key, file=task.source)
@@ -376,7 +461,11 @@ def _plan_on(task: Task, goal: Goal, lanelets: set[int] | None, oncoming: bool,
     window = _goal_window(task, goal, corridor)
     s0a, d0a = corridor.frame.to_frenet(st.x, st.y)
     s0, d0 = float(s0a), float(d0a)
-    prof, constant = _speed_plan(task, corridor, window, s0, d0, opts, v_top)
+    if v_top > 0.0:
+        prof, constant = _speed_plan(task, corridor, window, s0, d0, opts, v_top)
+    else:
+        prof, constant = _gap_profile(task, corridor, window, s0, d0, ego_length, ego_width,
+                                      opts), False
     horizon = _horizon(window, prof)
     s_end = float(np.interp(horizon, prof.t, prof.s))
     lookahead = 10.0 + 1.0 * float(prof.v.max())
@@ -452,12 +541,36 @@ def _horizon(window: GoalWindow, prof: _Profile) -> float:
     return max(end, min(t_in, window.t_hi))
 
 
+SPEED_TOL = 0.01  # m/s, largest speed error of the simplified schedule
+
+
 def _speed_schedule(prof: _Profile, constant: bool, v0: float) -> SpeedProfile:
+    """The profile as ``Vx(t)`` knots, simplified (Ramer-Douglas-Peucker) to within
+    ``SPEED_TOL``: the simulator's ``SpeedProfile.distance`` costs O(knots^2) a call."""
     if constant:
         return SpeedProfile.constant(v0)
     keep = np.concatenate([[True], np.diff(prof.t) > 1e-6])
-    return SpeedProfile(tuple(float(x) for x in prof.t[keep]),
-                        tuple(float(x) for x in prof.v[keep]))
+    t, v = prof.t[keep], prof.v[keep]
+    idx = _simplify(t, v, 0, t.size - 1, SPEED_TOL)
+    return SpeedProfile(tuple(float(t[i]) for i in idx), tuple(float(v[i]) for i in idx))
+
+
+def _simplify(t: FloatArray, v: FloatArray, a: int, b: int, tol: float) -> list[int]:
+    """Knots of the polyline ``(t, v)[a..b]`` within ``tol`` of it (iterative RDP)."""
+    keep = {a, b}
+    stack = [(a, b)]
+    while stack:
+        i, j = stack.pop()
+        if j <= i + 1:
+            continue
+        line = v[i] + (v[j] - v[i]) * (t[i + 1:j] - t[i]) / (t[j] - t[i])
+        err = np.abs(v[i + 1:j] - line)
+        k = int(np.argmax(err))
+        if err[k] > tol:
+            m = i + 1 + k
+            keep.add(m)
+            stack += [(i, m), (m, j)]
+    return sorted(keep)
 
 
 def _oncoming_beside(task: Task, corridor: Corridor) -> int | None:

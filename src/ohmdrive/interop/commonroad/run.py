@@ -35,6 +35,7 @@ from ohmdrive.scenario import Scenario, _make_controller, apply_overrides, parse
 from ohmdrive.sim.result import SimulationResult
 from ohmdrive.sim.simulate import simulate
 from ohmdrive.vehicle import BicycleModel, NonlinearModel, VehicleModel
+from ohmdrive.vehicle.base import lateral_coefficients
 
 DEFAULT_CONTROLLER = "lqr"  # rbf-ftc diverges on the curve and the merge: docs/commonroad.md
 DEFAULT_DT = 0.01  # s, RK4 step (the scenario's dt is a multiple of it)
@@ -160,6 +161,9 @@ def simulate_scenario(s: Scenario, task: Task | None = None, plan: CRPlan | None
         raise ScenarioError(f"{s.dt:g} s does not divide the CommonRoad time step "
                             f"{task.dt:g} s", key="simulation.dt", file=s.source)
     every = round(ratio)
+    while task.dt / every > _stable_step(s, min(plan.speed.speeds)):
+        every *= 2  # refine RK4 until it is stable at the plan's lowest speed
+    dt = task.dt / every
     steps = max(1, math.ceil(min(plan.horizon, s.duration) / task.dt - 1e-9))
     s2 = dataclasses.replace(s, speed=plan.speed)
     model = _model(s2)
@@ -174,7 +178,7 @@ def simulate_scenario(s: Scenario, task: Task | None = None, plan: CRPlan | None
                             start="rest", sensors=s.sensors, x0=task.start.x,
                             y0=task.start.y, psi0=task.start.psi)
     began = time.perf_counter()
-    result = simulate(loop, steps * task.dt, s.dt)
+    result = simulate(loop, steps * task.dt, dt)
     sim_time = time.perf_counter() - began
     idx = np.arange(0, result.t.size, every)
     x, y, psi = result["X"][idx], result["Y"][idx], result["psi"][idx]
@@ -191,6 +195,14 @@ def simulate_scenario(s: Scenario, task: Task | None = None, plan: CRPlan | None
     checks = check(task, traj)
     clearance = _clearance(task, traj)
     return CRRun(task, plan, result, traj, checks, clearance, sim_time)
+
+
+def _stable_step(s: Scenario, vx: float) -> float:
+    """Largest RK4 step [s] that keeps the lateral modes at ``vx`` well inside RK4's
+    stability region (2.78 on the real axis; half of it here): ``1.4 / (|a22| + |a44|)``,
+    a bound on the spectral radius of eqs. (1)-(2)."""
+    c = lateral_coefficients(s.params, vx)
+    return 1.4 / (abs(c.a22) + abs(c.a44))
 
 
 def _cut(t: EgoTrajectory, n: int) -> EgoTrajectory:
