@@ -323,14 +323,14 @@ def _gap_profile(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0
         raise NoPathError("keeping the lane, the gap does not carry the ego into the goal "
                           "in its window", key="goal", file=task.source)
     more = np.arange(1, 400) * dt  # beyond the window: the last speed held (for the road)
-    t = np.concatenate([t, t[-1] + more]).astype(np.float64)
+    times: FloatArray = np.concatenate([t, t[-1] + more]).astype(np.float64)
     pos = np.concatenate([pos, pos[-1] + vel[-1] * more])
     vel = np.concatenate([vel, np.full(more.size, vel[-1])])
     s = s0 + pos
     sigma = np.concatenate([[0.0], np.cumsum((1.0 - corridor.frame.curvature(s[:-1]) * d0)
                                              * np.diff(s))])
     keep = s <= corridor.frame.length
-    return _Profile(s[keep], sigma[keep], vel[keep], t[keep])
+    return _Profile(s[keep], sigma[keep], vel[keep], times[keep])
 
 
 def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, length: float,
