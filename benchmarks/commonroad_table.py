@@ -1,11 +1,12 @@
 """The CommonRoad table of docs/commonroad.md: every public and every shipped scenario.
 
 For each scenario: plan and drive with the defaults of ``ohmdrive simulate FILE.xml``
-(``commonroad2`` preset, bicycle plant, lqr), check with the drivability checker, and report
-collision, road departure, goal reached, feasible, min clearance, peak lateral acceleration
-(``|Vx r|`` of the run), max cross-track error, planning and simulation time, or the reason
-the task is refused. Then every path-tracking and backstepping controller on both plants on
-the scenarios that plan, to show which work on curved roads.
+(``commonroad2`` preset, bicycle plant, rbf-ftc with the robust tuning), check with the
+drivability checker, and report collision, road departure, goal reached, feasible, min
+clearance, peak lateral acceleration (``|Vx r|`` of the run), the start offset, the max
+cross-track error after 2 s, planning and simulation time, or why the task is refused.
+Then every controller on both plants on the scenarios that plan (US101 excepted: its
+closed loop runs at ~1 ms RK4 steps), to show which work on curved roads.
 
 Usage: ``python benchmarks/commonroad_table.py [--shared DIR] [--out FILE.md]``
 (the public scenarios are looked up beside the project, ``../shared/commonroad``).
@@ -26,7 +27,12 @@ from ohmdrive.interop.commonroad.run import run_summary, simulate_scenario, xml_
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "src/ohmdrive/scenarios/commonroad"
-CONTROLLERS = ("lqr", "stanley", "pure-pursuit", "backstepping", "rbf-ftc", "smc")
+CONTROLLERS = ("rbf-ftc", "rbf-ftc-paper", "lqr", "stanley", "pure-pursuit", "backstepping",
+               "smc")
+#: Its closed loop runs at ~1 ms RK4 steps (0.3 m/s): in the main table only
+SLOW = {"USA_US101-4_1_T-1"}
+#: rbf-ftc-paper: the paper's tuning, no preview point (RBFFTCGains defaults)
+PAPER_RBF = {"controller": {"kind": "rbf-ftc"}}
 PLANTS = ("bicycle", "nonlinear")
 TRACKED = 0.5  # m: "ok" needs every check and a cross-track error below this after 2 s
 
@@ -94,10 +100,14 @@ def main() -> None:
               "| scenario | plant | " + " | ".join(CONTROLLERS) + " |",
               "| --- | --- | " + " | ".join("---" for _ in CONTROLLERS) + " |"]
     for f in planned:
+        if f.stem in SLOW:
+            continue
         for plant in PLANTS:
             cells = []
             for ctrl in CONTROLLERS:
-                r = _row(f, {"controller.kind": ctrl, "vehicle.model": plant})
+                over: dict[str, Any] = ({**PAPER_RBF} if ctrl == "rbf-ftc-paper"
+                                        else {"controller.kind": ctrl})
+                r = _row(f, {**over, "vehicle.model": plant})
                 if "collision" not in r:
                     cells.append("refused")
                 elif r["refused"] is None:

@@ -1,9 +1,9 @@
 """Plan, drive, write and check a CommonRoad task: what ``ohmdrive plan|simulate FILE.xml`` do.
 
 Defaults for a CommonRoad file given directly (docs/commonroad.md): vehicle preset
-``commonroad2`` (the BMW 320i of the solution), the ``bicycle`` plant, the ``lqr``
-controller (the issue asked for rbf-ftc: it diverges on the shipped curve and merge, see
-docs/commonroad.md), the first planning problem, RK4 at 0.01 s.
+``commonroad2`` (the BMW 320i of the solution), the ``bicycle`` plant, the ``rbf-ftc``
+controller with the robust tuning of docs/control.md (:data:`ROBUST_RBF_FTC`), the first
+planning problem, RK4 at 0.01 s (refined for low speeds).
 """
 
 from __future__ import annotations
@@ -37,7 +37,14 @@ from ohmdrive.sim.simulate import simulate
 from ohmdrive.vehicle import BicycleModel, NonlinearModel, VehicleModel
 from ohmdrive.vehicle.base import lateral_coefficients
 
-DEFAULT_CONTROLLER = "lqr"  # rbf-ftc diverges on the curve and the merge: docs/commonroad.md
+DEFAULT_CONTROLLER = "rbf-ftc"
+#: The robust rbf-ftc tuning of docs/control.md (scenarios/lane-change-nonlinear.toml):
+#: a preview point 0.2 s ahead, theta^ from half the nominal gain within [0.25, 1] of it,
+#: slower weights, anti-windup. The paper's tuning (no preview) leaves the road on curves.
+ROBUST_RBF_FTC: dict[str, Any] = {
+    "preview_time": 0.2, "theta0_ratio": 0.5, "theta_min_ratio": 0.25,
+    "theta_max_ratio": 1.0, "r1": 0.1, "r2": 0.02, "r3": 0.02, "antiwindup": "both",
+}
 DEFAULT_DT = 0.01  # s, RK4 step (the scenario's dt is a multiple of it)
 MAX_DURATION = 600.0  # s, upper bound of a run given directly as XML
 SETTLE = 2.0  # s: the tracking error after it excludes the start on the snapped lattice
@@ -53,7 +60,7 @@ def xml_scenario(path: Path, problem_id: int | None = None,
         "name": Path(path).stem,
         "vehicle": {"preset": PRESET, "model": "bicycle"},
         "reference": {"kind": "lane-change"},
-        "controller": {"kind": DEFAULT_CONTROLLER},
+        "controller": {"kind": DEFAULT_CONTROLLER, **ROBUST_RBF_FTC},
         "road": road,
         "simulation": {"duration": MAX_DURATION, "dt": DEFAULT_DT},
     }
