@@ -115,6 +115,8 @@ class CRRun:
         Distance to the nearest obstacle at each step of ``trajectory`` [m].
     simulation_time : float
         Wall-clock time of the simulation [s].
+    rk4_step : float
+        The RK4 step used [s].
     """
 
     task: Task
@@ -124,6 +126,7 @@ class CRRun:
     checks: dict[str, Any]
     clearance: np.ndarray
     simulation_time: float
+    rk4_step: float = math.nan
 
     def refusal(self) -> str | None:
         """Why this run is not a solution (None when every check passes)."""
@@ -201,7 +204,7 @@ def simulate_scenario(s: Scenario, task: Task | None = None, plan: CRPlan | None
         traj = _cut(traj, int(hits[0]) + 1)
     checks = check(task, traj)
     clearance = _clearance(task, traj)
-    return CRRun(task, plan, result, traj, checks, clearance, sim_time)
+    return CRRun(task, plan, result, traj, checks, clearance, sim_time, dt)
 
 
 def _stable_step(s: Scenario, vx: float) -> float:
@@ -249,7 +252,7 @@ def plan_summary(task: Task, plan: CRPlan) -> dict[str, Any]:
         "oncoming_lanelets_used": list(c.oncoming),
         "cruise_cap_mps": None if not math.isfinite(plan.cruise_cap)
         else round(plan.cruise_cap, 3),
-        "constant_speed": plan.constant_speed,
+        "constant_speed": plan.constant_speed, "speed_profile": speed_kind(plan),
         "speed_min_mps": round(float(plan.v.min()), 3),
         "speed_max_mps": round(float(plan.v.max()), 3),
         "horizon_s": round(plan.horizon, 3), "planner_boxes": len(plan.obstacles),
@@ -257,6 +260,19 @@ def plan_summary(task: Task, plan: CRPlan) -> dict[str, Any]:
         "max_road_curvature_1pm": round(float(np.max(np.abs(c.frame.kappa))), 5),
         "planning_time_s": round(plan.planning_time, 4),
     }
+
+
+def speed_kind(plan: CRPlan) -> str:
+    """How the plan's speed profile was chosen (docs/commonroad.md, step 4)."""
+    if plan.cruise_cap == 0.0:
+        kind = "gap following"
+    elif plan.constant_speed:
+        kind = "constant"
+    elif math.isfinite(plan.cruise_cap):
+        kind = f"cruise capped at {plan.cruise_cap:.3g} m/s"
+    else:
+        kind = "curve-limited cruise"
+    return kind + (", oncoming lane" if plan.corridor.oncoming else "")
 
 
 def run_summary(run: CRRun) -> dict[str, Any]:
@@ -274,6 +290,8 @@ def run_summary(run: CRRun) -> dict[str, Any]:
                                                   if after.any() else math.nan, 4),
         "planning_time_s": round(run.plan.planning_time, 4),
         "simulation_time_s": round(run.simulation_time, 4),
+        "rk4_step_s": run.rk4_step,
+        "speed_profile": speed_kind(run.plan),
         "refused": run.refusal(),
     })
     return out
