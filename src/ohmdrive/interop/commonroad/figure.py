@@ -58,7 +58,9 @@ def figure(task: Task, plan: CRPlan, run: CRRun | None = None) -> Figure:
         from ohmdrive.interop.commonroad.run import _cross_track
 
         err_ax = fig.add_subplot(grid[0, 1])
-        err_ax.plot(run.result.t, _cross_track(run), color="tab:blue")
+        t_end = (run.trajectory.steps[-1] - task.start.step) * task.dt
+        shown = run.result.t <= t_end + 1e-9  # up to the solution's last step
+        err_ax.plot(run.result.t[shown], _cross_track(run)[shown], color="tab:blue")
         err_ax.set_ylabel("cross-track error [m]")
         err_ax.set_xlabel("t [s]")
         gap_ax = fig.add_subplot(grid[1, 1])
