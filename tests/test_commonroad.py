@@ -233,6 +233,16 @@ def test_toml_points_at_a_commonroad_file(scenarios: dict[str, Path], tmp_path: 
     assert summary["route"] == [1, 2, 3] and summary["lanes"] == 2
     # the ramp ends at x = 80 m: the plan is in the main lane (d = 0) before it
     assert np.all(np.abs(path["d"][path["x"] > 78.0]) < 1e-6)
+    # the rest of the TOML applies as usual: an actuator fault during the merge
+    with toml.open("a") as f:
+        f.write('[fault]\nt = 2.0\np = 0.7\nd = 0.01\n')
+    run_dir = tmp_path / "run"
+    assert main(["simulate", str(toml), "--out", str(run_dir)]) == 0
+    trace = pd.read_csv(run_dir / "trace.csv")
+    assert np.all(trace["p"][trace["t"] >= 2.0] == 0.7)
+    assert np.all(trace["p"][trace["t"] < 2.0] == 1.0)
+    checks = json.loads((run_dir / "check.json").read_text())
+    assert checks["goal_reached"] and checks["feasible"] and not checks["collision"]
 
 
 # --- the public scenarios -------------------------------------------------------------
