@@ -30,6 +30,8 @@ CONTROLLERS = ("rbf-ftc", "rbf-ftc-paper", "lqr", "stanley", "pure-pursuit", "ba
                "smc")
 #: Its closed loop runs at ~1 ms RK4 steps (0.3 m/s): in the main table only
 SLOW = {"USA_US101-4_1_T-1"}
+#: The refused S-bend, planned again with higher lateral-acceleration limits
+STRETCH = ("DEU_Flensburg-15_1_T-1", (6.0, 8.0, 12.0))
 #: rbf-ftc-paper: the paper's tuning, no preview point (RBFFTCGains defaults)
 PAPER_RBF = {"controller": {"kind": "rbf-ftc"}}
 PLANTS = ("bicycle", "nonlinear")
@@ -116,6 +118,16 @@ def main() -> None:
                 else:
                     cells.append("fails: " + r["refused"].split(" (")[0])
             lines.append(f"| {f.stem} | {plant} | " + " | ".join(cells) + " |")
+    if shared is not None and (shared / f"{STRETCH[0]}.xml").is_file():
+        lines += ["", f"{STRETCH[0]} with a higher lateral-acceleration limit "
+                  "(`--set planner.max_lateral_accel=A`):", "",
+                  "| A [m/s^2] | outcome | peak lat. acc. of the run [m/s^2] |",
+                  "| ---: | --- | ---: |"]
+        for a_lat in STRETCH[1]:
+            r = _row(shared / f"{STRETCH[0]}.xml", {"planner.max_lateral_accel": a_lat})
+            outcome = r["refused"] or "solved"
+            peak = r.get("peak_lateral_accel_mps2", "")
+            lines.append(f"| {a_lat:g} | {outcome} | {peak} |")
     lines += ["", f"Total wall-clock time {time.perf_counter() - began:.0f} s."]
     text = "\n".join(lines) + "\n"
     print(text)

@@ -47,6 +47,7 @@ ROBUST_RBF_FTC: dict[str, Any] = {
 }
 DEFAULT_DT = 0.01  # s, RK4 step (the scenario's dt is a multiple of it)
 MAX_DURATION = 600.0  # s, upper bound of a run given directly as XML
+LOST_PATH = 0.5  # m of cross-track error: the controller no longer follows the plan
 SETTLE = 2.0  # s: the tracking error after it excludes the start on the snapped lattice
 
 
@@ -128,18 +129,32 @@ class CRRun:
     simulation_time: float
     rk4_step: float = math.nan
 
+    def tracking_error_until(self, step: int) -> float:
+        """Largest cross-track error [m] up to CommonRoad step ``step``."""
+        t = (step - self.task.start.step) * self.task.dt
+        err = np.abs(_cross_track(self))[self.result.t <= t + 1e-9]
+        return float(np.nanmax(err)) if err.size else 0.0
+
     def refusal(self) -> str | None:
         """Why this run is not a solution (None when every check passes)."""
         c = self.checks
         if self.result.diverged_at is not None:
             return f"the closed loop diverged at t = {self.result.diverged_at:.2f} s"
-        if c["collision"]:
-            return (f"the driven trajectory collides at step {c['first_collision_step']} "
-                    "(the plan's speed profile is fixed: ohmdrive has no speed planning "
-                    "around traffic)")
-        if c["road_departure"]:
-            return (f"the driven trajectory leaves the road at step "
-                    f"{c['first_departure_step']} (tracking error of the controller)")
+        if c["collision"] or c["road_departure"]:
+            k = min(v for v in (c["first_collision_step"], c["first_departure_step"])
+                    if v is not None)
+            what = (f"collides at step {k}" if k == c["first_collision_step"]
+                    else f"leaves the road at step {k}")
+            err = self.tracking_error_until(k)
+            if err > LOST_PATH:
+                why = (f"the controller lost the plan first: {err:.2f} m of cross-track "
+                       "error")
+            elif c["collision"] and k == c["first_collision_step"]:
+                why = ("on the plan: the speed profile is fixed before the path, ohmdrive "
+                       "has no further speed planning around traffic")
+            else:
+                why = "tracking error of the controller"
+            return f"the driven trajectory {what} ({why})"
         if not c["goal_reached"]:
             return "the driven trajectory does not reach the goal in its time window"
         if not c["feasible"]:
