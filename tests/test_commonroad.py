@@ -137,6 +137,20 @@ def test_unroutable_goal(scenarios: dict[str, Path], tmp_path: Path,
     assert "no route of successor and same-direction lanelets" in err and "[3]" in err
 
 
+def test_a_solution_needs_a_commonroad_vehicle(scenarios: dict[str, Path], tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    err = _refused(scenarios["straight-stopped-car"], tmp_path, capsys, "--set",
+                   "vehicle.preset=dyna")
+    assert "vehicle.preset: a CommonRoad solution names a CommonRoad vehicle" in err
+
+
+def test_solution_vehicle_type_follows_the_preset(scenarios: dict[str, Path]) -> None:
+    run = simulate_scenario(xml_scenario(scenarios["straight-stopped-car"], None,
+                                         {"vehicle.preset": "commonroad3"}))
+    assert run.checks["vehicle_type"] == "VW_VANAGON"
+    assert run.trajectory.length == 4.569 and run.refusal() is None
+
+
 def test_missing_extra_names_it(monkeypatch: pytest.MonkeyPatch) -> None:
     import importlib
 

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from ohmdrive.interop.commonroad.reader import Task
-from ohmdrive.interop.commonroad.solution import VEHICLE_MODEL, VEHICLE_TYPE, EgoTrajectory
+from ohmdrive.interop.commonroad.solution import VEHICLE_MODEL, EgoTrajectory
 
 
 def _box(x: float, y: float, psi: float, length: float, width: float) -> Any:
@@ -32,8 +32,8 @@ def _box(x: float, y: float, psi: float, length: float, width: float) -> Any:
     return shapely.Polygon(pts)
 
 
-def check(task: Task, traj: EgoTrajectory, cr_trajectory: Any | None = None,
-          vehicle_type: str = VEHICLE_TYPE) -> dict[str, Any]:
+def check(task: Task, traj: EgoTrajectory, cr_trajectory: Any | None = None
+          ) -> dict[str, Any]:
     """The drivability checks of ``traj`` in ``task``'s scenario.
 
     Parameters
@@ -45,8 +45,6 @@ def check(task: Task, traj: EgoTrajectory, cr_trajectory: Any | None = None,
     cr_trajectory
         The commonroad-io trajectory to judge (default: ``traj``'s own); a solution read back
         with ``CommonRoadSolutionReader`` is re-checked through this.
-    vehicle_type
-        CommonRoad vehicle type name of the feasibility check.
 
     Returns
     -------
@@ -89,6 +87,7 @@ def check(task: Task, traj: EgoTrajectory, cr_trajectory: Any | None = None,
             if poly is not None:
                 clearance = min(clearance, float(shapely.distance(ego, shapely.Polygon(poly))))
     reached = bool(task.cr_problem.goal_reached(trajectory)[0])
+    vehicle_type = traj.vehicle_type
     dynamics = VehicleDynamics.from_model(_model(VEHICLE_MODEL), VehicleType[vehicle_type])
     feasible, _ = trajectory_feasibility(trajectory, dynamics, task.dt)
     return {"collision": first_collision is not None, "first_collision_step": first_collision,

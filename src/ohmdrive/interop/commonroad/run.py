@@ -29,7 +29,12 @@ from ohmdrive.interop.commonroad.drive import (
 )
 from ohmdrive.interop.commonroad.planner import CRPlan, PlanOptions, plan_task
 from ohmdrive.interop.commonroad.reader import Task, read_task
-from ohmdrive.interop.commonroad.solution import PRESET, EgoTrajectory, solution_xml
+from ohmdrive.interop.commonroad.solution import (
+    PRESET,
+    EgoTrajectory,
+    solution_xml,
+    vehicle_type_of,
+)
 from ohmdrive.interop.commonroad.source import CommonRoadSource
 from ohmdrive.scenario import Scenario, _make_controller, apply_overrides, parse_scenario
 from ohmdrive.sim.result import SimulationResult
@@ -179,6 +184,10 @@ def simulate_scenario(s: Scenario, task: Task | None = None, plan: CRPlan | None
         As :func:`plan_scenario`; a ``simulation.dt`` that does not divide the scenario's
         time step is a ScenarioError.
     """
+    try:
+        vehicle_type = vehicle_type_of(s.params)
+    except ScenarioError as exc:
+        raise exc.in_file(s.source) from None
     if task is None or plan is None:
         task, plan = plan_scenario(s)
     ratio = task.dt / s.dt
@@ -213,7 +222,8 @@ def simulate_scenario(s: Scenario, task: Task | None = None, plan: CRPlan | None
     wb = s.params.wheelbase
     traj = EgoTrajectory(steps=task.start.step + np.arange(idx.size, dtype=np.int64), x=x,
                          y=y, psi=psi, v=vx, steer=np.arctan(wb * r / vx),
-                         length=s.params.length, width=s.params.width, wheelbase=wb)
+                         length=s.params.length, width=s.params.width, wheelbase=wb,
+                         vehicle_type=vehicle_type)
     hits = steps_in_goal(task, traj)
     if hits.size:
         traj = _cut(traj, int(hits[0]) + 1)

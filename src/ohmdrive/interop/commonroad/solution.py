@@ -1,10 +1,13 @@
 """The CommonRoad solution of a simulated run (``CommonRoadSolutionWriter``).
 
-Vehicle model KS (kinematic single track) and vehicle type 2 (BMW 320i): ohmdrive's
-``commonroad2`` preset *is* that car (mass, inertia, axle distances, footprint
-4.508 x 1.610 m from commonroad-vehicle-models 3.0.2), and its cornering stiffnesses make it
-neutral-steer, so the kinematic model's yaw rate ``v tan(delta) / L`` matches the dynamic
-plant with ``delta = atan(L r / v)``. States: the plant's centre of gravity (CommonRoad's
+Vehicle model KS (kinematic single track); the vehicle type is the CommonRoad car whose
+parameters the simulated car has (:data:`VEHICLE_TYPES`: ohmdrive's presets ``commonroad1``
+to ``commonroad3`` are CommonRoad's vehicles 1-3; any other car is refused). The default,
+type 2 (BMW 320i): ohmdrive's ``commonroad2`` preset *is* that car (mass, inertia, axle
+distances, footprint 4.508 x 1.610 m from commonroad-vehicle-models 3.0.2), and the presets'
+cornering stiffnesses (proportional to the static axle loads) make them neutral-steer, so
+the kinematic model's yaw rate ``v tan(delta) / L`` matches the dynamic plant with
+``delta = atan(L r / v)``. States: the plant's centre of gravity (CommonRoad's
 position; the KS feasibility check moves it back by ``b`` to the rear axle), heading,
 speed ``Vx`` and that kinematic steering angle, at every step of the scenario's ``dt``,
 starting at the planning problem's initial step. Cost function SM1.
@@ -18,11 +21,32 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ohmdrive.errors import ScenarioError
+from ohmdrive.params import PRESETS, VehicleParams
+
 FloatArray = NDArray[np.float64]
-VEHICLE_TYPE = "BMW_320i"  # CommonRoad vehicle type 2, ohmdrive preset "commonroad2"
+#: ohmdrive preset -> CommonRoad vehicle type (commonroad-vehicle-models 3.0.2, vehicles 1-3)
+VEHICLE_TYPES = {"commonroad1": "FORD_ESCORT", "commonroad2": "BMW_320i",
+                 "commonroad3": "VW_VANAGON"}
 VEHICLE_MODEL = "KS"
 COST_FUNCTION = "SM1"
 PRESET = "commonroad2"
+
+
+def vehicle_type_of(params: VehicleParams) -> str:
+    """The CommonRoad vehicle type whose parameters ``params`` are.
+
+    Raises
+    ------
+    ScenarioError
+        For a car that is none of them (a solution must name the car it was driven with).
+    """
+    for preset, kind in VEHICLE_TYPES.items():
+        if params == PRESETS[preset]:
+            return kind
+    raise ScenarioError("a CommonRoad solution names a CommonRoad vehicle: use preset "
+                        f"{', '.join(VEHICLE_TYPES)} without parameter overrides",
+                        key="vehicle.preset")
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,6 +62,7 @@ class EgoTrajectory:
     length: float
     width: float
     wheelbase: float
+    vehicle_type: str = "BMW_320i"
 
     def cr_trajectory(self) -> Any:
         """The commonroad-io ``Trajectory`` of KS states."""
@@ -64,7 +89,7 @@ def solution_xml(scenario_id: Any, problem_id: int, traj: EgoTrajectory) -> str:
 
     pps = PlanningProblemSolution(planning_problem_id=problem_id,
                                   vehicle_model=VehicleModel[VEHICLE_MODEL],
-                                  vehicle_type=VehicleType[VEHICLE_TYPE],
+                                  vehicle_type=VehicleType[traj.vehicle_type],
                                   cost_function=CostFunction[COST_FUNCTION],
                                   trajectory=traj.cr_trajectory())
     text: str = CommonRoadSolutionWriter(Solution(scenario_id, [pps])).dump()
