@@ -278,7 +278,8 @@ def _gap_profile(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0
     At each step the gap is bounded by the nearest obstacle in the lane behind and ahead of
     the ego (their predicted trajectories); the ego's station follows the gap's middle
     through a critically damped second-order law (``GAP_GAIN``) within ``-DECEL`` to
-    ``ACCEL`` and speeds >= ``V_CREEP``; with nobody ahead it keeps its initial speed.
+    ``ACCEL`` and speeds >= ``V_CREEP``; with nobody ahead it keeps its initial speed, with
+    nobody behind it aims 2 m behind the gap's front.
 
     Raises
     ------
@@ -357,6 +358,8 @@ def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, l
         s_lo, s_hi = ps.min(1) - s0, ps.max(1) - s0
         y_lo, y_hi = pd.min(1), pd.max(1)
         idx = np.array(have)
+        # (an s extent over 50 m is a polygon that straddles the reference's end or its
+        # centre of curvature: far from the road, not an obstacle on it)
         hit = (stations[idx] >= s_lo - reach) & (stations[idx] <= s_hi + reach) \
             & (y_hi >= -side) & (y_lo <= width + side) & (s_hi - s_lo < 50.0)
         runs = _runs(idx[hit], y_lo[hit], y_hi[hit])

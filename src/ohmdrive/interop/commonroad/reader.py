@@ -228,10 +228,8 @@ def _polygon(shape: Any) -> list[FloatArray]:
     """Polygons (K, 2) of a commonroad-io shape (a ShapeGroup gives several)."""
     if hasattr(shape, "shapes"):
         return [p for sub in shape.shapes for p in _polygon(sub)]
-    poly = shape.shapely_object
-    if hasattr(poly, "exterior"):
-        return [np.asarray(poly.exterior.coords, dtype=np.float64)[:-1]]
-    return [np.asarray(poly.buffer(shape.radius, 16).exterior.coords)[:-1]]  # pragma: no cover
+    poly = shape.shapely_object  # Rectangle, Polygon and Circle all give a shapely Polygon
+    return [np.asarray(poly.exterior.coords, dtype=np.float64)[:-1]]
 
 
 def _outline(shape: Any) -> FloatArray:

@@ -175,7 +175,7 @@ def _straightest(task: Task, ll: Lanelet, options: tuple[int, ...], forward: boo
     return min(options, key=turn)
 
 
-def _spine(task: Task, route: list[int], need_back: float) -> list[int]:
+def _spine(task: Task, route: list[int]) -> list[int]:
     """Chain of successor-linked lanelets through the route's last lanelet, parallel to the
     route, extended back until it reaches beside the start."""
     spine = [route[-1]]
@@ -194,7 +194,6 @@ def _spine(task: Task, route: list[int], need_back: float) -> list[int]:
         if not parallel:
             break
         spine.insert(0, parallel[0])
-    del need_back
     return spine
 
 
@@ -268,7 +267,7 @@ def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | N
     else:
         route = [start[0]]
         ahead = distance_hint + EXTEND
-    spine = _spine(task, route, 0.0)
+    spine = _spine(task, route)
     _extend(task, spine, ahead)
     frame = _smooth_centre(task, spine)
     return _layout(task, frame, route, spine, goal_lanelets, oncoming)
