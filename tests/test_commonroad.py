@@ -230,6 +230,24 @@ def test_curved_road_frenet_plan_and_tracking(scenarios: dict[str, Path]) -> Non
     assert run.checks["min_clearance_m"] >= 0.3
 
 
+def test_a_moving_car_is_a_box_where_the_ego_meets_it(scenarios: dict[str, Path]) -> None:
+    # the slower car: centre 35 m + 9 m/s t along the ego lane (the reference), 4.5 m long;
+    # the ego: 14 m/s from s0. At station x the ego comes at t = x / 14 (time step rounded),
+    # and overlaps the car iff |s0 + x - s_car(t)| <= 2.25 + 4.508 / 2 + 0.3 (margin)
+    from ohmdrive.interop.commonroad.run import plan_scenario
+
+    _, plan = plan_scenario(xml_scenario(scenarios["curve-slow-car"]))
+    reach = 0.5 * 4.508 + 0.3
+    x = np.arange(0.0, 140.0)
+    s_car = 35.0 + 9.0 * np.rint(x / 14.0 / 0.1) * 0.1
+    gap = np.abs(plan.s0 + x - s_car) - (2.25 + reach)
+    boxes = [b for b in plan.obstacles if abs(b.y - 1.75) < 0.2 and b.width > 1.0]
+    assert len(boxes) == 1  # one run; the car's start (s = 35 m) is no box
+    b = boxes[0]
+    inside = np.abs(x - b.x) <= 0.5 * b.length + reach
+    assert np.all(inside[gap < -0.05]) and not np.any(inside[gap > 1.0 + 0.05])
+
+
 def test_toml_points_at_a_commonroad_file(scenarios: dict[str, Path], tmp_path: Path) -> None:
     xml = scenarios["merge"]
     toml = xml.parent / "merge.toml"
