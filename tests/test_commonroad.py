@@ -263,6 +263,10 @@ def test_toml_points_at_a_commonroad_file(scenarios: dict[str, Path], tmp_path: 
     assert list(path.columns[:6]) == ["s", "d", "x", "y", "psi", "kappa"]
     summary = json.loads((out / "plan.json").read_text())
     assert summary["route"] == [1, 2, 3] and summary["lanes"] == 2
+    # --planning-problem sets road.planning_problem of a TOML scenario
+    assert main(["plan", str(toml), "--out", str(tmp_path / "x"), "--planning-problem",
+                 "5"]) == 2
+    assert not (tmp_path / "x").exists()
     # the ramp ends at x = 80 m: the plan is in the main lane (d = 0) before it
     assert np.all(np.abs(path["d"][path["x"] > 78.0]) < 1e-6)
     # the rest of the TOML applies as usual: an actuator fault during the merge

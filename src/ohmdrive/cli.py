@@ -14,7 +14,7 @@ from ohmdrive import __version__
 from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.outputs import check_output_target, ensure_writable_dir, write_text_atomic
 from ohmdrive.report import CONTROLLERS, reproduce, run_scenario
-from ohmdrive.scenario import CONTROLLER_KINDS, build_closed_loop, load_scenario
+from ohmdrive.scenario import CONTROLLER_KINDS, build_closed_loop
 from ohmdrive.sim.simulate import DIVERGENCE_BOUND
 from ohmdrive.sweep.cli import add_sweep_parser
 
@@ -56,8 +56,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     overrides = _parse_set(args.set)
     if args.controller:
         overrides["controller.kind"] = args.controller
-    scenario = (cr.scenario_of(args, overrides) if cr.is_xml(args.scenario)
-                else load_scenario(args.scenario, overrides))
+    scenario = cr.scenario_of(args, overrides)
     if scenario.commonroad is not None:
         return cr.simulate_command(scenario, args.out)
     try:
@@ -105,8 +104,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from ohmdrive.plots.tracking import png_bytes
     from ohmdrive.scenario import plan_scenario
 
-    scenario = (cr.scenario_of(args, _parse_set(args.set)) if cr.is_xml(args.scenario)
-                else load_scenario(args.scenario, _parse_set(args.set)))
+    scenario = cr.scenario_of(args, _parse_set(args.set))
     if scenario.commonroad is not None:
         return cr.plan_command(scenario, args.out)
     if scenario.planning is None:
@@ -146,8 +144,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def _planning_problem_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planning-problem", type=int, metavar="ID",
-                   help="CommonRoad XML: the planning problem to solve (default: the first); "
-                        "docs/commonroad.md lists the defaults (bicycle plant, rbf-ftc)")
+                   help="CommonRoad: the planning problem to solve (default: the first; in a "
+                        "TOML scenario it sets road.planning_problem); docs/commonroad.md "
+                        "lists the defaults of an XML file (bicycle plant, rbf-ftc)")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -25,10 +25,16 @@ def is_xml(path: Path) -> bool:
 
 
 def scenario_of(args: argparse.Namespace, overrides: dict[str, Any]) -> Scenario:
-    """The scenario of an XML file (documented defaults) given on the command line."""
+    """The scenario given on the command line: an XML file (with the documented defaults)
+    or a TOML file; ``--planning-problem`` sets ``road.planning_problem`` of the latter."""
     from ohmdrive.interop.commonroad.run import xml_scenario
+    from ohmdrive.scenario import load_scenario
 
-    return xml_scenario(args.scenario, args.planning_problem, overrides)
+    if is_xml(args.scenario):
+        return xml_scenario(args.scenario, args.planning_problem, overrides)
+    if args.planning_problem is not None:
+        overrides = {**overrides, "road.planning_problem": args.planning_problem}
+    return load_scenario(args.scenario, overrides)
 
 
 def _png(task: Any, plan: Any, run: Any = None) -> bytes:
