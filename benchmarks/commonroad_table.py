@@ -26,14 +26,23 @@ from ohmdrive.interop.commonroad.run import run_summary, simulate_scenario, xml_
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "src/ohmdrive/scenarios/commonroad"
-CONTROLLERS = ("rbf-ftc", "rbf-ftc-paper", "lqr", "stanley", "pure-pursuit", "backstepping",
-               "smc")
-#: Its closed loop runs at ~1 ms RK4 steps (0.3 m/s): in the main table only
+#: Matrix columns: name -> overrides of the XML defaults (whose controller table holds the
+#: robust rbf-ftc tuning, preview_time = 0.2 s included, which backstepping and smc read too)
+VARIANTS: dict[str, dict[str, Any]] = {
+    "rbf-ftc": {},
+    "rbf-ftc-paper": {"controller": {"kind": "rbf-ftc"}},  # RBFFTCGains defaults, no preview
+    "lqr": {"controller.kind": "lqr"},
+    "stanley": {"controller.kind": "stanley"},
+    "pure-pursuit": {"controller.kind": "pure-pursuit"},
+    "backstepping (preview 0.2 s)": {"controller.kind": "backstepping"},
+    "backstepping (CG)": {"controller": {"kind": "backstepping"}},
+    "smc (preview 0.2 s)": {"controller.kind": "smc"},
+    "smc (CG)": {"controller": {"kind": "smc"}},
+}
+#: Its closed loop runs at sub-millisecond RK4 steps (0.3 m/s): in the main table only
 SLOW = {"USA_US101-4_1_T-1"}
 #: The refused S-bend, planned again with higher lateral-acceleration limits
 STRETCH = ("DEU_Flensburg-15_1_T-1", (6.0, 8.0, 12.0))
-#: rbf-ftc-paper: the paper's tuning, no preview point (RBFFTCGains defaults)
-PAPER_RBF = {"controller": {"kind": "rbf-ftc"}}
 PLANTS = ("bicycle", "nonlinear")
 TRACKED = 0.5  # m: "ok" needs every check and a cross-track error below this after 2 s
 
@@ -99,16 +108,14 @@ def main() -> None:
     lines += ["", "Refused (no solution written; the reason is the CLI's message):", "",
               *refused, "", "Controllers (each on both plants; `ok` = every check passes, "
               "with the max cross-track error after 2 s in m below 0.5 m):", "",
-              "| scenario | plant | " + " | ".join(CONTROLLERS) + " |",
-              "| --- | --- | " + " | ".join("---" for _ in CONTROLLERS) + " |"]
+              "| scenario | plant | " + " | ".join(VARIANTS) + " |",
+              "| --- | --- | " + " | ".join("---" for _ in VARIANTS) + " |"]
     for f in planned:
         if f.stem in SLOW:
             continue
         for plant in PLANTS:
             cells = []
-            for ctrl in CONTROLLERS:
-                over: dict[str, Any] = ({**PAPER_RBF} if ctrl == "rbf-ftc-paper"
-                                        else {"controller.kind": ctrl})
+            for over in VARIANTS.values():
                 r = _row(f, {**over, "vehicle.model": plant})
                 if "collision" not in r:
                     cells.append("refused")

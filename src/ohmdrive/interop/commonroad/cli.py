@@ -59,7 +59,7 @@ def plan_command(scenario: Scenario, out: Path) -> int:
     summary = plan_summary(task, plan)
     target = ensure_writable_dir(out)
     write_text_atomic(target / "path.csv", table.to_csv(index=False, float_format="%.9g"))
-    write_text_atomic(target / "plan.json", json.dumps(summary, indent=2) + "\n")
+    write_text_atomic(target / "plan.json", json.dumps(summary, indent=2, allow_nan=False) + "\n")
     write_bytes_atomic(target / "plan.png", png)
     print(f"{task.scenario_id} (planning problem {task.problem_id}): route "
           f"{list(plan.corridor.route)}, {'constant' if plan.constant_speed else 'profiled'} "

@@ -261,6 +261,11 @@ def _clearance(task: Task, traj: EgoTrajectory) -> np.ndarray:
     return out
 
 
+def _finite(value: float, digits: int) -> float | None:
+    """``value`` rounded, or None where it is not finite (JSON has no inf or NaN)."""
+    return round(value, digits) if math.isfinite(value) else None
+
+
 def plan_summary(task: Task, plan: CRPlan) -> dict[str, Any]:
     """``plan.json``: route, road, speed profile, goal window and the plan's figures."""
     c = plan.corridor
@@ -268,12 +273,13 @@ def plan_summary(task: Task, plan: CRPlan) -> dict[str, Any]:
         "scenario_id": task.scenario_id, "planning_problem": task.problem_id,
         "route": list(c.route), "reference_lanelets": list(c.spine), "lanes": c.lanes,
         "lane_width_m": round(c.lane_width, 4),
-        "lane_offsets_m": [round(o, 3) for o in c.lane_offsets],
+        "lane_offsets_m": [_finite(o, 3) for o in c.lane_offsets],
         "closed_lane_stretches": [list(v) for v in c.closed],
         "start_s_m": round(plan.s0, 3), "start_d_m": round(plan.d0, 3),
         "goal_s_m": [plan.goal.s_lo, plan.goal.s_hi] if math.isfinite(plan.goal.s_lo)
         else None,
-        "goal_time_s": [plan.goal.t_lo, plan.goal.t_hi], "goal_lane": plan.goal.lane,
+        "goal_time_s": [_finite(plan.goal.t_lo, 4), _finite(plan.goal.t_hi, 4)],
+        "goal_lane": plan.goal.lane,
         "oncoming_lanelets_used": list(c.oncoming),
         "cruise_cap_mps": None if not math.isfinite(plan.cruise_cap)
         else round(plan.cruise_cap, 3),
@@ -311,8 +317,8 @@ def run_summary(run: CRRun) -> dict[str, Any]:
         "peak_lateral_accel_mps2": round(float(lat.max()), 4) if lat.size else None,
         "start_offset_m": round(abs(float(err[0])), 4),
         "max_cross_track_error_m": round(float(np.nanmax(np.abs(err))), 4),
-        "max_cross_track_error_after_2s_m": round(float(np.nanmax(np.abs(err[after])), )
-                                                  if after.any() else math.nan, 4),
+        "max_cross_track_error_after_2s_m": _finite(
+            float(np.nanmax(np.abs(err[after]))) if after.any() else math.nan, 4),
         "planning_time_s": round(run.plan.planning_time, 4),
         "simulation_time_s": round(run.simulation_time, 4),
         "rk4_step_s": run.rk4_step,
@@ -348,7 +354,7 @@ def trace_frame(run: CRRun) -> Any:
 
 def check_json(run: CRRun) -> str:
     """The text of ``check.json``."""
-    return json.dumps(run_summary(run), indent=2) + "\n"
+    return json.dumps(run_summary(run), indent=2, allow_nan=False) + "\n"
 
 
 def refuse(run: CRRun) -> None:
