@@ -12,8 +12,8 @@ quadratic ``cross(q - t e, n_i + t m) = 0`` (``q = X - P_i``, ``e = P_{i+1} - P_
 ``m = n_{i+1} - n_i``) and the segment with the smallest ``|d|`` wins. ``|d|`` is the
 Euclidean distance to the polyline up to a factor ``cos(dtheta / 2)`` (``dtheta``: the
 heading change across one segment), checked against shapely in the tests.
-commonroad-clcs would be CommonRoad's own frame, but it pins ``osqp~=0.6.5`` while ohmdrive's
-QP work uses OSQP 1.x (see docs/commonroad.md).
+commonroad-clcs would be CommonRoad's own frame, but it pins ``osqp~=0.6.5`` (OSQP 1.x is the
+project's QP solver; see docs/commonroad.md).
 """
 
 from __future__ import annotations
