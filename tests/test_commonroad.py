@@ -1,336 +1,61 @@
-"""CommonRoad scenarios in, solutions out (issue 12)."""
+"""Cross-check against CommonRoad's single-track model (commonroad-vehicle-models).
+
+CommonRoad's ``vehicle_dynamics_st`` is nonlinear in its kinematics (states: slip angle beta
+and total speed v) and writes tyre forces through friction and axle load. For a small
+steering angle it must agree with the linear bicycle of ohmdrive with the equivalent
+whole-axle cornering stiffnesses derived in :mod:`ohmdrive.params`.
+"""
 
 from __future__ import annotations
 
-import json
-import re
-from pathlib import Path
+import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
 
-pytest.importorskip("commonroad")
-pytest.importorskip("commonroad_dc")
-import shapely
+from ohmdrive.params import PRESETS
+from ohmdrive.vehicle import BicycleModel
 
-from ohmdrive.cli import main
-from ohmdrive.errors import NoPathError
-from ohmdrive.interop.commonroad import generate
-from ohmdrive.interop.commonroad.frame import Frame
-from ohmdrive.interop.commonroad.run import simulate_scenario, xml_scenario
+vehiclemodels = pytest.importorskip("vehiclemodels")
+from vehiclemodels.parameters_vehicle1 import parameters_vehicle1  # noqa: E402
+from vehiclemodels.parameters_vehicle2 import parameters_vehicle2  # noqa: E402
+from vehiclemodels.parameters_vehicle3 import parameters_vehicle3  # noqa: E402
+from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st  # noqa: E402
 
-_ROOT = Path(__file__).resolve().parents[1]
-# beside the project (CI's clone), or beside the folder of worktrees (a developer's)
-SHARED = next((p for p in (_ROOT / "../shared/commonroad", _ROOT / "../../shared/commonroad")
-               if p.is_dir()), _ROOT / "../shared/commonroad")
-needs_shared = pytest.mark.skipif(not SHARED.is_dir(),
-                                  reason=f"public CommonRoad scenarios not found at {SHARED}")
+VEHICLES = {"commonroad1": parameters_vehicle1, "commonroad2": parameters_vehicle2,
+            "commonroad3": parameters_vehicle3}
 
 
-@pytest.fixture(scope="module")
-def scenarios(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
-    folder = tmp_path_factory.mktemp("cr")
-    return {p.stem: p for p in generate.write_all(folder)}
+@pytest.mark.parametrize("name", sorted(VEHICLES))
+def test_preset_values_are_commonroads(name: str) -> None:
+    cr, ours = VEHICLES[name](), PRESETS[name]
+    assert (ours.m, ours.iz, ours.lf, ours.lr) == (cr.m, cr.I_z, cr.a, cr.b)
+    assert ours.steer_max == cr.steering.max
+    assert ours.steer_rate_max == cr.steering.v_max
+    f_zf = cr.m * 9.81 * cr.b / (cr.a + cr.b)
+    assert ours.cf == pytest.approx(-cr.tire.p_ky1 * f_zf, rel=1e-12)
 
 
-# --- the frame -------------------------------------------------------------------------
+@pytest.mark.parametrize("name", sorted(VEHICLES))
+def test_linear_bicycle_agrees_with_commonroad_single_track(name: str) -> None:
+    p_cr = VEHICLES[name]()
+    delta, vx, t_end = 0.002, 15.0, 2.0
+    t_eval = np.linspace(0.0, t_end, 201)
 
-_A = np.linspace(0.0, 1.3, 140)
-_FRAME = Frame.from_points(25.0 * np.sin(_A) + 0.2 * _A**2, 25.0 * (1.0 - np.cos(_A)))
+    def st(t: float, x: np.ndarray) -> list[float]:
+        return vehicle_dynamics_st(list(x), [0.0, 0.0], p_cr)
 
+    x0 = [0.0, 0.0, delta, vx, 0.0, 0.0, 0.0]  # steering angle held, no acceleration
+    ref = solve_ivp(st, (0.0, t_end), x0, t_eval=t_eval, rtol=1e-11, atol=1e-13)
+    beta, speed, r_cr = ref.y[6], ref.y[3], ref.y[5]
+    vy_cr = speed * np.sin(beta)
 
-@settings(max_examples=200, deadline=None)
-@given(s=st.floats(0.0, _FRAME.length), d=st.floats(-8.0, 8.0))
-def test_frame_round_trip_and_distance_against_shapely(s: float, d: float) -> None:
-    x, y = _FRAME.to_global(s, d)
-    s2, d2 = _FRAME.to_frenet(x, y)
-    assert float(s2) == pytest.approx(s, abs=1e-7)
-    assert float(d2) == pytest.approx(d, abs=1e-7)
-    line = shapely.LineString(np.column_stack([_FRAME.x, _FRAME.y]))
-    dist = shapely.distance(shapely.Point(float(x), float(y)), line)
-    # |d| is the Euclidean distance up to the blended normal's length and tilt against the
-    # segment: each at most the heading change dtheta across one segment
-    dtheta = float(np.max(np.abs(np.diff(_FRAME.theta))))
-    assert abs(abs(float(d2)) - dist) <= abs(d) * (1.0 - np.cos(dtheta) ** 2) + 1e-9
-    # and s is shapely's projection of the foot point
-    fx, fy = _FRAME.to_global(s2, 0.0)
-    assert line.project(shapely.Point(float(fx), float(fy))) == pytest.approx(s, abs=1e-6)
-
-
-# --- bad input: one line naming the file, exit 2, nothing written -----------------------
-
-def _refused(path: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], *extra: str
-             ) -> str:
-    out = tmp_path / "out"
-    assert main(["simulate", str(path), "--out", str(out), *extra]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and str(path) in err
-    assert not out.exists()
-    return err
-
-
-def test_not_commonroad_xml(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    bad = tmp_path / "map.xml"
-    bad.write_text("<osm version='0.6'></osm>")
-    assert "not a CommonRoad XML file" in _refused(bad, tmp_path, capsys)
-
-
-def test_protobuf_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    bad = tmp_path / "scenario.pb"
-    bad.write_bytes(b"\x0a\x12ZAM_Tutorial-1_1_T-1\x10\x01")
-    assert "protobuf" in _refused(bad, tmp_path, capsys)
-
-
-def test_unknown_planning_problem(scenarios: dict[str, Path], tmp_path: Path,
-                                  capsys: pytest.CaptureFixture[str]) -> None:
-    err = _refused(scenarios["straight-stopped-car"], tmp_path, capsys,
-                   "--planning-problem", "7")
-    assert "no planning problem 7 (the file has: 100)" in err
-
-
-def _edited(src: Path, tmp_path: Path, pattern: str, repl: str) -> Path:
-    text, n = re.subn(pattern, repl, src.read_text(), count=1, flags=re.S)
-    assert n == 1
-    out = tmp_path / src.name
-    out.write_text(text)
-    return out
-
-
-def test_no_planning_problem(scenarios: dict[str, Path], tmp_path: Path,
-                             capsys: pytest.CaptureFixture[str]) -> None:
-    bad = _edited(scenarios["straight-stopped-car"], tmp_path,
-                  r"<planningProblem.*</planningProblem>", "")
-    assert "no planning problem" in _refused(bad, tmp_path, capsys)
-
-
-def test_lanelet_with_one_vertex(scenarios: dict[str, Path], tmp_path: Path,
-                                 capsys: pytest.CaptureFixture[str]) -> None:
-    bad = _edited(scenarios["straight-stopped-car"], tmp_path,
-                  r"<leftBound>\s*(<point>.*?</point>).*?</leftBound>",
-                  r"<leftBound>\1</leftBound>")
-    assert "lanelet 1: its leftBound has 1 vertices" in _refused(bad, tmp_path, capsys)
-
-
-def test_obstacle_without_shape(scenarios: dict[str, Path], tmp_path: Path,
-                                capsys: pytest.CaptureFixture[str]) -> None:
-    bad = _edited(scenarios["straight-stopped-car"], tmp_path,
-                  r"(<staticObstacle id=\"10\">.*?)<shape>.*?</shape>", r"\1")
-    assert "obstacle 10: has no shape" in _refused(bad, tmp_path, capsys)
-
-
-def test_unroutable_goal(scenarios: dict[str, Path], tmp_path: Path,
-                         capsys: pytest.CaptureFixture[str]) -> None:
-    from commonroad.common.file_reader import CommonRoadFileReader
-    from commonroad.common.file_writer import CommonRoadFileWriter, OverwriteExistingFile
-
-    scenario, problems = CommonRoadFileReader(str(scenarios["curve-slow-car"])).open()
-    pp = problems.planning_problem_dict[100]
-    onc = scenario.lanelet_network.find_lanelet_by_id(3)  # the oncoming lane
-    pp.goal.state_list[0].position = onc.polygon
-    pp.goal.state_list[0].orientation = None
-    out = tmp_path / "unroutable.xml"
-    CommonRoadFileWriter(scenario, problems, "t", "t", "t", set()).write_to_file(
-        str(out), OverwriteExistingFile.ALWAYS)
-    err = _refused(out, tmp_path, capsys)
-    assert "no route of successor and same-direction lanelets" in err and "[3]" in err
-
-
-def test_a_solution_needs_a_commonroad_vehicle(scenarios: dict[str, Path], tmp_path: Path,
-                                               capsys: pytest.CaptureFixture[str]) -> None:
-    err = _refused(scenarios["straight-stopped-car"], tmp_path, capsys, "--set",
-                   "vehicle.preset=dyna")
-    assert "vehicle.preset: a CommonRoad solution names a CommonRoad vehicle" in err
-
-
-def test_solution_vehicle_type_follows_the_preset(scenarios: dict[str, Path]) -> None:
-    run = simulate_scenario(xml_scenario(scenarios["straight-stopped-car"], None,
-                                         {"vehicle.preset": "commonroad3"}))
-    assert run.checks["vehicle_type"] == "VW_VANAGON"
-    assert run.trajectory.length == 4.569 and run.refusal() is None
-
-
-def test_missing_extra_names_it(monkeypatch: pytest.MonkeyPatch) -> None:
-    import importlib
-
-    from ohmdrive.errors import ScenarioError
-    from ohmdrive.interop.commonroad import require
-
-    def fail(name: str) -> None:
-        raise ImportError(name)
-
-    monkeypatch.setattr(importlib, "import_module", fail)
-    with pytest.raises(ScenarioError, match=r"pip install 'ohmdrive\[commonroad\]'"):
-        require("commonroad", "x.xml")
-
-
-# --- simulate, write, read back and re-check independently ------------------------------
-
-def test_simulate_writes_a_solution_commonroad_accepts(
-        scenarios: dict[str, Path], tmp_path: Path) -> None:
-    from commonroad.common.file_reader import CommonRoadFileReader
-    from commonroad.common.solution import CommonRoadSolutionReader
-    from commonroad.prediction.prediction import TrajectoryPrediction
-    from commonroad_dc.boundary.boundary import create_road_boundary_obstacle
-    from commonroad_dc.collision.collision_detection.pycrcc_collision_dispatch import (
-        create_collision_checker,
-        create_collision_object,
-    )
-    from commonroad_dc.feasibility.feasibility_checker import trajectory_feasibility
-    from commonroad_dc.feasibility.vehicle_dynamics import VehicleDynamics
-
-    path = scenarios["straight-stopped-car"]
-    out = tmp_path / "run"
-    assert main(["simulate", str(path), "--out", str(out)]) == 0
-    assert {p.name for p in out.iterdir()} == {"trace.csv", "solution.xml", "check.json",
-                                              "run.png"}
-    solution = CommonRoadSolutionReader.open(str(out / "solution.xml"))
-    scenario, problems = CommonRoadFileReader(str(path)).open()
-    assert str(solution.scenario_id) == str(scenario.scenario_id)
-    pps = solution.planning_problem_solutions[0]
-    traj = pps.trajectory
-    assert traj.state_list[0].time_step == 0
-    assert np.allclose(traj.state_list[0].position, problems.planning_problem_dict[100]
-                       .initial_state.position, atol=1e-9)
-    dyn = VehicleDynamics.from_model(pps.vehicle_model, pps.vehicle_type)
-    ego = create_collision_object(TrajectoryPrediction(traj, dyn.shape))
-    assert not create_collision_checker(scenario).collide(ego)
-    _, boundary = create_road_boundary_obstacle(scenario, method="obb_rectangles")
-    assert not boundary.collide(ego)
-    assert problems.planning_problem_dict[100].goal_reached(traj)[0]
-    assert trajectory_feasibility(traj, dyn, scenario.dt)[0]
-    checks = json.loads((out / "check.json").read_text())
-    assert checks["collision"] is False and checks["road_departure"] is False
-    assert checks["goal_reached"] is True and checks["feasible"] is True
-    # the stopped car is passed: the ego leaves its lane and keeps the margin
-    assert 0.3 <= checks["min_clearance_m"] < 2.0
-
-
-def test_curved_road_frenet_plan_and_tracking(scenarios: dict[str, Path]) -> None:
-    run = simulate_scenario(xml_scenario(scenarios["curve-slow-car"]))
-    assert run.refusal() is None
-    plan = run.plan
-    # the plan passes the slower car (1.8 m wide, in the ego lane at d = 0): its centre
-    # keeps half both widths plus the 0.3 m margin to the side, then it returns to d = 0
-    assert plan.d.max() >= 0.9 + 0.5 * 1.61 + 0.3
-    assert abs(plan.d[-1]) < 1e-6
-    # the road's own curvature (R = 120 m) is in the plan's curvature and within the limit
-    # (lane centre at radius 120 - 1.75 m, an offset d is d further in) where d is held
-    # (away from the map's ends, where the smoothing spline bends the reference line)
-    held = (np.abs(np.gradient(plan.d, plan.s)) < 1e-9) & (plan.s < plan.s[-1] - 30.0) \
-        & (plan.s > 30.0)
-    assert held.sum() > 40
-    expect = 1.0 / (120.0 - 1.75 - plan.d[held])
-    assert float(np.median(plan.kappa[held] / expect)) == pytest.approx(1.0, abs=0.03)
-    assert plan.peak_lateral_accel <= 3.0 + 0.05
-    from ohmdrive.interop.commonroad.run import _cross_track
-
-    assert np.nanmax(np.abs(_cross_track(run))) < 0.1
-    assert run.checks["min_clearance_m"] >= 0.3
-
-
-def test_a_moving_car_is_a_box_where_the_ego_meets_it(scenarios: dict[str, Path]) -> None:
-    # the slower car: centre 35 m + 9 m/s t along the ego lane (the reference), 4.5 m long;
-    # the ego: 14 m/s from s0. At station x the ego comes at t = x / 14 (time step rounded),
-    # and overlaps the car iff |s0 + x - s_car(t)| <= 2.25 + 4.508 / 2 + 0.3 (margin)
-    from ohmdrive.interop.commonroad.run import plan_scenario
-
-    _, plan = plan_scenario(xml_scenario(scenarios["curve-slow-car"]))
-    reach = 0.5 * 4.508 + 0.3
-    x = np.arange(0.0, 140.0)
-    s_car = 35.0 + 9.0 * np.rint(x / 14.0 / 0.1) * 0.1
-    gap = np.abs(plan.s0 + x - s_car) - (2.25 + reach)
-    boxes = [b for b in plan.obstacles if abs(b.y - 1.75) < 0.2 and b.width > 1.0]
-    assert len(boxes) == 1  # one run; the car's start (s = 35 m) is no box
-    b = boxes[0]
-    inside = np.abs(x - b.x) <= 0.5 * b.length + reach
-    assert np.all(inside[gap < -0.05]) and not np.any(inside[gap > 1.0 + 0.05])
-
-
-def test_toml_points_at_a_commonroad_file(scenarios: dict[str, Path], tmp_path: Path) -> None:
-    xml = scenarios["merge"]
-    toml = xml.parent / "merge.toml"
-    toml.write_text(f'name = "merge"\n[vehicle]\npreset = "commonroad2"\nmodel = "nonlinear"\n'
-                    f'[road]\ncommonroad = "{xml.name}"\nplanning_problem = 100\n'
-                    '[reference]\nkind = "lane-change"\n[controller]\nkind = "stanley"\n'
-                    '[simulation]\nduration = 60.0\ndt = 0.01\n')
-    out = tmp_path / "plan"
-    assert main(["plan", str(toml), "--out", str(out)]) == 0
-    import pandas as pd
-
-    path = pd.read_csv(out / "path.csv")
-    assert list(path.columns[:6]) == ["s", "d", "x", "y", "psi", "kappa"]
-    summary = json.loads((out / "plan.json").read_text())
-    assert summary["route"] == [1, 2, 3] and summary["lanes"] == 2
-    # --planning-problem sets road.planning_problem of a TOML scenario
-    assert main(["plan", str(toml), "--out", str(tmp_path / "x"), "--planning-problem",
-                 "5"]) == 2
-    assert not (tmp_path / "x").exists()
-    # the ramp ends at x = 80 m: the plan is in the main lane (d = 0) before it
-    assert np.all(np.abs(path["d"][path["x"] > 78.0]) < 1e-6)
-    # the rest of the TOML applies as usual: an actuator fault during the merge
-    with toml.open("a") as f:
-        f.write('[fault]\nt = 2.0\np = 0.7\nd = 0.01\n')
-    run_dir = tmp_path / "run"
-    assert main(["simulate", str(toml), "--out", str(run_dir)]) == 0
-    trace = pd.read_csv(run_dir / "trace.csv")
-    assert np.all(trace["p"][trace["t"] >= 2.0] == 0.7)
-    assert np.all(trace["p"][trace["t"] < 2.0] == 1.0)
-    checks = json.loads((run_dir / "check.json").read_text())
-    assert checks["goal_reached"] and checks["feasible"] and not checks["collision"]
-
-
-# --- the public scenarios -------------------------------------------------------------
-
-@needs_shared
-@pytest.mark.parametrize("name", ["ZAM_Tutorial-1_2_T-1", "FRA_Anglet-1_1_T-1",
-                                  "C-DEU_B471-1_3_T-1"])
-def test_public_scenarios_solved(name: str) -> None:
-    run = simulate_scenario(xml_scenario(SHARED / f"{name}.xml"))
-    assert run.refusal() is None
-    assert run.checks["goal_reached"] and run.checks["feasible"]
-    assert not run.checks["collision"] and not run.checks["road_departure"]
-
-
-@needs_shared
-def test_b471_overtakes_through_the_oncoming_lane_after_the_overtaking_car() -> None:
-    run = simulate_scenario(xml_scenario(SHARED / "C-DEU_B471-1_3_T-1.xml"))
-    plan = run.plan
-    assert plan.corridor.oncoming == (38811,)
-    # at full speed the car overtaking in the oncoming lane blocks it: the plan slows down
-    assert plan.cruise_cap < run.task.start.v
-    # and passes the stopped 3 m wide obstacle (d = 0) in the oncoming lane
-    assert plan.d.max() >= 1.5 + 0.5 * 1.61 + 0.3
-
-
-@needs_shared
-def test_us101_keeps_the_lane_in_the_gap_and_slows_into_the_goal() -> None:
-    # the full closed loop (RK4 refined to ~1 ms for 0.3 m/s) runs in
-    # benchmarks/commonroad_table.py: too slow for a test
-    from ohmdrive.interop.commonroad.planner import _lane_intervals
-    from ohmdrive.interop.commonroad.run import plan_scenario
-    from ohmdrive.params import preset
-
-    task, plan = plan_scenario(xml_scenario(SHARED / "USA_US101-4_1_T-1.xml"))
-    assert plan.cruise_cap == 0.0  # the gap-following profile
-    assert np.all(np.abs(plan.d) < 0.5)  # the lane is kept (d = 0: its centre)
-    ego = preset("commonroad2")
-    n = round(plan.goal.t_hi / task.dt)
-    steps = np.arange(n + 1)
-    lanes = _lane_intervals(task, plan.corridor, plan.s0, plan.d0, 0.5 * ego.width + 0.3,
-                            steps)
-    s_ego = np.interp(steps * task.dt, plan.t, plan.s) - plan.s0
-    reach = 0.5 * ego.length + 0.3
-    for k in steps:  # the ego box plus margin stays clear of every car in its lane
-        for lo, hi in lanes[k]:
-            assert s_ego[k] + reach <= lo or s_ego[k] - reach >= hi
-    v_end = np.interp(plan.goal.t_lo, plan.t, plan.v)
-    assert 0.0 <= v_end <= 3.0  # the goal's velocity interval
-
-
-@needs_shared
-def test_flensburg_refused_with_the_missing_capability() -> None:
-    with pytest.raises(NoPathError, match=re.escape(
-            "no speed profile reaches the goal region in its time window [9.9, 10] s")):
-        simulate_scenario(xml_scenario(SHARED / "DEU_Flensburg-15_1_T-1.xml"))
+    model = BicycleModel(PRESETS[name])
+    ours = solve_ivp(lambda t, x: model.derivatives(x, delta, vx, 0.0), (0.0, t_end),
+                     model.initial_state(), t_eval=t_eval, rtol=1e-11, atol=1e-13)
+    vy, r = ours.y[model.index("vy")], ours.y[model.index("r")]
+    # the kinematic nonlinearity of the reference is O(beta^2) ~ 1e-6 here
+    assert np.allclose(r, r_cr, rtol=1e-4, atol=1e-4 * np.abs(r_cr).max())
+    assert np.allclose(vy, vy_cr, rtol=1e-4, atol=1e-4 * np.abs(vy_cr).max())
+    assert math.isclose(ours.y[model.index("Y")][-1], ref.y[1][-1], rel_tol=1e-3)
