@@ -14,7 +14,7 @@ from ohmdrive import __version__
 from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.outputs import check_output_target, ensure_writable_dir, write_text_atomic
 from ohmdrive.report import CONTROLLERS, reproduce, run_scenario
-from ohmdrive.scenario import CONTROLLER_KINDS, build_closed_loop, load_scenario
+from ohmdrive.scenario import CONTROLLER_KINDS, build_closed_loop
 from ohmdrive.sim.simulate import DIVERGENCE_BOUND
 from ohmdrive.sweep.cli import add_sweep_parser
 
@@ -51,10 +51,14 @@ def _progress(desc: str) -> Callable[[int], Callable[[int], None]]:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from ohmdrive.interop.commonroad import cli as cr
+
     overrides = _parse_set(args.set)
     if args.controller:
         overrides["controller.kind"] = args.controller
-    scenario = load_scenario(args.scenario, overrides)
+    scenario = cr.scenario_of(args, overrides)
+    if scenario.commonroad is not None:
+        return cr.simulate_command(scenario, args.out)
     try:
         loop = build_closed_loop(scenario)  # plans a lane change: may raise NoPathError
     except OhmdriveError as exc:
@@ -94,13 +98,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
     import numpy as np
     import pandas as pd
 
+    from ohmdrive.interop.commonroad import cli as cr
     from ohmdrive.outputs import write_bytes_atomic
     from ohmdrive.planning.drivable import path_metrics
     from ohmdrive.plots.planning import plot_plan
     from ohmdrive.plots.tracking import png_bytes
     from ohmdrive.scenario import load_planning, plan_problem_checked
 
-    name, pb = load_planning(args.scenario, _parse_set(args.set))  # no [simulation] needed
+    overrides = _parse_set(args.set)
+    if cr.names_commonroad(args.scenario, overrides):
+        return cr.plan_command(cr.scenario_of(args, overrides), args.out)
+    if args.planning_problem is not None:
+        overrides["road.planning_problem"] = args.planning_problem  # refused: not CommonRoad
+    name, pb = load_planning(args.scenario, overrides)  # no [simulation] needed
     try:
         planned = plan_problem_checked(pb)
     except OhmdriveError as exc:
@@ -143,6 +153,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _planning_problem_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--planning-problem", type=int, metavar="ID",
+                   help="CommonRoad: the planning problem to solve (default: the first; in a "
+                        "TOML scenario it sets road.planning_problem); docs/commonroad.md "
+                        "lists the defaults of an XML file (bicycle plant, rbf-ftc)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="ohmdrive",
@@ -153,8 +170,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="simulate one scenario file",
                        description="Simulate a scenario; write DIR/trace.csv and "
                                    "DIR/metrics.json.")
-    p.add_argument("scenario", type=Path, help="scenario TOML file")
+    p.add_argument("scenario", type=Path, help="scenario TOML file or CommonRoad XML file")
     p.add_argument("--out", type=Path, required=True, help="output folder")
+    _planning_problem_option(p)
     p.add_argument("--controller", choices=CONTROLLER_KINDS,
                    help="override the scenario's controller.kind")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -166,8 +184,10 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Plan on the resistance network and smooth; write "
                                    "DIR/path.csv, DIR/raw_path.csv, DIR/plan.png and "
                                    "DIR/plan.json.")
-    p.add_argument("scenario", type=Path, help="scenario TOML file with [road] and [planner]")
+    p.add_argument("scenario", type=Path, help="scenario TOML file with [road] and [planner], "
+                                                "or a CommonRoad XML file")
     p.add_argument("--out", type=Path, required=True, help="output folder")
+    _planning_problem_option(p)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any scenario value, e.g. --set planner.method=min-resistance")
     p.set_defaults(func=cmd_plan)

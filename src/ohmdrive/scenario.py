@@ -20,6 +20,7 @@ from ohmdrive.control.context import ControllerContext
 from ohmdrive.control.registry import CONTROLLERS, gain_keys
 from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.faults import NO_FAULT, Actuator, ActuatorFault, SteeringLimits
+from ohmdrive.interop.commonroad.source import CommonRoadSource, commonroad_source, is_commonroad
 from ohmdrive.params import VehicleParams, preset
 from ohmdrive.planning import (
     Ego,
@@ -116,6 +117,9 @@ class Scenario:
         Start of the metrics window [s]: the initial transient before it is excluded.
     start : {"rest", "on-reference"}
         Initial state.
+    commonroad : CommonRoadSource or None
+        ``[road] commonroad = "PATH.xml"``: road, traffic and task from a CommonRoad file
+        (``ohmdrive.interop.commonroad``; docs/commonroad.md).
     """
 
     name: str
@@ -135,6 +139,7 @@ class Scenario:
     dt: float
     settle_time: float
     start: Literal["rest", "on-reference"]
+    commonroad: CommonRoadSource | None = None
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
@@ -195,8 +200,9 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
     name = root.string("name")
     model, params, tyres, speed = _vehicle(root.table("vehicle"))
     reference = _reference(root.table("reference"))
-    planning = _planning(root, params, speed) if root.has("road") else None
-    if isinstance(reference, LaneChange) and planning is None:
+    cr = commonroad_source(root, source) if is_commonroad(root) else None
+    planning = _planning(root, params, speed) if root.has("road") and cr is None else None
+    if isinstance(reference, LaneChange) and planning is None and cr is None:
         raise ScenarioError("a lane-change reference needs a [road] table", key="road")
     # [controller] may be left out of an open-loop manoeuvre: open-loop is the only kind it takes
     ctrl_table = root.table("controller", {}) if isinstance(reference, StepSteer) \
@@ -234,7 +240,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
                     speed=speed, reference=reference, planning=planning, controller=controller,
                     gains=gains, fault=fault, tyres=tyres, sensors=sensors, limits=limits,
                     duration=duration, dt=dt,
-                    settle_time=settle, start=start)  # type: ignore[arg-type]
+                    settle_time=settle, start=start, commonroad=cr)  # type: ignore[arg-type]
 
 
 def default_settle_time(reference: SineReference | StepSteer | LaneChange,

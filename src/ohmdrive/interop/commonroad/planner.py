@@ -1,0 +1,602 @@
+"""Plan a CommonRoad task in the curvilinear frame with ohmdrive's resistance network.
+
+Steps (docs/commonroad.md):
+
+1. Route and road (:mod:`.route`): reference path, lanes, widths, closed lane stretches.
+2. Speed profile ``v(sigma)`` along the start lane's arc length ``sigma``
+   (``d sigma = (1 - kappa_ref d0) ds``): the constant initial speed when it meets the goal's
+   time window, velocity interval and the curve-speed limit; otherwise
+   ``v = min(v_cruise, v_curve, v_goal)`` with a forward pass at ``ACCEL`` and a backward pass
+   at ``DECEL``, ``v_cruise`` found by bisection so that the ego is at the middle of the goal
+   region at the middle of its time window. ``v_curve = sqrt(ROAD_SHARE a_lat / kappa_w)``,
+   ``kappa_w`` the road curvature averaged over +-5 m (a 10 m chord, as the data README).
+3. Obstacles in ``(s, d)``: every obstacle footprint (its real polygon and orientation) is
+   projected into the frame *at the time the ego reaches each station* (from the obstacle's
+   own predicted trajectory); the stations where it overlaps the ego along the road form
+   runs, and each run becomes one box of the planner (the union of the obstacle's ``d``
+   extents over the run). Closed lane stretches are boxes too.
+4. ``plan`` + ``smooth`` on a straight :class:`~ohmdrive.planning.Road` in ``(s - s0, y)``;
+   the lane change gets the lateral-acceleration budget the road's own curvature leaves.
+5. Back to global ``(x, y, psi, kappa)`` through the frame.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from matplotlib.path import Path as MplPath
+from numpy.typing import NDArray
+
+from ohmdrive.errors import NoPathError, OhmdriveError
+from ohmdrive.interop.commonroad.frame import Frame
+from ohmdrive.interop.commonroad.reader import Goal, Task
+from ohmdrive.interop.commonroad.route import Corridor, build_corridor, lanelets_at
+from ohmdrive.planning import Ego, Obstacle, Path, Plan, PlannerConfig, Road, plan, smooth
+from ohmdrive.vehicle.speed import SpeedProfile
+
+FloatArray = NDArray[np.float64]
+ACCEL = 1.5  # m/s^2, largest longitudinal acceleration of the profile
+DECEL = 3.0  # m/s^2, largest deceleration of the profile
+V_MIN = 1.5  # m/s, slowest speed (the linear-tyre plant needs Vx > 0)
+ROAD_SHARE = 0.75  # part of the lateral-acceleration limit the road's curvature may use
+STATION_STEP = 1.0  # m
+CURVE_WINDOW = 5.0  # m, half window of the curvature average for the curve speed
+TIME_MARGIN = 0.3  # s, kept inside the goal's time window
+GAP_GAIN = 1.5  # 1/s, natural frequency of the gap-following law
+V_CREEP = 0.3  # m/s, slowest speed of the gap-following profile
+#: Cruise-speed caps tried in turn, as fractions of the initial speed (1.0: no cap)
+CRUISE_SCALES = (1.0, 0.75, 0.5, 0.3)
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """Options of the CommonRoad planner.
+
+    Parameters
+    ----------
+    max_lateral_accel
+        Lateral-acceleration limit [m/s^2], road curvature and lane change together.
+    margin
+        Safety margin around obstacles [m].
+    """
+
+    max_lateral_accel: float = 3.0
+    margin: float = 0.3
+
+
+@dataclass(frozen=True, eq=False)
+class GoalWindow:
+    """Where and when the ego should be: frame ``s`` range [m], lane, time window [s]."""
+
+    s_lo: float
+    s_hi: float
+    lane: int | None
+    t_lo: float
+    t_hi: float
+    velocity: tuple[float, float] | None
+    goal: Goal
+
+
+@dataclass(frozen=True, eq=False)
+class CRPlan:
+    """A plan for a CommonRoad task.
+
+    Attributes
+    ----------
+    corridor : Corridor
+        Route and road.
+    goal : GoalWindow
+        The goal in the frame.
+    s0, d0 : float
+        Ego start in the frame [m].
+    raw : Plan
+        The lattice plan (planner coordinates ``x = s - s0``, ``y`` from the right edge).
+    path : Path
+        The smoothed plan ``y(x)``.
+    obstacles : tuple of Obstacle
+        Boxes given to the planner.
+    s, d, x, y, psi, kappa : ndarray
+        The plan in the frame and in global coordinates [m, m, m, m, rad, 1/m].
+    speed : SpeedProfile
+        Speed schedule ``Vx(t)``.
+    v : ndarray
+        Planned speed at the samples [m/s].
+    t : ndarray
+        Planned time at the samples [s, from the initial state].
+    horizon : float
+        Time to simulate [s].
+    constant_speed : bool
+        Whether the profile is the constant initial speed.
+    peak_lateral_accel : float
+        ``max v^2 |kappa|`` of the plan [m/s^2].
+    planning_time : float
+        Wall-clock time of the plan [s].
+    cruise_cap : float
+        Cap on the cruise speed that the plan needed [m/s] (``inf``: none).
+    """
+
+    corridor: Corridor
+    goal: GoalWindow
+    s0: float
+    d0: float
+    raw: Plan
+    path: Path
+    obstacles: tuple[Obstacle, ...]
+    s: FloatArray
+    d: FloatArray
+    x: FloatArray
+    y: FloatArray
+    psi: FloatArray
+    kappa: FloatArray
+    speed: SpeedProfile
+    v: FloatArray
+    t: FloatArray
+    horizon: float
+    constant_speed: bool
+    peak_lateral_accel: float
+    planning_time: float
+    cruise_cap: float = math.inf
+
+
+def _goal_lanelets(task: Task, goal: Goal) -> set[int]:
+    if goal.lanelets:
+        return set(goal.lanelets)
+    out: set[int] = set()
+    for poly in goal.polygons:
+        c = poly.mean(axis=0)
+        out.update(lanelets_at(task, float(c[0]), float(c[1])))
+        shape = MplPath(poly)
+        out.update(ll.id for ll in task.lanelets.values()
+                   if shape.contains_points(ll.center).any())
+    return out
+
+
+def _goal_window(task: Task, goal: Goal, corridor: Corridor) -> GoalWindow:
+    t0 = task.start.step * task.dt
+    t_lo, t_hi = goal.steps.lo * task.dt - t0, goal.steps.hi * task.dt - t0
+    vel = (goal.velocity.lo, goal.velocity.hi) if goal.velocity is not None else None
+    if not goal.polygons:
+        return GoalWindow(-math.inf, math.inf, None, t_lo, t_hi, vel, goal)
+    pts = np.concatenate(goal.polygons)
+    s, _ = corridor.frame.to_frenet(pts[:, 0], pts[:, 1])
+    return GoalWindow(float(s.min()), float(s.max()), corridor.goal_lane, t_lo, t_hi, vel, goal)
+
+
+def _curve_speed(frame: Frame, a_road: float) -> FloatArray:
+    k = np.abs(frame.kappa)
+    n = max(1, round(CURVE_WINDOW / float(np.median(np.diff(frame.s)))))
+    kernel = np.ones(2 * n + 1) / (2 * n + 1)
+    kw = np.convolve(np.pad(k, n, mode="edge"), kernel, mode="valid")
+    with np.errstate(divide="ignore"):
+        out: FloatArray = np.sqrt(a_road / np.maximum(kw, 1e-9))
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class _Profile:
+    s: FloatArray  # frame stations
+    sigma: FloatArray  # arc length along the start lane
+    v: FloatArray
+    t: FloatArray
+
+
+def _profile(s: FloatArray, sigma: FloatArray, v0: float, cap: FloatArray) -> _Profile:
+    v = np.minimum(cap, np.inf)
+    v[0] = min(v0, v[0]) if v[0] < v0 else v0
+    ds = np.diff(sigma)
+    for k in range(1, v.size):  # forward pass: acceleration limit
+        v[k] = min(v[k], math.sqrt(v[k - 1] ** 2 + 2.0 * ACCEL * ds[k - 1]))
+    for k in range(v.size - 2, -1, -1):  # backward pass: deceleration limit
+        v[k] = min(v[k], math.sqrt(v[k + 1] ** 2 + 2.0 * DECEL * ds[k]))
+    v = np.maximum(v, V_MIN)
+    t = np.concatenate([[0.0], np.cumsum(2.0 * ds / (v[1:] + v[:-1]))])
+    return _Profile(s, sigma, v, t)
+
+
+def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0: float,
+                opts: PlanOptions, v_top: float = math.inf) -> tuple[_Profile, bool]:
+    """The speed profile (and whether it is the constant initial speed); cruise speeds at
+    most ``v_top`` [m/s]."""
+    frame = corridor.frame
+    s = np.arange(s0, frame.length, STATION_STEP)
+    sigma = np.concatenate([[0.0], np.cumsum(
+        (1.0 - frame.curvature(s[:-1]) * d0) * STATION_STEP)])
+    v0 = task.start.v
+    v_curve = np.interp(s, frame.s, _curve_speed(frame, ROAD_SHARE * opts.max_lateral_accel))
+    cap = np.minimum(v_curve, v_top)
+    if goal.velocity is not None:
+        lo, hi = goal.velocity
+        cap[s >= goal.s_lo] = np.minimum(cap[s >= goal.s_lo],
+                                         max(min(hi, 0.5 * (lo + hi)), min(V_MIN, hi)))
+    s_target = 0.5 * (max(goal.s_lo, s0) + min(goal.s_hi, s[-1])) if math.isfinite(
+        goal.s_lo) else None
+
+    def ok(p: _Profile) -> bool:
+        if s_target is None:
+            return bool(p.t[-1] >= goal.t_hi)
+        t_in = np.interp([max(goal.s_lo, s0) + 1.0, goal.s_hi - 1.0], p.s, p.t)
+        return bool(t_in[0] <= goal.t_hi - TIME_MARGIN and t_in[1] >= goal.t_lo + TIME_MARGIN)
+
+    const = _profile(s, sigma, v0, np.full(s.size, v0))
+    if bool(np.all(cap >= v0)) and ok(const):
+        return const, True
+    if s_target is None:
+        return _profile(s, sigma, v0, np.minimum(cap, v0)), False
+    t_goal = 0.5 * (max(goal.t_lo, 0.0) + min(goal.t_hi, goal.t_lo + 10.0))
+
+    def arrival(vc: float) -> tuple[_Profile, float]:
+        p = _profile(s, sigma, v0, np.minimum(cap, vc))
+        return p, float(np.interp(s_target, p.s, p.t))
+
+    lo_v, hi_v = V_MIN, min(max(v0, 1.25 * v0 + 1.0), v_top)
+    best = arrival(hi_v)[0]
+    for _ in range(40):
+        mid = 0.5 * (lo_v + hi_v)
+        best, t_arr = arrival(mid)
+        if t_arr > t_goal:
+            lo_v = mid
+        else:
+            hi_v = mid
+    if not ok(best):
+        fast = arrival(min(max(v0, 1.25 * v0 + 1.0), v_top))[0]
+        entry = float(np.interp(max(goal.s_lo, s0) + 1.0, fast.s, fast.t))
+        limits = f"the lateral-acceleration limit {opts.max_lateral_accel:g} m/s^2 (curve speed)"
+        if goal.velocity is not None:
+            limits += " and the goal velocity"
+        raise NoPathError(
+            f"no speed profile reaches the goal region in its time window "
+            f"[{goal.t_lo:g}, {goal.t_hi:g}] s: within {limits} the ego enters it at "
+            f"{entry:.2f} s at the earliest; ohmdrive's profile is a curve-limited cruise "
+            "speed (no speed planning beyond it)", key="goal", file=task.source)
+    return best, False
+
+
+def _lane_intervals(task: Task, corridor: Corridor, s0: float, d0: float, band: float,
+                    steps: NDArray[np.int64]) -> list[list[tuple[float, float]]]:
+    """At each time step, the ``s`` extents (relative to ``s0``) of the obstacles whose
+    ``d`` extent comes within ``band`` of ``d0``."""
+    out: list[list[tuple[float, float]]] = [[] for _ in steps]
+    for tr in task.obstacles:
+        for i, k in enumerate(steps):
+            poly = tr.footprint(int(k))
+            if poly is None:
+                continue
+            ps, pd = corridor.frame.to_frenet(poly[:, 0], poly[:, 1])
+            if pd.max() >= d0 - band and pd.min() <= d0 + band:
+                out[i].append((float(ps.min()) - s0, float(ps.max()) - s0))
+    return out
+
+
+def _gap_profile(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0: float,
+                 ego_length: float, ego_width: float, opts: PlanOptions) -> _Profile:
+    """Keep the lane and ride in the middle of the gap the ego starts in.
+
+    At each step the gap is bounded by the nearest obstacle in the lane behind and ahead of
+    the ego (their predicted trajectories); the ego's station follows the gap's middle
+    through a critically damped second-order law (``GAP_GAIN``) within ``-DECEL`` to
+    ``ACCEL`` and speeds >= ``V_CREEP``; with nobody ahead it keeps its initial speed, with
+    nobody behind it aims 2 m behind the gap's front.
+
+    Raises
+    ------
+    NoPathError
+        If the ego's box (with the margin) would touch an obstacle in the lane, or the
+        gap does not carry it into the goal region within the window.
+    """
+    dt = task.dt
+    t_end = goal.t_hi if math.isfinite(goal.t_hi) else 20.0
+    n = max(1, math.ceil(t_end / dt - 1e-9))
+    steps = task.start.step + np.arange(n + 1, dtype=np.int64)
+    reach = 0.5 * ego_length + opts.margin
+    lanes = _lane_intervals(task, corridor, s0, d0, 0.5 * ego_width + opts.margin, steps)
+    v0 = task.start.v
+    pos, vel = np.zeros(n + 1), np.full(n + 1, v0)
+    mid_prev = math.nan
+    for k in range(n):
+        behind = [hi for lo, hi in lanes[k] if hi <= pos[k]]
+        ahead = [lo for lo, hi in lanes[k] if lo >= pos[k]]
+        rear = max(behind) + reach if behind else -math.inf
+        front = min(ahead) - reach if ahead else math.inf
+        if math.isfinite(front):
+            mid = 0.5 * (front + rear) if math.isfinite(rear) else front - 2.0
+        else:
+            mid = pos[k] + v0 * dt
+        rate = 0.0 if math.isnan(mid_prev) else (mid - mid_prev) / dt
+        mid_prev = mid
+        acc = GAP_GAIN**2 * (mid - pos[k]) + 2.0 * GAP_GAIN * (rate - vel[k])
+        vel[k + 1] = max(vel[k] + dt * min(max(acc, -DECEL), ACCEL), V_CREEP)
+        pos[k + 1] = pos[k] + 0.5 * dt * (vel[k] + vel[k + 1])
+    for k in range(n + 1):
+        for lo, hi in lanes[k]:
+            if pos[k] + reach > lo and pos[k] - reach < hi:
+                raise NoPathError(f"keeping the lane, the ego's gap closes at step "
+                                  f"{int(steps[k])}", key="obstacles", file=task.source)
+    t = np.arange(n + 1) * dt
+    in_goal = (t >= goal.t_lo) & (t <= goal.t_hi) & (pos + s0 >= goal.s_lo + 0.5) \
+        & (pos + s0 <= goal.s_hi - 0.5)
+    if goal.velocity is not None:
+        in_goal &= (vel >= goal.velocity[0]) & (vel <= goal.velocity[1])
+    if not in_goal.any():
+        raise NoPathError("keeping the lane, the gap does not carry the ego into the goal "
+                          "in its window", key="goal", file=task.source)
+    more = np.arange(1, 400) * dt  # beyond the window: the last speed held (for the road)
+    times: FloatArray = np.concatenate([t, t[-1] + more]).astype(np.float64)
+    pos = np.concatenate([pos, pos[-1] + vel[-1] * more])
+    vel = np.concatenate([vel, np.full(more.size, vel[-1])])
+    s = s0 + pos
+    sigma = np.concatenate([[0.0], np.cumsum((1.0 - corridor.frame.curvature(s[:-1]) * d0)
+                                             * np.diff(s))])
+    keep = s <= corridor.frame.length
+    return _Profile(s[keep], sigma[keep], vel[keep], times[keep])
+
+
+def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, length: float,
+                    ego: Ego, labels: list[str]) -> list[Obstacle]:
+    """Planner boxes; ``labels`` receives what each one stands for."""
+    frame, w = corridor.frame, corridor.lane_width
+    width = corridor.lanes * w
+    stations = np.arange(0.0, length + 1e-9, STATION_STEP)
+    t_st = np.interp(stations + s0, prof.s, prof.t)
+    steps = task.start.step + np.rint(t_st / task.dt).astype(np.int64)
+    reach = 0.5 * ego.length + ego.margin
+    side = 0.5 * ego.width + ego.margin
+    boxes: list[Obstacle] = []
+    labels.clear()
+    for tr in task.obstacles:
+        polys = [tr.footprint(int(n)) for n in steps]
+        have = [k for k, p in enumerate(polys) if p is not None]
+        if not have:
+            continue
+        pts = np.concatenate([polys[k] for k in have])
+        ps, pd = frame.to_frenet(pts[:, 0], pts[:, 1])
+        nv = tr.outline.shape[0]
+        ps, pd = ps.reshape(-1, nv), corridor.y_of_d(pd.reshape(-1, nv))
+        s_lo, s_hi = ps.min(1) - s0, ps.max(1) - s0
+        y_lo, y_hi = pd.min(1), pd.max(1)
+        idx = np.array(have)
+        # (an s extent over 50 m is a polygon that straddles the reference's end or its
+        # centre of curvature: far from the road, not an obstacle on it)
+        hit = (stations[idx] >= s_lo - reach) & (stations[idx] <= s_hi + reach) \
+            & (y_hi >= -side) & (y_lo <= width + side) & (s_hi - s_lo < 50.0)
+        runs = _runs(idx[hit], y_lo[hit], y_hi[hit])
+        for a, b, lo, hi in runs:
+            xa, xb = stations[a], stations[b]
+            lo_c, hi_c = max(lo, 0.0), min(hi, width)
+            if hi_c <= lo_c:  # just beside the road: a sliver at its edge
+                lo_c, hi_c = (0.0, 1e-3) if hi <= 0.0 else (width - 1e-3, width)
+            seg = (xb - xa) + STATION_STEP - 2.0 * reach
+            boxes.append(Obstacle(x=0.5 * (xa + xb), y=0.5 * (lo_c + hi_c),
+                                  length=max(seg, 1e-3), width=max(hi_c - lo_c, 1e-3)))
+            labels.append(f"CommonRoad obstacle {tr.id}")
+    for lane, s_a, s_b in corridor.closed:
+        xa, xb = max(s_a - s0, 0.0), min(s_b - s0, length)
+        if xb > xa:
+            boxes.append(Obstacle(x=0.5 * (xa + xb), y=(lane + 0.5) * w, length=xb - xa,
+                                  width=w - 2e-3))
+            labels.append(f"lane {lane} (absent from s = {s_a:.0f} to {s_b:.0f} m)")
+    return boxes
+
+
+def _runs(k: NDArray[np.int64], lo: FloatArray, hi: FloatArray
+          ) -> list[tuple[int, int, float, float]]:
+    """Contiguous station runs with d extents within 0.5 m of the run's first."""
+    out: list[tuple[int, int, float, float]] = []
+    start = 0
+    for i in range(1, k.size + 1):
+        if i == k.size or k[i] != k[i - 1] + 1 or abs(lo[i] - lo[start]) > 0.5 \
+                or abs(hi[i] - hi[start]) > 0.5:
+            out.append((int(k[start]), int(k[i - 1]), float(lo[start:i].min()),
+                        float(hi[start:i].max())))
+            start = i
+    return out
+
+
+def plan_task(task: Task, ego_length: float, ego_width: float,
+              opts: PlanOptions | None = None) -> CRPlan:
+    """Plan the task's planning problem.
+
+    Parameters
+    ----------
+    task
+        The scenario and planning problem.
+    ego_length, ego_width
+        Ego footprint [m].
+    opts
+        Planner options.
+
+    Raises
+    ------
+    NoPathError
+        No route, no speed profile that meets the goal's time window, or no collision-free
+        path; the message names the missing capability.
+    """
+    opts = opts or PlanOptions()
+    began = time.perf_counter()
+    goal = task.goals[0]
+    lanelets = _goal_lanelets(task, goal) if goal.polygons or goal.lanelets else None
+    if goal.polygons and not lanelets:
+        raise NoPathError("the goal position lies on no lanelet", key="goal", file=task.source)
+    first: OhmdriveError | None = None
+    for scale in CRUISE_SCALES:  # full speed first, then slower cruise speeds
+        top = math.inf if scale == 1.0 else scale * task.start.v
+        for oncoming in (False, True):
+            try:
+                return _plan_on(task, goal, lanelets, oncoming, ego_length, ego_width, opts,
+                                began, top)
+            except _Blocked as blocked:
+                first = first or blocked.error
+                if not blocked.corridor_has_oncoming:
+                    break
+            except NoPathError as exc:  # the goal window cannot be met at this speed
+                first = first or exc
+                break
+    assert first is not None
+    if isinstance(first, NoPathError) and first.key == "obstacles":
+        try:  # keep the lane and follow the gap the ego starts in (docs/commonroad.md)
+            return _plan_on(task, goal, lanelets, False, ego_length, ego_width, opts, began,
+                            0.0)
+        except (_Blocked, NoPathError):
+            pass
+        low = CRUISE_SCALES[-1] * task.start.v
+        raise NoPathError(f"{first.message}; nor at cruise speeds capped down to "
+                          f"{low:.3g} m/s", key=first.key, file=task.source)
+    raise first
+
+
+class _Blocked(Exception):
+    """No collision-free path on this corridor (carries the user-facing error)."""
+
+    def __init__(self, error: NoPathError, corridor_has_oncoming: bool) -> None:
+        super().__init__(str(error))
+        self.error, self.corridor_has_oncoming = error, corridor_has_oncoming
+
+
+def _plan_on(task: Task, goal: Goal, lanelets: set[int] | None, oncoming: bool,
+             ego_length: float, ego_width: float, opts: PlanOptions, began: float,
+             v_top: float) -> CRPlan:
+    st = task.start
+    corridor = build_corridor(task, st.v * max(goal.steps.hi - st.step, 0) * task.dt
+                              if math.isfinite(goal.steps.hi) else 200.0, lanelets, oncoming)
+    window = _goal_window(task, goal, corridor)
+    s0a, d0a = corridor.frame.to_frenet(st.x, st.y)
+    s0, d0 = float(s0a), float(d0a)
+    if v_top > 0.0:
+        prof, constant = _speed_plan(task, corridor, window, s0, d0, opts, v_top)
+    else:
+        prof, constant = _gap_profile(task, corridor, window, s0, d0, ego_length, ego_width,
+                                      opts), False
+    horizon = _horizon(window, prof)
+    s_end = float(np.interp(horizon, prof.t, prof.s))
+    lookahead = 10.0 + 1.0 * float(prof.v.max())
+    length = min(s_end + lookahead, corridor.frame.length) - s0
+    if s_end > corridor.frame.length - 1.0:
+        raise NoPathError(f"the map ends {corridor.frame.length - s0:.0f} m ahead, before "
+                          "the horizon", key="goal", file=task.source)
+    ego = Ego(length=ego_length, width=ego_width, speed=max(st.v, V_MIN), margin=opts.margin)
+    labels: list[str] = []
+    boxes = _obstacle_boxes(task, corridor, prof, s0, length, ego, labels)
+    w = corridor.lane_width
+    road = Road(lanes=corridor.lanes, lane_width=w, length=length)
+    start_lane = min(max(int(corridor.y_of_d(d0) // w), 0), corridor.lanes - 1)
+    target = window.lane if window.lane is not None else start_lane
+    cfg = PlannerConfig(start_y=float(corridor.y_of_d(d0)), target_lane=target,
+                        station_step=STATION_STEP, lateral_step=w / 12.0)
+    v_s = np.interp(s0 + np.arange(0.0, length, 1.0), prof.s, prof.v)
+    k_w = np.interp(s0 + np.arange(0.0, length, 1.0), corridor.frame.s,
+                    np.abs(corridor.frame.kappa))
+    budget = np.maximum(opts.max_lateral_accel - v_s**2 * k_w, 0.1 * opts.max_lateral_accel)
+    max_curv = float(np.min(budget / v_s**2))
+    try:
+        raw = plan(road, boxes, cfg, ego)
+        path = smooth(raw, cfg.smoothing, road, boxes, ego, max_curvature=max_curv)
+    except NoPathError as exc:
+        error = NoPathError(_no_path_reason(task, corridor, exc, labels, oncoming),
+                            key=exc.key, file=task.source)
+        raise _Blocked(error, _oncoming_beside(task, corridor) is not None) from None
+    except OhmdriveError as exc:
+        raise exc.in_file(task.source) from None
+    s = s0 + path.x
+    d = corridor.d_of_y(path.y)
+    gx, gy = corridor.frame.to_global(s, d)
+    psi, kappa = _global_heading_curvature(corridor.frame, s, d, path)
+    v = np.interp(s, prof.s, prof.v)
+    t = np.interp(s, prof.s, prof.t)
+    speed = _speed_schedule(prof, constant, st.v)
+    return CRPlan(corridor=corridor, goal=window, s0=s0, d0=d0, raw=raw, path=path,
+                  obstacles=tuple(boxes), s=s, d=d, x=gx, y=gy, psi=psi, kappa=kappa,
+                  speed=speed, v=v, t=t, horizon=horizon, constant_speed=constant,
+                  peak_lateral_accel=float(np.max(v**2 * np.abs(kappa))),
+                  planning_time=time.perf_counter() - began, cruise_cap=v_top)
+
+
+def _global_heading_curvature(frame: Frame, s: FloatArray, d: FloatArray, path: Path
+                              ) -> tuple[FloatArray, FloatArray]:
+    """Heading and curvature of the curve ``d(s)`` in the frame, from the analytic ``d'`` and
+    ``d''`` of the smoothed path (Werling et al., ICRA 2010, eqs. of the Frenet transform)::
+
+        dpsi  = atan(d' / (1 - kr d))
+        kappa = cos(dpsi) / (1 - kr d) * (kr + cos^2(dpsi) / (1 - kr d)
+                * (d'' + (kr' d + kr d') tan(dpsi)))
+    """
+    _, d1, d2 = path.evaluate(s - s[0] + path.x[0])
+    kr = frame.curvature(s)
+    kr1 = np.interp(s, frame.s, np.gradient(frame.kappa, frame.s))
+    one = 1.0 - kr * d
+    dpsi = np.arctan(d1 / one)
+    c = np.cos(dpsi)
+    kappa = c / one * (kr + c * c / one * (d2 + (kr1 * d + kr * d1) * np.tan(dpsi)))
+    psi: FloatArray = np.unwrap(frame.heading(s) + dpsi)
+    out: FloatArray = kappa
+    return psi, out
+
+
+def _horizon(window: GoalWindow, prof: _Profile) -> float:
+    """Time to simulate [s]: until the ego is well inside the goal region in its window."""
+    if not math.isfinite(window.s_lo):
+        return window.t_hi
+    t_exit = float(np.interp(window.s_hi - 1.0, prof.s, prof.t))
+    t_in = float(np.interp(window.s_lo + 1.0, prof.s, prof.t))
+    end = min(window.t_hi, max(t_exit, window.t_lo))
+    return max(end, min(t_in, window.t_hi))
+
+
+SPEED_TOL = 0.01  # m/s, largest speed error of the simplified schedule
+
+
+def _speed_schedule(prof: _Profile, constant: bool, v0: float) -> SpeedProfile:
+    """The profile as ``Vx(t)`` knots, simplified (Ramer-Douglas-Peucker) to within
+    ``SPEED_TOL``: the simulator's ``SpeedProfile.distance`` costs O(knots^2) a call."""
+    if constant:
+        return SpeedProfile.constant(v0)
+    keep = np.concatenate([[True], np.diff(prof.t) > 1e-6])
+    t, v = prof.t[keep], prof.v[keep]
+    idx = _simplify(t, v, 0, t.size - 1, SPEED_TOL)
+    return SpeedProfile(tuple(float(t[i]) for i in idx), tuple(float(v[i]) for i in idx))
+
+
+def _simplify(t: FloatArray, v: FloatArray, a: int, b: int, tol: float) -> list[int]:
+    """Knots of the polyline ``(t, v)[a..b]`` within ``tol`` of it (iterative RDP)."""
+    keep = {a, b}
+    stack = [(a, b)]
+    while stack:
+        i, j = stack.pop()
+        if j <= i + 1:
+            continue
+        line = v[i] + (v[j] - v[i]) * (t[i + 1:j] - t[i]) / (t[j] - t[i])
+        err = np.abs(v[i + 1:j] - line)
+        k = int(np.argmax(err))
+        if err[k] > tol:
+            m = i + 1 + k
+            keep.add(m)
+            stack += [(i, m), (m, j)]
+    return sorted(keep)
+
+
+def _oncoming_beside(task: Task, corridor: Corridor) -> int | None:
+    """The opposite-direction lanelet left of the spine, if any (and not already used)."""
+    if corridor.oncoming:
+        return None
+    for lid in corridor.spine:
+        ll = task.lanelets[lid]
+        if ll.adj_left is not None and not ll.adj_left_same:
+            return ll.adj_left
+    return None
+
+
+def _no_path_reason(task: Task, corridor: Corridor, exc: NoPathError, labels: list[str],
+                    oncoming: bool) -> str:
+    found = re.search(r"obstacles? ([\d, ]+) blocks?", exc.message)
+    ids = re.findall(r"\d+", found.group(1)) if found else []
+    blocking = [labels[int(i)] for i in ids if int(i) < len(labels)]
+    where = ("the same-direction lanes and the oncoming lane (lanelets "
+             f"{', '.join(map(str, corridor.oncoming))}, its traffic as predicted)"
+             if oncoming else "the same-direction lanes")
+    text = f"no collision-free path on {where} ({exc.message})"
+    if blocking:
+        text += f" [planner boxes: {'; '.join(blocking)}]"
+    return text + ("; the speed profile is fixed before the path (no speed planning around "
+                   "traffic: ohmdrive cannot wait behind or yield to an obstacle)")
