@@ -483,8 +483,11 @@ def _plan_on(task: Task, goal: Goal, lanelets: set[int] | None, oncoming: bool,
     road = Road(lanes=corridor.lanes, lane_width=w, length=length)
     start_lane = min(max(int(corridor.y_of_d(d0) // w), 0), corridor.lanes - 1)
     target = window.lane if window.lane is not None else start_lane
+    # the g2 blend and the paper potential, as docs/commonroad.md's table was measured with
+    # (the qp optimizer's bounds do not yet take the road's own curvature)
     cfg = PlannerConfig(start_y=float(corridor.y_of_d(d0)), target_lane=target,
-                        station_step=STATION_STEP, lateral_step=w / 12.0)
+                        station_step=STATION_STEP, lateral_step=w / 12.0,
+                        smoothing="g2", potential="paper")
     v_s = np.interp(s0 + np.arange(0.0, length, 1.0), prof.s, prof.v)
     k_w = np.interp(s0 + np.arange(0.0, length, 1.0), corridor.frame.s,
                     np.abs(corridor.frame.kappa))
@@ -492,7 +495,7 @@ def _plan_on(task: Task, goal: Goal, lanelets: set[int] | None, oncoming: bool,
     max_curv = float(np.min(budget / v_s**2))
     try:
         raw = plan(road, boxes, cfg, ego)
-        path = smooth(raw, cfg.smoothing, road, boxes, ego, max_curvature=max_curv)
+        path = smooth(raw, "g2", road, boxes, ego, max_curvature=max_curv)
     except NoPathError as exc:
         error = NoPathError(_no_path_reason(task, corridor, exc, labels, oncoming),
                             key=exc.key, file=task.source)
