@@ -22,6 +22,7 @@ Steps (docs/commonroad.md):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import time
@@ -35,7 +36,8 @@ from ohmdrive.errors import NoPathError, OhmdriveError
 from ohmdrive.interop.commonroad.frame import Frame
 from ohmdrive.interop.commonroad.reader import Goal, Task
 from ohmdrive.interop.commonroad.route import Corridor, build_corridor, lanelets_at
-from ohmdrive.planning import Ego, Obstacle, Path, Plan, PlannerConfig, Road, plan, smooth
+from ohmdrive.planning import Ego, Obstacle, Path, Plan, PlannerConfig, Road
+from ohmdrive.planning.drivable import plan_path
 from ohmdrive.vehicle.speed import SpeedProfile
 
 FloatArray = NDArray[np.float64]
@@ -62,10 +64,15 @@ class PlanOptions:
         Lateral-acceleration limit [m/s^2], road curvature and lane change together.
     margin
         Safety margin around obstacles [m].
+    max_lateral_jerk
+        Lateral-jerk limit [m/s^3] of the lane change (the upper end of the planner's 2-5
+        range: B471's overtake of a car stopped 26 m ahead needs more than the TOML
+        default of 3).
     """
 
     max_lateral_accel: float = 3.0
     margin: float = 0.3
+    max_lateral_jerk: float = 5.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -476,26 +483,29 @@ def _plan_on(task: Task, goal: Goal, lanelets: set[int] | None, oncoming: bool,
     if s_end > corridor.frame.length - 1.0:
         raise NoPathError(f"the map ends {corridor.frame.length - s0:.0f} m ahead, before "
                           "the horizon", key="goal", file=task.source)
-    ego = Ego(length=ego_length, width=ego_width, speed=max(st.v, V_MIN), margin=opts.margin)
+    # the fastest speed of the profile: the planner's curvature and jerk bounds at it hold at
+    # every slower speed too
+    ego = Ego(length=ego_length, width=ego_width, speed=max(float(prof.v.max()), V_MIN),
+              margin=opts.margin)
     labels: list[str] = []
     boxes = _obstacle_boxes(task, corridor, prof, s0, length, ego, labels)
     w = corridor.lane_width
     road = Road(lanes=corridor.lanes, lane_width=w, length=length)
     start_lane = min(max(int(corridor.y_of_d(d0) // w), 0), corridor.lanes - 1)
     target = window.lane if window.lane is not None else start_lane
-    # the g2 blend and the paper potential, as docs/commonroad.md's table was measured with
-    # (the qp optimizer's bounds do not yet take the road's own curvature)
     cfg = PlannerConfig(start_y=float(corridor.y_of_d(d0)), target_lane=target,
-                        station_step=STATION_STEP, lateral_step=w / 12.0,
-                        smoothing="g2", potential="paper")
+                        station_step=STATION_STEP, lateral_step=w / 12.0)
     v_s = np.interp(s0 + np.arange(0.0, length, 1.0), prof.s, prof.v)
     k_w = np.interp(s0 + np.arange(0.0, length, 1.0), corridor.frame.s,
                     np.abs(corridor.frame.kappa))
     budget = np.maximum(opts.max_lateral_accel - v_s**2 * k_w, 0.1 * opts.max_lateral_accel)
     max_curv = float(np.min(budget / v_s**2))
+    # the bound the planner checks at the ego speed: the road's curvature is taken off it
+    cfg = dataclasses.replace(cfg, max_lateral_accel=max_curv * ego.speed**2,
+                              max_lateral_jerk=opts.max_lateral_jerk)
     try:
-        raw = plan(road, boxes, cfg, ego)
-        path = smooth(raw, "g2", road, boxes, ego, max_curvature=max_curv)
+        planned = plan_path(road, boxes, cfg, ego)
+        raw, path = planned.plan, planned.path
     except NoPathError as exc:
         error = NoPathError(_no_path_reason(task, corridor, exc, labels, oncoming),
                             key=exc.key, file=task.source)
