@@ -6,13 +6,16 @@ import argparse
 import json
 import sys
 import tomllib
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from ohmdrive import __version__
+from ohmdrive.animate import add_animate_parser
 from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.outputs import check_output_target, ensure_writable_dir, write_text_atomic
+from ohmdrive.progress import ProgressBars
+from ohmdrive.provenance import command_line
 from ohmdrive.report import CONTROLLERS, reproduce, run_scenario
 from ohmdrive.scenario import CONTROLLER_KINDS, build_closed_loop, load_scenario
 from ohmdrive.sim.simulate import DIVERGENCE_BOUND
@@ -36,18 +39,9 @@ def _parse_set(items: Sequence[str]) -> dict[str, Any]:
     return out
 
 
-def _progress(desc: str) -> Callable[[int], Callable[[int], None]]:
-    def factory(total: int) -> Callable[[int], None]:
-        from tqdm import tqdm
-
-        bar = tqdm(total=total, desc=desc, unit="step", unit_scale=True, leave=False,
-                   disable=None, mininterval=0.5, file=sys.stderr)
-        def update(n: int) -> None:
-            bar.update(n)
-
-        return update
-
-    return factory
+def _progress(desc: str, args: argparse.Namespace | None = None) -> ProgressBars:
+    """Progress bars with rate and ETA on a TTY; none with ``--quiet`` or off a TTY."""
+    return ProgressBars(desc, quiet=bool(getattr(args, "quiet", False)))
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
@@ -62,7 +56,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     check_output_target(args.out)
     total = round(scenario.duration / scenario.dt)
     try:
-        run = run_scenario(scenario, _progress(scenario.name)(total), loop)
+        with _progress(scenario.name, args) as bars:
+            run = run_scenario(scenario, bars(total), loop)
     except OhmdriveError as exc:
         raise exc.in_file(str(args.scenario)) from None
     out = ensure_writable_dir(args.out)
@@ -74,19 +69,25 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if run.metrics["diverged"]:
         print(f"DIVERGED: |error| passed {DIVERGENCE_BOUND:g} m or the state overflowed at "
               f"t = {run.metrics['diverged_at']:.3f} s; the rest of the trace is NaN")
-    print(f"wrote {out / 'trace.csv'} and {out / 'metrics.json'}")
+    from ohmdrive.webreport import write_simulate_report
+
+    with _progress("animate", args) as bars:
+        write_simulate_report(out, run, args.scenario, overrides, command_line(args.argv), bars)
+    print(f"wrote {out / 'trace.csv'}, {out / 'metrics.json'} and {out / 'report.html'}")
     return 0
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    runs = reproduce(args.out, _progress("reproduce"))
+    with _progress("reproduce", args) as bars:
+        runs = reproduce(args.out, bars, command=command_line(args.argv))
     for name, per in runs.items():
         for ctrl, run in per.items():
             m = run.metrics
             after = m["rms_error_after_fault"]
             print(f"{name:18s} {ctrl:13s} rms_error={m['rms_error']:.4g} m"
                   + (f"  rms_error_after_fault={after:.4g} m" if after is not None else ""))
-    print(f"wrote figures, metrics.json and report.md to {Path(args.out)}")
+    print(f"wrote figures, animations, metrics.json, report.md and report.html to "
+          f"{Path(args.out)}")
     return 0
 
 
@@ -127,11 +128,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise ScenarioError(f"must be >= 1, got {args.workers}", key="--workers")
-    rows = compare(args.out, args.workers, _progress("compare"))
+    with _progress("compare", args) as bars:
+        rows = compare(args.out, args.workers, bars, command=command_line(args.argv))
     matrix = [r for r in rows if r["study"] == "matrix"]
     left = sum(r["left_lane"] for r in matrix)
     print(f"{len(rows)} runs ({len(matrix)} in the matrix, {left} left the lane); "
-          f"wrote compare.csv, compare.json, compare.md and figures to {Path(args.out)}")
+          f"wrote compare.csv, compare.json, compare.md, figures and report.html to "
+          f"{Path(args.out)}")
     return 0
 
 
@@ -143,8 +146,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("simulate", help="simulate one scenario file",
-                       description="Simulate a scenario; write DIR/trace.csv and "
-                                   "DIR/metrics.json.")
+                       description="Simulate a scenario; write DIR/trace.csv, "
+                                   "DIR/metrics.json, DIR/scenario.toml, DIR/run.json and "
+                                   "DIR/report.html.")
     p.add_argument("scenario", type=Path, help="scenario TOML file")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.add_argument("--controller", choices=CONTROLLER_KINDS,
@@ -152,6 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override any scenario value, e.g. --set fault.p=0.5 "
                         "--set vehicle.model=bicycle (repeatable)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("plan", help="plan and smooth a scenario's lane change",
@@ -170,22 +175,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=Path, default=Path("results/compare"),
                    help="output folder (default: results/compare/)")
     p.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("reproduce", help="reproduce the paper's figures and metrics",
                        description="Run the paper's scenarios with "
                                    f"{' and '.join(CONTROLLERS)}; write the figures, "
-                                   "metrics.json and report.md.")
+                                   "animations, metrics.json, report.md and report.html.")
     p.add_argument("--out", type=Path, default=Path("results"),
                    help="output folder (default: results/)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_reproduce)
     add_sweep_parser(sub)
+    add_animate_parser(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``ohmdrive`` command."""
     args = build_parser().parse_args(argv)
+    args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         code: int = args.func(args)
     except OhmdriveError as exc:

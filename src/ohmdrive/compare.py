@@ -118,17 +118,20 @@ def run_all(todo: Sequence[Case], workers: int,
 
 
 def compare(out: str | Path, workers: int = 2,
-            progress_factory: Callable[[int], Callable[[int], None]] | None = None
+            progress_factory: Callable[[int], Callable[[int], None]] | None = None,
+            command: str = "(library call)", todo: Sequence[Case] | None = None
             ) -> list[dict[str, Any]]:
-    """Run the comparison and write ``compare.csv``, ``compare.json``, ``compare.md`` and
-    the figures ``compare_errors.png`` and ``compare_sensitivity.png`` into ``out``."""
+    """Run the comparison and write ``compare.csv``, ``compare.json``, ``compare.md``,
+    the figures ``compare_errors.png`` and ``compare_sensitivity.png`` and ``report.html``
+    into ``out``; ``todo``: the cases to run (default: all of :func:`cases`), ``command``:
+    the command line the report states."""
     import pandas as pd
 
     from ohmdrive.plots.compare import error_bars_figure, sensitivity_figure
     from ohmdrive.plots.tracking import png_bytes
 
     folder = ensure_writable_dir(out)
-    todo = cases()
+    todo = cases() if todo is None else todo
     rows = run_all(todo, workers, progress_factory(len(todo)) if progress_factory else None)
     table = pd.DataFrame(rows)
     write_text_atomic(folder / "compare.csv", table.to_csv(index=False, float_format="%.6g"))
@@ -138,6 +141,9 @@ def compare(out: str | Path, workers: int = 2,
     write_bytes_atomic(folder / "compare_errors.png", png_bytes(error_bars_figure(matrix)))
     write_bytes_atomic(folder / "compare_sensitivity.png",
                        png_bytes(sensitivity_figure(table[table.study != "matrix"])))
+    from ohmdrive.webreport import write_compare_report
+
+    write_compare_report(folder, rows, scenario_path(BASE), __doc__ or "", command)
     return rows
 
 

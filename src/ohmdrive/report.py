@@ -11,11 +11,14 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from matplotlib.figure import Figure
 
+from ohmdrive.describe import fault_text, reference_text, scenario_text
 from ohmdrive.metrics import METRIC_NAMES, compute_metrics
 from ohmdrive.outputs import ensure_writable_dir, write_bytes_atomic, write_text_atomic
+from ohmdrive.plots.animation import Encoded
 from ohmdrive.plots.tracking import (
     error_figure,
     estimates_figure,
@@ -29,6 +32,9 @@ from ohmdrive.sim import ClosedLoop, SimulationResult, simulate
 CONTROLLERS = ("backstepping", "rbf-ftc")
 REPRODUCED = ("paper-sine", "paper-sine-fault", "paper-lane-change-fault", "lane-change-fault")
 Progress = Callable[[int], None]
+#: The lane changes ``reproduce`` animates (rbf-ftc runs), and their file names.
+ANIMATED = {"paper-lane-change-fault": "anim_fig10_lane_change.gif",
+            "lane-change-fault": "anim_lane_change_bicycle.gif"}
 
 
 @dataclass(frozen=True)
@@ -67,35 +73,64 @@ def _run_pair(pair: tuple[str, str]) -> Run:
 
 
 def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | None = None,
-              workers: int = 2) -> dict[str, dict[str, Run]]:
-    """Run the paper's scenarios with both controllers and write figures, metrics and report.
+              workers: int = 2, command: str = "(library call)") -> dict[str, dict[str, Run]]:
+    """Run the paper's scenarios with both controllers and write figures, metrics and reports.
 
     Writes ``fig6_tracking.png`` ... ``fig9_error_fault.png``, ``fig_estimates.png``,
-    ``metrics.json`` (``{"scenarios": {scenario: {controller: metrics}}}``) and ``report.md``
-    into ``out``. Every file is written atomically, after all simulations have succeeded.
-    The 8 simulations run on ``workers`` processes; the progress counts finished runs.
+    the animations of the two lane changes (``ANIMATED``), ``metrics.json``
+    (``{"scenarios": {scenario: {controller: metrics}}}``), ``report.md`` and the
+    self-contained ``report.html`` into ``out``. Every file is written atomically, after
+    all simulations have succeeded. The 8 simulations run on ``workers`` processes; the
+    progress counts finished runs.
+
+    Parameters
+    ----------
+    out
+        Output folder.
+    progress_factory
+        Makes the progress callback, given the number of runs.
+    workers
+        Processes.
+    command
+        The command line, stated in the HTML report.
+
+    Returns
+    -------
+    dict
+        The runs, by scenario and controller.
     """
+    from ohmdrive.plots.animation import encode
+    from ohmdrive.webreport import REPORT, drive_animation
+    from ohmdrive.webreport.reports import reproduce_report
+
     folder = ensure_writable_dir(out)
-    pairs = [(n, c) for n in REPRODUCED for c in CONTROLLERS]
+    order = [*ANIMATED, *(n for n in REPRODUCED if n not in ANIMATED)]
+    pairs = [(n, c) for n in order for c in CONTROLLERS]
     for name in REPRODUCED:  # validate (and plan, compiling the planner once) up front
         build_closed_loop(load_scenario(scenario_path(name)))
     progress = progress_factory(len(pairs)) if progress_factory else None
-    done: list[Run] = []
+    runs: dict[str, dict[str, Run]] = {n: {} for n in REPRODUCED}
+    animations: dict[str, Encoded] = {}
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        for run in pool.map(_run_pair, pairs):
-            done.append(run)
+        # the lane changes run first: their animations render while the sines simulate
+        for (name, controller), run in zip(pairs, pool.map(_run_pair, pairs), strict=True):
+            runs[name][controller] = run
             if progress is not None:
                 progress(1)
-    runs: dict[str, dict[str, Run]] = {n: {} for n in REPRODUCED}
-    for (name, controller), run in zip(pairs, done, strict=True):
-        runs[name][controller] = run
+            if name in ANIMATED and len(runs[name]) == len(CONTROLLERS):
+                animations[name] = encode(drive_animation(runs[name]["rbf-ftc"]))
     figures = _figures(runs)
     for fname, fig in figures.items():
         write_bytes_atomic(folder / fname, png_bytes(fig))
-    metrics = {"scenarios": {n: {c: r.metrics for c, r in per.items()}
+    metrics: dict[str, Any] = {"scenarios": {n: {c: r.metrics for c, r in per.items()}
                              for n, per in runs.items()}}
     write_text_atomic(folder / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     write_text_atomic(folder / "report.md", _report(runs, list(figures)))
+    for name, fname in ANIMATED.items():
+        write_bytes_atomic(folder / fname, animations[name].gif)
+    texts = {n: scenario_path(n).read_text(encoding="utf-8") for n in runs}
+    write_text_atomic(folder / REPORT, reproduce_report(runs, metrics, texts, command,
+                                                        animations))
     return runs
 
 
@@ -103,25 +138,43 @@ def _results(per: dict[str, Run]) -> dict[str, SimulationResult]:
     return {c: r.result for c, r in per.items()}
 
 
+def _scenario(runs: dict[str, dict[str, Run]], name: str) -> Scenario:
+    return next(iter(runs[name].values())).scenario
+
+
 def _figures(runs: dict[str, dict[str, Run]]) -> dict[str, Figure]:
     nf, wf = _results(runs["paper-sine"]), _results(runs["paper-sine-fault"])
+    sine = _scenario(runs, "paper-sine")
+    wfs = _scenario(runs, "paper-sine-fault")
+    lc = _scenario(runs, "lane-change-fault")
+    fig10 = _scenario(runs, "paper-lane-change-fault")
+    bicycle = "G2 path" if lc.planning and lc.planning.config.smoothing == "g2" else "path"
+    limits = "steering limits" if lc.limits is not None else "no steering limits"
     return {
-        "fig6_tracking.png": tracking_figure(nf, "Fig. 6: tracking y_d = 4 sin t, no fault"),
-        "fig7_error.png": error_figure(nf, "Fig. 7: tracking error, no fault"),
+        "fig6_tracking.png": tracking_figure(nf, f"Fig. 6: tracking {reference_text(sine)}, "
+                                                f"{fault_text(sine.fault)}"),
+        "fig7_error.png": error_figure(nf, f"Fig. 7: tracking error, {fault_text(sine.fault)}"),
         "fig8_tracking_fault.png": tracking_figure(
-            wf, "Fig. 8: tracking with fault p = 0.7, d = 1 rad at t = 3 s"),
-        "fig9_error_fault.png": error_figure(wf, "Fig. 9: tracking error with fault"),
+            wf, f"Fig. 8: tracking with {fault_text(wfs.fault)}"),
+        "fig9_error_fault.png": error_figure(
+            wf, f"Fig. 9: tracking error with {fault_text(wfs.fault)}"),
         "fig_estimates.png": estimates_figure(
             wf["rbf-ftc"], "Adaptive estimates of the RBF-FTC controller (not in the paper)"),
         "fig10_lane_change_fault.png": lane_change_figure(
             _results(runs["paper-lane-change-fault"]),
-            "Fig. 10: planned lane change tracked through the fault (paper model, eq. 7)",
+            f"Fig. 10: planned lane change tracked through the {fault_text(fig10.fault)} "
+            f"({fig10.model} model, {_smoothing(fig10)} smoothing)",
             runs["paper-lane-change-fault"]["rbf-ftc"].scenario.planning),
         "fig_lane_change_bicycle.png": lane_change_figure(
             _results(runs["lane-change-fault"]),
-            "Lane change: bicycle model, G2 path, steering limits, d = 0.02 rad (not in paper)",
+            f"Lane change: {lc.model} model, {bicycle}, {limits}, {fault_text(lc.fault)} "
+            "(not in paper)",
             runs["lane-change-fault"]["rbf-ftc"].scenario.planning),
     }
+
+
+def _smoothing(s: Scenario) -> str:
+    return s.planning.config.smoothing if s.planning is not None else "no"
 
 
 def _fmt(v: float | None) -> str:
@@ -138,17 +191,18 @@ def metrics_table(runs: dict[str, dict[str, Run]]) -> str:
 
 
 def _report(runs: dict[str, dict[str, Run]], figures: Sequence[str]) -> str:
+    scenarios = [_scenario(runs, n) for n in runs]
     lines = [
         "# ohmdrive reproduction of the paper's simulations",
         "",
-        "Table I parameters, Vx = 10 m/s, RK4 at dt = 1 ms, control and adaptation laws as "
-        "corrected in `docs/paper-errata.md`. The `paper-*` scenarios use the paper model "
-        "(eqs. 1-6 as printed); `lane-change-fault` uses the bicycle model with global pose, "
-        "steering limits and a 0.02 rad bias. Errors in metres, steering in rad; metrics "
-        "exclude t < settle_time (2 s for the sines, 0 for the lane changes) except "
-        "`rms_error_after_fault` (t >= 3 s). Definitions: `docs/metrics.md`. In `paper` mode "
-        "the actuator has no rate limit, so `peak_steer_rate` there is the one-sample jump "
-        "of the bias step at the fault instant (~d / dt), not a physical rate.",
+        "Control and adaptation laws as corrected in `docs/paper-errata.md`; metric "
+        "definitions in `docs/metrics.md`. The scenarios, from their files:",
+        "",
+        *[f"- {scenario_text(s, with_controller=False)}" for s in scenarios],
+        "",
+        "Errors in metres, steering in rad. In `paper` mode the actuator has no rate limit, "
+        "so `peak_steer_rate` there is the one-sample jump of the bias step at the fault "
+        "instant (~d / dt), not a physical rate.",
         "",
         metrics_table(runs),
         "",

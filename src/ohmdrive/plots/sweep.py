@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -11,32 +12,84 @@ if TYPE_CHECKING:
     import pandas as pd
 
 
-def heatmap_figure(df: pd.DataFrame, controller: str, x: str, y: str) -> Figure:
-    """Median RMS error over the axes ``x`` and ``y`` for one controller (log colour scale).
+@dataclass(frozen=True)
+class HeatmapGrid:
+    """One controller's sweep runs reduced to (x, y) cells (rows: y, columns: x).
+
+    Attributes
+    ----------
+    xs, ys : ndarray
+        Cell values (centres of the bins on a random axis).
+    x_edges, y_edges : ndarray
+        Cell edges.
+    rms : ndarray
+        Median RMS error of the runs in each cell (NaN: none finite).
+    failed : ndarray
+        Fraction of the runs in each cell that failed.
+    runs : ndarray
+        Number of runs in each cell.
+    """
+
+    xs: np.ndarray
+    ys: np.ndarray
+    x_edges: np.ndarray
+    y_edges: np.ndarray
+    rms: np.ndarray
+    failed: np.ndarray
+    runs: np.ndarray
+
+
+def heatmap_grid(df: pd.DataFrame, controller: str, x: str, y: str) -> HeatmapGrid:
+    """Reduce one controller's runs to cells over the axes ``x`` and ``y``.
 
     Random axes are binned (20 bins). Runs that share an (x, y) cell (other axes) are
-    reduced to their median RMS error; the failure region (cells where at least half the
-    runs failed) is outlined in red along the cell edges. Diverged runs have no RMS error
-    and count as failures only.
-    """
-    from matplotlib.colors import LogNorm
+    reduced to their median RMS error and their failure fraction. Diverged runs have no RMS
+    error and count as failures only.
 
+    Parameters
+    ----------
+    df
+        The sweep table.
+    controller
+        Which controller's rows.
+    x, y
+        Column names of the axes.
+
+    Returns
+    -------
+    HeatmapGrid
+        The cells.
+    """
     d = df[df["controller"] == controller].copy()
     d[x], xs = _cells(d[x].to_numpy(dtype=float))
     d[y], ys = _cells(d[y].to_numpy(dtype=float))
     g = d.groupby([y, x])
     rms = g["rms_error"].median().unstack().reindex(index=ys, columns=xs)
     fail = g["failed"].mean().unstack().reindex(index=ys, columns=xs)
+    runs = g.size().unstack().reindex(index=ys, columns=xs).fillna(0)
+    return HeatmapGrid(xs, ys, _edges(xs.astype(float)), _edges(ys.astype(float)),
+                       rms.to_numpy(dtype=float), fail.to_numpy(dtype=float),
+                       runs.to_numpy(dtype=int))
+
+
+def heatmap_figure(df: pd.DataFrame, controller: str, x: str, y: str) -> Figure:
+    """Median RMS error over the axes ``x`` and ``y`` for one controller (log colour scale).
+
+    The cells are those of :func:`heatmap_grid`; the failure region (cells where at least
+    half the runs failed) is outlined in red along the cell edges.
+    """
+    from matplotlib.colors import LogNorm
+
+    grid = heatmap_grid(df, controller, x, y)
     fig = Figure(figsize=(6.4, 4.8), layout="constrained")
     ax = fig.add_subplot()
-    vals = rms.to_numpy(dtype=float)
+    vals = grid.rms
     finite = vals[np.isfinite(vals) & (vals > 0)]
     norm = LogNorm(vmin=float(finite.min()), vmax=float(finite.max())) if finite.size else None
-    xe = _edges(xs.astype(float))
-    ye = _edges(ys.astype(float))
+    xe, ye = grid.x_edges, grid.y_edges
     mesh = ax.pcolormesh(xe, ye, np.ma.masked_invalid(vals), norm=norm, cmap="viridis")
     fig.colorbar(mesh, ax=ax, label="median RMS error [m]")
-    f = fail.to_numpy(dtype=float) >= 0.5
+    f = grid.failed >= 0.5
     segments = _outline(f, xe, ye)
     if segments:
         from matplotlib.collections import LineCollection
@@ -46,7 +99,8 @@ def heatmap_figure(df: pd.DataFrame, controller: str, x: str, y: str) -> Figure:
         ax.legend(loc="upper right", fontsize=8)
     ax.set_xlabel(x)
     ax.set_ylabel(y)
-    ax.set_title(f"{controller}: RMS error over {x} and {y} ({len(d)} runs)")
+    n = int((df["controller"] == controller).sum())
+    ax.set_title(f"{controller}: RMS error over {x} and {y} ({n} runs)")
     return fig
 
 

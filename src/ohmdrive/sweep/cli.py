@@ -68,14 +68,20 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     finally:
         if bar is not None:
             bar.close()
-    for line in summary(table, spec.controllers):
+    lines = summary(table, spec.controllers)
+    for line in lines:
         print(line)
     if not args.no_plots:
         try:
             write_plots(table, Path(args.out), spec.controllers, spec.plot_axes)
         except OhmdriveError:
             raise
-    print(f"wrote {table}" + ("" if args.no_plots else " and plots"))
+        from ohmdrive.provenance import command_line
+        from ohmdrive.webreport import write_sweep_report
+
+        write_sweep_report(Path(args.out), table, spec, lines,
+                           command_line(getattr(args, "argv", None)))
+    print(f"wrote {table}" + ("" if args.no_plots else ", plots and report.html"))
     return 0
 
 
@@ -91,6 +97,7 @@ def add_sweep_parser(sub: Any) -> None:
                    help="run chunks on a local Dask cluster of N processes (needs ohmdrive[dask])")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
                    help="run chunks on an existing Dask cluster, e.g. tcp://host:8786")
-    p.add_argument("--no-plots", action="store_true", help="write the table only")
+    p.add_argument("--no-plots", action="store_true",
+                   help="write the table only (no plots, no report.html)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)
