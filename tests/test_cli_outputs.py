@@ -26,7 +26,8 @@ def test_simulate_writes_trace_and_metrics(tmp_path: Path) -> None:
     assert set(metrics) == {*METRIC_NAMES, "diverged", "diverged_at"}
     assert metrics["diverged"] is False and metrics["diverged_at"] is None
     assert metrics["rms_error_after_fault"] < 0.05
-    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "trace.csv"]
+    assert sorted(p.name for p in out.iterdir()) == ["metrics.json", "report.html", "run.json",
+                                                     "scenario.toml", "trace.csv"]
 
 
 def test_controller_override(tmp_path: Path) -> None:
@@ -36,12 +37,12 @@ def test_controller_override(tmp_path: Path) -> None:
     assert json.loads((out / "metrics.json").read_text())["rms_error_after_fault"] > 1.0
 
 
-def test_reproduce_writes_figures_metrics_and_report(tmp_path: Path) -> None:
-    out = tmp_path / "results"
-    assert main(["reproduce", "--out", str(out)]) == 0
+def test_reproduce_writes_figures_metrics_and_report(reports: dict[str, Path]) -> None:
+    out = reports["reproduce"]  # `ohmdrive reproduce --out DIR --quiet`, run once a session
     names = {p.name for p in out.iterdir()}
     assert {"fig6_tracking.png", "fig7_error.png", "fig8_tracking_fault.png",
-            "fig9_error_fault.png", "fig_estimates.png", "metrics.json", "report.md"} <= names
+            "fig9_error_fault.png", "fig_estimates.png", "metrics.json", "report.md",
+            "report.html", "anim_fig10_lane_change.gif", "anim_lane_change_bicycle.gif"} <= names
     assert not [n for n in names if n.startswith(".")]  # no temporary files left
     metrics = json.loads((out / "metrics.json").read_text())["scenarios"]
     assert set(metrics["paper-sine-fault"]) == {"backstepping", "rbf-ftc"}

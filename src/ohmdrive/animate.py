@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from ohmdrive.errors import ScenarioError
 from ohmdrive.plots.animation import DEFAULT_FPS, FORMATS, MAX_FRAMES
 
 
@@ -21,7 +22,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args
-        ``run_dir``, ``out``, ``fps``, ``quiet``.
+        ``run_dir``, ``out``, ``fps``, ``max_frames``, ``quiet``.
 
     Returns
     -------
@@ -44,11 +45,13 @@ def cmd_animate(args: argparse.Namespace) -> int:
     run = load_run(args.run_dir)
     signals = {c: run.trace[c].to_numpy() for c in run.trace.columns}
     scene = scene_from_signals(signals, run.scenario)
-    times, note = frame_times(float(scene.t[-1] - scene.t[0]), fps)
+    if args.max_frames < 2:
+        raise ScenarioError(f"must be >= 2, got {args.max_frames}", key="--max-frames")
+    times, note = frame_times(float(scene.t[-1] - scene.t[0]), fps, args.max_frames)
     if note is not None:
         print(f"ohmdrive: note: {note}", file=sys.stderr)
     with ProgressBars("animate", "frame", quiet=args.quiet) as bars:
-        anim = render(scene, fps, progress=bars(len(times)))
+        anim = render(scene, fps, max_frames=args.max_frames, progress=bars(len(times)))
     write_animation(anim, target)
     print(f"wrote {target} ({len(anim.frames)} frames at {fps:g} frames/s)")
     return 0
@@ -74,5 +77,8 @@ def add_animate_parser(sub: Any) -> None:
     p.add_argument("--out", type=Path, required=True, help="FILE.gif or FILE.mp4")
     p.add_argument("--fps", type=float, default=DEFAULT_FPS,
                    help=f"frames per second of simulated time (default: {DEFAULT_FPS:g})")
+    p.add_argument("--max-frames", type=int, default=MAX_FRAMES, metavar="N",
+                   help=f"frame budget: a longer run is decimated to N frames and played "
+                        f"faster, with a note (default: {MAX_FRAMES})")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_animate)

@@ -17,7 +17,8 @@ ProgressFactory = Callable[[int], Progress]
 
 
 def make_bar(total: int, desc: str, unit: str = "step", *, quiet: bool = False,
-             stream: TextIO | None = None, initial: int = 0) -> Any:
+             stream: TextIO | None = None, initial: int = 0,
+             mininterval: float = 0.5) -> Any:
     """A tqdm bar with rate and ETA, disabled when quiet or when ``stream`` is not a TTY.
 
     Parameters
@@ -34,6 +35,8 @@ def make_bar(total: int, desc: str, unit: str = "step", *, quiet: bool = False,
         Where the bar is drawn (default: ``sys.stderr``).
     initial
         Units already done (a resumed task).
+    mininterval
+        Least time between redraws [s].
 
     Returns
     -------
@@ -44,9 +47,9 @@ def make_bar(total: int, desc: str, unit: str = "step", *, quiet: bool = False,
 
     out = sys.stderr if stream is None else stream
     shown = not quiet and bool(getattr(out, "isatty", lambda: False)())
-    return tqdm(total=total, initial=initial, desc=desc, unit=unit, unit_scale=True,
-                leave=False, disable=not shown, mininterval=0.5, file=out,
-                dynamic_ncols=True)
+    return tqdm(total=total, initial=initial, desc=desc, unit=unit,
+                unit_scale=total >= 10_000, leave=False, disable=not shown,
+                mininterval=mininterval, file=out, dynamic_ncols=True)
 
 
 class ProgressBars:
@@ -62,19 +65,23 @@ class ProgressBars:
         Never show a bar.
     stream
         Where the bars are drawn (default: ``sys.stderr``).
+    mininterval
+        Least time between redraws [s].
     """
 
     def __init__(self, desc: str, unit: str = "step", *, quiet: bool = False,
-                 stream: TextIO | None = None) -> None:
+                 stream: TextIO | None = None, mininterval: float = 0.5) -> None:
         self.desc = desc
         self.unit = unit
         self.quiet = quiet
         self.stream = stream
+        self.mininterval = mininterval
         self._bars: list[Any] = []
 
     def __call__(self, total: int) -> Progress:
         """Start a bar of ``total`` units; return the callback that advances it."""
-        bar = make_bar(total, self.desc, self.unit, quiet=self.quiet, stream=self.stream)
+        bar = make_bar(total, self.desc, self.unit, quiet=self.quiet, stream=self.stream,
+                       mininterval=self.mininterval)
         self._bars.append(bar)
 
         def update(n: int) -> None:

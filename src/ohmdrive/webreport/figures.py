@@ -215,7 +215,7 @@ def heatmap_figure(cells: pd.DataFrame, title: str, x: str, y: str) -> Any:
                             nan_color="lightgray")
     data["edge"] = np.where(data["failed"] >= 0.5, "red", "white")
     data["rms"] = data["rms"].where(np.isfinite(data["rms"]), np.nan)
-    src = ColumnDataSource(data)
+    src = ColumnDataSource({str(c): data[c].to_numpy() for c in data.columns})
     fig = figure(title=title, x_axis_label=x, y_axis_label=y, height=380,
                  sizing_mode="stretch_width", tools=TOOLS)
     r = fig.rect("x", "y", "width", "height", source=src,

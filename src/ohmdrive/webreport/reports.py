@@ -97,7 +97,7 @@ def _decimation_note(page: Page, results: Sequence[SimulationResult]) -> None:
     n = max(len(r.t) for r in results)
     k = stride(n, MAX_POINTS)
     if k > 1:
-        page.note(f"The plots show every {k}th sample (at most {MAX_POINTS} points a line, "
+        page.note(f"The plots show one sample in {k} (at most {MAX_POINTS} points a line, "
                   f"of {n} samples); the metrics are computed on every sample.")
 
 
