@@ -46,7 +46,23 @@ LEFT_LANE = 1.0  # m of lateral error: the car has left its lane
 
 @dataclass(frozen=True)
 class Case:
-    """One comparison run."""
+    """One comparison run.
+
+    Attributes
+    ----------
+    study : str
+        ``"matrix"``, ``"sensitivity-p"`` or ``"sensitivity-d"``.
+    controller : str
+        Controller kind.
+    fault : str
+        Fault name (a key of ``FAULTS``).
+    plant : str
+        Plant name (a key of ``PLANTS``).
+    vx : float
+        Speed [m/s].
+    p, d : float
+        Fault effectiveness and bias [rad].
+    """
 
     study: str
     controller: str
@@ -63,7 +79,15 @@ def _controller_table(kind: str, base: dict[str, Any]) -> dict[str, Any]:
 
 
 def overrides(case: Case, base: dict[str, Any]) -> dict[str, Any]:
-    """Scenario overrides that realise ``case`` on the base scenario."""
+    """Scenario overrides that realise ``case`` on the base scenario.
+
+    Parameters
+    ----------
+    case
+        The comparison case.
+    base
+        The base scenario (parsed TOML).
+    """
     obstacle = dict(base["obstacles"][0], x=5.0 * case.vx)
     return {"vehicle.model": PLANTS[case.plant], "vehicle.vx": case.vx,
             "road.length": 10.0 * case.vx, "obstacles": [obstacle],
@@ -73,7 +97,13 @@ def overrides(case: Case, base: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_case(case: Case) -> dict[str, Any]:
-    """Simulate one case; return its inputs and metrics as a flat row."""
+    """Simulate one case; return its inputs and metrics as a flat row.
+
+    Parameters
+    ----------
+    case
+        The comparison case.
+    """
     path = scenario_path(BASE)
     scenario = load_scenario(path, overrides(case, read_toml(path)))
     res = simulate(build_closed_loop(scenario), scenario.duration, scenario.dt)
@@ -107,7 +137,17 @@ def cases() -> list[Case]:
 
 def run_all(todo: Sequence[Case], workers: int,
             progress: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
-    """Run the cases on ``workers`` processes, in order."""
+    """Run the cases on ``workers`` processes, in order.
+
+    Parameters
+    ----------
+    todo
+        The cases.
+    workers
+        Processes.
+    progress
+        Called with 1 after each finished case.
+    """
     rows: list[dict[str, Any]] = []
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for row in pool.map(run_case, todo, chunksize=2):
@@ -124,7 +164,21 @@ def compare(out: str | Path, workers: int = 2,
     """Run the comparison and write ``compare.csv``, ``compare.json``, ``compare.md``,
     the figures ``compare_errors.png`` and ``compare_sensitivity.png`` and ``report.html``
     into ``out``; ``todo``: the cases to run (default: all of :func:`cases`), ``command``:
-    the command line the report states."""
+    the command line the report states.
+
+    Parameters
+    ----------
+    out
+        Output folder.
+    workers
+        Processes.
+    progress_factory
+        Makes the progress callback, given the number of cases.
+    command
+        The command line the report states.
+    todo
+        The cases to run (default: all of :func:`cases`).
+    """
     import pandas as pd
 
     from ohmdrive.plots.compare import error_bars_figure, sensitivity_figure
@@ -152,7 +206,13 @@ def _fmt(value: float) -> str:
 
 
 def markdown(rows: Iterable[dict[str, Any]]) -> str:
-    """The comparison matrix as a markdown table."""
+    """The comparison matrix as a markdown table.
+
+    Parameters
+    ----------
+    rows
+        The rows of ``compare.json``.
+    """
     head = ("| plant | vx [m/s] | fault | controller | RMS error [m] | max error [m] | "
             "max error after fault [m] | peak steer [rad] | peak rate [rad/s] | left lane |")
     lines = ["# ohmdrive compare: lane change, " + BASE, "", head, "|" + "---|" * 10]

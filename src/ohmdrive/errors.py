@@ -38,14 +38,26 @@ class OhmdriveError(Exception):
         return ": ".join([*parts, self.message])
 
     def in_file(self, file: str | Path) -> OhmdriveError:
-        """Return this error with ``file`` set (the original class and fields kept)."""
+        """Return this error with ``file`` set (the original class and fields kept).
+
+        Parameters
+        ----------
+        file
+            The input file.
+        """
         if self.file is None:
             self.file = file
             self.args = (str(self),)
         return self
 
     def under(self, prefix: str) -> OhmdriveError:
-        """Return this error with its key prefixed by ``prefix`` (``"fault"`` + ``"p"``)."""
+        """Return this error with its key prefixed by ``prefix`` (``"fault"`` + ``"p"``).
+
+        Parameters
+        ----------
+        prefix
+            Dotted key of the enclosing table.
+        """
         self.key = prefix if self.key is None else f"{prefix}.{self.key}"
         self.args = (str(self),)
         return self
@@ -67,6 +79,13 @@ def require_positive(obj: object, *names: str) -> None:
     """Raise a :class:`ScenarioError` unless every field ``names`` of ``obj`` is finite > 0.
 
     The shared range check of the frozen parameter dataclasses (``__post_init__``).
+
+    Parameters
+    ----------
+    obj
+        The dataclass instance.
+    *names
+        Field names to check.
     """
     import math
 

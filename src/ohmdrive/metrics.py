@@ -37,6 +37,13 @@ def compute_metrics(result: SimulationResult, settle_time: float
                     ) -> dict[str, float | bool | None]:
     """Metrics of ``result`` with the initial transient ``t < settle_time`` excluded.
 
+    Parameters
+    ----------
+    result
+        The simulation.
+    settle_time
+        Start of the evaluation window [s].
+
     Returns
     -------
     dict

@@ -12,6 +12,11 @@ from ohmdrive.errors import OutputError
 def ensure_writable_dir(path: str | Path) -> Path:
     """Create ``path`` if needed and check that files can be written in it.
 
+    Parameters
+    ----------
+    path
+        The folder.
+
     Raises
     ------
     OutputError
@@ -33,6 +38,11 @@ def check_output_target(path: str | Path) -> Path:
 
     The nearest existing ancestor must be a writable folder (and ``path`` itself, if it
     exists, a folder). Call :func:`ensure_writable_dir` when the results are in hand.
+
+    Parameters
+    ----------
+    path
+        The folder.
     """
     folder = Path(path)
     probe = folder
@@ -54,7 +64,15 @@ def _file_mode() -> int:
 
 
 def write_bytes_atomic(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and an atomic rename."""
+    """Write ``data`` to ``path`` through a temporary file and an atomic rename.
+
+    Parameters
+    ----------
+    path
+        Target file.
+    data
+        Its content.
+    """
     target = Path(path)
     tmp_name: str | None = None
     try:
@@ -75,5 +93,13 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> None:
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:
-    """Write UTF-8 ``text`` to ``path`` atomically."""
+    """Write UTF-8 ``text`` to ``path`` atomically.
+
+    Parameters
+    ----------
+    path
+        Target file.
+    text
+        Its content.
+    """
     write_bytes_atomic(path, text.encode("utf-8"))

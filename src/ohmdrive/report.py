@@ -39,7 +39,17 @@ ANIMATED = {"paper-lane-change-fault": "anim_fig10_lane_change.gif",
 
 @dataclass(frozen=True)
 class Run:
-    """One simulated scenario-controller pair."""
+    """One simulated scenario-controller pair.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The scenario simulated.
+    result : SimulationResult
+        Its signals.
+    metrics : dict
+        Its metrics (``docs/metrics.md``).
+    """
 
     scenario: Scenario
     result: SimulationResult
@@ -47,13 +57,29 @@ class Run:
 
 
 def scenario_path(name: str) -> Path:
-    """Path of a scenario shipped with ohmdrive."""
+    """Path of a scenario shipped with ohmdrive.
+
+    Parameters
+    ----------
+    name
+        Scenario name (file stem).
+    """
     return Path(str(resources.files("ohmdrive") / "scenarios" / f"{name}.toml"))
 
 
 def run_scenario(scenario: Scenario, progress: Progress | None = None,
                  loop: ClosedLoop | None = None) -> Run:
-    """Simulate one scenario (``loop``: its closed loop, if already built) with metrics."""
+    """Simulate one scenario (``loop``: its closed loop, if already built) with metrics.
+
+    Parameters
+    ----------
+    scenario
+        The scenario.
+    progress
+        Called with the number of steps done since the last call.
+    loop
+        Its closed loop, if already built.
+    """
     last = [0]
 
     def tick(step: int, steps: int) -> None:
@@ -182,7 +208,13 @@ def _fmt(v: float | None) -> str:
 
 
 def metrics_table(runs: dict[str, dict[str, Run]]) -> str:
-    """Markdown table, one row per scenario and controller."""
+    """Markdown table, one row per scenario and controller.
+
+    Parameters
+    ----------
+    runs
+        The runs, by scenario and controller.
+    """
     head = "| scenario | controller | " + " | ".join(METRIC_NAMES) + " |"
     rule = "|" + "---|" * (len(METRIC_NAMES) + 2)
     rows = [f"| {n} | {c} | " + " | ".join(_fmt(r.metrics[m]) for m in METRIC_NAMES) + " |"

@@ -83,7 +83,21 @@ class LaneChange:
 
 @dataclass(frozen=True)
 class PlanningProblem:
-    """Road, obstacles, planner options and ego footprint of a scenario (issue: planner)."""
+    """Road, obstacles, planner options and ego footprint of a scenario (issue: planner).
+
+    Attributes
+    ----------
+    road : Road
+        The road.
+    obstacles : tuple of Obstacle
+        The obstacles.
+    config : PlannerConfig
+        Planner options.
+    ego : Ego
+        Ego footprint, speed and margin.
+    max_curvature : float
+        Largest curvature of the smoothed path [1/m].
+    """
 
     road: Road
     obstacles: tuple[Obstacle, ...]
@@ -153,7 +167,13 @@ class Scenario:
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
-    """Read a TOML file; a missing or malformed file is a :class:`ScenarioError`."""
+    """Read a TOML file; a missing or malformed file is a :class:`ScenarioError`.
+
+    Parameters
+    ----------
+    path
+        The TOML file.
+    """
     p = Path(path)
     try:
         text = p.read_bytes().decode("utf-8")
@@ -168,7 +188,15 @@ def read_toml(path: str | Path) -> dict[str, Any]:
 
 
 def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
-    """Return a deep copy of ``data`` with dotted keys (``"fault.p"``) set to new values."""
+    """Return a deep copy of ``data`` with dotted keys (``"fault.p"``) set to new values.
+
+    Parameters
+    ----------
+    data
+        The parsed file.
+    overrides
+        Dotted keys and their values.
+    """
     out = copy.deepcopy(dict(data))
     for dotted, value in overrides.items():
         node = out
@@ -205,7 +233,15 @@ def load_scenario(path: str | Path, overrides: Mapping[str, Any] | None = None) 
 
 
 def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenario:
-    """Validate a scenario given as a mapping (the parsed TOML)."""
+    """Validate a scenario given as a mapping (the parsed TOML).
+
+    Parameters
+    ----------
+    data
+        The parsed TOML.
+    source
+        Where it came from (for messages).
+    """
     root = Table(data, "")
     name = root.string("name")
     vehicle = root.table("vehicle")
@@ -337,6 +373,11 @@ def _planning(root: Table, params: VehicleParams, speed: SpeedProfile) -> Planni
 def plan_scenario(s: Scenario) -> tuple[Plan, PlannedPath]:
     """Plan and smooth the scenario's lane change.
 
+    Parameters
+    ----------
+    s
+        The scenario (with a ``[road]`` table).
+
     Raises
     ------
     NoPathError
@@ -446,7 +487,13 @@ def _make_controller(s: Scenario, model: VehicleModel, path: PlannedPath | None
 
 
 def build_closed_loop(s: Scenario) -> ClosedLoop:
-    """Assemble the plant, actuator, controller and reference a scenario describes."""
+    """Assemble the plant, actuator, controller and reference a scenario describes.
+
+    Parameters
+    ----------
+    s
+        The scenario.
+    """
     model: VehicleModel
     if s.model == "nonlinear":
         model = NonlinearModel(s.params, s.tyres)

@@ -76,7 +76,13 @@ class SimulationResult(Mapping[str, FloatArray]):
         return len(self.signals)
 
     def state(self, name: str) -> FloatArray:
-        """History of one augmented-state component by name."""
+        """History of one augmented-state component by name.
+
+        Parameters
+        ----------
+        name
+            A name of :attr:`state_names`.
+        """
         return self.states[:, self.state_names.index(name)]
 
     def to_dataframe(self) -> pd.DataFrame:
@@ -86,7 +92,13 @@ class SimulationResult(Mapping[str, FloatArray]):
         return pd.DataFrame(self.signals)
 
     def to_csv(self, path: str | Path) -> None:
-        """Write the signals as CSV, atomically."""
+        """Write the signals as CSV, atomically.
+
+        Parameters
+        ----------
+        path
+            Target file.
+        """
         buf = io.StringIO()
         self.to_dataframe().to_csv(buf, index=False, float_format="%.9g")
         write_text_atomic(path, buf.getvalue())

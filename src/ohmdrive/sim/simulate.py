@@ -33,6 +33,23 @@ class ClosedLoop:
     """A plant, its actuator, a controller and what the controller should track.
 
     ``reference`` is None for open-loop manoeuvres.
+
+    Attributes
+    ----------
+    model : VehicleModel
+        The plant.
+    actuator : Actuator
+        Steering actuator (fault and limits).
+    controller : Controller
+        The controller.
+    reference : Reference or None
+        What to track (None: open loop).
+    speed : SpeedProfile
+        Longitudinal speed schedule.
+    start : {"rest", "on-reference"}
+        Initial state.
+    sensors : Sensors or None
+        Measurement noise, bias and delay (None: ideal).
     """
 
     model: VehicleModel
@@ -121,7 +138,15 @@ class _Dynamics:
 
 
 def check_grid(duration: float, dt: float) -> int:
-    """Number of steps; ``duration`` must be a positive multiple of ``dt > 0``."""
+    """Number of steps; ``duration`` must be a positive multiple of ``dt > 0``.
+
+    Parameters
+    ----------
+    duration
+        Simulated time [s].
+    dt
+        Step [s].
+    """
     if not math.isfinite(dt) or dt <= 0:
         raise ScenarioError(f"must be finite and > 0 s, got {dt!r}", key="simulation.dt")
     if not math.isfinite(duration) or duration <= 0:

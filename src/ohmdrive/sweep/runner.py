@@ -56,6 +56,15 @@ def compute_chunk(payload: dict[str, Any], k: int, threads: int | None = None
                   ) -> tuple[bytes, dict[str, bytes], float]:
     """Simulate chunk ``k`` of a sweep (a pure function of its arguments: runs anywhere).
 
+    Parameters
+    ----------
+    payload
+        The sweep (:meth:`SweepSpec.payload`).
+    k
+        Chunk number.
+    threads
+        Threads of the batch kernel (default: all).
+
     Returns
     -------
     table : bytes
@@ -113,6 +122,11 @@ def compute_chunk(payload: dict[str, Any], k: int, threads: int | None = None
 def validate_runs(spec: SweepSpec) -> None:
     """Check that every run of the sweep is a valid scenario the batch runner accepts.
 
+    Parameters
+    ----------
+    spec
+        The sweep.
+
     Raises
     ------
     ScenarioError
@@ -133,7 +147,15 @@ def validate_runs(spec: SweepSpec) -> None:
 
 
 def chunk_path(out: Path, k: int) -> Path:
-    """File of chunk ``k``."""
+    """File of chunk ``k``.
+
+    Parameters
+    ----------
+    out
+        The sweep folder.
+    k
+        Chunk number.
+    """
     return out / "chunks" / f"chunk-{k:06d}.parquet"
 
 
@@ -277,7 +299,15 @@ def _assemble(spec: SweepSpec, folder: Path) -> Path:
 
 
 def summary(table_path: str | Path, controllers: Sequence[str]) -> list[str]:
-    """One line per controller: runs, failures, median and worst RMS error."""
+    """One line per controller: runs, failures, median and worst RMS error.
+
+    Parameters
+    ----------
+    table_path
+        The sweep table (Parquet).
+    controllers
+        The controllers, in order.
+    """
     import pandas as pd
 
     df = pd.read_parquet(table_path)
@@ -296,7 +326,13 @@ def summary(table_path: str | Path, controllers: Sequence[str]) -> list[str]:
 
 
 def timed(fn: Callable[[], Path]) -> tuple[Path, float]:
-    """Run ``fn`` and return its result and wall time [s]."""
+    """Run ``fn`` and return its result and wall time [s].
+
+    Parameters
+    ----------
+    fn
+        The function to time.
+    """
     t0 = time.perf_counter()
     result = fn()
     return result, time.perf_counter() - t0

@@ -128,7 +128,13 @@ class SweepSpec:
         return -(-self.n_scenarios // self.chunk_size)
 
     def chunk_range(self, k: int) -> range:
-        """Scenario numbers of chunk ``k``."""
+        """Scenario numbers of chunk ``k``.
+
+        Parameters
+        ----------
+        k
+            Chunk number.
+        """
         return range(k * self.chunk_size, min((k + 1) * self.chunk_size, self.n_scenarios))
 
     def random_values(self) -> dict[str, np.ndarray[Any, np.dtype[np.float64]]]:
@@ -143,7 +149,15 @@ class SweepSpec:
         return out
 
     def axis_values(self, i: int, draws: Mapping[str, Any] | None = None) -> dict[str, Any]:
-        """Values of every axis in scenario ``i``."""
+        """Values of every axis in scenario ``i``.
+
+        Parameters
+        ----------
+        i
+            Scenario number.
+        draws
+            The random draws (:meth:`random_values`), if any axis is random.
+        """
         rest = i
         out: dict[str, Any] = {}
         n_rand = self.samples if self.random_axes else 1
@@ -158,11 +172,27 @@ class SweepSpec:
         return {a.key: out[a.key] for a in self.axes}
 
     def scenario_data(self, values: Mapping[str, Any], controller: str) -> dict[str, Any]:
-        """The scenario mapping of one run."""
+        """The scenario mapping of one run.
+
+        Parameters
+        ----------
+        values
+            Axis values of the scenario.
+        controller
+            Controller kind.
+        """
         return apply_overrides(self.base, {**values, "controller.kind": controller})
 
     def build(self, values: Mapping[str, Any], controller: str) -> Scenario:
-        """Validate one run's scenario; a problem names the sweep file and the axis keys."""
+        """Validate one run's scenario; a problem names the sweep file and the axis keys.
+
+        Parameters
+        ----------
+        values
+            Axis values of the scenario.
+        controller
+            Controller kind.
+        """
         try:
             return parse_scenario(self.scenario_data(values, controller),
                                   source=self.base_source)
@@ -198,7 +228,13 @@ class SweepSpec:
 
 
 def spec_from_payload(p: Mapping[str, Any]) -> SweepSpec:
-    """Rebuild a :class:`SweepSpec` from :meth:`SweepSpec.payload` (on a worker)."""
+    """Rebuild a :class:`SweepSpec` from :meth:`SweepSpec.payload` (on a worker).
+
+    Parameters
+    ----------
+    p
+        A payload (:meth:`SweepSpec.payload`).
+    """
     axes = tuple(Axis(a["key"], tuple(a["values"]), a["low"], a["high"], a["dist"])
                  for a in p["axes"])
     return SweepSpec(name=p["name"], source=p["source"], base=dict(p["base"]),
@@ -236,7 +272,17 @@ def _axis(name: str, raw: object) -> Axis:
 
 
 def parse_sweep(data: Mapping[str, Any], source: str, folder: Path) -> SweepSpec:
-    """Validate a sweep given as a mapping (``folder``: where a base file path is relative to)."""
+    """Validate a sweep given as a mapping (``folder``: where a base file path is relative to).
+
+    Parameters
+    ----------
+    data
+        The parsed sweep file.
+    source
+        Where it came from (for messages).
+    folder
+        Folder that relative base paths start from.
+    """
     root = Table(data, "")
     sweep = root.table("sweep")
     name = sweep.string("name")
@@ -358,6 +404,11 @@ def _check_axes(spec: SweepSpec) -> None:
 
 def load_sweep(path: str | Path) -> SweepSpec:
     """Read and validate a sweep file.
+
+    Parameters
+    ----------
+    path
+        The sweep file.
 
     Raises
     ------

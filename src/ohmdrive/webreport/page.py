@@ -105,8 +105,8 @@ class Page:
 
     title: str
     command: str
-    _blocks: list[str] = field(default_factory=list)
-    _plots: dict[str, Any] = field(default_factory=dict)
+    _blocks: list[str] = field(default_factory=list, init=False)
+    _plots: dict[str, Any] = field(default_factory=dict, init=False)
 
     def heading(self, text: str) -> None:
         """Add a section heading.
