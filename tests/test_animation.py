@@ -115,8 +115,10 @@ def test_gif_has_every_frame_at_the_rate() -> None:
     anim = A.render(_scene(n=101, duration=2.0), fps=10.0)
     gif = Image.open(io.BytesIO(A.gif_bytes(anim)))
     assert gif.n_frames == 21 and gif.info["duration"] == 100 and gif.size == A.SIZE
-    enc = A.encode(anim)
-    assert len(enc.pngs) == 21
+    enc = A.encode(anim)  # the report keeps one frame in 2, played at half the rate
+    assert len(enc.pngs) == 11 and enc.fps == 5.0
+    assert enc.times.tolist() == pytest.approx(anim.times[::2].tolist())
+    assert Image.open(io.BytesIO(enc.gif)).n_frames == 21
     first = np.asarray(Image.open(io.BytesIO(enc.pngs[0])).convert("RGB"))
     assert first.shape == (A.SIZE[1], A.SIZE[0], 3)
 

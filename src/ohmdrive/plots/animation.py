@@ -314,6 +314,22 @@ class _Painter:
         self.small = ImageFont.load_default(size=12)
         road = scene.road
         self.y_mid = 0.5 * road.width if road is not None else float(np.mean(scene.y))
+        self._headers: dict[str, Image.Image] = {}  # the static header, by fault line
+
+    def _static_header(self, fault_line: str, color: tuple[int, int, int]) -> Image.Image:
+        """Header with the title, the fault line and the gauge's label (drawn once each)."""
+        if fault_line not in self._headers:
+            from PIL import Image, ImageDraw
+
+            w, _ = self.size
+            img = Image.new("RGB", (w, _HEADER), _COLORS["header"])
+            draw = ImageDraw.Draw(img)
+            draw.text((8, 4), self.scene.title, fill=_COLORS["text"], font=self.font)
+            draw.text((8, 44), fault_line, fill=color, font=self.font)
+            draw.text((w - 170, 39), f"steer \u00b1{self.scene.steer_max:.2g} rad",
+                      fill=_COLORS["text"], font=self.small)
+            self._headers[fault_line] = img
+        return self._headers[fault_line]
 
     def frame(self, k: int) -> Image.Image:
         from PIL import Image, ImageDraw
@@ -341,7 +357,7 @@ class _Painter:
             idx = np.r_[np.arange(start, k, step), k]
             draw.line(cam.points(s.x[idx], s.y[idx]), fill=_COLORS["track"], width=2)
         self._car(draw, cam, k)
-        self._header(draw, k)
+        self._header(img, draw, k)
         return img
 
     def _road(self, draw: Any, cam: _Camera, x_lo: float, x_hi: float) -> None:
@@ -377,21 +393,19 @@ class _Painter:
             ex, ey = _box(wx, wy, 0.7, 0.25, psi + delta)
             draw.polygon(cam.points(ex, ey), fill=_COLORS["wheel"])
 
-    def _header(self, draw: Any, k: int) -> None:
+    def _header(self, img: Image.Image, draw: Any, k: int) -> None:
         s = self.scene
         w, _ = self.size
-        draw.rectangle([0, 0, w, _HEADER], fill=_COLORS["header"])
-        draw.text((8, 4), s.title, fill=_COLORS["text"], font=self.font)
-        delta = float(s.delta[k])
-        draw.text((8, 24), f"t = {s.t[k]:5.2f} s   steering delta = {delta:+.4f} rad "
-                  f"({math.degrees(delta):+.2f}\u00b0)", fill=_COLORS["text"], font=self.font)
         p, d = float(s.p[k]), float(s.d[k])
         if p != 1.0 or d != 0.0:
             text, color = f"FAULT active: effectiveness p = {p:.3g}, bias d = {d:.3g} rad", \
                 _COLORS["fault"]
         else:
             text, color = "no fault", _COLORS["ok"]
-        draw.text((8, 44), text, fill=color, font=self.font)
+        img.paste(self._static_header(text, color), (0, 0))
+        delta = float(s.delta[k])
+        draw.text((8, 24), f"t = {s.t[k]:5.2f} s   steering delta = {delta:+.4f} rad "
+                  f"({math.degrees(delta):+.2f}\u00b0)", fill=_COLORS["text"], font=self.font)
         gx0, gx1, gy = w - 170, w - 10, 30  # steering gauge, full scale +-steer_max
         draw.rectangle([gx0, gy - 6, gx1, gy + 6], fill=_COLORS["gauge"])
         mid = 0.5 * (gx0 + gx1)
@@ -401,8 +415,6 @@ class _Painter:
                         max(mid, mid - frac * 0.5 * (gx1 - gx0)), gy + 6],
                        fill=_COLORS["fault"] if abs(frac) >= 1.0 else _COLORS["path"])
         draw.line([(mid, gy - 9), (mid, gy + 9)], fill=_COLORS["text"], width=1)
-        draw.text((gx0, gy + 9), f"steer \u00b1{s.steer_max:.2g} rad", fill=_COLORS["text"],
-                  font=self.small)
 
 
 def render(scene: DriveScene, fps: float = DEFAULT_FPS, *,
@@ -494,13 +506,13 @@ class Encoded:
     Attributes
     ----------
     gif : bytes
-        The GIF file.
+        The GIF file (every frame, at ``fps``).
     pngs : list of bytes
-        Every frame as a palette PNG.
+        One frame in ``html_every`` as a palette PNG (the report's player).
     times : ndarray
-        Simulation time [s] of each frame.
+        Simulation time [s] of each PNG frame.
     fps : float
-        Playback rate [frames/s].
+        Playback rate of the PNG frames [frames/s] (the same speed as the GIF).
     note : str or None
         The decimation note, if any.
     """
@@ -512,13 +524,16 @@ class Encoded:
     note: str | None
 
 
-def encode(anim: Animation) -> Encoded:
-    """Quantize the frames once; return the GIF and the PNG frames.
+def encode(anim: Animation, html_every: int = 2) -> Encoded:
+    """Quantize the frames once; return the GIF and the report's PNG frames.
 
     Parameters
     ----------
     anim
         The frames.
+    html_every
+        Keep one frame in ``html_every`` for the report (the page is smaller; it plays at
+        the same speed with fewer frames a second).
 
     Returns
     -------
@@ -526,7 +541,8 @@ def encode(anim: Animation) -> Encoded:
         GIF and PNGs.
     """
     frames = _palette_frames(anim.frames)
-    return Encoded(_gif(frames, anim.fps), _pngs(frames), anim.times, anim.fps, anim.note)
+    return Encoded(_gif(frames, anim.fps), _pngs(frames[::html_every]),
+                   anim.times[::html_every], anim.fps / html_every, anim.note)
 
 
 def mp4_bytes(anim: Animation) -> bytes:

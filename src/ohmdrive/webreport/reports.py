@@ -422,8 +422,10 @@ def sweep_report(df: pd.DataFrame, spec_name: str, sweep_text: str, base_text: s
     page.heading("Every run")
     per_ctrl = df.groupby("controller").size()
     if int(per_ctrl.max()) > MAX_RUN_POINTS:
-        sample = df.groupby("controller", group_keys=False).apply(
-            lambda g: g.sample(min(len(g), MAX_RUN_POINTS), random_state=0))
+        import pandas as pd
+
+        sample = pd.concat([g.sample(min(len(g), MAX_RUN_POINTS), random_state=0)
+                            for _, g in df.groupby("controller", sort=False)])
         page.note(f"Decimated: {MAX_RUN_POINTS} runs per controller drawn at random (seed 0) "
                   f"of {int(per_ctrl.max())}; the table and the heat maps use every run.")
     else:
