@@ -21,6 +21,7 @@ from ohmdrive.describe import fault_text, scenario_text
 from ohmdrive.faults import ActuatorFault
 from ohmdrive.report import REPRODUCED, Run, _figures, _report, run_scenario, scenario_path
 from ohmdrive.scenario import load_scenario
+from ohmdrive.webreport.page import esc
 from ohmdrive.webreport.reports import MAX_RUN_POINTS, sweep_cells, sweep_report
 
 
@@ -53,7 +54,7 @@ def test_simulate_report_states_the_run(reports: dict[str, Path]) -> None:
     text = (folder / "report.html").read_text()
     s = load_scenario(folder / "scenario.toml", {"fault.p": 0.5})
     assert fault_text(s.fault) == "fault p = 0.5, d = 0.02 rad at t = 3 s"
-    assert scenario_text(s) in text
+    assert esc(scenario_text(s)) in text
     assert "fault.p = 0.5" in text  # the override, listed under the scenario as written
     assert (folder / "scenario.toml").read_text().splitlines()[0] in text
     metrics = json.loads((folder / "metrics.json").read_text())
