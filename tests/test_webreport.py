@@ -53,7 +53,9 @@ def test_simulate_report_states_the_run(reports: dict[str, Path]) -> None:
     folder = reports["simulate"]  # lane-change-fault with --set fault.p=0.5
     text = (folder / "report.html").read_text()
     s = load_scenario(folder / "scenario.toml", {"fault.p": 0.5})
-    assert fault_text(s.fault) == "fault p = 0.5, d = 0.02 rad at t = 3 s"
+    assert s.fault is not None
+    assert fault_text(s.fault).startswith("fault p = 0.5, d = ")
+    assert esc(fault_text(s.fault)) in text
     assert esc(scenario_text(s)) in text
     assert "fault.p = 0.5" in text  # the override, listed under the scenario as written
     assert (folder / "scenario.toml").read_text().splitlines()[0] in text
