@@ -84,6 +84,35 @@ def bench_reproduce(tmp: Path, repeat: int) -> None:
           f"report.html built {t2 - t1:.2f} s")
 
 
+def bench_against(rev: str, tmp: Path, repeat: int) -> None:
+    """``reproduce`` of this tree and of git revision ``rev`` (its src/), interleaved."""
+    base = tmp / "base"
+    base.mkdir()
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src"], check=True,
+                             capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(base)], input=archive, check=True)
+    trees = {"this tree": ROOT / "src", rev: base / "src"}
+    results: dict[str, list[tuple[float, float]]] = {k: [] for k in trees}
+    for _ in range(repeat + 1):  # the first round warms (compiles) both and is dropped
+        for name, src in trees.items():
+            env = dict(os.environ, PYTHONPATH=str(src))
+            before = resource.getrusage(resource.RUSAGE_CHILDREN)
+            t0 = time.perf_counter()
+            # no --quiet: older trees lack it; off a TTY no bar is drawn either way
+            subprocess.run([sys.executable, "-m", "ohmdrive.cli", "reproduce", "--out",
+                            str(tmp / name.replace(" ", "-"))], env=env,
+                           check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            wall = time.perf_counter() - t0
+            after = resource.getrusage(resource.RUSAGE_CHILDREN)
+            results[name].append((wall, after.ru_utime - before.ru_utime
+                                  + after.ru_stime - before.ru_stime))
+    for name, rows in results.items():
+        walls = [w for w, _ in rows[1:]]
+        cpus = [c for _, c in rows[1:]]
+        print(f"reproduce, {name}: wall median {statistics.median(walls):.2f} s "
+              f"(min {min(walls):.2f}), CPU median {statistics.median(cpus):.1f} s")
+
+
 def bench_gif(tmp: Path, repeat: int) -> None:
     run = tmp / "lc"
     _run(["simulate", str(ROOT / "scenarios" / "lane-change-fault.toml"), "--out", str(run),
@@ -150,15 +179,20 @@ def main() -> None:
     parser.add_argument("--sweep-dir", type=Path, default=None,
                         help="folder of the 10,000-run sweep (kept; a rerun resumes it)")
     parser.add_argument("--only-sweep", action="store_true", help="only the sweep part")
+    parser.add_argument("--against", metavar="REV", default=None,
+                        help="only: reproduce of this tree against git revision REV, "
+                             "interleaved (e.g. bfefce5, before the reports)")
     args = parser.parse_args()
     print(f"load average before: {os.getloadavg()[0]:.2f} (2 cores)")
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        if not args.only_sweep:
+        if args.against:
+            bench_against(args.against, tmp, args.repeat)
+        elif not args.only_sweep:
             bench_reproduce(tmp, args.repeat)
             bench_gif(tmp, args.repeat)
             bench_compare(tmp)
-        if args.sweep10k or args.only_sweep:
+        if (args.sweep10k or args.only_sweep) and not args.against:
             bench_sweep10k(args.sweep_dir or tmp / "pdt")
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 

@@ -145,18 +145,20 @@ def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | Non
                 progress(1)
             if name in ANIMATED and len(runs[name]) == len(CONTROLLERS):
                 animations[name] = encode(drive_animation(runs[name]["rbf-ftc"]))
-    figures = _figures(runs)
-    for fname, fig in figures.items():
-        write_bytes_atomic(folder / fname, png_bytes(fig))
-    metrics: dict[str, Any] = {"scenarios": {n: {c: r.metrics for c, r in per.items()}
-                             for n, per in runs.items()}}
+        metrics: dict[str, Any] = {"scenarios": {n: {c: r.metrics for c, r in per.items()}
+                                                 for n, per in runs.items()}}
+        texts = {n: scenario_path(n).read_text(encoding="utf-8") for n in runs}
+        # the HTML report builds on a worker while this process draws the PNG figures
+        html = pool.submit(reproduce_report, runs, metrics, texts, command, animations)
+        figures = {fname: png_bytes(fig) for fname, fig in _figures(runs).items()}
+        page = html.result()
+    for fname, png in figures.items():
+        write_bytes_atomic(folder / fname, png)
     write_text_atomic(folder / "metrics.json", json.dumps(metrics, indent=2) + "\n")
     write_text_atomic(folder / "report.md", _report(runs, list(figures)))
     for name, fname in ANIMATED.items():
         write_bytes_atomic(folder / fname, animations[name].gif)
-    texts = {n: scenario_path(n).read_text(encoding="utf-8") for n in runs}
-    write_text_atomic(folder / REPORT, reproduce_report(runs, metrics, texts, command,
-                                                        animations))
+    write_text_atomic(folder / REPORT, page)
     return runs
 
 
