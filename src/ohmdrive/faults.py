@@ -19,13 +19,37 @@ from ohmdrive.errors import ScenarioError, require_positive
 
 
 def actuator_target(v: float, p: float, d: float, steer_max: float) -> float:
-    """``sat(p v + d)`` (eq. 10 then the angle limit; scalar kernel)."""
+    """``sat(p v + d)`` (eq. 10 then the angle limit; scalar kernel).
+
+    Parameters
+    ----------
+    v
+        The controller's command [rad].
+    p
+        Steering effectiveness.
+    d
+        Steering bias [rad].
+    steer_max
+        Road-wheel angle limit [rad] (``inf``: none).
+    """
     angle = p * v + d  # eq. (10)
     return min(max(angle, -steer_max), steer_max)
 
 
 def actuator_rate(target: float, state: float, bandwidth: float, rate_max: float) -> float:
-    """Rate-limited servo: ``clip(bandwidth (target - state), +-rate_max)`` (scalar kernel)."""
+    """Rate-limited servo: ``clip(bandwidth (target - state), +-rate_max)`` (scalar kernel).
+
+    Parameters
+    ----------
+    target
+        Angle driven toward [rad].
+    state
+        Current road-wheel angle [rad].
+    bandwidth
+        Servo bandwidth [1/s].
+    rate_max
+        Rate limit [rad/s].
+    """
     rate = bandwidth * (target - state)
     return min(max(rate, -rate_max), rate_max)
 
@@ -57,7 +81,13 @@ class ActuatorFault:
             raise ScenarioError(f"must be finite, got {self.d!r}", key="d")
 
     def at(self, time: float) -> tuple[float, float]:
-        """Effectiveness and bias ``(p, d)`` in force at ``time`` [s]."""
+        """Effectiveness and bias ``(p, d)`` in force at ``time`` [s].
+
+        Parameters
+        ----------
+        time
+            Time [s].
+        """
         return (self.p, self.d) if time >= self.t else (1.0, 0.0)
 
 
@@ -93,6 +123,13 @@ class Actuator:
 
     Without limits the road-wheel angle is algebraic, ``delta = p v + d`` (the paper).
     With limits it is the state ``delta`` described in the module docstring.
+
+    Attributes
+    ----------
+    fault : ActuatorFault
+        The injected fault (``NO_FAULT``: healthy).
+    limits : SteeringLimits or None
+        Angle, rate and bandwidth limits (None: the paper's ideal actuator).
     """
 
     fault: ActuatorFault = NO_FAULT
@@ -104,17 +141,45 @@ class Actuator:
         return ("delta",) if self.limits is not None else ()
 
     def target(self, t: float, v: float) -> float:
-        """Angle the actuator drives toward for command ``v``: ``sat(p v + d)``."""
+        """Angle the actuator drives toward for command ``v``: ``sat(p v + d)``.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        v
+            The controller's command [rad].
+        """
         p, d = self.fault.at(t)
         return actuator_target(v, p, d, math.inf if self.limits is None else
                                self.limits.steer_max)
 
     def angle(self, t: float, v: float, state: float) -> float:
-        """Road-wheel angle [rad] applied to the vehicle."""
+        """Road-wheel angle [rad] applied to the vehicle.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        v
+            The controller's command [rad].
+        state
+            The actuator state (the road-wheel angle with limits) [rad].
+        """
         return self.target(t, v) if self.limits is None else state
 
     def derivative(self, t: float, v: float, state: float) -> float:
-        """Time derivative of the actuator state (only meaningful with limits)."""
+        """Time derivative of the actuator state (only meaningful with limits).
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        v
+            The controller's command [rad].
+        state
+            The actuator state [rad].
+        """
         if self.limits is None:
             return 0.0
         lim = self.limits

@@ -170,7 +170,13 @@ PRESETS: Mapping[str, VehicleParams] = MappingProxyType(_presets())
 
 
 def preset(name: str) -> VehicleParams:
-    """Return the preset ``name``; an unknown name is a :class:`ScenarioError` (key ``preset``)."""
+    """Return the preset ``name``; an unknown name is a :class:`ScenarioError` (key ``preset``).
+
+    Parameters
+    ----------
+    name
+        A key of ``PRESETS``.
+    """
     try:
         return PRESETS[name]
     except KeyError:

@@ -87,7 +87,13 @@ class FailureBounds:
 
 
 def failure_reason(bits: int) -> str:
-    """The failure bits of a run as text: ``""``, ``"left-lane"``, ``"diverged+estimates"``."""
+    """The failure bits of a run as text: ``""``, ``"left-lane"``, ``"diverged+estimates"``.
+
+    Parameters
+    ----------
+    bits
+        Failure bits of a run (``status`` of :class:`BatchResult`).
+    """
     return "+".join(name for bit, name in FAILURE_BITS if bits & bit)
 
 
@@ -197,7 +203,13 @@ def _pack(s: Scenario) -> _Packed:
 
 
 def check_batchable(scenario: Scenario) -> None:
-    """Raise the :class:`ScenarioError` :func:`simulate_batch` would raise for ``scenario``."""
+    """Raise the :class:`ScenarioError` :func:`simulate_batch` would raise for ``scenario``.
+
+    Parameters
+    ----------
+    scenario
+        The scenario.
+    """
     _pack(scenario)
 
 
@@ -211,7 +223,19 @@ def default_threads() -> int:
 
 def warm_up(model: str = "paper", controller: str = "rbf-ftc", limits: bool = False,
             rbf_points: int = 7) -> None:
-    """Compile (or load from Numba's cache) the kernel of one structure, running 1 step."""
+    """Compile (or load from Numba's cache) the kernel of one structure, running 1 step.
+
+    Parameters
+    ----------
+    model
+        ``"paper"`` or a model with a global pose (the bicycle kernel).
+    controller
+        ``"rbf-ftc"`` or ``"backstepping"``.
+    limits
+        Whether the actuator has limits.
+    rbf_points
+        RBF centres per input of rbf-ftc.
+    """
     kernel = K.batch_kernel(K.MODEL_PAPER if model == "paper" else K.MODEL_BICYCLE,
                             K.CTRL_RBF_FTC if controller == "rbf-ftc" else K.CTRL_BACKSTEPPING,
                             limits, rbf_points)
@@ -310,12 +334,24 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
 
 
 def closed_loop_state_names(scenario: Scenario) -> tuple[str, ...]:
-    """Names of the augmented state of ``scenario`` in the batch runner's traces."""
+    """Names of the augmented state of ``scenario`` in the batch runner's traces.
+
+    Parameters
+    ----------
+    scenario
+        The scenario.
+    """
     return _pack(scenario).state_names
 
 
 def describe_structure(scenario: Scenario) -> dict[str, Any]:
-    """The structure key of a scenario (what must match to share a kernel call)."""
+    """The structure key of a scenario (what must match to share a kernel call).
+
+    Parameters
+    ----------
+    scenario
+        The scenario.
+    """
     _model, _ctrl, limits, npts, steps, dt = _pack(scenario).key
     return {"model": scenario.model, "controller": scenario.controller, "limits": limits,
             "rbf_points": npts, "steps": steps, "dt": dt}
