@@ -239,3 +239,11 @@ def test_diverged_run_keeps_the_last_finite_pose() -> None:
     anim = A.render(replace(scene, x=x), fps=10.0)
     assert len(anim.frames) == 21
     assert _mask(anim.frames[-1], CAR).sum() > 100  # the car is still drawn
+
+
+def test_a_run_without_road_is_drawn_on_a_grid() -> None:
+    scene = replace(_scene(n=21, duration=2.0), road=None, obstacles=())
+    frame = A._Painter(scene, A.SIZE).frame(10)
+    assert _mask(frame, np.array(A._COLORS["asphalt"])).sum() == 0
+    assert _mask(frame, np.array(A._COLORS["grid"])).sum() > 100  # the 10 m grid lines
+    assert _mask(frame, CAR).sum() > 500

@@ -50,7 +50,7 @@ _COLORS = {"ground": (78, 122, 70), "asphalt": (92, 92, 96), "line": (240, 240, 
            "header": (24, 26, 32), "text": (235, 235, 235), "fault": (255, 96, 80),
            "ok": (140, 220, 140), "path": (255, 170, 40), "track": (90, 180, 255),
            "car": (40, 110, 230), "wheel": (15, 15, 15), "obstacle": (180, 40, 40),
-           "gauge": (70, 70, 80)}
+           "gauge": (70, 70, 80), "grid": (100, 140, 95)}
 
 
 @dataclass(frozen=True)
@@ -366,7 +366,7 @@ class _Painter:
         if road is None:  # no road in the scenario: a 10 m grid to see the motion
             for gx in np.arange(math.floor(x_lo / 10.0) * 10.0, x_hi, 10.0):
                 u = float(cam.px(gx, 0.0)[0])
-                draw.line([(u, _HEADER), (u, h)], fill=(100, 140, 95), width=1)
+                draw.line([(u, _HEADER), (u, h)], fill=_COLORS["grid"], width=1)
             return
         _, top = cam.px(0.0, road.width)
         _, bottom = cam.px(0.0, 0.0)
