@@ -47,7 +47,23 @@ LEFT_LANE = 1.0  # m of lateral error: the car has left its lane
 
 @dataclass(frozen=True)
 class Case:
-    """One comparison run."""
+    """One comparison run.
+
+    Attributes
+    ----------
+    study : str
+        ``"matrix"``, ``"sensitivity-p"`` or ``"sensitivity-d"``.
+    controller : str
+        Controller kind.
+    fault : str
+        Fault name (a key of ``FAULTS``).
+    plant : str
+        Plant name (a key of ``PLANTS``).
+    vx : float
+        Speed [m/s].
+    p, d : float
+        Fault effectiveness and bias [rad].
+    """
 
     study: str
     controller: str
@@ -73,7 +89,15 @@ def _controller_table(kind: str, base: dict[str, Any]) -> dict[str, Any]:
 
 
 def overrides(case: Case, base: dict[str, Any]) -> dict[str, Any]:
-    """Scenario overrides that realise ``case`` on the base scenario."""
+    """Scenario overrides that realise ``case`` on the base scenario.
+
+    Parameters
+    ----------
+    case
+        The comparison case.
+    base
+        The base scenario (parsed TOML).
+    """
     obstacle = dict(base["obstacles"][0], x=5.0 * case.vx)
     return {"vehicle.model": PLANTS[case.plant], "vehicle.vx": case.vx,
             "road.length": 10.0 * case.vx, "obstacles": [obstacle],
@@ -83,7 +107,13 @@ def overrides(case: Case, base: dict[str, Any]) -> dict[str, Any]:
 
 
 def run_case(case: Case) -> dict[str, Any]:
-    """Simulate one case; return its inputs and metrics as a flat row."""
+    """Simulate one case; return its inputs and metrics as a flat row.
+
+    Parameters
+    ----------
+    case
+        The comparison case.
+    """
     path = scenario_path(BASE)
     scenario = load_scenario(path, overrides(case, read_toml(path)))
     res = simulate(build_closed_loop(scenario), scenario.duration, scenario.dt)
@@ -119,7 +149,17 @@ def cases() -> list[Case]:
 
 def run_all(todo: Sequence[Case], workers: int,
             progress: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
-    """Run the cases on ``workers`` processes, in order."""
+    """Run the cases on ``workers`` processes, in order.
+
+    Parameters
+    ----------
+    todo
+        The cases.
+    workers
+        Processes.
+    progress
+        Called with 1 after each finished case.
+    """
     rows: list[dict[str, Any]] = []
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for row in pool.map(run_case, todo, chunksize=2):
@@ -130,17 +170,34 @@ def run_all(todo: Sequence[Case], workers: int,
 
 
 def compare(out: str | Path, workers: int = 2,
-            progress_factory: Callable[[int], Callable[[int], None]] | None = None
+            progress_factory: Callable[[int], Callable[[int], None]] | None = None,
+            command: str = "(library call)", todo: Sequence[Case] | None = None
             ) -> list[dict[str, Any]]:
-    """Run the comparison and write ``compare.csv``, ``compare.json``, ``compare.md`` and
-    the figures ``compare_errors.png`` and ``compare_sensitivity.png`` into ``out``."""
+    """Run the comparison and write ``compare.csv``, ``compare.json``, ``compare.md``,
+    the figures ``compare_errors.png`` and ``compare_sensitivity.png`` and ``report.html``
+    into ``out``; ``todo``: the cases to run (default: all of :func:`cases`), ``command``:
+    the command line the report states.
+
+    Parameters
+    ----------
+    out
+        Output folder.
+    workers
+        Processes.
+    progress_factory
+        Makes the progress callback, given the number of cases.
+    command
+        The command line the report states.
+    todo
+        The cases to run (default: all of :func:`cases`).
+    """
     import pandas as pd
 
     from ohmdrive.plots.compare import error_bars_figure, sensitivity_figure
     from ohmdrive.plots.tracking import png_bytes
 
     folder = ensure_writable_dir(out)
-    todo = cases()
+    todo = cases() if todo is None else todo
     rows = run_all(todo, workers, progress_factory(len(todo)) if progress_factory else None)
     table = pd.DataFrame(rows)
     write_text_atomic(folder / "compare.csv", table.to_csv(index=False, float_format="%.6g"))
@@ -150,6 +207,9 @@ def compare(out: str | Path, workers: int = 2,
     write_bytes_atomic(folder / "compare_errors.png", png_bytes(error_bars_figure(matrix)))
     write_bytes_atomic(folder / "compare_sensitivity.png",
                        png_bytes(sensitivity_figure(table[table.study != "matrix"])))
+    from ohmdrive.webreport import write_compare_report
+
+    write_compare_report(folder, rows, scenario_path(BASE), __doc__ or "", command)
     return rows
 
 
@@ -165,7 +225,13 @@ def _qp(row: dict[str, Any]) -> str:
 
 
 def markdown(rows: Iterable[dict[str, Any]]) -> str:
-    """The comparison matrix as a markdown table."""
+    """The comparison matrix as a markdown table.
+
+    Parameters
+    ----------
+    rows
+        The rows of ``compare.json``.
+    """
     head = ("| plant | vx [m/s] | fault | controller | RMS error [m] | max error [m] | "
             "max error after fault [m] | peak steer [rad] | peak rate [rad/s] | left lane | "
             "MPC slack / fallback steps |")
