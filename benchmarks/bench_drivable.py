@@ -152,8 +152,7 @@ def oracle(n_layouts: int = 200, seed: int = 10) -> None:
             continue
         except NoPathError:
             found = False
-        exists = drivable_path_exists(road, obs, target, start, EGO, b.max_curvature,
-                                      b.max_curvature_rate)
+        exists = drivable_path_exists(road, obs, target, start, EGO, b)
         key = (("both a path" if exists else "path, oracle finds none") if found
                else ("NoPathError, oracle finds one" if exists else "both none"))
         counts[key] += 1

@@ -9,6 +9,7 @@ from shapely import affinity
 from shapely.geometry import box
 
 from ohmdrive.planning import Ego, Obstacle, Path, Road
+from ohmdrive.planning.bounds import DriveBounds
 
 
 def dense(path: Path, step: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
@@ -58,66 +59,86 @@ def lane_sequence(path: Path, lane_width: float, lanes: int) -> list[int]:
 
 def drivable_path_exists(
     road: Road, obstacles: Sequence[Obstacle], target_lane: int, start_y: float, ego: Ego,
-    max_curvature: float, max_curvature_rate: float, step: float = 1.0,
+    bounds: DriveBounds, step: float = 1.0, *, oriented: bool = True,
 ) -> bool:
-    """Exhaustive search over the homotopies (each obstacle that meets the road passed on the
-    left or the right) for a piecewise-jerk path on stations ``step`` apart: an LP
+    """Exhaustive search over the homotopies (each obstacle that constrains a station passed
+    on the left or the right) for a piecewise-jerk path on stations ``step`` apart: an LP
     feasibility problem per homotopy, solved by HiGHS (scipy ``linprog``).
 
-    A relaxation of the planner's problem: the footprint at heading 0 (the oriented one only
-    reaches further), ``|y''| <= max_curvature``, ``|y''_{i+1} - y''_i| <= step
-    max_curvature_rate``, no monotonicity; stations constrained where the obstacle overlaps
-    the ego within one station. No drivable path exists (in this model) if it finds none.
+    The planner's model (``ohmdrive.planning.qp``: its bounds, from ``qp_model``, and pads),
+    with the corridor and the enumeration built here: ``|l'| <= slope``, ``|l''| <= curvature``,
+    ``|l''_{i+1} - l''_i| <= step jerk``; the centre inside the road less ``W/2`` and the edge
+    pad; per obstacle on its side, at the stations where it overlaps the rotated footprint's
+    longitudinal reach ``hypot(L, W)/2`` (plus its half-length and the margin) between the
+    station's neighbours, both ``l -+ (L/2) l'`` beyond its edge by the margin, ``W/2`` and the
+    footprint pad (the oriented rectangle's lateral reach is ``<= W/2 + (L/2)|l'|``); the
+    solver pad inside every bound; no monotonicity. ``oriented=False``: the footprint at
+    heading 0 (``W/2``, the relaxation the planner may not use), for comparison.
     """
     import itertools
 
     import scipy.sparse as sp
     from scipy.optimize import linprog
 
+    from ohmdrive.planning.qp import TOLERANCE_PAD, qp_model
+
     n = round(road.length / step) + 1
     x = np.linspace(0.0, road.length, n)
     d = float(x[1] - x[0])
-    half_w = 0.5 * ego.width
+    m = qp_model(bounds, ego, d)
+    half_w, half_l = 0.5 * ego.width, (0.5 * ego.length if oriented else 0.0)
     relevant = []
     for o in obstacles:
-        rate = 1.0 - o.vx / ego.speed
-        half = 0.5 * o.length + 0.5 * ego.length + ego.margin
-        if abs(rate) < 1e-12:
-            near = np.full(n, abs(o.x) <= half)
-        else:
-            a, b = sorted(((o.x - half) / rate, (o.x + half) / rate))
-            near = (a <= np.r_[x[1:], x[-1]]) & (b >= np.r_[x[0], x[:-1]])
+        # ego centre x where the obstacle (moving at vx, met at t = x / v) overlaps the
+        # footprint's reach: |x - (o.x + o.vx x / v)| <= half
+        half = 0.5 * o.length + ego.margin + 0.5 * float(np.hypot(ego.length, ego.width))
+        rel = x * (1.0 - o.vx / ego.speed) - o.x
+        # linear in x: [x_{i-1}, x_{i+1}] maps onto [min, max] of its ends' values
+        prev, nxt = np.r_[rel[0], rel[:-1]], np.r_[rel[1:], rel[-1]]
+        near = (np.minimum(prev, nxt) <= half) & (np.maximum(prev, nxt) >= -half)
         if near.any():
             relevant.append((o, near))
+    eye = sp.identity(n, format="csr")
     diff = sp.diags([-np.ones(n - 1), np.ones(n - 1)], [0, 1], shape=(n - 1, n))
     first = sp.diags([np.ones(n - 1)], [0], shape=(n - 1, n))
     second = sp.diags([np.ones(n - 1)], [1], shape=(n - 1, n))
     z = sp.csr_matrix((n - 1, n))
+    zn = sp.csr_matrix((n, n))
     a_eq = sp.vstack([sp.hstack([z, diff, -0.5 * d * (first + second)]),
                       sp.hstack([diff, -d * first, -(d * d / 3.0) * first
                                  - (d * d / 6.0) * second])])
-    a_ub = sp.vstack([sp.hstack([z, z, diff]), sp.hstack([z, z, -diff])])
-    b_ub = np.full(2 * (n - 1), d * max_curvature_rate)
+    minus, plus = sp.hstack([eye, -half_l * eye, zn]), sp.hstack([eye, half_l * eye, zn])
+    jerk = sp.vstack([sp.hstack([z, z, diff]), sp.hstack([z, z, -diff])])
     centre = road.lane_center(target_lane)
-    band = 0.5 * (road.lane_width - ego.width)
+    band = 0.5 * (road.lane_width - ego.width) - TOLERANCE_PAD
+    pad = TOLERANCE_PAD
     for sides in itertools.product((-1, 1), repeat=len(relevant)):
-        lo = np.full(n, half_w)
-        hi = np.full(n, road.width - half_w)
+        lo = np.full(n, half_w + m.edge_pad + pad)
+        hi = np.full(n, road.width - half_w - m.edge_pad - pad)
+        c_lo = np.full(n, -np.inf)
+        c_hi = np.full(n, np.inf)
         for (o, near), side in zip(relevant, sides, strict=True):
-            reach = 0.5 * o.width + half_w + ego.margin
+            reach = 0.5 * o.width + ego.margin + half_w + m.footprint_pad + pad
             if side > 0:
-                lo[near] = np.maximum(lo[near], o.y + reach)
+                c_lo[near] = np.maximum(c_lo[near], o.y + reach)
             else:
-                hi[near] = np.minimum(hi[near], o.y - reach)
+                c_hi[near] = np.minimum(c_hi[near], o.y - reach)
         lo[0] = hi[0] = start_y
         lo[-1], hi[-1] = max(lo[-1], centre - band), min(hi[-1], centre + band)
-        if np.any(lo > hi):
+        if np.any(lo > hi) or np.any(c_lo > c_hi):
             continue
-        bounds = ([(a, b) for a, b in zip(lo, hi, strict=True)]
-                  + [(0.0, 0.0)] + [(None, None)] * (n - 2) + [(0.0, 0.0)]
-                  + [(0.0, 0.0)] + [(-max_curvature, max_curvature)] * (n - 2) + [(0.0, 0.0)])
-        res = linprog(np.zeros(3 * n), A_ub=a_ub, b_ub=b_ub, A_eq=a_eq,
-                      b_eq=np.zeros(2 * (n - 1)), bounds=bounds, method="highs")
+        # A_ub z <= b_ub: the jerk steps, and -+ the oriented rows where bounded
+        rows = [jerk]
+        rhs = [np.full(2 * (n - 1), d * m.jerk)]
+        for row in (minus, plus):
+            upper, lower = np.isfinite(c_hi), np.isfinite(c_lo)
+            rows += [row[np.flatnonzero(upper)], -row[np.flatnonzero(lower)]]
+            rhs += [c_hi[upper], -c_lo[lower]]
+        bounds_ = ([(a, b) for a, b in zip(lo, hi, strict=True)]
+                   + [(0.0, 0.0)] + [(-m.slope, m.slope)] * (n - 2) + [(0.0, 0.0)]
+                   + [(0.0, 0.0)] + [(-m.curvature, m.curvature)] * (n - 2) + [(0.0, 0.0)])
+        res = linprog(np.zeros(3 * n), A_ub=sp.vstack(rows).tocsr(), b_ub=np.concatenate(rhs),
+                      A_eq=a_eq, b_eq=np.zeros(2 * (n - 1)), bounds=bounds_, method="highs")
         if res.status == 0:
             return True
     return False

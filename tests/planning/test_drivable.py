@@ -286,7 +286,7 @@ def test_qp_path_scalar_evaluation_equals_the_vectorized_one() -> None:
 def test_qp_that_does_not_converge_is_an_error_naming_it(monkeypatch: pytest.MonkeyPatch) -> None:
     import ohmdrive.planning.qp as qp
 
-    def stuck(self, q, lo, hi):  # type: ignore[no-untyped-def]
+    def stuck(self, q, lo, hi, accurate=False):  # type: ignore[no-untyped-def]
         return "maximum iterations reached", np.zeros(3 * self.n)
 
     monkeypatch.setattr(qp.PiecewiseJerkQP, "solve", stuck)
@@ -309,17 +309,16 @@ def test_invalid_bounds_never_reach_the_solver() -> None:
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(layouts())
-def test_no_path_error_whenever_the_exhaustive_homotopy_search_finds_none(layout) -> None:  # type: ignore[no-untyped-def]
-    """The exhaustive search over homotopies (HiGHS LP per side assignment, heading-0
-    footprint: a relaxation) finds a drivable path for every path the planner returns; when
-    it finds none, the planner raises NoPathError. (The converse does not hold exactly: the
-    oriented footprint is stricter than the relaxation; docs/planner.md gives the rate.)"""
+def test_no_path_error_exactly_when_the_exhaustive_homotopy_search_finds_none(layout) -> None:  # type: ignore[no-untyped-def]
+    """The exhaustive search over homotopies (HiGHS LP per side assignment, under the QP's
+    bounds and oriented-footprint rows, corridor and enumeration built in the oracle) finds a
+    drivable path exactly when the planner returns one (``qp``; a ``g2`` blend is not the
+    lattice's piecewise-jerk path, so for it only: a returned path implies one exists)."""
     from drive_oracle import drivable_path_exists
 
     from ohmdrive.planning.network import drive_bounds
 
     obstacles, cfg = layout
-    b = drive_bounds(cfg, EGO)
     try:
         plan_path(ROAD, obstacles, cfg, EGO)
         found = True
@@ -328,6 +327,30 @@ def test_no_path_error_whenever_the_exhaustive_homotopy_search_finds_none(layout
         return
     except NoPathError:
         found = False
-    if found:
-        assert drivable_path_exists(ROAD, obstacles, 1, 1.75, EGO, b.max_curvature,
-                                    b.max_curvature_rate)
+    exists = drivable_path_exists(ROAD, obstacles, 1, 1.75, EGO, drive_bounds(cfg, EGO))
+    if cfg.smoothing == "qp":
+        assert found == exists
+    elif found:
+        assert exists
+
+
+def test_the_oracle_finds_no_path_where_only_the_heading_0_footprint_passes() -> None:
+    """An oncoming car in the ego lane (met at x = 25 m): a drivable lane change ends next to
+    it still turning. The heading-0 footprint would squeeze by, the oriented one (reach
+    ``W/2 + (L/2)|l'|``) cannot: the oracle, like the planner, finds nothing; 0.5 m later
+    both find a path."""
+    from drive_oracle import drivable_path_exists
+
+    from ohmdrive.planning.network import drive_bounds
+
+    cfg = _cfg()
+    b = drive_bounds(cfg, EGO)
+    tight = [Obstacle(40.0, 1.75, 3.9, 1.8, vx=-6.0)]
+    assert drivable_path_exists(ROAD, tight, 1, 1.75, EGO, b, oriented=False)
+    assert not drivable_path_exists(ROAD, tight, 1, 1.75, EGO, b)
+    with pytest.raises(NoPathError):
+        plan_path(ROAD, tight, cfg, EGO)
+    later = [Obstacle(40.5, 1.75, 3.9, 1.8, vx=-6.0)]
+    assert drivable_path_exists(ROAD, later, 1, 1.75, EGO, b)
+    planned = plan_path(ROAD, later, cfg, EGO)
+    _check_drivable(planned, later, cfg)

@@ -10,25 +10,33 @@ second derivative ``l''_i``; between stations the third derivative is constant,
 * ``l'_{i+1} = l'_i + d (l''_i + l''_{i+1}) / 2``,
 * ``l_{i+1} = l_i + d l'_i + d^2 l''_i / 3 + d^2 l''_{i+1} / 6``
 
-are equality constraints (the path is then exactly a C2 piecewise cubic). Bounds: the
-corridor on ``l_i``, ``|l''_i| <= max_curvature`` (``|kappa| <= |l''|``), ``|l''_{i+1} -
-l''_i| <= d j`` with ``j`` the curvature-rate bound less ``3 tan(0.3) max_curvature^2``,
-``|l'_i| <= tan(0.3)`` (so the exact curvature rate meets the bound), the sign of ``l'``
-within each manoeuvre (monotone: no overshoot to undo), the start state
+are equality constraints (the path is then exactly a C2 piecewise cubic). Bounds: the road
+on ``l_i``, ``|l''_i| <= max_curvature`` (``|kappa| <= |l''|``), ``|l''_{i+1} - l''_i| <= d
+j`` with ``j`` the curvature-rate bound less ``3 tan(0.3) max_curvature^2``, ``|l'_i| <=
+tan(0.3)`` (so the exact curvature rate meets the bound), the sign of ``l'`` within each
+manoeuvre (monotone: no overshoot to undo; dropped in the fallback), the start state
 ``(start_y, 0, 0)``, zero slope and ``l''`` at the end and the end inside the target lane.
 Cost: ``w_l sum (l_i - r_i)^2 + w_dl sum l'^2 + w_ddl sum l''^2 + w_dddl sum
 ((l''_{i+1} - l''_i) / d)^2``, ``r_i`` the centre of the lane the network's path is in.
 
-Solved by OSQP (ADMM to 1e-4 on scaled unknowns; no polishing: it fails on the degenerate
-monotone rows). The QP's curvature and jerk bounds are 99 % of the exact ones, every solution
-is checked exactly, and a bound is tightened by the excess if the tolerance still overshoots
-it. The matrices depend only on the station count and step,
-so one solver is
-set up per shape (cached) and each plan updates the bounds and the linear cost and warm
-starts. The corridor is first built for the footprint at heading 0; the oriented
-footprint at the solution's heading then narrows it where needed and the QP is solved
-again (at most :data:`MAX_ROUNDS` times) until the conservative oriented test of
-:mod:`ohmdrive.planning.footprint` clears the path.
+**Oriented footprint, linear and exact in the model** (:func:`corridor`): the rotated
+``L x W`` rectangle at heading ``psi`` reaches ``hy = (L sin psi + W cos psi) / 2 <= W/2 +
+(L/2) |tan psi|`` sideways, and ``tan psi = l'``. So "the footprint passes left of an
+obstacle" is the pair of linear rows ``l_i - (L/2) l'_i >= c`` and ``l_i + (L/2) l'_i >= c``
+(``c`` the obstacle's edge plus the margin and ``W/2``); right of it, ``<=``. Both rows are
+cubics in ``x`` between stations with second derivative at most ``kappa + (L/2) j``, so
+bounding them at the stations, ``d^2 (kappa + (L/2) j) / 8`` inside the edge, bounds them
+everywhere. Longitudinally the rotated rectangle reaches at most ``hypot(L, W) / 2``: a
+station is constrained if the obstacle overlaps that reach between its neighbours. One QP
+per homotopy is then provably clear of every obstacle (no heading rounds), and the same
+rows define the exhaustive search of the tests (``tests/planning/drive_oracle.py``).
+
+Solved by OSQP (ADMM on scaled unknowns; no polishing: it fails on the degenerate
+monotone rows). The QP's curvature and jerk bounds are 99 % of the exact ones and its
+corridor is 1 mm inside the model's, and every solution is checked exactly against the
+model (re-solved more accurately if the tolerance still overshoots it). The matrices depend
+only on the station count, the step and the ego length, so one solver is set up per shape
+(cached) and each plan updates the bounds and the linear cost and warm starts.
 """
 
 from __future__ import annotations
@@ -47,14 +55,14 @@ from numpy.typing import NDArray
 
 from ohmdrive.errors import NoPathError
 from ohmdrive.planning.bounds import DriveBounds, curvature_and_rate
-from ohmdrive.planning.footprint import max_half_extents, oriented_hits
 from ohmdrive.planning.network import Plan, PlannerConfig
 from ohmdrive.planning.path import Path, evaluate_spline
 from ohmdrive.planning.road import COLLISION_TOL, Ego, Obstacle, Road
 
 FloatArray = NDArray[np.float64]
 
-#: Obstacles whose side the fallback may change (2^6 = 64 homotopies at most).
+#: Obstacles whose side the fallback may change (2^6 = 64 homotopies at most); the search
+#: is exhaustive when at most this many obstacles meet the road.
 MAX_FLIPPED = 6
 #: Scales of the slope [-] and second-derivative [1/m] unknowns inside the solver.
 SLOPE_SCALE = 0.1
@@ -64,14 +72,12 @@ MAX_HEADING = 0.3
 #: The QP's own curvature and curvature-rate bounds are this fraction of the bounds (after
 #: the slope term below): the ADMM tolerance stays inside them.
 BOUND_SHARE = 0.99
-#: Rounds of "solve, narrow the corridor for the heading found" before giving up.
-MAX_ROUNDS = 5
-#: Heading added to each station's when the corridor is narrowed [rad]: room for the next
-#: solution to turn a little more without another round.
-HEADING_PAD = 0.02
 #: The corridor and the end band are narrowed by this much [m] on each side: the ADMM
 #: solution meets a bound to ~1e-5 and the integrated offsets drift by ~1e-4 m.
 TOLERANCE_PAD = 1e-3
+#: OSQP's tolerances: the default solve, and the re-solve when the exact check fails.
+EPS = 1e-4
+EPS_ACCURATE = 1e-7
 
 
 @dataclass(frozen=True)
@@ -96,8 +102,66 @@ class QPWeights:
     jerk: float = 1e5
 
 
+@dataclass(frozen=True)
+class QPModel:
+    """The numbers of the QP's feasible set (the planner's and the exhaustive search's).
+
+    Parameters
+    ----------
+    step
+        Station spacing ``d`` [m].
+    curvature
+        Bound of ``|l''|`` [1/m]: ``0.99 kappa_max``.
+    jerk
+        Bound of ``|l'''|`` [1/m^2]: ``0.99 (rate_max - 3 tan(0.3) curvature^2)``.
+    slope
+        Bound of ``|l'|``: ``tan(0.3)``.
+    edge_pad
+        ``d^2 curvature / 8`` [m]: how far the centre can bulge between two stations.
+    footprint_pad
+        ``d^2 (curvature + (L/2) jerk) / 8`` [m]: the same for ``l +- (L/2) l'``.
+    reach
+        Longitudinal half-reach of the rotated footprint, ``hypot(L, W) / 2`` [m].
+    """
+
+    step: float
+    curvature: float
+    jerk: float
+    slope: float
+    edge_pad: float
+    footprint_pad: float
+    reach: float
+
+
+def qp_model(bounds: DriveBounds, ego: Ego, step: float) -> QPModel:
+    """The :class:`QPModel` for ``bounds``, the ego footprint and the station ``step``.
+
+    Raises
+    ------
+    NoPathError
+        If the jerk bound leaves no curvature rate at the curvature bound.
+    """
+    # |dkappa/ds| <= |y3| + 3 |l'| l''^2 (y3 the third derivative; bounds.py): with |l'| <=
+    # tan(MAX_HEADING) the QP's bounds keep the exact ones a priori
+    slope = math.tan(MAX_HEADING)
+    curv = BOUND_SHARE * bounds.max_curvature
+    jerk = BOUND_SHARE * (bounds.max_curvature_rate - 3.0 * slope * curv * curv)
+    if jerk <= 0.0:
+        raise NoPathError(
+            f"max_lateral_jerk = {bounds.max_lateral_jerk:g} m/s^3 at {bounds.speed:g} m/s "
+            "leaves no curvature rate for a path at the curvature bound",
+            key="planner.max_lateral_jerk")
+    return QPModel(step=step, curvature=curv, jerk=jerk, slope=slope,
+                   edge_pad=step * step * curv / 8.0,
+                   footprint_pad=step * step * (curv + 0.5 * ego.length * jerk) / 8.0,
+                   reach=0.5 * math.hypot(ego.length, ego.width))
+
+
 class PiecewiseJerkQP:
     """An OSQP solver for one station count and step; bounds and cost updated per solve.
+
+    Rows: ``l``, ``l'``, ``l''``, the ``l''`` steps, ``l'`` continuity, ``l`` continuity,
+    ``l - (L/2) l'``, ``l + (L/2) l'`` (``L = half_length * 2``).
 
     Parameters
     ----------
@@ -107,9 +171,12 @@ class PiecewiseJerkQP:
         Station spacing [m].
     weights
         Cost weights.
+    half_length
+        Half the ego length [m] (the oriented-footprint rows).
     """
 
-    def __init__(self, n: int, step: float, weights: QPWeights) -> None:
+    def __init__(self, n: int, step: float, weights: QPWeights, half_length: float = 2.4
+                 ) -> None:
         import osqp  # type: ignore[import-untyped,unused-ignore]
 
         self.n = n
@@ -120,21 +187,23 @@ class PiecewiseJerkQP:
         eye = sp.identity(n, format="csc")
         diff = sp.diags([-np.ones(n - 1), np.ones(n - 1)], [0, 1], shape=(n - 1, n))
         zero = sp.csc_matrix((n - 1, n))
+        none = sp.csc_matrix((n, n))
         p_l = 2.0 * weights.offset * eye
         p_p = 2.0 * weights.slope * eye
         p_c = 2.0 * weights.curvature * eye + (2.0 * weights.jerk / d**2) * (diff.T @ diff)
         self._p = sp.block_diag([p_l, p_p, p_c], format="csc")
-        # rows: l bounds, l' bounds, l'' bounds, l'' steps, l' continuity, l continuity
         avg = sp.diags([np.ones(n - 1), np.ones(n - 1)], [0, 1], shape=(n - 1, n))
         first = sp.diags([np.ones(n - 1)], [0], shape=(n - 1, n))
         second = sp.diags([np.ones(n - 1)], [1], shape=(n - 1, n))
         a = sp.vstack([
-            sp.hstack([eye, sp.csc_matrix((n, n)), sp.csc_matrix((n, n))]),
-            sp.hstack([sp.csc_matrix((n, n)), eye, sp.csc_matrix((n, n))]),
-            sp.hstack([sp.csc_matrix((n, n)), sp.csc_matrix((n, n)), eye]),
+            sp.hstack([eye, none, none]),
+            sp.hstack([none, eye, none]),
+            sp.hstack([none, none, eye]),
             sp.hstack([zero, zero, diff]),
             sp.hstack([zero, diff, -0.5 * d * avg]),
             sp.hstack([diff, -d * first, -(d * d / 3.0) * first - (d * d / 6.0) * second]),
+            sp.hstack([eye, -half_length * eye, none]),
+            sp.hstack([eye, half_length * eye, none]),
         ], format="csc")
         self._a = a
         self.rows = a.shape[0]
@@ -144,26 +213,34 @@ class PiecewiseJerkQP:
         scale = np.r_[np.ones(n), np.full(n, SLOPE_SCALE), np.full(n, CURVATURE_SCALE)]
         self._col = scale
         self._row = np.r_[np.ones(n), np.full(n, 1.0 / SLOPE_SCALE),
-                          np.full(2 * n - 1, 1.0 / CURVATURE_SCALE), np.ones(2 * (n - 1))]
+                          np.full(2 * n - 1, 1.0 / CURVATURE_SCALE), np.ones(2 * (n - 1)),
+                          np.ones(2 * n)]
         col, row = sp.diags(scale), sp.diags(self._row)
         self._solver: Any = osqp.OSQP()
         lo = np.full(self.rows, -np.inf)
         hi = np.full(self.rows, np.inf)
         self._solver.setup((col @ self._p @ col).tocsc(), np.zeros(3 * n),
                            (row @ a @ col).tocsc(), lo, hi, warm_starting=True,
-                           polishing=False, eps_abs=1e-4, eps_rel=1e-4, max_iter=20000,
+                           polishing=False, eps_abs=EPS, eps_rel=EPS, max_iter=20000,
                            check_termination=5, verbose=False)
 
-    def solve(self, q: FloatArray, lo: FloatArray, hi: FloatArray) -> tuple[str, FloatArray]:
+    def solve(self, q: FloatArray, lo: FloatArray, hi: FloatArray, *, accurate: bool = False
+              ) -> tuple[str, FloatArray]:
         """Solve with linear cost ``q`` and bounds ``lo <= A z <= hi``; returns OSQP's status
-        and ``z = [l, l', l'']``."""
+        and ``z = [l, l', l'']`` (``accurate``: to :data:`EPS_ACCURATE`)."""
         if not bool(np.all(lo <= hi)):
             raise ValueError("lower bounds above upper bounds")
         with self._lock:
             if self._solver.update(q=q * self._col, l=lo * self._row,
                                    u=hi * self._row) not in (0, None):
                 raise ValueError("OSQP rejected the bounds")
-            result = self._solver.solve(raise_error=False)
+            if accurate:
+                self._solver.update_settings(eps_abs=EPS_ACCURATE, eps_rel=EPS_ACCURATE)
+            try:
+                result = self._solver.solve(raise_error=False)
+            finally:
+                if accurate:
+                    self._solver.update_settings(eps_abs=EPS, eps_rel=EPS)
             status = str(result.info.status)
             z = (np.array(result.x, dtype=np.float64) * self._col if result.x is not None
                  else np.zeros(0))
@@ -171,9 +248,23 @@ class PiecewiseJerkQP:
 
 
 @functools.lru_cache(maxsize=8)
-def qp_solver(n: int, step: float, weights: QPWeights) -> PiecewiseJerkQP:
+def qp_solver(n: int, step: float, weights: QPWeights, half_length: float = 2.4
+              ) -> PiecewiseJerkQP:
     """The cached :class:`PiecewiseJerkQP` of one shape (set up once; thread-safe solves)."""
-    return PiecewiseJerkQP(n, step, weights)
+    return PiecewiseJerkQP(n, step, weights, half_length)
+
+
+def near_stations(x: FloatArray, o: Obstacle, ego: Ego, model: QPModel) -> NDArray[np.bool_]:
+    """Stations ``x`` [m] constrained by obstacle ``o``: those where the obstacle (inflated by
+    the margin) overlaps the rotated footprint's longitudinal reach anywhere between the
+    station's neighbours (moving obstacles where they are when the ego passes)."""
+    rate = 1.0 - o.vx / ego.speed
+    half = 0.5 * o.length + ego.margin + model.reach + COLLISION_TOL
+    if abs(rate) < 1e-12:
+        return np.full(x.size, abs(o.x) <= half)
+    a, b = sorted(((o.x - half) / rate, (o.x + half) / rate))
+    result: NDArray[np.bool_] = (a <= np.r_[x[1:], x[-1]]) & (b >= np.r_[x[0], x[:-1]])
+    return result
 
 
 def _sides(raw: Plan, obstacles: Sequence[Obstacle], ego: Ego) -> list[tuple[float, int]]:
@@ -192,46 +283,35 @@ def _sides(raw: Plan, obstacles: Sequence[Obstacle], ego: Ego) -> list[tuple[flo
 
 
 def corridor(
-    raw: Plan,
+    x: FloatArray,
     road: Road,
     obstacles: Sequence[Obstacle],
     ego: Ego,
-    psi: FloatArray,
-    sides: Sequence[int] | None = None,
-) -> tuple[FloatArray, FloatArray]:
-    """Lower and upper bounds [m] of the ego centre at the stations for headings up to
-    ``psi`` [rad] per station: the road, and each obstacle on the side the network's path
-    passes it (or ``sides[i]``: +1 left, -1 right), inflated by the footprint's half-extents
-    at that heading and the margin, over the stations within one station of where it
-    overlaps the ego along the road."""
-    x = raw.x
-    hx, hy = max_half_extents(ego.length, ego.width, psi)
-    lo = hy.copy()
-    hi = road.width - hy
-    hx_max = float(hx.max())
-    x_prev = np.r_[x[0], x[:-1]]
-    x_next = np.r_[x[1:], x[-1]]
-    if sides is None:
-        sides = [side for _, side in _sides(raw, obstacles, ego)]
+    model: QPModel,
+    sides: Sequence[int],
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """The model's bounds at the stations ``x`` [m] (no solver tolerance pad).
+
+    Returns ``lo, hi`` of the centre ``l`` (the road, less ``W/2`` and the bulge between
+    stations) and ``c_lo, c_hi`` of both ``l -+ (L/2) l'`` (each obstacle on its side,
+    ``sides[i]``: +1 left, -1 right, inflated by ``W/2``, the margin and the footprint pad, at
+    its :func:`near_stations`; infinite where unconstrained).
+    """
+    half_w = 0.5 * ego.width
+    lo = np.full(x.size, half_w + model.edge_pad)
+    hi = np.full(x.size, road.width - half_w - model.edge_pad)
+    c_lo = np.full(x.size, -np.inf)
+    c_hi = np.full(x.size, np.inf)
     for o, side in zip(obstacles, sides, strict=True):
-        rate = 1.0 - o.vx / ego.speed
-        half = 0.5 * o.length + ego.margin + hx_max + COLLISION_TOL
-        # station i is constrained if the obstacle overlaps the ego anywhere between its
-        # neighbours x[i-1] and x[i+1] (on the road): the cubic between two stations is
-        # then bounded at both
-        if abs(rate) < 1e-12:
-            near = np.full(x.size, abs(o.x) <= half)
-        else:
-            a, b = sorted(((o.x - half) / rate, (o.x + half) / rate))
-            near = (a <= x_next) & (b >= x_prev)
+        near = near_stations(x, o, ego, model)
         if not near.any():
             continue
-        reach = 0.5 * o.width + ego.margin + hy[near] + COLLISION_TOL
+        reach = 0.5 * o.width + ego.margin + half_w + model.footprint_pad + COLLISION_TOL
         if side > 0:
-            lo[near] = np.maximum(lo[near], o.y + reach)
+            c_lo[near] = np.maximum(c_lo[near], o.y + reach)
         else:
-            hi[near] = np.minimum(hi[near], o.y - reach)
-    return lo, hi
+            c_hi[near] = np.minimum(c_hi[near], o.y - reach)
+    return lo, hi, c_lo, c_hi
 
 
 def _reference(raw: Plan, road: Road) -> FloatArray:
@@ -262,16 +342,18 @@ def _directions(ref: FloatArray) -> FloatArray:
 
 
 def _bounds_vector(
-    n: int, lo_l: FloatArray, hi_l: FloatArray, start_y: float, end: tuple[float, float],
-    max_curvature: float, jerk_step: float, direction: FloatArray,
+    n: int, box: tuple[FloatArray, FloatArray, FloatArray, FloatArray], start_y: float,
+    end: tuple[float, float], model: QPModel, direction: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
-    slope = math.tan(MAX_HEADING)
-    lo_p = np.where(direction > 0, 0.0, -slope)
-    hi_p = np.where(direction < 0, 0.0, slope)
-    lo = np.concatenate((lo_l, lo_p, np.full(n, -max_curvature),
-                         np.full(n - 1, -jerk_step), np.zeros(2 * (n - 1))))
-    hi = np.concatenate((hi_l, hi_p, np.full(n, max_curvature),
-                         np.full(n - 1, jerk_step), np.zeros(2 * (n - 1))))
+    """OSQP's ``l, u`` (every row) for the padded corridor ``box`` (see :func:`corridor`)."""
+    lo_l, hi_l, c_lo, c_hi = box
+    lo_p = np.where(direction > 0, 0.0, -model.slope)
+    hi_p = np.where(direction < 0, 0.0, model.slope)
+    jerk_step = model.jerk * model.step
+    lo = np.concatenate((lo_l, lo_p, np.full(n, -model.curvature),
+                         np.full(n - 1, -jerk_step), np.zeros(2 * (n - 1)), c_lo, c_lo))
+    hi = np.concatenate((hi_l, hi_p, np.full(n, model.curvature),
+                         np.full(n - 1, jerk_step), np.zeros(2 * (n - 1)), c_hi, c_hi))
     lo[0] = hi[0] = start_y  # start state (start_y, 0, 0)
     for row in (n, 2 * n, 2 * n - 1, 3 * n - 1):  # l'_0, l''_0, l'_end, l''_end = 0
         lo[row] = hi[row] = 0.0
@@ -333,6 +415,10 @@ def optimize_path(
 ) -> Path:
     """The piecewise-jerk path in the network path's corridor (see the module docstring).
 
+    The network's homotopy is tried first (monotone manoeuvres, then not); if it has no
+    path, every side assignment of the obstacles that constrain a station (fewest changes
+    first; all of them when at most :data:`MAX_FLIPPED` do) before a :class:`NoPathError`.
+
     Parameters
     ----------
     raw
@@ -349,131 +435,136 @@ def optimize_path(
     Returns
     -------
     Path
-        A ``"qp"`` path: C2, within the curvature and jerk bounds, clear of the obstacles
-        by the oriented-footprint test.
+        A ``"qp"`` path: C2, within the curvature and jerk bounds, its oriented footprint
+        clear of the obstacles by the margin.
 
     Raises
     ------
     NoPathError
-        If the corridor closes, the QP is infeasible (naming the constraint that makes it
-        so) or fails to converge, or no round clears the oriented footprint.
+        If no homotopy has a path (naming the constraint that closes the network's) or the
+        QP fails to converge.
     """
-    solver = qp_solver(raw.x.size, float(raw.x[1] - raw.x[0]), weights or QPWeights())
+    step = float(raw.x[1] - raw.x[0])
+    model = qp_model(bounds, ego, step)
+    solver = qp_solver(raw.x.size, step, weights or QPWeights(), 0.5 * ego.length)
     ref = _reference(raw, road)
+    base = [side for _, side in _sides(raw, obstacles, ego)]
+    problem = _Problem(solver, raw.x, road, obstacles, config, ego, model, bounds,
+                       float(raw.y[0]), sample_step)
     try:
-        return _optimize(solver, raw, road, obstacles, config, ego, bounds, sample_step,
-                         None, ref, _directions(ref))
+        return problem.optimize(base, ref, _directions(ref), diagnose=True)
     except NoPathError as first:
+        if first.key == "planner.smoothing":  # did not converge: never silent
+            raise
         # the network's homotopy has no drivable path: try its sides without the monotone
-        # rows, then the other sides of the obstacles the road meets (fewest changes
-        # first), pulled to the target lane
-        centre = road.lane_center(config.target_lane)
-        base = [side for _, side in _sides(raw, obstacles, ego)]
-        flips = [i for i, (at, _) in enumerate(_sides(raw, obstacles, ego))
-                 if -10.0 <= at <= road.length + 10.0][:MAX_FLIPPED]
+        # rows, then the other sides of the obstacles that constrain a station (fewest
+        # changes first), pulled to the target lane
+        centre = np.full(raw.x.size, road.lane_center(config.target_lane))
+        free = np.zeros(raw.x.size)
+        flips = [i for i, o in enumerate(obstacles)
+                 if near_stations(raw.x, o, ego, model).any()][:MAX_FLIPPED]
         for count in range(len(flips) + 1):  # 0: the network's sides, not monotone
             for chosen in itertools.combinations(flips, count):
                 sides = [-v if i in chosen else v for i, v in enumerate(base)]
                 try:
-                    return _optimize(solver, raw, road, obstacles, config, ego, bounds,
-                                     sample_step, sides, np.full(raw.x.size, centre),
-                                     np.zeros(raw.x.size))
-                except NoPathError:
+                    return problem.optimize(sides, centre, free, diagnose=False)
+                except NoPathError as err:
+                    if err.key == "planner.smoothing":  # did not converge: never silent
+                        raise
                     continue
         raise first from None
 
 
-def _optimize(
-    solver: PiecewiseJerkQP,
-    raw: Plan,
-    road: Road,
-    obstacles: Sequence[Obstacle],
-    config: PlannerConfig,
-    ego: Ego,
-    bounds: DriveBounds,
-    sample_step: float,
-    sides: Sequence[int] | None,
-    ref: FloatArray,
-    direction: FloatArray,
-) -> Path:
-    """:func:`optimize_path` in one homotopy (``sides``: None for the network's)."""
-    x = raw.x
-    n = x.size
-    step = float(x[1] - x[0])
-    q = np.concatenate((-2.0 * solver.weights.offset * ref, np.zeros(2 * n)))
-    centre = road.lane_center(config.target_lane)
-    band = 0.5 * (road.lane_width - ego.width)
-    end = (centre - band + TOLERANCE_PAD, centre + band - TOLERANCE_PAD)
-    start_y = float(raw.y[0])
-    psi = np.zeros(n)
-    # |dkappa/ds| <= |y3| + 3 |l'| l''^2 (y3 the third derivative; bounds.py): with |l'| <=
-    # tan(MAX_HEADING) the QP's bounds below keep the exact ones a priori
-    curv = BOUND_SHARE * bounds.max_curvature
-    jerk = BOUND_SHARE * (bounds.max_curvature_rate
-                          - 3.0 * math.tan(MAX_HEADING) * curv * curv)
-    if jerk <= 0.0:
-        raise NoPathError(
-            f"max_lateral_jerk = {bounds.max_lateral_jerk:g} m/s^3 at {bounds.speed:g} m/s "
-            "leaves no curvature rate for a path at the curvature bound",
-            key="planner.max_lateral_jerk")
-    problem = "its bounds"
-    for _ in range(MAX_ROUNDS):
-        lo_l, hi_l = corridor(raw, road, obstacles, ego, psi, sides)
-        lo_l, hi_l = lo_l + TOLERANCE_PAD, hi_l - TOLERANCE_PAD
-        lo_l[0], hi_l[0] = min(lo_l[0], start_y), max(hi_l[0], start_y)
-        closed = np.flatnonzero(lo_l > hi_l + 1e-12)
+@dataclass(frozen=True)
+class _Problem:
+    """One planning problem's QP data: :meth:`optimize` solves it in one homotopy."""
+
+    solver: PiecewiseJerkQP
+    x: FloatArray
+    road: Road
+    obstacles: Sequence[Obstacle]
+    config: PlannerConfig
+    ego: Ego
+    model: QPModel
+    bounds: DriveBounds
+    start_y: float
+    sample_step: float
+
+    def optimize(self, sides: Sequence[int], ref: FloatArray, direction: FloatArray, *,
+                 diagnose: bool) -> Path:
+        """The QP's path with the obstacles on ``sides`` (``diagnose``: name the binding
+        constraint if it is infeasible, with extra solves)."""
+        x, n, model = self.x, self.x.size, self.model
+        q = np.concatenate((-2.0 * self.solver.weights.offset * ref, np.zeros(2 * n)))
+        centre = self.road.lane_center(self.config.target_lane)
+        band = 0.5 * (self.road.lane_width - self.ego.width)
+        end = (centre - band + TOLERANCE_PAD, centre + band - TOLERANCE_PAD)
+        exact = corridor(x, self.road, self.obstacles, self.ego, model, sides)
+        lo_l, hi_l, c_lo, c_hi = exact
+        box = (lo_l + TOLERANCE_PAD, hi_l - TOLERANCE_PAD, c_lo + TOLERANCE_PAD,
+               c_hi - TOLERANCE_PAD)
+        closed = np.flatnonzero(np.maximum(box[0], box[2]) > np.minimum(box[1], box[3]))
         if closed.size:
             raise NoPathError(
                 f"the corridor of the network's path closes at x={x[closed[0]]:.4g} m for "
-                f"the ego footprint at heading {psi[closed[0]]:.3g} rad with margin "
-                f"{ego.margin:g} m", key="obstacles")
-        lo, hi = _bounds_vector(n, lo_l, hi_l, start_y, end, curv, jerk * step, direction)
+                f"the oriented ego footprint with margin {self.ego.margin:g} m",
+                key="obstacles")
+        lo, hi = _bounds_vector(n, box, self.start_y, end, model, direction)
         if lo[n - 1] > hi[n - 1]:
             raise NoPathError(
                 f"the target lane is not free at the road end x={x[-1]:.4g} m for the ego "
-                f"footprint with margin {ego.margin:g} m", key="obstacles")
-        status, z = solver.solve(q, lo, hi)
-        if status not in ("solved", "solved inaccurate"):  # the checks below decide
-            raise _infeasible(solver, q, lo, hi, status, x, n, step, bounds)
-        spline = _integrate(x, z, start_y)
-        path = _path(spline, sample_step)
-        # the curvature rate where the drivability check evaluates it (samples, knots, mids)
+                f"footprint with margin {self.ego.margin:g} m", key="obstacles")
+        if not bool(np.all(lo <= hi)):  # the start outside the corridor
+            raise NoPathError(
+                f"the start y={self.start_y:g} m is outside the corridor of the oriented "
+                f"ego footprint with margin {self.ego.margin:g} m", key="obstacles")
+        for accurate in (False, True):
+            status, z = (self.solver.solve(q, lo, hi, accurate=True) if accurate
+                         else self.solver.solve(q, lo, hi))
+            if status not in ("solved", "solved inaccurate"):  # the checks below decide
+                if diagnose or "infeasible" not in status:
+                    raise _infeasible(self.solver, q, lo, hi, status, x, n, self.bounds)
+                raise NoPathError(f"the QP is {status}", key="obstacles")
+            spline = _integrate(x, z, self.start_y)
+            path = _path(spline, self.sample_step)
+            if self._meets_model(spline, path, exact, end):
+                return path
+        raise NoPathError("the path optimizer's solution breaks its bounds even to OSQP "
+                          f"tolerance {EPS_ACCURATE:g}", key="planner.smoothing")
+
+    def _meets_model(self, spline: FloatArray, path: Path,
+                     exact: tuple[FloatArray, FloatArray, FloatArray, FloatArray],
+                     end: tuple[float, float]) -> bool:
+        """The exact checks of the integrated spline: curvature and its rate (at the
+        drivability check's points), the corridor rows at the knots, the end band."""
         _, dy, d2y, d3y = path.check_derivatives()
         _, rate = curvature_and_rate(dy, d2y, d3y)
-        peak_rate = float(np.max(np.abs(rate)))
-        peak_d2y = float(np.max(np.abs(spline[:, 3])))  # |kappa| <= |l''|, linear: at knots
-        touched = np.zeros(path.x.size - 1, dtype=np.bool_)
-        hits = oriented_hits(path.x, path.y, path.psi, obstacles, ego, max_d2y=peak_d2y + 1e-12,
-                             touched=touched)
-        rate_ok = peak_rate <= bounds.max_curvature_rate * (1.0 + 1e-6)
-        curv_ok = peak_d2y <= bounds.max_curvature * (1.0 + 1e-9)
-        if not hits and rate_ok and curv_ok:
-            return path
-        # (not expected: the bounds above hold a priori) the solver overshot: tighten
-        if not rate_ok:
-            jerk *= 0.999 * bounds.max_curvature_rate / peak_rate
-        if not curv_ok:
-            curv *= 0.999 * bounds.max_curvature / peak_d2y
-        if hits:
-            # narrow for the heading found, at the stations next to the segments that touch
-            heading = np.abs(np.arctan(spline[:, 2]))
-            wide = np.maximum(heading, np.maximum(np.r_[heading[1:], 0.0],
-                                                  np.r_[0.0, heading[:-1]]))
-            seg_x = path.x[:-1][touched], path.x[1:][touched]
-            at = np.zeros(n, dtype=np.bool_)
-            for a, b in zip(*seg_x, strict=True):
-                at |= (x >= a - step) & (x <= b + step)
-            psi = np.where(at, np.maximum(psi, wide + HEADING_PAD), psi)
-            problem = "an oriented footprint clear of obstacle(s) " + ", ".join(map(str, hits))
-        else:
-            problem = "its curvature and jerk bounds"
-    raise NoPathError(f"the path optimizer found no path with {problem} within {MAX_ROUNDS} "
-                      "rounds", key="obstacles" if hits else "planner.max_lateral_jerk")
+        if float(np.max(np.abs(rate))) > self.bounds.max_curvature_rate * (1.0 + 1e-6):
+            return False
+        # |kappa| <= |l''|, linear between knots: at the knots
+        if float(np.max(np.abs(spline[:, 3]))) > self.bounds.max_curvature * (1.0 + 1e-9):
+            return False
+        # the model's pads for the bulge between knots, recomputed for the solution's own
+        # peak |l''| and |l'''|
+        lo_l, hi_l, c_lo, c_hi = exact
+        h = 0.5 * self.ego.length
+        d = self.model.step
+        peak2 = float(np.max(np.abs(spline[:, 3])))
+        peak3 = float(np.max(np.abs(np.diff(spline[:, 3])))) / d
+        edge = d * d * peak2 / 8.0 - self.model.edge_pad
+        foot = d * d * (peak2 + h * peak3) / 8.0 - self.model.footprint_pad
+        l_, p = spline[1:, 1], spline[1:, 2]  # the start is the given state
+        tol = 1e-9
+        inside = ((l_ >= lo_l[1:] + edge - tol) & (l_ <= hi_l[1:] - edge + tol)
+                  & (l_ - h * np.abs(p) >= c_lo[1:] + foot - tol)
+                  & (l_ + h * np.abs(p) <= c_hi[1:] - foot + tol))
+        band = end[0] - TOLERANCE_PAD - tol <= spline[-1, 1] <= end[1] + TOLERANCE_PAD + tol
+        return bool(inside.all()) and band
 
 
 def _infeasible(
     solver: PiecewiseJerkQP, q: FloatArray, lo: FloatArray, hi: FloatArray, status: str,
-    x: FloatArray, n: int, step: float, bounds: DriveBounds,
+    x: FloatArray, n: int, bounds: DriveBounds,
 ) -> NoPathError:
     """Name the constraint that makes the QP infeasible: re-solve with the jerk bound, then
     also the curvature bound, lifted; the first lift that makes it feasible names it."""
