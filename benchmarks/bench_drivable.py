@@ -16,6 +16,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -58,12 +59,45 @@ def speed(repeats: int = 300) -> None:
     cfg = PlannerConfig(start_y=1.75, target_lane=1)
     t = _median_time(lambda: plan(road, obs, cfg, EGO), repeats)
     print(f"paper scale, network plan only                        {t * 1e3:8.3f} ms")
+    _qp_starts(road, obs, PlannerConfig(start_y=1.75, target_lane=1), "paper scale", repeats)
     road_k, obs_k, cfg_k = kilometre_case()
     for smoothing in ("qp", "g2"):
         c = PlannerConfig(**{**cfg_k.__dict__, "smoothing": smoothing})
         t = _median_time(lambda c=c: plan_path(road_k, obs_k, c, EGO), max(repeats // 10, 9))
         print(f"1 km, 10 obstacles, plan + {smoothing} + checks              {t * 1e3:8.3f} ms")
+    _qp_starts(road_k, obs_k, cfg_k, "1 km", max(repeats // 10, 9))
     print(f"(load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores)")
+
+
+def _qp_starts(road: Road, obs: list[Obstacle], cfg: PlannerConfig, name: str,
+               repeats: int) -> None:
+    """``qp`` plans that cannot reuse the last solution: a cold start (the warm start
+    dropped before each plan), and a replanning loop whose scene moves between plans (every
+    obstacle 0.2 m further and the moving ones ``vx`` x 0.1 s, cycling over 10 steps)."""
+    from ohmdrive.planning.qp import QPWeights, knots, qp_solver
+
+    x = knots(road.length, cfg.station_step)
+    solver = qp_solver(x.size, float(x[1] - x[0]), QPWeights(), 0.5 * EGO.length)
+    times, iters = [], []
+    for _ in range(repeats):
+        plan_path(road, obs, cfg, EGO)
+        solver.forget()
+        t0 = time.perf_counter()
+        plan_path(road, obs, cfg, EGO)
+        times.append(time.perf_counter() - t0)
+        iters.append(solver.iterations)
+    print(f"{name}, qp, cold start (no warm start)              {np.median(times) * 1e3:8.3f} ms"
+          f" ({np.median(iters):.0f} ADMM iterations, {x.size} knots)")
+    scenes = [[replace(o, x=o.x + 0.2 * k + o.vx * 0.1 * k) for o in obs] for k in range(10)]
+    times, iters = [], []
+    for k in range(repeats + 1):
+        t0 = time.perf_counter()
+        plan_path(road, scenes[k % 10], cfg, EGO)
+        if k:
+            times.append(time.perf_counter() - t0)
+            iters.append(solver.iterations)
+    print(f"{name}, qp, replanning a moving scene (warm)       {np.median(times) * 1e3:8.3f} ms"
+          f" ({np.median(iters):.0f} ADMM iterations)")
 
 
 def random_layout(rng: np.random.Generator) -> tuple[Road, list[Obstacle], float, int]:

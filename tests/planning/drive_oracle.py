@@ -59,15 +59,16 @@ def lane_sequence(path: Path, lane_width: float, lanes: int) -> list[int]:
 
 def drivable_path_exists(
     road: Road, obstacles: Sequence[Obstacle], target_lane: int, start_y: float, ego: Ego,
-    bounds: DriveBounds, step: float = 1.0, *, oriented: bool = True,
+    bounds: DriveBounds, station_step: float = 1.0, *, oriented: bool = True,
 ) -> bool:
     """Exhaustive search over the homotopies (each obstacle that constrains a station passed
-    on the left or the right) for a piecewise-jerk path on stations ``step`` apart: an LP
-    feasibility problem per homotopy, solved by HiGHS (scipy ``linprog``).
+    on the left or the right) for a piecewise-jerk path: an LP
+    feasibility problem per homotopy, solved by HiGHS (scipy ``linprog``), on the QP's knots
+    (``qp.knots``: the network's stations, ``station_step`` apart, up to 256 of them).
 
     The planner's model (``ohmdrive.planning.qp``: its bounds, from ``qp_model``, and pads),
     with the corridor and the enumeration built here: ``|l'| <= slope``, ``|l''| <= curvature``,
-    ``|l''_{i+1} - l''_i| <= step jerk``; the centre inside the road less ``W/2`` and the edge
+    ``|l''_{i+1} - l''_i| <= d jerk``; the centre inside the road less ``W/2`` and the edge
     pad; per obstacle on its side, at the stations where it overlaps the rotated footprint's
     longitudinal reach ``hypot(L, W)/2`` (plus its half-length and the margin) between the
     station's neighbours, both ``l -+ (L/2) l'`` beyond its edge by the margin, ``W/2`` and the
@@ -80,10 +81,10 @@ def drivable_path_exists(
     import scipy.sparse as sp
     from scipy.optimize import linprog
 
-    from ohmdrive.planning.qp import TOLERANCE_PAD, qp_model
+    from ohmdrive.planning.qp import TOLERANCE_PAD, knots, qp_model
 
-    n = round(road.length / step) + 1
-    x = np.linspace(0.0, road.length, n)
+    x = knots(road.length, station_step)
+    n = x.size
     d = float(x[1] - x[0])
     m = qp_model(bounds, ego, d)
     half_w, half_l = 0.5 * ego.width, (0.5 * ego.length if oriented else 0.0)

@@ -273,6 +273,25 @@ def test_cli_plan_writes_plan_json_and_bad_bounds_exit_2(tmp_path, capsys) -> No
     assert not bad.exists() or not any(bad.iterdir())  # nothing partial written
 
 
+def test_kilometre_road_on_coarser_knots_is_drivable_clear_and_ends_in_the_target_lane() -> None:
+    """1 km, 10 cars (the speed benchmark's case): the QP's knots are 1000/256 m apart (not
+    the network's 1 m stations); the independent checks still hold everywhere."""
+    from ohmdrive.planning.qp import knots
+
+    road = Road(2, 3.5, 1000.0)
+    obs = [Obstacle(float(x), 1.75 if i % 2 else 5.25, 4.5, 1.8,
+                    vx=float((-4.0, 0.0, 3.0)[i % 3]))
+           for i, x in enumerate(np.linspace(60.0, 940.0, 10))]
+    cfg = _cfg()
+    assert knots(road.length, cfg.station_step).size == 257
+    planned = plan_path(road, obs, cfg, EGO)
+    accel, jerk = peak_accel_and_jerk(planned.path, EGO.speed)
+    assert accel <= 1.05 * cfg.max_lateral_accel and jerk <= 1.05 * cfg.max_lateral_jerk
+    for d in footprint_distances(planned.path, obs, EGO, step=0.25):
+        assert d >= EGO.margin - 1e-6
+    assert abs(planned.path.y[-1] - 5.25) <= 0.5 * (3.5 - EGO.width) + 1e-6
+
+
 def test_qp_path_scalar_evaluation_equals_the_vectorized_one() -> None:
     planned = plan_path(ROAD, [Obstacle(50.0, 1.75, 4.5, 1.8)], _cfg(), EGO)
     xs = np.r_[-1.0, np.linspace(0.0, 100.0, 397), 100.0, 101.0]

@@ -75,6 +75,14 @@ BOUND_SHARE = 0.99
 #: The corridor and the end band are narrowed by this much [m] on each side: the ADMM
 #: solution meets a bound to ~1e-5 and the integrated offsets drift by ~1e-4 m.
 TOLERANCE_PAD = 1e-3
+#: At most this many knot intervals up to :data:`MAX_KNOT_SPACING` (longer roads: coarser
+#: knots than the network's stations, see :func:`knots`).
+MAX_KNOTS = 256
+#: Largest knot spacing [m] the size cap may choose.
+MAX_KNOT_SPACING = 4.0
+#: OSQP's initial ADMM step (default 0.1): fewer cold-start iterations on these QPs (paper
+#: scale 160 -> 130, 1 km 400 -> 125; benchmarks/bench_drivable.py speed).
+RHO = 0.3
 #: OSQP's tolerances: the default solve, and the re-solve when the exact check fails.
 EPS = 1e-4
 EPS_ACCURATE = 1e-7
@@ -157,6 +165,17 @@ def qp_model(bounds: DriveBounds, ego: Ego, step: float) -> QPModel:
                    reach=0.5 * math.hypot(ego.length, ego.width))
 
 
+def knots(length: float, station_step: float) -> FloatArray:
+    """The QP's knots [m] on a road of ``length`` [m] with network stations ``station_step``
+    [m] apart: spacing ``max(station_step, min(4 m, length / 256))``, as
+    ``linspace(0, length, ceil(length / spacing) + 1)``: the network's stations up to 256 of
+    them, coarser on longer roads (so the QP stays small: ADMM needs ~35 iterations on 257
+    knots from a cold start, ~250-350 on 1,001), never coarser than 4 m."""
+    spacing = max(station_step, min(MAX_KNOT_SPACING, length / MAX_KNOTS))
+    result: FloatArray = np.linspace(0.0, length, math.ceil(length / spacing) + 1)
+    return result
+
+
 class PiecewiseJerkQP:
     """An OSQP solver for one station count and step; bounds and cost updated per solve.
 
@@ -183,6 +202,8 @@ class PiecewiseJerkQP:
         self.step = step
         self.weights = weights
         self._lock = threading.Lock()
+        #: ADMM iterations of the last solve (for the benchmarks).
+        self.iterations = 0
         d = step
         eye = sp.identity(n, format="csc")
         diff = sp.diags([-np.ones(n - 1), np.ones(n - 1)], [0, 1], shape=(n - 1, n))
@@ -222,7 +243,12 @@ class PiecewiseJerkQP:
         self._solver.setup((col @ self._p @ col).tocsc(), np.zeros(3 * n),
                            (row @ a @ col).tocsc(), lo, hi, warm_starting=True,
                            polishing=False, eps_abs=EPS, eps_rel=EPS, max_iter=20000,
-                           check_termination=5, verbose=False)
+                           check_termination=5, rho=RHO, verbose=False)
+
+    def forget(self) -> None:
+        """Drop the warm start: the next solve starts from zero (a first plan's cost)."""
+        with self._lock:
+            self._solver.warm_start(x=np.zeros(3 * self.n), y=np.zeros(self.rows))
 
     def solve(self, q: FloatArray, lo: FloatArray, hi: FloatArray, *, accurate: bool = False
               ) -> tuple[str, FloatArray]:
@@ -242,6 +268,7 @@ class PiecewiseJerkQP:
                 if accurate:
                     self._solver.update_settings(eps_abs=EPS, eps_rel=EPS)
             status = str(result.info.status)
+            self.iterations = int(result.info.iter)
             z = (np.array(result.x, dtype=np.float64) * self._col if result.x is not None
                  else np.zeros(0))
         return status, z
@@ -314,9 +341,9 @@ def corridor(
     return lo, hi, c_lo, c_hi
 
 
-def _reference(raw: Plan, road: Road) -> FloatArray:
-    """Lane centre of the lane the network's path is in at each station [m]."""
-    lane = np.clip(np.floor(raw.y / road.lane_width), 0, road.lanes - 1)
+def _reference(raw: Plan, road: Road, x: FloatArray) -> FloatArray:
+    """Lane centre of the lane the network's path is in at each knot ``x`` [m]."""
+    lane = np.clip(np.floor(np.interp(x, raw.x, raw.y) / road.lane_width), 0, road.lanes - 1)
     result: FloatArray = (lane + 0.5) * road.lane_width
     return result
 
@@ -444,12 +471,13 @@ def optimize_path(
         If no homotopy has a path (naming the constraint that closes the network's) or the
         QP fails to converge.
     """
-    step = float(raw.x[1] - raw.x[0])
+    x = knots(road.length, config.station_step)
+    step = float(x[1] - x[0])
     model = qp_model(bounds, ego, step)
-    solver = qp_solver(raw.x.size, step, weights or QPWeights(), 0.5 * ego.length)
-    ref = _reference(raw, road)
+    solver = qp_solver(x.size, step, weights or QPWeights(), 0.5 * ego.length)
+    ref = _reference(raw, road, x)
     base = [side for _, side in _sides(raw, obstacles, ego)]
-    problem = _Problem(solver, raw.x, road, obstacles, config, ego, model, bounds,
+    problem = _Problem(solver, x, road, obstacles, config, ego, model, bounds,
                        float(raw.y[0]), sample_step)
     try:
         return problem.optimize(base, ref, _directions(ref), diagnose=True)
@@ -459,10 +487,10 @@ def optimize_path(
         # the network's homotopy has no drivable path: try its sides without the monotone
         # rows, then the other sides of the obstacles that constrain a station (fewest
         # changes first), pulled to the target lane
-        centre = np.full(raw.x.size, road.lane_center(config.target_lane))
-        free = np.zeros(raw.x.size)
+        centre = np.full(x.size, road.lane_center(config.target_lane))
+        free = np.zeros(x.size)
         flips = [i for i, o in enumerate(obstacles)
-                 if near_stations(raw.x, o, ego, model).any()][:MAX_FLIPPED]
+                 if near_stations(x, o, ego, model).any()][:MAX_FLIPPED]
         for count in range(len(flips) + 1):  # 0: the network's sides, not monotone
             for chosen in itertools.combinations(flips, count):
                 sides = [-v if i in chosen else v for i, v in enumerate(base)]
