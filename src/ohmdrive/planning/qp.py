@@ -531,6 +531,8 @@ class _Problem:
         lo_l, hi_l, c_lo, c_hi = exact
         box = (lo_l + TOLERANCE_PAD, hi_l - TOLERANCE_PAD, c_lo + TOLERANCE_PAD,
                c_hi - TOLERANCE_PAD)
+        # the start is given (the road rows do not apply to it; the obstacle rows do)
+        box[0][0], box[1][0] = min(box[0][0], self.start_y), max(box[1][0], self.start_y)
         closed = np.flatnonzero(np.maximum(box[0], box[2]) > np.minimum(box[1], box[3]))
         if closed.size:
             raise NoPathError(
@@ -581,13 +583,13 @@ class _Problem:
         peak3 = float(np.max(np.abs(np.diff(spline[:, 3])))) / d
         edge = d * d * peak2 / 8.0 - self.model.edge_pad
         foot = d * d * (peak2 + h * peak3) / 8.0 - self.model.footprint_pad
-        l_, p = spline[1:, 1], spline[1:, 2]  # the start is the given state
+        l_, p = spline[:, 1], spline[:, 2]
         tol = 1e-9
-        inside = ((l_ >= lo_l[1:] + edge - tol) & (l_ <= hi_l[1:] - edge + tol)
-                  & (l_ - h * np.abs(p) >= c_lo[1:] + foot - tol)
-                  & (l_ + h * np.abs(p) <= c_hi[1:] - foot + tol))
+        road = (l_[1:] >= lo_l[1:] + edge - tol) & (l_[1:] <= hi_l[1:] - edge + tol)  # start: given
+        inside = ((l_ - h * np.abs(p) >= c_lo + foot - tol)
+                  & (l_ + h * np.abs(p) <= c_hi - foot + tol))
         band = end[0] - TOLERANCE_PAD - tol <= spline[-1, 1] <= end[1] + TOLERANCE_PAD + tol
-        return bool(inside.all()) and band
+        return bool(inside.all()) and bool(road.all()) and band
 
 
 def _infeasible(
