@@ -326,7 +326,7 @@ def test_invalid_bounds_never_reach_the_solver() -> None:
         solver.solve(np.zeros(33), lo, hi)
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(layouts())
 def test_no_path_error_exactly_when_the_exhaustive_homotopy_search_finds_none(layout) -> None:  # type: ignore[no-untyped-def]
     """The exhaustive search over homotopies (HiGHS LP per side assignment, under the QP's
