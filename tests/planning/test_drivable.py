@@ -285,6 +285,25 @@ def test_cli_plan_writes_plan_json_and_bad_bounds_exit_2(tmp_path, capsys) -> No
     assert not bad.exists() or not any(bad.iterdir())  # nothing partial written
 
 
+def test_kilometre_road_on_coarser_knots_is_drivable_clear_and_ends_in_the_target_lane() -> None:
+    """1 km, 10 cars (the speed benchmark's case): the QP's knots are 1000/256 m apart (not
+    the network's 1 m stations); the independent checks still hold everywhere."""
+    from ohmdrive.planning.qp import knots
+
+    road = Road(2, 3.5, 1000.0)
+    obs = [Obstacle(float(x), 1.75 if i % 2 else 5.25, 4.5, 1.8,
+                    vx=float((-4.0, 0.0, 3.0)[i % 3]))
+           for i, x in enumerate(np.linspace(60.0, 940.0, 10))]
+    cfg = _cfg()
+    assert knots(road.length, cfg.station_step).size == 257
+    planned = plan_path(road, obs, cfg, EGO)
+    accel, jerk = peak_accel_and_jerk(planned.path, EGO.speed)
+    assert accel <= 1.05 * cfg.max_lateral_accel and jerk <= 1.05 * cfg.max_lateral_jerk
+    for d in footprint_distances(planned.path, obs, EGO, step=0.25):
+        assert d >= EGO.margin - 1e-6
+    assert abs(planned.path.y[-1] - 5.25) <= 0.5 * (3.5 - EGO.width) + 1e-6
+
+
 def test_qp_path_scalar_evaluation_equals_the_vectorized_one() -> None:
     planned = plan_path(ROAD, [Obstacle(50.0, 1.75, 4.5, 1.8)], _cfg(), EGO)
     xs = np.r_[-1.0, np.linspace(0.0, 100.0, 397), 100.0, 101.0]
@@ -298,7 +317,7 @@ def test_qp_path_scalar_evaluation_equals_the_vectorized_one() -> None:
 def test_qp_that_does_not_converge_is_an_error_naming_it(monkeypatch: pytest.MonkeyPatch) -> None:
     import ohmdrive.planning.qp as qp
 
-    def stuck(self, q, lo, hi):  # type: ignore[no-untyped-def]
+    def stuck(self, q, lo, hi, accurate=False):  # type: ignore[no-untyped-def]
         return "maximum iterations reached", np.zeros(3 * self.n)
 
     monkeypatch.setattr(qp.PiecewiseJerkQP, "solve", stuck)
@@ -319,19 +338,18 @@ def test_invalid_bounds_never_reach_the_solver() -> None:
         solver.solve(np.zeros(33), lo, hi)
 
 
-@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(layouts())
-def test_no_path_error_whenever_the_exhaustive_homotopy_search_finds_none(layout) -> None:  # type: ignore[no-untyped-def]
-    """The exhaustive search over homotopies (HiGHS LP per side assignment, heading-0
-    footprint: a relaxation) finds a drivable path for every path the planner returns; when
-    it finds none, the planner raises NoPathError. (The converse does not hold exactly: the
-    oriented footprint is stricter than the relaxation; docs/planner.md gives the rate.)"""
+def test_no_path_error_exactly_when_the_exhaustive_homotopy_search_finds_none(layout) -> None:  # type: ignore[no-untyped-def]
+    """The exhaustive search over homotopies (HiGHS LP per side assignment, under the QP's
+    bounds and oriented-footprint rows, corridor and enumeration built in the oracle) finds a
+    drivable path exactly when the planner returns one (``qp``; a ``g2`` blend is not the
+    lattice's piecewise-jerk path, so for it only: a returned path implies one exists)."""
     from drive_oracle import drivable_path_exists
 
     from ohmdrive.planning.network import drive_bounds
 
     obstacles, cfg = layout
-    b = drive_bounds(cfg, EGO)
     try:
         plan_path(ROAD, obstacles, cfg, EGO)
         found = True
@@ -340,6 +358,30 @@ def test_no_path_error_whenever_the_exhaustive_homotopy_search_finds_none(layout
         return
     except NoPathError:
         found = False
-    if found:
-        assert drivable_path_exists(ROAD, obstacles, 1, 1.75, EGO, b.max_curvature,
-                                    b.max_curvature_rate)
+    exists = drivable_path_exists(ROAD, obstacles, 1, 1.75, EGO, drive_bounds(cfg, EGO))
+    if cfg.smoothing == "qp":
+        assert found == exists
+    elif found:
+        assert exists
+
+
+def test_the_oracle_finds_no_path_where_only_the_heading_0_footprint_passes() -> None:
+    """An oncoming car in the ego lane (met at x = 25 m): a drivable lane change ends next to
+    it still turning. The heading-0 footprint would squeeze by, the oriented one (reach
+    ``W/2 + (L/2)|l'|``) cannot: the oracle, like the planner, finds nothing; 0.5 m later
+    both find a path."""
+    from drive_oracle import drivable_path_exists
+
+    from ohmdrive.planning.network import drive_bounds
+
+    cfg = _cfg()
+    b = drive_bounds(cfg, EGO)
+    tight = [Obstacle(40.0, 1.75, 3.9, 1.8, vx=-6.0)]
+    assert drivable_path_exists(ROAD, tight, 1, 1.75, EGO, b, oriented=False)
+    assert not drivable_path_exists(ROAD, tight, 1, 1.75, EGO, b)
+    with pytest.raises(NoPathError):
+        plan_path(ROAD, tight, cfg, EGO)
+    later = [Obstacle(40.5, 1.75, 3.9, 1.8, vx=-6.0)]
+    assert drivable_path_exists(ROAD, later, 1, 1.75, EGO, b)
+    planned = plan_path(ROAD, later, cfg, EGO)
+    _check_drivable(planned, later, cfg)
