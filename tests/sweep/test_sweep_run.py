@@ -132,3 +132,50 @@ def test_random_axes_are_binned_for_the_heat_map() -> None:
     assert len(values) == 20 and values[0] == pytest.approx(0.025)
     assert cells[0] == values[0] and cells[-1] == values[-1]  # the ends fall in the end bins
     assert set(np.unique(cells)) <= set(values)
+
+
+def test_heat_map_marks_exactly_the_failed_cells_on_a_constructed_frame() -> None:
+    """Most cells fail (as in small-speed-gain's rbf-ftc): the hatch covers exactly the
+    failed cells, never the healthy 1e-4 m ones, and the outline is the boundary of the
+    union of the failed cells (shapely), drawn unclipped above the frame."""
+    import pandas as pd
+    from matplotlib.collections import LineCollection
+    from shapely.geometry import LineString, box
+    from shapely.ops import unary_union
+
+    from ohmdrive.plots.sweep import heatmap_figure
+
+    xs, ys = [10.0, 20.0, 30.0], [2.0, 4.0, 6.0, 8.0]
+    healthy = {(10.0, 2.0), (10.0, 4.0), (20.0, 4.0), (10.0, 8.0)}
+    rows = [{"controller": "rbf-ftc", "vx": x, "k1": y,
+             "rms_error": 1e-4 if (x, y) in healthy else (np.nan if x == 30.0 else 5.0),
+             "failed": (x, y) not in healthy} for x in xs for y in ys]
+    fig = heatmap_figure(pd.DataFrame(rows), "rbf-ftc", "vx", "k1")
+    ax = fig.axes[0]
+    hatched = {(p.get_x() + p.get_width() / 2, p.get_y() + p.get_height() / 2)
+               for p in ax.patches if p.get_gid() == "failed-cell"}
+    failed = {(x, y) for x in xs for y in ys if (x, y) not in healthy}
+    assert {(round(a, 9), round(b, 9)) for a, b in hatched} == failed
+    (outline,) = [c for c in ax.collections if isinstance(c, LineCollection)]
+    assert outline.get_clip_on() is False and outline.get_zorder() > ax.spines["left"].zorder
+    region = unary_union([box(x - 5, y - 1, x + 5, y + 1) for x, y in failed])
+    segs = [LineString(s) for s in outline.get_segments()]
+    assert all(region.boundary.buffer(1e-9).contains(s) for s in segs)
+    assert sum(s.length for s in segs) == pytest.approx(region.boundary.length, rel=1e-12)
+
+
+def test_example_sweep_with_the_realistic_tuning_fails_nowhere(tmp_path: Path) -> None:
+    """sweeps/small-speed-gain.toml (docs/sweep.md): 0 of 24 rbf-ftc runs fail (16 of 24
+    with the paper's laws), median RMS error 0.46 mm."""
+    import pandas as pd
+
+    from ohmdrive.sweep import load_sweep
+    from ohmdrive.sweep.runner import run_sweep
+
+    spec = load_sweep(Path(__file__).resolve().parents[2] / "sweeps" / "small-speed-gain.toml")
+    df = pd.read_parquet(run_sweep(spec, tmp_path / "out", threads=2))
+    ftc = df[df["controller"] == "rbf-ftc"]
+    assert len(ftc) == 24 and int(ftc["failed"].sum()) == 0
+    assert int(df[df["controller"] == "backstepping"]["failed"].sum()) == 0
+    assert float(ftc["rms_error"].median()) == pytest.approx(4.64e-4, rel=0.01)
+    assert float(ftc["rms_error"].max()) == pytest.approx(1.199e-3, rel=0.01)

@@ -16,8 +16,8 @@ def heatmap_figure(df: pd.DataFrame, controller: str, x: str, y: str) -> Figure:
 
     Random axes are binned (20 bins). Runs that share an (x, y) cell (other axes) are
     reduced to their median RMS error; the failure region (cells where at least half the
-    runs failed) is outlined in red along the cell edges. Diverged runs have no RMS error
-    and count as failures only.
+    runs failed) is hatched and outlined in red along the cell edges. Diverged runs have no
+    RMS error (a cell of only diverged runs is blank) and count as failures only.
     """
     from matplotlib.colors import LogNorm
 
@@ -40,8 +40,18 @@ def heatmap_figure(df: pd.DataFrame, controller: str, x: str, y: str) -> Figure:
     segments = _outline(f, xe, ye)
     if segments:
         from matplotlib.collections import LineCollection
+        from matplotlib.patches import Rectangle
 
+        # The region is hatched, not only outlined: an outline alone cannot say which side
+        # is inside, and its edges on the plot border lie under the frame (half clipped),
+        # so when most cells fail the only visible closed curves were those around the
+        # healthy cells. The outline is drawn unclipped, above the frame.
+        for j, i in zip(*np.nonzero(f), strict=True):
+            ax.add_patch(Rectangle((float(xe[i]), float(ye[j])), float(xe[i + 1] - xe[i]),
+                                   float(ye[j + 1] - ye[j]), fill=False, hatch="//",
+                                   edgecolor="red", linewidth=0.0, gid="failed-cell"))
         ax.add_collection(LineCollection(segments, colors="red", linewidths=2.0,
+                                         clip_on=False, zorder=3,
                                          label="failure region (>= 50 % of runs failed)"))
         ax.legend(loc="upper right", fontsize=8)
     ax.set_xlabel(x)
