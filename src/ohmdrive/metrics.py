@@ -63,8 +63,9 @@ def compute_metrics(result: SimulationResult, settle_time: float
         "peak_steer_cmd": _peak(result["delta_cmd"][:last][window]),
         "peak_steer_rate": _peak(rate[window[1:]]),
     }
-    if result.fault is not None and closed_loop:
-        out["rms_error_after_fault"] = _rms(err[t >= result.fault.t - 1e-12])
+    onset = result.fault_onset
+    if onset is not None and closed_loop:
+        out["rms_error_after_fault"] = _rms(err[t >= onset - 1e-12])
     metrics: dict[str, float | bool | None] = {
         k: (None if v is None else _or_none(v)) for k, v in out.items()}
     metrics["diverged"] = result.diverged_at is not None

@@ -18,7 +18,9 @@ from ohmdrive.control import Controller, OpenLoopController
 from ohmdrive.control.context import ControllerContext
 from ohmdrive.control.registry import CONTROLLERS, gain_keys
 from ohmdrive.errors import OhmdriveError, ScenarioError
-from ohmdrive.faults import NO_FAULT, Actuator, ActuatorFault, SteeringLimits
+from ohmdrive.faults import Actuator, ActuatorFault, ActuatorFaultKind, SteeringLimits
+from ohmdrive.faults.base import Fault, SensorFaultKind
+from ohmdrive.faults.parse import check_faults, parse_faults, set_indexed
 from ohmdrive.params import VehicleParams, preset
 from ohmdrive.planning import (
     Ego,
@@ -115,6 +117,9 @@ class Scenario:
         Start of the metrics window [s]: the initial transient before it is excluded.
     start : {"rest", "on-reference"}
         Initial state.
+    faults : tuple of Fault
+        The ``[[faults]]`` array (:mod:`ohmdrive.faults.registry`); ``fault`` (the old
+        ``[fault]`` table, an ``actuator`` fault) is applied before them.
     """
 
     name: str
@@ -134,6 +139,12 @@ class Scenario:
     dt: float
     settle_time: float
     start: Literal["rest", "on-reference"]
+    faults: tuple[Fault, ...] = ()
+
+    @property
+    def all_faults(self) -> tuple[Fault, ...]:
+        """``[fault]`` (if any) then ``[[faults]]``, in the order they are applied."""
+        return ((self.fault,) if self.fault is not None else ()) + self.faults
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
@@ -158,6 +169,9 @@ def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> di
         node = out
         *path, last = dotted.split(".")
         for part in path:
+            if part.endswith("]"):  # "faults[0]": an element of an array of tables
+                node = set_indexed(node, part)
+                continue
             child = node.setdefault(part, {})
             if not isinstance(child, dict):
                 raise ScenarioError("is not a table", key=part)
@@ -202,6 +216,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
         else root.table("controller")
     controller, gains = _controller(ctrl_table, reference)
     fault = _fault(root.table("fault", None)) if root.has("fault") else None
+    faults = parse_faults(root.raw("faults", []))
     limits = _limits(root.table("actuator", None), params, model)
     sensors = _sensors(root.table("sensors", None))
     sim = root.table("simulation")
@@ -229,11 +244,12 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
     if fault is not None and fault.t >= duration:
         raise ScenarioError(f"fault at {fault.t} s is after the end of the run ({duration} s)",
                             key="fault.t")
+    check_faults(faults, duration, open_loop=isinstance(reference, StepSteer))
     return Scenario(name=name, source=source, params=params, model=model,  # type: ignore[arg-type]
                     speed=speed, reference=reference, planning=planning, controller=controller,
                     gains=gains, fault=fault, tyres=tyres, sensors=sensors, limits=limits,
                     duration=duration, dt=dt,
-                    settle_time=settle, start=start)  # type: ignore[arg-type]
+                    settle_time=settle, start=start, faults=faults)  # type: ignore[arg-type]
 
 
 def default_settle_time(reference: SineReference | StepSteer | LaneChange,
@@ -298,7 +314,8 @@ def _vehicle(vehicle: Table) -> tuple[str, VehicleParams, TyreParams | None, Spe
     return model, params, tyres, speed
 
 
-PLAN_ONLY_IGNORED = ("reference", "controller", "fault", "actuator", "sensors", "simulation")
+PLAN_ONLY_IGNORED = ("reference", "controller", "fault", "faults", "actuator", "sensors",
+                     "simulation")
 
 
 def load_planning(path: str | Path, overrides: Mapping[str, Any] | None = None
@@ -501,7 +518,8 @@ def build_closed_loop(s: Scenario) -> ClosedLoop:
         model = NonlinearModel(s.params, s.tyres)
     else:
         model = PaperModel(s.params) if s.model == "paper" else BicycleModel(s.params)
-    actuator = Actuator(fault=s.fault or NO_FAULT, limits=s.limits)
+    actuator = Actuator(faults=tuple(f for f in s.all_faults
+                                     if isinstance(f, ActuatorFaultKind)), limits=s.limits)
     controller: Controller
     reference: Reference | None
     if isinstance(s.reference, StepSteer):
@@ -515,7 +533,8 @@ def build_closed_loop(s: Scenario) -> ClosedLoop:
             reference = s.reference
         controller = _make_controller(s, model, path)
     loop = ClosedLoop(model=model, actuator=actuator, controller=controller,
-                      reference=reference, speed=s.speed, start=s.start, sensors=s.sensors)
+                      reference=reference, speed=s.speed, start=s.start, sensors=s.sensors,
+                      sensor_faults=tuple(f for f in s.faults if isinstance(f, SensorFaultKind)))
     loop.initial_state()  # an unreachable initial state is an input error: raise it now
     return loop
 

@@ -17,6 +17,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ohmdrive.errors import ScenarioError
+from ohmdrive.faults.base import SensorFaultKind
+from ohmdrive.faults.effect import N_SENSOR_COLUMNS, pack, sensor_reading
 from ohmdrive.vehicle.base import Measurement
 
 CHANNELS = ("pos", "vel", "yaw", "yaw_rate")
@@ -71,9 +73,18 @@ class Sensors:
 
 
 class SensorSampler:
-    """Applies :class:`Sensors` along one simulation of ``steps`` steps of ``dt``."""
+    """Applies :class:`Sensors` and the sensor faults along one simulation of ``steps``
+    steps of ``dt``.
 
-    def __init__(self, sensors: Sensors, steps: int, dt: float) -> None:
+    Sensor faults (:mod:`ohmdrive.faults`) act on what reaches the controller at time ``t``,
+    after the sensor's own noise, bias and delay (:func:`ohmdrive.faults.effect.
+    sensor_reading`). At each step's first stage the injected error (faulted minus healthy
+    reading) and the valid flag of every channel are recorded for the trace.
+    """
+
+    def __init__(self, sensors: Sensors | None, steps: int, dt: float,
+                 faults: tuple[SensorFaultKind, ...] = ()) -> None:
+        sensors = sensors or Sensors()
         rng = np.random.default_rng(sensors.seed)
         std = np.array([getattr(sensors, c).std for c in CHANNELS])
         self.bias = np.array([getattr(sensors, c).bias for c in CHANNELS])
@@ -81,17 +92,30 @@ class SensorSampler:
         self.lag = round(sensors.delay / dt)
         self.history = np.zeros((steps + 1, 4))
         self.k = 0
+        self.rows = pack([f.effect().row() for f in faults], N_SENSOR_COLUMNS)
+        self.memory = np.full(len(faults), np.nan)
+        self.channels = tuple(sorted({f.channel for f in faults}))
+        self.fault_error = np.full((steps + 1, 4), np.nan)
+        self.valid = np.full((steps + 1, 4), np.nan)
 
     def begin_step(self, k: int, true: Measurement) -> None:
         """Record the true measurement at the start of step ``k``."""
         self.k = k
         self.history[k] = (true.pos, true.vel, true.yaw, true.yaw_rate)
 
-    def sense(self, true: Measurement) -> Measurement:
-        """What the controller sees at a stage of the current step."""
+    def sense(self, true: Measurement, t: float = 0.0, first: bool = False) -> Measurement:
+        """What the controller sees at a stage (at time ``t``) of the current step;
+        ``first``: the step's first stage (the sample)."""
         if self.lag:
             base = self.history[max(self.k - self.lag, 0)]
         else:
             base = np.array((true.pos, true.vel, true.yaw, true.yaw_rate))
-        pos, vel, yaw, yaw_rate = (base + self.bias + self.noise[self.k]).tolist()
-        return true.with_lateral(pos, vel, yaw, yaw_rate)
+        read = (base + self.bias + self.noise[self.k]).tolist()
+        for ch in self.channels:
+            healthy = read[ch]
+            read[ch], valid = sensor_reading(t, healthy, ch, self.rows, self.memory, first)
+            if first:
+                self.fault_error[self.k, ch] = read[ch] - healthy
+                self.valid[self.k, ch] = float(valid)
+        pos, vel, yaw, yaw_rate = read
+        return true.with_lateral(float(pos), float(vel), float(yaw), float(yaw_rate))

@@ -48,6 +48,17 @@ CASES = [
     ("paper-sine", {"simulation__duration": 3.0, "vehicle__model": "bicycle",
                     "controller__kind": "backstepping", "fault__t": 1.0, "fault__p": 0.9,
                     "fault__d": 0.01, "vehicle__vx": 20.0, "controller__k2": 12.0}),
+    # [[faults]] of the actuator kinds, several at once, with ends, on both actuator
+    # forms (algebraic on the paper model, the limited servo state on the bicycle)
+    ("paper-sine-fault", {"simulation__duration": 3.0, "fault__t": 1.0, "faults": [
+        {"kind": "actuator-drift", "t": 0.5, "t_end": 2.5, "rate": 0.05}]}),
+    ("paper-sine", {"simulation__duration": 3.0, "vehicle__model": "bicycle", "faults": [
+        {"kind": "actuator-intermittent", "t": 0.5, "period": 0.3, "duty": 0.4, "p": 0.6,
+         "d": 0.02}]}),
+    ("paper-sine", {"simulation__duration": 3.0, "vehicle__model": "bicycle",
+                    "controller__kind": "backstepping", "faults": [
+                        {"kind": "actuator", "t": 0.7, "t_end": 2.2, "p": 0.7, "d": 0.01},
+                        {"kind": "actuator-drift", "t": 1.0, "rate": -0.02}]}),
 ]
 
 
@@ -158,6 +169,17 @@ def test_no_fault_gives_no_after_fault_metric() -> None:
     res = simulate_batch([s], threads=1)
     assert compute_metrics(_single(s), s.settle_time)["rms_error_after_fault"] is None
     assert math.isnan(res.metrics["rms_error_after_fault"][0])
+
+
+def test_sensor_fault_kinds_are_refused_up_front() -> None:
+    ok = _scenario("paper-sine", simulation__duration=3.0)
+    sensor = _scenario("paper-sine", simulation__duration=3.0, fault__t=1.0, faults=[
+        {"kind": "actuator-drift", "t": 1.0, "rate": 0.1},
+        {"kind": "sensor-dropout", "t": 1.0, "signal": "r"}])
+    with pytest.raises(ScenarioError) as err:
+        simulate_batch([ok, sensor])
+    assert err.value.key == "faults[1].kind"
+    assert "cannot run fault kind 'sensor-dropout'" in err.value.message
 
 
 def test_unsupported_scenarios_are_refused() -> None:

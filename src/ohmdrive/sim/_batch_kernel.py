@@ -20,6 +20,7 @@ import functools
 import hashlib
 import inspect
 import math
+import types
 from collections.abc import Callable
 from typing import Any
 
@@ -29,6 +30,7 @@ import numpy as np
 from ohmdrive.control.base import error_values
 from ohmdrive.control.ftc import ftc_law
 from ohmdrive.faults import actuator_rate, actuator_target
+from ohmdrive.faults.effect import actuator_affine, held_angle, on_phase
 from ohmdrive.reference import sine_values
 from ohmdrive.vehicle.base import coefficient_values
 from ohmdrive.vehicle.bicycle import BicycleModel, bicycle_drift, bicycle_rhs
@@ -52,15 +54,25 @@ BIKE_X, BIKE_Y, BIKE_VY, BIKE_PSI, BIKE_R = (
 N_BICYCLE = len(BicycleModel.state_names)
 
 # Columns of the per-scenario parameter matrix.
+# (The faults are not parameters: each scenario's packed ActuatorEffect rows travel in a
+# separate array, ohmdrive.faults.effect; fault_t is only the start of the after-fault
+# metrics window.)
 PARAM_NAMES: tuple[str, ...] = (
-    "m", "iz", "cf", "cr", "lf", "lr", "vx", "amplitude", "omega", "fault_t", "fault_p",
-    "fault_d", "k1", "k2", "r1", "r2", "r3", "theta0_ratio", "theta_min_ratio",
+    "m", "iz", "cf", "cr", "lf", "lr", "vx", "amplitude", "omega", "fault_t",
+    "k1", "k2", "r1", "r2", "r3", "theta0_ratio", "theta_min_ratio",
     "theta_max_ratio", "rbf_lower", "rbf_upper", "rbf_width", "steer_max", "rate_max",
     "bandwidth", "settle_time", "on_reference", "has_fault",
 )
-P_M, P_IZ, P_CF, P_CR, P_LF, P_LR, P_VX, P_AMP, P_OMEGA, P_FT, P_FP, P_FD = range(12)
-P_K1, P_K2, P_R1, P_R2, P_R3, P_TH0, P_THMIN, P_THMAX = range(12, 20)
-P_RBF_LO, P_RBF_HI, P_RBF_W, P_SMAX, P_RMAX, P_BW, P_SETTLE, P_ONREF, P_HASFAULT = range(20, 29)
+P_M, P_IZ, P_CF, P_CR, P_LF, P_LR, P_VX, P_AMP, P_OMEGA, P_FT = (
+    PARAM_NAMES.index(n) for n in ("m", "iz", "cf", "cr", "lf", "lr", "vx", "amplitude",
+                                   "omega", "fault_t"))
+P_K1, P_K2, P_R1, P_R2, P_R3, P_TH0, P_THMIN, P_THMAX = (
+    PARAM_NAMES.index(n) for n in ("k1", "k2", "r1", "r2", "r3", "theta0_ratio",
+                                   "theta_min_ratio", "theta_max_ratio"))
+P_RBF_LO, P_RBF_HI, P_RBF_W, P_SMAX, P_RMAX, P_BW, P_SETTLE, P_ONREF, P_HASFAULT = (
+    PARAM_NAMES.index(n) for n in ("rbf_lower", "rbf_upper", "rbf_width", "steer_max",
+                                   "rate_max", "bandwidth", "settle_time", "on_reference",
+                                   "has_fault"))
 
 # Columns of the per-scenario output matrix.
 OUT_NAMES: tuple[str, ...] = (
@@ -131,7 +143,8 @@ def _leaf_digest() -> int:
     """A digest of the sources the kernel compiles (see the module docstring)."""
     h = hashlib.sha256()
     for fn in (coefficient_values, paper_rhs, paper_drift, bicycle_rhs, bicycle_drift,
-               error_values, ftc_law, actuator_target, actuator_rate, sine_values, rbf_axis):
+               error_values, ftc_law, actuator_target, actuator_rate, sine_values, rbf_axis,
+               on_phase, actuator_affine, held_angle):
         h.update(inspect.getsource(fn).encode())
     h.update(repr((PaperModel.state_names, BicycleModel.state_names)).encode())  # the layout
     return int.from_bytes(h.digest()[:7], "big")
@@ -151,10 +164,24 @@ _sine = numba.njit(nogil=True, error_model="numpy")(sine_values)
 _axis = numba.njit(nogil=True, error_model="numpy", inline="always")(rbf_axis)
 
 
+def _jit_with(fn: Callable[..., Any], **callees: Any) -> Any:
+    """Compile ``fn`` with the plain-Python functions it calls replaced by compiled ones
+    (the leaf stays plain Python for :func:`ohmdrive.sim.simulate`)."""
+    rebound = types.FunctionType(fn.__code__, {**fn.__globals__, **callees}, fn.__name__,
+                                 fn.__defaults__, fn.__closure__)
+    return numba.njit(nogil=True, error_model="numpy")(rebound)
+
+
+_on_phase = numba.njit(nogil=True, error_model="numpy")(on_phase)
+_affine = _jit_with(actuator_affine, on_phase=_on_phase)  # the fault rows, composed
+_held = numba.njit(nogil=True, error_model="numpy")(held_angle)
+
+
 @numba.njit(cache=False, nogil=True, error_model="numpy", inline="always")
 def _stage(model: int, ctrl: int, limits: bool, npts: int, t: float, s: float, co: float,
-          z: Any, dz: Any, p: Any, c: Any, w: Any, gx: Any, gy: Any, cur: int, prev: int,
-          a_prev: float) -> tuple[float, float, float, float, float, float, float, float]:
+          z: Any, dz: Any, p: Any, fr: Any, c: Any, w: Any, gx: Any, gy: Any, cur: int,
+          prev: int, a_prev: float, held: float
+          ) -> tuple[float, float, float, float, float, float, float, float, float]:
     """One evaluation of the augmented right-hand side (``_Dynamics.__call__``).
 
     ``z``/``dz``: plant, actuator, theta^, h^ (the small state). The activation factors
@@ -164,7 +191,9 @@ def _stage(model: int, ctrl: int, limits: bool, npts: int, t: float, s: float, c
     ``(w + a h_prev) . h = w . h + a (gx[prev] . gx[cur]) (gy[prev] . gy[cur])`` on a
     separable layer. (Arrays are passed whole with stage indices, not as row views: a
     view costs two atomic reference-count updates per call.)
-    Returns ``(v, delta, x_d, x_d', x_d'', x1, x2, c)`` with ``w^' = c h``.
+    ``fr``: the scenario's packed actuator-fault rows; ``held``: the locked angle of an
+    algebraic actuator (:func:`ohmdrive.faults.effect.held_angle`, updated at stage 0).
+    Returns ``(v, delta, x_d, x_d', x_d'', x1, x2, c, held)`` with ``w^' = c h``.
     """
     a22, a24, a42, a44, g1, g2 = c[0], c[1], c[2], c[3], c[4], c[5]
     vx = p[P_VX]
@@ -208,15 +237,13 @@ def _stage(model: int, ctrl: int, limits: bool, npts: int, t: float, s: float, c
                                    p[P_THMAX] * g1, p[P_R1], p[P_R2], p[P_R3])
         dz[ic] = d_theta
         dz[ic + 1] = d_h
-    if t >= p[P_FT]:  # ActuatorFault.at
-        fp, fd = p[P_FP], p[P_FD]
-    else:
-        fp, fd = 1.0, 0.0
+    fg, fo, hold = _affine(t, fr)  # Actuator.command: u = g v + o, lock-in-place
     if limits:
         delta = z[n_plant]
-        dz[n_plant] = _rate(_target(v, fp, fd, p[P_SMAX]), delta, p[P_BW], p[P_RMAX])
+        dz[n_plant] = 0.0 if hold else _rate(_target(v, fg, fo, p[P_SMAX]), delta, p[P_BW],
+                                             p[P_RMAX])
     else:
-        delta = _target(v, fp, fd, math.inf)
+        delta, held = _held(_target(v, fg, fo, math.inf), hold, held, cur == 0)
     if model == MODEL_PAPER:
         d = _p_rhs(vy, r, delta, a22, a24, a42, a44, g1, g2)
         dz[PAPER_Y], dz[PAPER_VY], dz[PAPER_PSI], dz[PAPER_R] = (
@@ -227,11 +254,11 @@ def _stage(model: int, ctrl: int, limits: bool, npts: int, t: float, s: float, c
         dz[BIKE_X], dz[BIKE_Y], dz[BIKE_VY], dz[BIKE_PSI], dz[BIKE_R] = (
             d5[BIKE_X], d5[BIKE_Y], d5[BIKE_VY], d5[BIKE_PSI], d5[BIKE_R]
         )
-    return v, delta, rp, rv, ra, pos, vel, c_w
+    return v, delta, rp, rv, ra, pos, vel, c_w, held
 
 @numba.njit(cache=False, nogil=True, error_model="numpy")
 def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: int,
-            p: Any, bounds: Any, slot: int, every: int, traces: Any, o: Any) -> int:
+            p: Any, fr: Any, bounds: Any, slot: int, every: int, traces: Any, o: Any) -> int:
     """Integrate one scenario (``simulate``'s loop) with metrics computed online."""
     _literally(model)
     _literally(ctrl)
@@ -282,6 +309,7 @@ def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: i
     w_max = 0.0  # max |w_j| of the current state (all zero at t = 0)
     half = 0.5 * dt
     sixth = dt / 6.0
+    held = math.nan
     # sin and cos of omega t at the stage times: exact at t = k dt, rotated from there by
     # omega dt / 2 and omega dt (one sin/cos pair per step instead of four; the values
     # agree with a direct evaluation to rounding).
@@ -290,8 +318,8 @@ def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: i
     for step in range(steps + 1):
         t = step * dt
         s0, c0 = math.sin(om * t), math.cos(om * t)
-        v, delta, rp, rv, ra, pos, vel, cw1 = _stage(
-            model, ctrl, limits, npts, t, s0, c0, z, k1, p, c, w, gx, gy, 0, 3, 0.0)
+        v, delta, rp, rv, ra, pos, vel, cw1, held = _stage(
+            model, ctrl, limits, npts, t, s0, c0, z, k1, p, fr, c, w, gx, gy, 0, 3, 0.0, held)
         e = pos - rp
         if slot >= 0 and step % every == 0:
             r_ = step // every
@@ -335,17 +363,17 @@ def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: i
         for i in range(nz):
             zt[i] = z[i] + half * k1[i]
         s1, c1 = s0 * ch + c0 * sh, c0 * ch - s0 * sh
-        cw2 = _stage(model, ctrl, limits, npts, t + half, s1, c1, zt, k2, p, c, w, gx, gy,
-                    1, 0, half * cw1)[7]
+        cw2 = _stage(model, ctrl, limits, npts, t + half, s1, c1, zt, k2, p, fr, c, w, gx,
+                    gy, 1, 0, half * cw1, held)[7]
         for i in range(nz):
             zt[i] = z[i] + half * k2[i]
-        cw3 = _stage(model, ctrl, limits, npts, t + half, s1, c1, zt, k3, p, c, w, gx, gy,
-                    2, 1, half * cw2)[7]
+        cw3 = _stage(model, ctrl, limits, npts, t + half, s1, c1, zt, k3, p, fr, c, w, gx,
+                    gy, 2, 1, half * cw2, held)[7]
         for i in range(nz):
             zt[i] = z[i] + dt * k3[i]
         s4, c4 = s0 * cd + c0 * sd, c0 * cd - s0 * sd
-        cw4 = _stage(model, ctrl, limits, npts, t + dt, s4, c4, zt, k4, p, c, w, gx, gy,
-                    3, 2, dt * cw3)[7]
+        cw4 = _stage(model, ctrl, limits, npts, t + dt, s4, c4, zt, k4, p, fr, c, w, gx,
+                    gy, 3, 2, dt * cw3, held)[7]
         for i in range(nz):
             z[i] = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if rbf:
@@ -385,13 +413,13 @@ def _build(model: int, ctrl: int, limits: bool, npts: int) -> Callable[..., None
     """
     salt = _leaf_digest()
 
-    def kernel(steps: int, dt: float, params: Any, bounds: Any, slots: Any, every: int,
-               traces: Any, out: Any, status: Any) -> None:
+    def kernel(steps: int, dt: float, params: Any, faults: Any, bounds: Any, slots: Any,
+               every: int, traces: Any, out: Any, status: Any) -> None:
         if salt + model + ctrl + limits + npts < 0:  # never: keys the cache (module docstring)
             return
         for i in range(params.shape[0]):
-            status[i] = _run_one(model, ctrl, limits, steps, dt, npts, params[i], bounds,
-                                slots[i], every, traces, out[i])
+            status[i] = _run_one(model, ctrl, limits, steps, dt, npts, params[i], faults[i],
+                                bounds, slots[i], every, traces, out[i])
 
     compiled: Callable[..., None] = numba.njit(cache=True, nogil=True,
                                                  error_model="numpy")(kernel)
@@ -403,9 +431,10 @@ def batch_kernel(model: int, ctrl: int, limits: bool, npts: int) -> Callable[...
     """The compiled kernel of one structure (compiled, or loaded from Numba's cache, on
     first call).
 
-    ``kernel(steps, dt, params, bounds, slots, every, traces, out, status)``
-    integrates every row of ``params`` (columns :data:`PARAM_NAMES`), writing metrics into
-    ``out`` (:data:`OUT_NAMES`), failure bits into ``status`` and the decimated traces of
-    rows with ``slots[i] >= 0`` into ``traces[slots[i]]``.
+    ``kernel(steps, dt, params, faults, bounds, slots, every, traces, out, status)``
+    integrates every row of ``params`` (columns :data:`PARAM_NAMES`) with the actuator
+    faults ``faults[i]`` (packed :class:`~ohmdrive.faults.effect.ActuatorEffect` rows),
+    writing metrics into ``out`` (:data:`OUT_NAMES`), failure bits into ``status`` and the
+    decimated traces of rows with ``slots[i] >= 0`` into ``traces[slots[i]]``.
     """
     return _build(model, ctrl, limits, npts)

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from ohmdrive.faults import ActuatorFault
+from ohmdrive.faults import ActuatorFault, Fault
 from ohmdrive.outputs import write_text_atomic
 
 if TYPE_CHECKING:
@@ -35,7 +35,11 @@ class SimulationResult(Mapping[str, FloatArray]):
     - ``delta_cmd`` [rad]: the controller's command v; ``delta`` [rad]: the road-wheel angle
       applied (after fault and limits);
     - ``theta_hat``, ``h_hat``, ``w_norm``: the adaptive estimates (rbf-ftc only);
-    - ``theta_f = g1 p`` and ``h_f = g1 d`` (eq. 12) and ``p``, ``d``: the true fault.
+    - ``theta_f = g1 p`` and ``h_f = g1 d`` (eq. 12) and ``p``, ``d``: the true fault
+      (the actuator faults composed, ``u = p v + d``); ``stuck`` (1 while the angle is
+      locked) when a fault that locks it is injected; ``fault_<signal>`` (the error a
+      sensor fault adds to what the controller sees) and ``valid_<signal>`` (0 during a
+      dropout) for each signal with a sensor fault.
 
     Attributes
     ----------
@@ -53,6 +57,8 @@ class SimulationResult(Mapping[str, FloatArray]):
         Time [s] the run diverged and stopped (later samples are NaN), or None.
     diagnostics : dict of str to float
         The controller's run counters (``Controller.diagnostics``; MPC: solves, infeasible QPs).
+    faults : tuple of Fault
+        Every injected fault that changes something (``[fault]`` and ``[[faults]]``).
     """
 
     signals: dict[str, FloatArray]
@@ -63,6 +69,13 @@ class SimulationResult(Mapping[str, FloatArray]):
     state_names: tuple[str, ...]
     diverged_at: float | None = None
     diagnostics: dict[str, float] = field(default_factory=dict)
+    faults: tuple[Fault, ...] = ()
+
+    @property
+    def fault_onset(self) -> float | None:
+        """Earliest onset [s] of the injected faults (``fault`` and ``faults``), or None."""
+        onsets = [f.t for f in self.faults] + ([self.fault.t] if self.fault else [])
+        return min(onsets) if onsets else None
 
     @property
     def t(self) -> FloatArray:

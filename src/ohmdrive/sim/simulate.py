@@ -15,9 +15,11 @@ import numpy as np
 
 from ohmdrive.control.base import Controller, FloatArray, tracked_gain
 from ohmdrive.errors import ScenarioError
-from ohmdrive.faults import Actuator
+from ohmdrive.faults import Actuator, ActuatorFault
+from ohmdrive.faults.base import SensorFaultKind
+from ohmdrive.faults.effect import SIGNALS, actuator_affine, held_angle
 from ohmdrive.reference import Reference, ReferenceSample
-from ohmdrive.sensors import Sensors, SensorSampler
+from ohmdrive.sensors import CHANNELS, Sensors, SensorSampler
 from ohmdrive.sim.result import SimulationResult
 from ohmdrive.vehicle.base import Measurement, VehicleModel
 from ohmdrive.vehicle.speed import SpeedProfile
@@ -42,6 +44,7 @@ class ClosedLoop:
     speed: SpeedProfile
     start: Literal["rest", "on-reference"] = "rest"
     sensors: Sensors | None = None
+    sensor_faults: tuple[SensorFaultKind, ...] = ()
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -83,8 +86,10 @@ class _Dynamics:
 
     def __init__(self, loop: ClosedLoop, steps: int, dt: float) -> None:
         self.loop = loop
-        ideal = loop.sensors is None or loop.sensors.ideal
-        self.sampler = None if ideal else SensorSampler(loop.sensors, steps, dt)  # type: ignore[arg-type]
+        ideal = (loop.sensors is None or loop.sensors.ideal) and not loop.sensor_faults
+        self.sampler = None if ideal else SensorSampler(loop.sensors, steps, dt,
+                                                        loop.sensor_faults)
+        self.held = math.nan  # the locked angle of an algebraic actuator (held_angle)
         self.n_plant = len(loop.model.state_names)
         self.n_act = len(loop.actuator.state_names)
         self.speed_constant = loop.speed.is_constant
@@ -111,16 +116,18 @@ class _Dynamics:
         vx, ax, station = self._speed(t)
         m = loop.model.measure(xp, vx, ax, station)
         ref = loop.reference.sample(t, m) if loop.reference is not None else None
-        sensed = m if self.sampler is None else self.sampler.sense(m)
+        sensed = m if self.sampler is None else self.sampler.sense(m, t, first)
         if first:
             loop.controller.sample(t, sensed, ref)
         v, dxc = loop.controller.evaluate(t, xc, sensed, ref)
-        act_state = float(z[self.n_plant]) if self.n_act else 0.0
-        delta = loop.actuator.angle(t, v, act_state)
-        dxp = loop.model.derivatives(xp, delta, vx, station)
-        parts = [dxp, dxc]
+        target, hold = loop.actuator.command(t, v)
+        parts = [dxc]
         if self.n_act:
-            parts.insert(1, np.array([loop.actuator.derivative(t, v, act_state)]))
+            delta = float(z[self.n_plant])
+            parts.insert(0, np.array([loop.actuator.derivative(target, hold, delta)]))
+        else:
+            delta, self.held = held_angle(target, hold, self.held, first)
+        parts.insert(0, loop.model.derivatives(xp, delta, vx, station))
         return _Stage(np.concatenate(parts), v, delta, ref or _NAN_REF, m.pos, m.vel, vx, m)
 
     def tracked_gain(self, stage: _Stage) -> float:
@@ -209,7 +216,7 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
         if progress is not None and (k + 1) % every == 0:
             progress(k + 1, steps)
     times = np.arange(steps + 1, dtype=np.float64) * np.float64(dt)
-    return _result(loop, times, states, rec, diverged_at)
+    return _result(loop, times, states, rec, diverged_at, f.sampler)
 
 
 def _diverged(z: FloatArray, stage: _Stage) -> bool:
@@ -220,7 +227,7 @@ def _diverged(z: FloatArray, stage: _Stage) -> bool:
 
 
 def _result(loop: ClosedLoop, t: FloatArray, states: FloatArray, rec: FloatArray,
-            diverged_at: float | None) -> SimulationResult:
+            diverged_at: float | None, sampler: SensorSampler | None) -> SimulationResult:
     names = loop.state_names
     sig: dict[str, FloatArray] = {"t": t, "y_ref": rec[:, 2], "y_ref_dot": rec[:, 3],
                                   "y_ref_ddot": rec[:, 4], "y": rec[:, 5], "y_dot": rec[:, 6],
@@ -236,12 +243,21 @@ def _result(loop: ClosedLoop, t: FloatArray, states: FloatArray, rec: FloatArray
         sig["h_hat"] = states[:, names.index("h_hat")]
         w_cols = [names.index(n) for n in ctrl if n.startswith("w")]
         sig["w_norm"] = np.linalg.norm(states[:, w_cols], axis=1)
-    fault = loop.actuator.fault
-    pd_ = np.array([fault.at(float(tk)) for tk in t])
+    rows = loop.actuator.rows
+    pd_ = np.array([actuator_affine(float(tk), rows) for tk in t]).reshape(-1, 3)
     gain = rec[:, 8]
-    sig["p"], sig["d"] = pd_[:, 0], pd_[:, 1]
+    sig["p"], sig["d"] = pd_[:, 0], pd_[:, 1]  # u = p v + d: the composed actuator faults
     sig["theta_f"], sig["h_f"] = gain * pd_[:, 0], gain * pd_[:, 1]  # eq. (12)
-    has_fault = fault.p != 1.0 or fault.d != 0.0
+    if any(f.effect().hold for f in loop.actuator.faults):
+        sig["stuck"] = pd_[:, 2]
+    if sampler is not None:
+        signal_of = {CHANNELS.index(ch): name for name, ch in SIGNALS.items()}
+        for ch in sampler.channels:
+            sig[f"fault_{signal_of[ch]}"] = sampler.fault_error[:, ch]
+            sig[f"valid_{signal_of[ch]}"] = sampler.valid[:, ch]
+    faults = tuple(f for f in (*loop.actuator.faults, *loop.sensor_faults) if not f.is_null)
+    legacy = next((f for f in faults if isinstance(f, ActuatorFault)), None)
     return SimulationResult(signals=sig, model=loop.model.name, controller=loop.controller.kind,
-                            fault=fault if has_fault else None, states=states, state_names=names,
-                            diverged_at=diverged_at, diagnostics=loop.controller.diagnostics())
+                            fault=legacy, states=states, state_names=names,
+                            diverged_at=diverged_at, diagnostics=loop.controller.diagnostics(),
+                            faults=faults)
