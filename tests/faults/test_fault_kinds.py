@@ -46,6 +46,22 @@ def test_actuator_fault_with_end_is_healthy_after_it() -> None:
                                atol=1e-15)
 
 
+def test_stuck_with_limits_holds_the_angle_from_onset_and_releases_it() -> None:
+    _, r = run(scenario([{"kind": "actuator-stuck", "t": 0.8, "t_end": 1.5}],
+                        model="bicycle"))
+    held = r["delta"][_k(0.8):_k(1.5)]
+    assert np.all(held == held[0])  # the rate is exactly zero while stuck
+    assert np.ptp(r["delta"][_k(1.5):]) > 1e-3  # the servo follows again
+    np.testing.assert_array_equal(r["stuck"], ((r.t >= 0.8) & (r.t < 1.5)).astype(float))
+
+
+def test_stuck_without_limits_holds_the_last_angle_before_onset() -> None:
+    _, r = run(scenario([{"kind": "actuator-stuck", "t": 0.8}]))
+    k = _k(0.8)
+    assert np.all(r["delta"][k:] == r["delta"][k - 1])
+    assert r["delta"][k - 1] != r["delta"][k - 2]
+
+
 def test_drift_ramps_the_bias_at_its_rate() -> None:
     _, r = run(scenario([{"kind": "actuator-drift", "t": 0.5, "rate": 0.02}]))
     expected = np.where(r.t >= 0.5, 0.02 * (r.t - 0.5), 0.0)
@@ -142,6 +158,8 @@ def test_actuator_faults_act_exactly_on_their_window(t0: float, length: float, p
         assert not hold and u == ((p * v + d) if inside else v)
         u, _ = Actuator(faults=(drift,)).command(t, v)
         assert u == pytest.approx(v + rate * (t - t0) if inside else v, abs=1e-12)
+        u, hold = Actuator(faults=(FAULTS["actuator-stuck"](t=t0, t_end=t1),)).command(t, v)
+        assert hold == inside and u == v
 
 
 @settings(max_examples=60, deadline=None)

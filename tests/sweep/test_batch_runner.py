@@ -48,13 +48,15 @@ CASES = [
     ("paper-sine", {"simulation__duration": 3.0, "vehicle__model": "bicycle",
                     "controller__kind": "backstepping", "fault__t": 1.0, "fault__p": 0.9,
                     "fault__d": 0.01, "vehicle__vx": 20.0, "controller__k2": 12.0}),
-    # [[faults]] of the actuator kinds, several at once, with ends, on both actuator
+    # [[faults]] of every actuator kind, several at once, with ends, on both actuator
     # forms (algebraic on the paper model, the limited servo state on the bicycle)
     ("paper-sine-fault", {"simulation__duration": 3.0, "fault__t": 1.0, "faults": [
-        {"kind": "actuator-drift", "t": 0.5, "t_end": 2.5, "rate": 0.05}]}),
+        {"kind": "actuator-drift", "t": 0.5, "t_end": 2.5, "rate": 0.05},
+        {"kind": "actuator-stuck", "t": 1.5, "t_end": 2.0}]}),
     ("paper-sine", {"simulation__duration": 3.0, "vehicle__model": "bicycle", "faults": [
         {"kind": "actuator-intermittent", "t": 0.5, "period": 0.3, "duty": 0.4, "p": 0.6,
-         "d": 0.02}]}),
+         "d": 0.02},
+        {"kind": "actuator-stuck", "t": 2.0005, "t_end": 2.5}]}),
     ("paper-sine", {"simulation__duration": 3.0, "vehicle__model": "bicycle",
                     "controller__kind": "backstepping", "faults": [
                         {"kind": "actuator", "t": 0.7, "t_end": 2.2, "p": 0.7, "d": 0.01},

@@ -14,6 +14,7 @@ from types import MappingProxyType
 from ohmdrive.faults.actuator import ActuatorFault
 from ohmdrive.faults.actuator_drift import ActuatorDrift
 from ohmdrive.faults.actuator_intermittent import ActuatorIntermittent
+from ohmdrive.faults.actuator_stuck import ActuatorStuck
 from ohmdrive.faults.base import Fault
 from ohmdrive.faults.sensor_bias import SensorBias
 from ohmdrive.faults.sensor_drift import SensorDrift
@@ -22,6 +23,7 @@ from ohmdrive.faults.sensor_stuck import SensorStuck
 
 _KINDS: tuple[type[Fault], ...] = (
     ActuatorFault,
+    ActuatorStuck,
     ActuatorDrift,
     ActuatorIntermittent,
     SensorBias,
