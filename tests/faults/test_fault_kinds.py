@@ -179,3 +179,13 @@ def test_the_docs_table_is_the_registrys() -> None:
 
     doc = (Path(__file__).resolve().parents[2] / "docs" / "scenarios.md").read_text()
     assert markdown_table() in doc
+
+
+def test_after_fault_window_starts_at_the_earliest_fault_that_changes_something() -> None:
+    s, r = run(scenario([{"kind": "actuator-drift", "t": 0.3, "rate": 0.0},
+                         {"kind": "sensor-bias", "t": 1.2, "signal": "r", "value": 0.01}]))
+    after = compute_metrics(r, s.settle_time)["rms_error_after_fault"]
+    assert after == pytest.approx(float(np.sqrt(np.mean(r["error"][r.t >= 1.2 - 1e-12] ** 2))),
+                                  rel=1e-15)
+    s, r = run(scenario([{"kind": "sensor-drift", "t": 0.3, "rate": 0.0}]))
+    assert compute_metrics(r, s.settle_time)["rms_error_after_fault"] is None

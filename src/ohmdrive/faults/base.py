@@ -40,6 +40,8 @@ class Fault:
 
     kind: ClassVar[str] = ""
     path: ClassVar[str] = ""  # "actuator" or "sensor"
+    finite: ClassVar[tuple[str, ...]] = ()  # keys of the kind that must be finite
+    null_if_zero: ClassVar[str] = ""  # the key whose zero makes the fault change nothing
     t: float
     t_end: float = math.inf
 
@@ -49,11 +51,12 @@ class Fault:
         if math.isnan(self.t_end) or self.t_end <= self.t:
             raise ScenarioError(f"must be after the onset t = {self.t!r} s, got "
                                 f"{self.t_end!r}", key="t_end")
+        require_finite(self, *self.finite)
 
     @property
     def is_null(self) -> bool:
         """True when the fault changes nothing (then no after-fault window is reported)."""
-        return False
+        return bool(self.null_if_zero) and getattr(self, self.null_if_zero) == 0.0
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ohmdrive.faults.base import SensorFaultKind, require_finite
+from ohmdrive.faults.base import SensorFaultKind
 from ohmdrive.faults.effect import SensorEffect
 
 
@@ -14,15 +14,8 @@ class SensorBias(SensorFaultKind):
 
     kind = "sensor-bias"
     value: float
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        require_finite(self, "value")
-
-    @property
-    def is_null(self) -> bool:
-        """A zero offset changes nothing."""
-        return self.value == 0.0
+    finite = ("value",)
+    null_if_zero = "value"  # a zero value changes nothing
 
     def effect(self) -> SensorEffect:
         """An additive offset."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ohmdrive.faults.base import SensorFaultKind, require_finite
+from ohmdrive.faults.base import SensorFaultKind
 from ohmdrive.faults.effect import SensorEffect
 
 
@@ -14,15 +14,8 @@ class SensorDrift(SensorFaultKind):
 
     kind = "sensor-drift"
     rate: float
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        require_finite(self, "rate")
-
-    @property
-    def is_null(self) -> bool:
-        """A zero rate changes nothing."""
-        return self.rate == 0.0
+    finite = ("rate",)
+    null_if_zero = "rate"  # a zero rate changes nothing
 
     def effect(self) -> SensorEffect:
         """A ramped offset."""
