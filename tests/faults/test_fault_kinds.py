@@ -187,5 +187,5 @@ def test_after_fault_window_starts_at_the_earliest_fault_that_changes_something(
     after = compute_metrics(r, s.settle_time)["rms_error_after_fault"]
     assert after == pytest.approx(float(np.sqrt(np.mean(r["error"][r.t >= 1.2 - 1e-12] ** 2))),
                                   rel=1e-15)
-    s, r = run(scenario([{"kind": "sensor-drift", "t": 0.3, "rate": 0.0}]))
+    s, r = run(scenario([{"kind": "sensor-drift", "t": 0.3, "signal": "y", "rate": 0.0}]))
     assert compute_metrics(r, s.settle_time)["rms_error_after_fault"] is None
