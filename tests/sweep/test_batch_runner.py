@@ -61,6 +61,20 @@ CASES = [
                     "controller__kind": "backstepping", "faults": [
                         {"kind": "actuator", "t": 0.7, "t_end": 2.2, "p": 0.7, "d": 0.01},
                         {"kind": "actuator-drift", "t": 1.0, "rate": -0.02}]}),
+    # sensor faults of every kind on every signal, with actuator faults
+    ("paper-sine-fault", {"simulation__duration": 3.0, "fault__t": 1.0, "faults": [
+        {"kind": "sensor-bias", "t": 0.8, "signal": "y", "value": 0.05},
+        {"kind": "sensor-stuck", "t": 1.5, "t_end": 2.0, "signal": "r"},
+        {"kind": "sensor-drift", "t": 0.5, "signal": "r", "rate": 0.01}]}),
+    ("paper-sine", {"simulation__duration": 3.0, "vehicle__model": "bicycle",
+                    "controller__kind": "backstepping", "faults": [
+                        {"kind": "sensor-dropout", "t": 1.0, "t_end": 1.8, "signal": "psi"},
+                        {"kind": "sensor-drift", "t": 0.5, "signal": "y", "rate": 0.02},
+                        {"kind": "actuator-drift", "t": 0.4, "rate": 0.01}]}),
+    ("paper-sine", {"simulation__duration": 3.0, "vehicle__model": "bicycle", "faults": [
+        {"kind": "sensor-bias", "t": 0.6, "signal": "r", "value": 0.01},
+        {"kind": "sensor-dropout", "t": 2.0005, "signal": "y"},
+        {"kind": "actuator-stuck", "t": 2.5}]}),
 ]
 
 
@@ -171,17 +185,6 @@ def test_no_fault_gives_no_after_fault_metric() -> None:
     res = simulate_batch([s], threads=1)
     assert compute_metrics(_single(s), s.settle_time)["rms_error_after_fault"] is None
     assert math.isnan(res.metrics["rms_error_after_fault"][0])
-
-
-def test_sensor_fault_kinds_are_refused_up_front() -> None:
-    ok = _scenario("paper-sine", simulation__duration=3.0)
-    sensor = _scenario("paper-sine", simulation__duration=3.0, fault__t=1.0, faults=[
-        {"kind": "actuator-drift", "t": 1.0, "rate": 0.1},
-        {"kind": "sensor-dropout", "t": 1.0, "signal": "r"}])
-    with pytest.raises(ScenarioError) as err:
-        simulate_batch([ok, sensor])
-    assert err.value.key == "faults[1].kind"
-    assert "cannot run fault kind 'sensor-dropout'" in err.value.message
 
 
 def test_unsupported_scenarios_are_refused() -> None:

@@ -88,6 +88,7 @@ S_RATE, S_HOLD, S_SIGNALLED = _S["rate"], _S["hold"], _S["signalled"]
 
 #: A padding row that is never active (the batch kernel packs a fixed number of rows).
 INACTIVE_ACTUATOR_ROW = ActuatorEffect(t_on=math.inf).row()
+INACTIVE_SENSOR_ROW = SensorEffect(channel=-1.0, t_on=math.inf).row()
 
 
 def pack(rows: list[tuple[float, ...]] | tuple[tuple[float, ...], ...], n_columns: int,

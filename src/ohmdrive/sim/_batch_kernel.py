@@ -30,8 +30,9 @@ import numpy as np
 from ohmdrive.control.base import error_values
 from ohmdrive.control.ftc import ftc_law
 from ohmdrive.faults import actuator_rate, actuator_target
-from ohmdrive.faults.effect import actuator_affine, held_angle, on_phase
+from ohmdrive.faults.effect import actuator_affine, held_angle, on_phase, sensor_reading
 from ohmdrive.reference import sine_values
+from ohmdrive.sensors import CHANNELS
 from ohmdrive.vehicle.base import coefficient_values
 from ohmdrive.vehicle.bicycle import BicycleModel, bicycle_drift, bicycle_rhs
 from ohmdrive.vehicle.paper import PaperModel, paper_drift, paper_rhs
@@ -144,7 +145,7 @@ def _leaf_digest() -> int:
     h = hashlib.sha256()
     for fn in (coefficient_values, paper_rhs, paper_drift, bicycle_rhs, bicycle_drift,
                error_values, ftc_law, actuator_target, actuator_rate, sine_values, rbf_axis,
-               on_phase, actuator_affine, held_angle):
+               on_phase, actuator_affine, held_angle, sensor_reading):
         h.update(inspect.getsource(fn).encode())
     h.update(repr((PaperModel.state_names, BicycleModel.state_names)).encode())  # the layout
     return int.from_bytes(h.digest()[:7], "big")
@@ -175,12 +176,15 @@ def _jit_with(fn: Callable[..., Any], **callees: Any) -> Any:
 _on_phase = numba.njit(nogil=True, error_model="numpy")(on_phase)
 _affine = _jit_with(actuator_affine, on_phase=_on_phase)  # the fault rows, composed
 _held = numba.njit(nogil=True, error_model="numpy")(held_angle)
+_sense = _jit_with(sensor_reading, on_phase=_on_phase)  # the sensor-fault rows
+CH_POS, CH_YAW, CH_R = (CHANNELS.index(c) for c in ("pos", "yaw", "yaw_rate"))
 
 
 @numba.njit(cache=False, nogil=True, error_model="numpy", inline="always")
-def _stage(model: int, ctrl: int, limits: bool, npts: int, t: float, s: float, co: float,
-          z: Any, dz: Any, p: Any, fr: Any, c: Any, w: Any, gx: Any, gy: Any, cur: int,
-          prev: int, a_prev: float, held: float
+def _stage(model: int, ctrl: int, limits: bool, npts: int, sensing: bool, t: float, s: float,
+          co: float,
+          z: Any, dz: Any, p: Any, fr: Any, sr: Any, mem: Any, c: Any, w: Any, gx: Any,
+          gy: Any, cur: int, prev: int, a_prev: float, held: float
           ) -> tuple[float, float, float, float, float, float, float, float, float]:
     """One evaluation of the augmented right-hand side (``_Dynamics.__call__``).
 
@@ -192,7 +196,9 @@ def _stage(model: int, ctrl: int, limits: bool, npts: int, t: float, s: float, c
     separable layer. (Arrays are passed whole with stage indices, not as row views: a
     view costs two atomic reference-count updates per call.)
     ``fr``: the scenario's packed actuator-fault rows; ``held``: the locked angle of an
-    algebraic actuator (:func:`ohmdrive.faults.effect.held_angle`, updated at stage 0).
+    algebraic actuator (:func:`ohmdrive.faults.effect.held_angle`, updated at stage 0);
+    ``sr``, ``mem``: its packed sensor-fault rows and their held readings (the controller
+    reads the faulted position, yaw angle and yaw rate; the metrics the true ones).
     Returns ``(v, delta, x_d, x_d', x_d'', x1, x2, c, held)`` with ``w^' = c h``.
     """
     a22, a24, a42, a44, g1, g2 = c[0], c[1], c[2], c[3], c[4], c[5]
@@ -208,18 +214,25 @@ def _stage(model: int, ctrl: int, limits: bool, npts: int, t: float, s: float, c
         vel = _b_rhs(vy, yaw, r, 0.0, vx, a22, a24, a42, a44, g1, g2)[BIKE_Y]  # Y'
         n_plant = N_BICYCLE
     ic = n_plant + 1 if limits else n_plant
-    _e1, e2, nu = _errors(pos, vel, rp, rv, ra, p[P_K1], p[P_K2])
+    if sensing:  # SensorSampler.sense: the measurement path (compiled out without faults)
+        first = cur == 0
+        pos_s = _sense(t, pos, CH_POS, sr, mem, first)[0]
+        yaw_s = _sense(t, yaw, CH_YAW, sr, mem, first)[0]
+        r_s = _sense(t, r, CH_R, sr, mem, first)[0]
+    else:
+        pos_s, yaw_s, r_s = pos, yaw, r
+    _e1, e2, nu = _errors(pos_s, vel, rp, rv, ra, p[P_K1], p[P_K2])
     c_w = 0.0
     if ctrl == CTRL_BACKSTEPPING:
         if model == MODEL_PAPER:
-            f1, gain = _p_drift(vy, r, a22, a24), g1
+            f1, gain = _p_drift(vy, r_s, a22, a24), g1
         else:
-            f1, gain = _b_drift(vy, yaw, r, vx, 0.0, a22, a24, g1)
+            f1, gain = _b_drift(vy, yaw_s, r_s, vx, 0.0, a22, a24, g1)
         v = (nu - f1) / gain
     else:
         inv = 1.0 / (2.0 * p[P_RBF_W] ** 2)
         _axis(vel, p[P_RBF_LO], p[P_RBF_HI], npts, inv, gx, cur)  # RBF inputs [x2, r]
-        _axis(r, p[P_RBF_LO], p[P_RBF_HI], npts, inv, gy, cur)
+        _axis(r_s, p[P_RBF_LO], p[P_RBF_HI], npts, inv, gy, cur)
         wh = 0.0
         for i in range(npts):
             row = 0.0
@@ -257,13 +270,16 @@ def _stage(model: int, ctrl: int, limits: bool, npts: int, t: float, s: float, c
     return v, delta, rp, rv, ra, pos, vel, c_w, held
 
 @numba.njit(cache=False, nogil=True, error_model="numpy")
-def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: int,
-            p: Any, fr: Any, bounds: Any, slot: int, every: int, traces: Any, o: Any) -> int:
+def _run_one(model: int, ctrl: int, limits: bool, sensing: bool, steps: int, dt: float,
+            npts: int,
+            p: Any, fr: Any, sr: Any, bounds: Any, slot: int, every: int, traces: Any,
+            o: Any) -> int:
     """Integrate one scenario (``simulate``'s loop) with metrics computed online."""
     _literally(model)
     _literally(ctrl)
     _literally(limits)
     _literally(npts)
+    _literally(sensing)
     c = np.empty(6)
     c[0], c[1], c[2], c[3], c[4], c[5] = _coefficients(p[P_M], p[P_IZ], p[P_CF], p[P_CR],
                                                       p[P_LF], p[P_LR], p[P_VX])
@@ -310,6 +326,7 @@ def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: i
     half = 0.5 * dt
     sixth = dt / 6.0
     held = math.nan
+    mem = np.full(sr.shape[0], math.nan)  # held readings of the sensor-fault rows
     # sin and cos of omega t at the stage times: exact at t = k dt, rotated from there by
     # omega dt / 2 and omega dt (one sin/cos pair per step instead of four; the values
     # agree with a direct evaluation to rounding).
@@ -319,7 +336,8 @@ def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: i
         t = step * dt
         s0, c0 = math.sin(om * t), math.cos(om * t)
         v, delta, rp, rv, ra, pos, vel, cw1, held = _stage(
-            model, ctrl, limits, npts, t, s0, c0, z, k1, p, fr, c, w, gx, gy, 0, 3, 0.0, held)
+            model, ctrl, limits, npts, sensing, t, s0, c0, z, k1, p, fr, sr, mem, c, w, gx,
+            gy, 0, 3, 0.0, held)
         e = pos - rp
         if slot >= 0 and step % every == 0:
             r_ = step // every
@@ -363,17 +381,17 @@ def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: i
         for i in range(nz):
             zt[i] = z[i] + half * k1[i]
         s1, c1 = s0 * ch + c0 * sh, c0 * ch - s0 * sh
-        cw2 = _stage(model, ctrl, limits, npts, t + half, s1, c1, zt, k2, p, fr, c, w, gx,
-                    gy, 1, 0, half * cw1, held)[7]
+        cw2 = _stage(model, ctrl, limits, npts, sensing, t + half, s1, c1, zt, k2, p, fr, sr,
+                    mem, c, w, gx, gy, 1, 0, half * cw1, held)[7]
         for i in range(nz):
             zt[i] = z[i] + half * k2[i]
-        cw3 = _stage(model, ctrl, limits, npts, t + half, s1, c1, zt, k3, p, fr, c, w, gx,
-                    gy, 2, 1, half * cw2, held)[7]
+        cw3 = _stage(model, ctrl, limits, npts, sensing, t + half, s1, c1, zt, k3, p, fr, sr,
+                    mem, c, w, gx, gy, 2, 1, half * cw2, held)[7]
         for i in range(nz):
             zt[i] = z[i] + dt * k3[i]
         s4, c4 = s0 * cd + c0 * sd, c0 * cd - s0 * sd
-        cw4 = _stage(model, ctrl, limits, npts, t + dt, s4, c4, zt, k4, p, fr, c, w, gx,
-                    gy, 3, 2, dt * cw3, held)[7]
+        cw4 = _stage(model, ctrl, limits, npts, sensing, t + dt, s4, c4, zt, k4, p, fr, sr, mem, c,
+                    w, gx, gy, 3, 2, dt * cw3, held)[7]
         for i in range(nz):
             z[i] = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if rbf:
@@ -402,9 +420,10 @@ def _run_one(model: int, ctrl: int, limits: bool, steps: int, dt: float, npts: i
     return status
 
 
-def _build(model: int, ctrl: int, limits: bool, npts: int) -> Callable[..., None]:
+def _build(model: int, ctrl: int, limits: bool, npts: int, sensing: bool
+           ) -> Callable[..., None]:
     """The kernel of one structure: plant ``model``, controller ``ctrl``, actuator
-    ``limits``, ``npts`` RBF centres per input.
+    ``limits``, ``npts`` RBF centres per input, ``sensing``: sensor faults applied.
 
     A closure over these (and the leaf digest) only: they reach :func:`_run_one` as literal
     arguments (``numba.literally``), so the stage code inlined there is specialised (dead
@@ -413,13 +432,15 @@ def _build(model: int, ctrl: int, limits: bool, npts: int) -> Callable[..., None
     """
     salt = _leaf_digest()
 
-    def kernel(steps: int, dt: float, params: Any, faults: Any, bounds: Any, slots: Any,
-               every: int, traces: Any, out: Any, status: Any) -> None:
-        if salt + model + ctrl + limits + npts < 0:  # never: keys the cache (module docstring)
+    def kernel(steps: int, dt: float, params: Any, faults: Any, sensor_faults: Any,
+               bounds: Any, slots: Any, every: int, traces: Any, out: Any,
+               status: Any) -> None:
+        if salt + model + ctrl + limits + npts + sensing < 0:  # never: keys the cache
             return
         for i in range(params.shape[0]):
-            status[i] = _run_one(model, ctrl, limits, steps, dt, npts, params[i], faults[i],
-                                bounds, slots[i], every, traces, out[i])
+            status[i] = _run_one(model, ctrl, limits, sensing, steps, dt, npts, params[i],
+                                faults[i], sensor_faults[i], bounds, slots[i], every, traces,
+                                out[i])
 
     compiled: Callable[..., None] = numba.njit(cache=True, nogil=True,
                                                  error_model="numpy")(kernel)
@@ -427,14 +448,16 @@ def _build(model: int, ctrl: int, limits: bool, npts: int) -> Callable[..., None
 
 
 @functools.cache
-def batch_kernel(model: int, ctrl: int, limits: bool, npts: int) -> Callable[..., None]:
+def batch_kernel(model: int, ctrl: int, limits: bool, npts: int, sensing: bool = False
+                 ) -> Callable[..., None]:
     """The compiled kernel of one structure (compiled, or loaded from Numba's cache, on
     first call).
 
-    ``kernel(steps, dt, params, faults, bounds, slots, every, traces, out, status)``
-    integrates every row of ``params`` (columns :data:`PARAM_NAMES`) with the actuator
-    faults ``faults[i]`` (packed :class:`~ohmdrive.faults.effect.ActuatorEffect` rows),
+    ``kernel(steps, dt, params, faults, sensor_faults, bounds, slots, every, traces, out,
+    status)`` integrates every row of ``params`` (columns :data:`PARAM_NAMES`) with the
+    faults ``faults[i]`` and ``sensor_faults[i]`` (packed
+    :class:`~ohmdrive.faults.effect.ActuatorEffect` and ``SensorEffect`` rows),
     writing metrics into ``out`` (:data:`OUT_NAMES`), failure bits into ``status`` and the
     decimated traces of rows with ``slots[i] >= 0`` into ``traces[slots[i]]``.
     """
-    return _build(model, ctrl, limits, npts)
+    return _build(model, ctrl, limits, npts, sensing)

@@ -5,11 +5,11 @@ differ in any numeric value (the faults, speed, gains, reference amplitude and
 frequency, vehicle parameters, actuator limits, settle time, start mode) and integrates them
 with the RK4 stage structure of :func:`ohmdrive.sim.simulate` (the controller evaluated at
 every stage), from the same scalar leaf kernels (:mod:`ohmdrive.sim._batch_kernel`),
-the fault kernels of :mod:`ohmdrive.faults.effect` included. Every actuator fault kind
-(:data:`ACTUATOR_KINDS`) runs; a sensor fault kind is refused with a
-:class:`~ohmdrive.errors.ScenarioError` naming it. Scenarios are grouped by structure (plant model,
-controller kind, limits on/off, RBF grid size, step count, dt); each group runs in one
-kernel, split over threads (the kernel releases the GIL).
+the fault kernels of :mod:`ohmdrive.faults.effect` included: every fault kind runs
+(sensor faults on ideal sensors; noisy or delayed ``[sensors]`` are refused). Scenarios
+are grouped by structure (plant model, controller kind, limits on/off, RBF grid size,
+step count, dt); each group runs in one kernel, split over threads (the kernel releases the
+GIL).
 
 No trace is kept unless asked for: the metrics of :func:`ohmdrive.metrics.compute_metrics`
 are accumulated as the integration runs, with the failure checks of :class:`FailureBounds`.
@@ -33,8 +33,14 @@ from numpy.typing import NDArray
 
 from ohmdrive.control import BacksteppingGains, RBFFTCGains
 from ohmdrive.errors import ScenarioError
-from ohmdrive.faults import FAULTS, ActuatorFaultKind
-from ohmdrive.faults.effect import INACTIVE_ACTUATOR_ROW, N_ACTUATOR_COLUMNS, pack
+from ohmdrive.faults import ActuatorFaultKind, SensorFaultKind
+from ohmdrive.faults.effect import (
+    INACTIVE_ACTUATOR_ROW,
+    INACTIVE_SENSOR_ROW,
+    N_ACTUATOR_COLUMNS,
+    N_SENSOR_COLUMNS,
+    pack,
+)
 from ohmdrive.reference import SineReference
 from ohmdrive.scenario import Scenario
 from ohmdrive.sim import _batch_kernel as K
@@ -50,10 +56,6 @@ IntArray = NDArray[np.int64]
 BATCH_METRICS: tuple[str, ...] = K.OUT_NAMES[:-1]
 """Per-run metrics: those of :data:`ohmdrive.metrics.METRIC_NAMES`, then the final adaptive
 estimates ``theta_hat_end`` and ``h_hat_end`` (NaN for backstepping)."""
-
-ACTUATOR_KINDS: tuple[str, ...] = tuple(k for k, c in FAULTS.items()
-                                       if issubclass(c, ActuatorFaultKind))
-"""The fault kinds the batch runner applies (the actuator path); the others are refused."""
 
 FAILURE_BITS: tuple[tuple[int, str], ...] = (
     (K.FAIL_DIVERGED, "diverged"), (K.FAIL_LEFT_LANE, "left-lane"),
@@ -137,10 +139,12 @@ class BatchResult:
 
 @dataclass(frozen=True)
 class _Packed:
-    key: tuple[int, int, bool, int, int, float]  # model, ctrl, limits, npts, steps, dt
+    key: tuple[int, int, bool, int, bool, int, float]  # model, ctrl, limits, npts, sensing,
+    # steps, dt
     row: FloatArray
     state_names: tuple[str, ...]
     faults: tuple[tuple[float, ...], ...]  # packed ActuatorEffect rows
+    sensor_faults: tuple[tuple[float, ...], ...]  # packed SensorEffect rows
 
 
 def _pack(s: Scenario) -> _Packed:
@@ -171,8 +175,9 @@ def _pack(s: Scenario) -> _Packed:
     pr = s.params
     v.update(m=pr.m, iz=pr.iz, cf=pr.cf, cr=pr.cr, lf=pr.lf, lr=pr.lr, vx=vx, amplitude=amp,
              omega=om, settle_time=s.settle_time, on_reference=float(on_ref))
-    faults = _actuator_faults(s)
-    onsets = [f.t for f in faults if not f.is_null]
+    faults = tuple(f for f in s.all_faults if isinstance(f, ActuatorFaultKind))
+    sensing = tuple(f for f in s.all_faults if isinstance(f, SensorFaultKind))
+    onsets = [f.t for f in (*faults, *sensing) if not f.is_null]
     v.update(fault_t=min(onsets) if onsets else 0.0, has_fault=float(bool(onsets)))
     if s.limits is not None:
         v.update(steer_max=s.limits.steer_max, rate_max=s.limits.rate_max,
@@ -202,22 +207,10 @@ def _pack(s: Scenario) -> _Packed:
     model = K.MODEL_PAPER if s.model == "paper" else K.MODEL_BICYCLE
     steps = check_grid(s.duration, s.dt)
     row = np.array([v[name] for name in K.PARAM_NAMES])
-    return _Packed((model, ctrl, s.limits is not None, npts, steps, s.dt), row, tuple(names),
-                   tuple(f.effect().row() for f in faults))
-
-
-def _actuator_faults(s: Scenario) -> tuple[ActuatorFaultKind, ...]:
-    """The scenario's faults, all in the actuator path: a kind the kernel cannot apply is
-    refused (the registry's ``path`` says where a kind acts)."""
-    faults = s.all_faults
-    legacy = 1 if s.fault is not None else 0
-    for i, f in enumerate(faults):
-        if not isinstance(f, ActuatorFaultKind):
-            raise ScenarioError(f"the batch runner cannot run fault kind {f.kind!r} yet "
-                                f"(only the actuator kinds: {', '.join(ACTUATOR_KINDS)}); "
-                                "use `ohmdrive simulate`", key=f"faults[{i - legacy}].kind",
-                                file=s.source)
-    return tuple(f for f in faults if isinstance(f, ActuatorFaultKind))
+    structure = (model, ctrl, s.limits is not None, npts, bool(sensing), steps, s.dt)
+    return _Packed(structure, row, tuple(names),
+                   tuple(f.effect().row() for f in faults),
+                   tuple(f.effect().row() for f in sensing))
 
 
 def check_batchable(scenario: Scenario) -> None:
@@ -248,7 +241,9 @@ def warm_up(model: str = "paper", controller: str = "rbf-ftc", limits: bool = Fa
                         ("steer_max", 1.0), ("rate_max", 1.0), ("bandwidth", 1.0)):
         params[0, K.PARAM_NAMES.index(name)] = value
     faults = np.array([[INACTIVE_ACTUATOR_ROW]])
-    kernel(1, 1e-3, params, faults, FailureBounds().as_array(), np.full(1, -1, np.int64), 1,
+    sensing = np.array([[INACTIVE_SENSOR_ROW]])
+    kernel(1, 1e-3, params, faults, sensing, FailureBounds().as_array(),
+           np.full(1, -1, np.int64), 1,
            np.zeros((1, 1, 1)), np.zeros((1, len(K.OUT_NAMES))), np.zeros(1, np.int64))
 
 
@@ -293,20 +288,23 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
     for i in wanted:
         if not 0 <= i < n:
             raise ScenarioError(f"scenario {i} does not exist (0..{n - 1})", key="traces")
-    groups: dict[tuple[int, int, bool, int, int, float], list[int]] = {}
+    groups: dict[tuple[int, int, bool, int, bool, int, float], list[int]] = {}
     for i, pk in enumerate(packed):
         groups.setdefault(pk.key, []).append(i)
     n_threads = threads or default_threads()
     result_traces: dict[int, pd.DataFrame] = {}
     with ThreadPoolExecutor(max_workers=n_threads) as pool:
         for key, idx in groups.items():
-            model, ctrl, limits, npts, steps, dt = key
-            kernel = K.batch_kernel(model, ctrl, limits, npts)
+            model, ctrl, limits, npts, sensing_on, steps, dt = key
+            kernel = K.batch_kernel(model, ctrl, limits, npts, sensing_on)
             sel = np.array(idx)
             params = np.ascontiguousarray(np.stack([packed[i].row for i in idx]))
             n_rows = max(1, max(len(packed[i].faults) for i in idx))
             faults = np.stack([pack(packed[i].faults, N_ACTUATOR_COLUMNS, n_rows,
                                     INACTIVE_ACTUATOR_ROW) for i in idx])
+            n_rows = max(1, max(len(packed[i].sensor_faults) for i in idx))
+            sensing = np.stack([pack(packed[i].sensor_faults, N_SENSOR_COLUMNS, n_rows,
+                                     INACTIVE_SENSOR_ROW) for i in idx])
             gout = np.full((len(idx), len(K.OUT_NAMES)), np.nan)
             gstat = np.zeros(len(idx), np.int64)
             slots = np.full(len(idx), -1, np.int64)
@@ -320,8 +318,8 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
             # Interleaved blocks balance the load (diverged runs stop early).
             n_blocks = min(len(idx), 4 * n_threads)
             edges = np.linspace(0, len(idx), n_blocks + 1).astype(int)
-            jobs = [pool.submit(kernel, steps, dt, params[a:b], faults[a:b], bvec, slots[a:b],
-                                trace_every, tr, gout[a:b], gstat[a:b])
+            jobs = [pool.submit(kernel, steps, dt, params[a:b], faults[a:b], sensing[a:b], bvec,
+                                slots[a:b], trace_every, tr, gout[a:b], gstat[a:b])
                     for a, b in itertools.pairwise(edges) if b > a]
             for job in jobs:
                 job.result()
@@ -344,6 +342,6 @@ def closed_loop_state_names(scenario: Scenario) -> tuple[str, ...]:
 
 def describe_structure(scenario: Scenario) -> dict[str, Any]:
     """The structure key of a scenario (what must match to share a kernel call)."""
-    _model, _ctrl, limits, npts, steps, dt = _pack(scenario).key
+    _model, _ctrl, limits, npts, sensing, steps, dt = _pack(scenario).key
     return {"model": scenario.model, "controller": scenario.controller, "limits": limits,
-            "rbf_points": npts, "steps": steps, "dt": dt}
+            "rbf_points": npts, "sensor_faults": sensing, "steps": steps, "dt": dt}
