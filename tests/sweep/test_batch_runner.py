@@ -48,6 +48,33 @@ CASES = [
     ("paper-sine", {"simulation__duration": 3.0, "vehicle__model": "bicycle",
                     "controller__kind": "backstepping", "fault__t": 1.0, "fault__p": 0.9,
                     "fault__d": 0.01, "vehicle__vx": 20.0, "controller__k2": 12.0}),
+    # [[faults]] of every actuator kind, several at once, with ends, on both actuator
+    # forms (algebraic on the paper model, the limited servo state on the bicycle)
+    ("paper-sine-fault", {"simulation__duration": 3.0, "fault__t": 1.0, "faults": [
+        {"kind": "actuator-drift", "t": 0.5, "t_end": 2.5, "rate": 0.05},
+        {"kind": "actuator-stuck", "t": 1.5, "t_end": 2.0}]}),
+    ("paper-sine", {"simulation__duration": 3.0, "vehicle__model": "bicycle", "faults": [
+        {"kind": "actuator-intermittent", "t": 0.5, "period": 0.3, "duty": 0.4, "p": 0.6,
+         "d": 0.02},
+        {"kind": "actuator-stuck", "t": 2.0005, "t_end": 2.5}]}),
+    ("paper-sine", {"simulation__duration": 3.0, "vehicle__model": "bicycle",
+                    "controller__kind": "backstepping", "faults": [
+                        {"kind": "actuator", "t": 0.7, "t_end": 2.2, "p": 0.7, "d": 0.01},
+                        {"kind": "actuator-drift", "t": 1.0, "rate": -0.02}]}),
+    # sensor faults of every kind on every signal, with actuator faults
+    ("paper-sine-fault", {"simulation__duration": 3.0, "fault__t": 1.0, "faults": [
+        {"kind": "sensor-bias", "t": 0.8, "signal": "y", "value": 0.05},
+        {"kind": "sensor-stuck", "t": 1.5, "t_end": 2.0, "signal": "r"},
+        {"kind": "sensor-drift", "t": 0.5, "signal": "r", "rate": 0.01}]}),
+    ("paper-sine", {"simulation__duration": 3.0, "vehicle__model": "bicycle",
+                    "controller__kind": "backstepping", "faults": [
+                        {"kind": "sensor-dropout", "t": 1.0, "t_end": 1.8, "signal": "psi"},
+                        {"kind": "sensor-drift", "t": 0.5, "signal": "y", "rate": 0.02},
+                        {"kind": "actuator-drift", "t": 0.4, "rate": 0.01}]}),
+    ("paper-sine", {"simulation__duration": 3.0, "vehicle__model": "bicycle", "faults": [
+        {"kind": "sensor-bias", "t": 0.6, "signal": "r", "value": 0.01},
+        {"kind": "sensor-dropout", "t": 2.0005, "signal": "y"},
+        {"kind": "actuator-stuck", "t": 2.5}]}),
 ]
 
 

@@ -76,7 +76,8 @@ def heatmap_figure(df: pd.DataFrame, controller: str, x: str, y: str) -> Figure:
     """Median RMS error over the axes ``x`` and ``y`` for one controller (log colour scale).
 
     The cells are those of :func:`heatmap_grid`; the failure region (cells where at least
-    half the runs failed) is outlined in red along the cell edges.
+    half the runs failed) is hatched and outlined in red along the cell edges. A cell of only
+    diverged runs has no RMS error and is blank.
     """
     from matplotlib.colors import LogNorm
 
@@ -93,8 +94,18 @@ def heatmap_figure(df: pd.DataFrame, controller: str, x: str, y: str) -> Figure:
     segments = _outline(f, xe, ye)
     if segments:
         from matplotlib.collections import LineCollection
+        from matplotlib.patches import Rectangle
 
+        # The region is hatched, not only outlined: an outline alone cannot say which side
+        # is inside, and its edges on the plot border lie under the frame (half clipped),
+        # so when most cells fail the only visible closed curves were those around the
+        # healthy cells. The outline is drawn unclipped, above the frame.
+        for j, i in zip(*np.nonzero(f), strict=True):
+            ax.add_patch(Rectangle((float(xe[i]), float(ye[j])), float(xe[i + 1] - xe[i]),
+                                   float(ye[j + 1] - ye[j]), fill=False, hatch="//",
+                                   edgecolor="red", linewidth=0.0, gid="failed-cell"))
         ax.add_collection(LineCollection(segments, colors="red", linewidths=2.0,
+                                         clip_on=False, zorder=3,
                                          label="failure region (>= 50 % of runs failed)"))
         ax.legend(loc="upper right", fontsize=8)
     ax.set_xlabel(x)

@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 
 from ohmdrive.errors import NoPathError, ScenarioError
-from ohmdrive.faults import NO_FAULT, Actuator
+from ohmdrive.faults import Actuator, ActuatorFaultKind
+from ohmdrive.faults.base import SensorFaultKind
 from ohmdrive.interop.commonroad.check import check, steps_in_goal
 from ohmdrive.interop.commonroad.drive import (
     FootPointReference,
@@ -205,11 +206,15 @@ def simulate_scenario(s: Scenario, task: Task | None = None, plan: CRPlan | None
     # LocalPath is the LateralPath protocol the path controllers take (the factory's
     # annotation names ohmdrive.planning.Path)
     inner = _make_controller(s2, model, local)  # type: ignore[arg-type]
-    loop = GlobalClosedLoop(model=model, actuator=Actuator(fault=s.fault or NO_FAULT,
-                                                            limits=s.limits),
+    actuator = Actuator(faults=tuple(f for f in s.all_faults if isinstance(f, ActuatorFaultKind)),
+                        limits=s.limits)
+    loop = GlobalClosedLoop(model=model, actuator=actuator,
                             controller=LocalFrameController(inner, local),
                             reference=FootPointReference(local), speed=plan.speed,
-                            start="rest", sensors=s.sensors, x0=task.start.x,
+                            start="rest", sensors=s.sensors,
+                            sensor_faults=tuple(f for f in s.faults
+                                                if isinstance(f, SensorFaultKind)),
+                            x0=task.start.x,
                             y0=task.start.y, psi0=task.start.psi)
     began = time.perf_counter()
     result = simulate(loop, steps * task.dt, dt)
