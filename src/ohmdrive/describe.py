@@ -67,7 +67,8 @@ def reference_text(s: Scenario) -> str:
     if isinstance(ref, StepSteer):
         return f"an open-loop step steer of {ref.steer:g} rad at t = {ref.t0:g} s"
     pb = s.planning
-    assert pb is not None, "a lane-change scenario is validated to have a road"
+    if pb is None:
+        return "a lane change on a CommonRoad road"
     n = len(pb.obstacles)
     return (f"a lane change planned ({pb.config.method}, {pb.config.smoothing} smoothing) on a "
             f"{pb.road.lanes}-lane, {pb.road.length:g} m road around {n} "

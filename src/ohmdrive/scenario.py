@@ -303,6 +303,13 @@ def default_settle_time(reference: SineReference | StepSteer | LaneChange,
     No window for an open-loop manoeuvre (it has no tracking error to settle); otherwise
     the smaller of :data:`DEFAULT_SETTLE_TIME` and :data:`SETTLE_FRACTION` of the run, so
     the default never reaches the end of a short run.
+
+    Parameters
+    ----------
+    reference
+        The scenario's reference (or open-loop manoeuvre).
+    duration
+        Simulated time [s].
     """
     if isinstance(reference, StepSteer):
         return 0.0
@@ -316,6 +323,15 @@ def default_start(model: str, reference: SineReference | StepSteer | LaneChange,
     ``rest`` for the paper model (the paper's runs) and ``on-reference`` otherwise, unless
     the reference starts faster sideways than the car can drive (a sine with
     ``amplitude * omega >= vx`` on a model with a global pose): then ``rest``.
+
+    Parameters
+    ----------
+    model
+        The plant model kind.
+    reference
+        The scenario's reference (or open-loop manoeuvre).
+    speed
+        The longitudinal speed schedule.
     """
     if model == "paper":
         return "rest"
@@ -370,6 +386,13 @@ def load_planning(path: str | Path, overrides: Mapping[str, Any] | None = None
     (and ``name``, default the file's stem). The tables only a simulation reads
     (:data:`PLAN_ONLY_IGNORED`) may stand in the file and are not read here:
     ``load_scenario`` validates them. Any other key is an error.
+
+    Parameters
+    ----------
+    path
+        TOML scenario file.
+    overrides
+        Dotted keys to set before validation, e.g. ``{"planner.method": "min-resistance"}``.
 
     Raises
     ------
@@ -469,6 +492,11 @@ def plan_scenario(s: Scenario) -> tuple[Plan, PlannedPath]:
 def plan_scenario_checked(s: Scenario) -> DrivablePlan:
     """:func:`plan_scenario` with the path's drivability (peaks, over-limit flag).
 
+    Parameters
+    ----------
+    s
+        A scenario with a ``[road]`` table.
+
     Raises
     ------
     NoPathError
@@ -481,13 +509,24 @@ def plan_scenario_checked(s: Scenario) -> DrivablePlan:
 
 
 def plan_problem(pb: PlanningProblem) -> tuple[Plan, PlannedPath]:
-    """Plan and smooth a lane change (:func:`plan_scenario` without the scenario)."""
+    """Plan and smooth a lane change (:func:`plan_scenario` without the scenario).
+
+    Parameters
+    ----------
+    pb
+        The planning problem.
+    """
     planned = plan_problem_checked(pb)
     return planned.plan, planned.path
 
 
 def plan_problem_checked(pb: PlanningProblem) -> DrivablePlan:
     """Plan and smooth a planning problem, with the path's drivability.
+
+    Parameters
+    ----------
+    pb
+        The planning problem.
 
     Raises
     ------

@@ -52,6 +52,9 @@ class ClosedLoop:
         Initial state.
     sensors : Sensors or None
         Measurement noise, bias and delay (None: ideal).
+    sensor_faults : tuple of SensorFaultKind
+        Sensor faults (``[[faults]]`` of the ``sensor-*`` kinds), applied to what the
+        controller reads.
     """
 
     model: VehicleModel

@@ -441,7 +441,8 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
             except NoPathError as exc:  # the goal window cannot be met at this speed
                 first = first or exc
                 break
-    assert first is not None
+    if first is None:  # CRUISE_SCALES is never empty: every pass above records an error
+        raise NoPathError("no cruise speed to plan at", key="goal", file=task.source)
     if isinstance(first, NoPathError) and first.key == "obstacles":
         try:  # keep the lane and follow the gap the ego starts in (docs/commonroad.md)
             return _plan_on(task, goal, lanelets, False, ego_length, ego_width, opts, began,
