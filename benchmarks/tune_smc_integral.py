@@ -5,7 +5,8 @@ lag, limits, noisy sensors) with no fault, a 0.03 rad bias and both faults (p = 
 d = 0.03 rad) at 10 and 25 m/s; prints the RMS and largest lateral error of each run. The
 class defaults (those of ``smc``) leave the loop unstable at 25 m/s; the selected tuning
 (``preview_time = 0.1 s``, the other gains at their defaults) is the one whose largest
-error over all six cases is lowest (0.388 m on this machine).
+error over all six cases was lowest when it was chosen (docs/control.md gives the current
+grid's figures).
 
 Usage: ``python benchmarks/tune_smc_integral.py`` (60 runs on 2 processes, ~1 min).
 """
