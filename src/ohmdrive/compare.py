@@ -4,8 +4,8 @@ A layer above the core (it imports :mod:`ohmdrive.plots`). The base scenario is
 ``lane-change-nonlinear`` (nonlinear tyres, 50 ms steering lag, rate and angle limits,
 noisy delayed sensors). Each case changes only what its name says:
 
-- fault during the lane change (t = 1.6 s, before the lane line is crossed at 2.1 s): ``none``; ``effectiveness`` (p = 0.5); ``bias``
-  (d = 0.03 rad); ``both``;
+- fault during the lane change (t = 1.6 s, before the lane line is crossed at 2.1 s):
+  ``none``; ``effectiveness`` (p = 0.5); ``bias`` (d = 0.03 rad); ``both``;
 - plant: ``linear`` (the bicycle model, linear tyres) or ``nonlinear`` (magic formula);
   actuator and sensors are the same for both;
 - speed 10 or 25 m/s, with the road (10 s of driving) and the obstacle (at 5 s) scaled.
