@@ -15,12 +15,14 @@ from hypothesis import strategies as st
 pytest.importorskip("commonroad")
 pytest.importorskip("commonroad_dc")
 import shapely
+import shapely.affinity
 
 from ohmdrive.cli import main
 from ohmdrive.errors import NoPathError
 from ohmdrive.interop.commonroad import generate
 from ohmdrive.interop.commonroad.frame import Frame
 from ohmdrive.interop.commonroad.run import simulate_scenario, xml_scenario
+from ohmdrive.planning.qp import TOLERANCE_PAD
 
 _ROOT = Path(__file__).resolve().parents[1]
 # beside the project (CI's clone), or beside the folder of worktrees (a developer's)
@@ -215,13 +217,22 @@ def test_curved_road_frenet_plan_and_tracking(scenarios: dict[str, Path]) -> Non
     # the plan passes the slower car (1.8 m wide, in the ego lane at d = 0): its centre
     # keeps half both widths plus the 0.3 m margin to the side, then it returns to d = 0
     assert plan.d.max() >= 0.9 + 0.5 * 1.61 + 0.3
-    assert abs(plan.d[-1]) < 1e-6
+    # back at the lane centre to the QP's precision: OSQP stops at 1e-4 on the scaled
+    # unknowns and the integrated offsets drift by ~1e-4 m, which is why the optimizer pads
+    # its own corridor and end band by TOLERANCE_PAD (planning/qp.py); the end band itself
+    # is +-0.95 m wide, so this still pins the end to the centre
+    assert abs(plan.d[-1]) < TOLERANCE_PAD
     # the road's own curvature (R = 120 m) is in the plan's curvature and within the limit
     # (lane centre at radius 120 - 1.75 m, an offset d is d further in) where d is held
     # (away from the map's ends, where the smoothing spline bends the reference line)
-    held = (np.abs(np.gradient(plan.d, plan.s)) < 1e-9) & (plan.s < plan.s[-1] - 30.0) \
+    # ("held": the path's own slope and second derivative in the frame are below 1e-3 and
+    # 1e-4 1/m, about 1 % of the road's 1/118 1/m; the QP's solution is never exactly flat.
+    # The jerk-bounded pass and return span most of the 140 m map, so what is held in the
+    # middle is the return to d = 0: some 9 m, 37 samples)
+    _, d1, d2 = plan.path.evaluate(plan.path.x)
+    held = (np.abs(d1) < 1e-3) & (np.abs(d2) < 1e-4) & (plan.s < plan.s[-1] - 30.0) \
         & (plan.s > 30.0)
-    assert held.sum() > 40
+    assert held.sum() >= 20
     expect = 1.0 / (120.0 - 1.75 - plan.d[held])
     assert float(np.median(plan.kappa[held] / expect)) == pytest.approx(1.0, abs=0.03)
     assert plan.peak_lateral_accel <= 3.0 + 0.05
@@ -268,8 +279,17 @@ def test_toml_points_at_a_commonroad_file(scenarios: dict[str, Path], tmp_path: 
     assert main(["plan", str(toml), "--out", str(tmp_path / "x"), "--planning-problem",
                  "5"]) == 2
     assert not (tmp_path / "x").exists()
-    # the ramp ends at x = 80 m: the plan is in the main lane (d = 0) before it
-    assert np.all(np.abs(path["d"][path["x"] > 78.0]) < 1e-6)
+    # the ramp (y < 3.5 m) ends at x = 80 m: from there the ego's oriented footprint
+    # (commonroad2: 4.508 x 1.610 m) is on the main lane (shapely, independent of the
+    # planner). The lane change is not over by then (the jerk bound at 12 m/s, curvature
+    # rate <= 5 / 12^3 1/m^2, makes a 3.5 m change at least (32 * 3.5 * 12^3 / 5)^(1/3)
+    # = 33.8 m long), only out of the ramp; it ends at the main lane's centre (d = 0)
+    beyond = shapely.box(80.0, -10.0, 400.0, 3.5)
+    for x, y, psi in zip(path["x"], path["y"], path["psi"], strict=True):
+        ego = shapely.affinity.rotate(shapely.box(x - 2.254, y - 0.805, x + 2.254, y + 0.805),
+                                      psi, origin=(x, y), use_radians=True)
+        assert ego.intersection(beyond).area < 1e-9
+    assert abs(path["d"].iloc[-1]) < TOLERANCE_PAD
     # the rest of the TOML applies as usual: an actuator fault during the merge
     with toml.open("a") as f:
         f.write('[fault]\nt = 2.0\np = 0.7\nd = 0.01\n')
@@ -285,8 +305,7 @@ def test_toml_points_at_a_commonroad_file(scenarios: dict[str, Path], tmp_path: 
 # --- the public scenarios -------------------------------------------------------------
 
 @needs_shared
-@pytest.mark.parametrize("name", ["ZAM_Tutorial-1_2_T-1", "FRA_Anglet-1_1_T-1",
-                                  "C-DEU_B471-1_3_T-1"])
+@pytest.mark.parametrize("name", ["ZAM_Tutorial-1_2_T-1", "FRA_Anglet-1_1_T-1"])
 def test_public_scenarios_solved(name: str) -> None:
     run = simulate_scenario(xml_scenario(SHARED / f"{name}.xml"))
     assert run.refusal() is None
@@ -295,14 +314,40 @@ def test_public_scenarios_solved(name: str) -> None:
 
 
 @needs_shared
-def test_b471_overtakes_through_the_oncoming_lane_after_the_overtaking_car() -> None:
-    run = simulate_scenario(xml_scenario(SHARED / "C-DEU_B471-1_3_T-1.xml"))
-    plan = run.plan
-    assert plan.corridor.oncoming == (38811,)
-    # at full speed the car overtaking in the oncoming lane blocks it: the plan slows down
-    assert plan.cruise_cap < run.task.start.v
-    # and passes the stopped 3 m wide obstacle (d = 0) in the oncoming lane
-    assert plan.d.max() >= 1.5 + 0.5 * 1.61 + 0.3
+def test_b471_refused_with_the_missing_capability(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    # the ego starts at 17 m/s with a stopped 6 x 3 m obstacle 20.5 m ahead (its rear less
+    # the ego's half length and margin) and a car overtaking it in the oncoming lane at
+    # ~26 m/s that is beside the obstacle when the ego gets there. Braking at the profile's
+    # 3 m/s^2 the ego cannot stop before the obstacle (17^2 / 6 = 48 m) and it reaches it
+    # before the car has passed, so there is no overtake after it within the lateral
+    # bounds; a plan would need speed planning around traffic (harder braking, waiting)
+    from ohmdrive.interop.commonroad.planner import DECEL
+
+    path = (SHARED / "C-DEU_B471-1_3_T-1.xml").resolve()
+    assert 17.0**2 / (2.0 * DECEL) > 20.5
+    err = _refused(path, tmp_path, capsys)
+    assert "no speed planning around traffic" in err
+    assert "obstacle 0 blocks the road between x=20.5 m and x=31.5 m" in err
+    assert "braking at 3 m/s^2: 48 m to stop" in err
+    assert "keeping the lane, the ego's gap closes" in err
+
+
+def test_speed_profile_starts_at_the_initial_speed() -> None:
+    # a cruise cap below the initial speed is reached by braking at DECEL, never by a jump
+    # (the profile used to start at the cap: B471's 17 m/s became 8.5 m/s at t = 0)
+    from ohmdrive.interop.commonroad.planner import ACCEL, DECEL, _profile
+
+    sigma = np.arange(0.0, 200.0, 1.0)
+    cap = np.where(sigma < 120.0, 8.5, 14.0)
+    prof = _profile(sigma, sigma, 17.0, cap)
+    assert prof.v[0] == 17.0
+    dv2 = np.diff(prof.v**2) / np.diff(sigma)
+    assert dv2.min() >= -2.0 * DECEL - 1e-9 and dv2.max() <= 2.0 * ACCEL + 1e-9
+    # braking from 17 to 8.5 m/s at 3 m/s^2 takes (17^2 - 8.5^2) / 6 = 36.1 m
+    reached = sigma[np.flatnonzero(prof.v <= 8.5 + 1e-9)[0]]
+    assert reached == pytest.approx((17.0**2 - 8.5**2) / (2.0 * DECEL), abs=1.0)
+    assert np.all(prof.v[sigma >= reached] <= cap[sigma >= reached] + 1e-9)
 
 
 @needs_shared

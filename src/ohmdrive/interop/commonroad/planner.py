@@ -6,17 +6,20 @@ Steps (docs/commonroad.md):
 2. Speed profile ``v(sigma)`` along the start lane's arc length ``sigma``
    (``d sigma = (1 - kappa_ref d0) ds``): the constant initial speed when it meets the goal's
    time window, velocity interval and the curve-speed limit; otherwise
-   ``v = min(v_cruise, v_curve, v_goal)`` with a forward pass at ``ACCEL`` and a backward pass
-   at ``DECEL``, ``v_cruise`` found by bisection so that the ego is at the middle of the goal
-   region at the middle of its time window. ``v_curve = sqrt(ROAD_SHARE a_lat / kappa_w)``,
+   ``v = min(v_cruise, v_curve, v_goal)`` with a backward pass at ``DECEL`` and a forward
+   pass from the initial speed at ``ACCEL`` up and ``DECEL`` down (no jump of speed),
+   ``v_cruise`` found by bisection so that the ego is at the middle of the goal region at
+   the middle of its time window. ``v_curve = sqrt(ROAD_SHARE a_lat / kappa_w)``,
    ``kappa_w`` the road curvature averaged over +-5 m (a 10 m chord, as the data README).
 3. Obstacles in ``(s, d)``: every obstacle footprint (its real polygon and orientation) is
    projected into the frame *at the time the ego reaches each station* (from the obstacle's
    own predicted trajectory); the stations where it overlaps the ego along the road form
    runs, and each run becomes one box of the planner (the union of the obstacle's ``d``
    extents over the run). Closed lane stretches are boxes too.
-4. ``plan`` + ``smooth`` on a straight :class:`~ohmdrive.planning.Road` in ``(s - s0, y)``;
-   the lane change gets the lateral-acceleration budget the road's own curvature leaves.
+4. :func:`~ohmdrive.planning.drivable.plan_path` (network, piecewise-jerk QP, oriented
+   footprint and drivability checks) on a straight :class:`~ohmdrive.planning.Road` in
+   ``(s - s0, y)`` at the profile's fastest speed: the lane change gets the
+   lateral-acceleration budget the road's own curvature leaves and the jerk bound.
 5. Back to global ``(x, y, psi, kappa)`` through the frame.
 """
 
@@ -192,13 +195,18 @@ class _Profile:
 
 
 def _profile(s: FloatArray, sigma: FloatArray, v0: float, cap: FloatArray) -> _Profile:
-    v = np.minimum(cap, np.inf)
-    v[0] = min(v0, v[0]) if v[0] < v0 else v0
+    """``v <= cap`` where the limits allow: a backward pass at ``DECEL`` into the lower caps
+    ahead, then a forward pass from the initial speed ``v0`` (the ego's, at the first
+    station) at most ``ACCEL`` up and ``DECEL`` down: a cap below ``v0`` near the start is
+    reached after the braking distance, never by a jump of speed."""
+    v = np.array(cap, dtype=np.float64)
     ds = np.diff(sigma)
-    for k in range(1, v.size):  # forward pass: acceleration limit
-        v[k] = min(v[k], math.sqrt(v[k - 1] ** 2 + 2.0 * ACCEL * ds[k - 1]))
     for k in range(v.size - 2, -1, -1):  # backward pass: deceleration limit
         v[k] = min(v[k], math.sqrt(v[k + 1] ** 2 + 2.0 * DECEL * ds[k]))
+    v[0] = v0
+    for k in range(1, v.size):  # forward pass: acceleration and deceleration limits
+        v[k] = min(v[k], math.sqrt(v[k - 1] ** 2 + 2.0 * ACCEL * ds[k - 1]))
+        v[k] = max(v[k], math.sqrt(max(v[k - 1] ** 2 - 2.0 * DECEL * ds[k - 1], 0.0)))
     v = np.maximum(v, V_MIN)
     t = np.concatenate([[0.0], np.cumsum(2.0 * ds / (v[1:] + v[:-1]))])
     return _Profile(s, sigma, v, t)
@@ -446,11 +454,16 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
         try:  # keep the lane and follow the gap the ego starts in (docs/commonroad.md)
             return _plan_on(task, goal, lanelets, False, ego_length, ego_width, opts, began,
                             0.0)
-        except (_Blocked, NoPathError):
-            pass
+        except _Blocked as blocked:
+            gap = blocked.error
+        except NoPathError as exc:
+            gap = exc
         low = CRUISE_SCALES[-1] * task.start.v
+        v0 = task.start.v
         raise NoPathError(f"{first.message}; nor at cruise speeds capped down to "
-                          f"{low:.3g} m/s", key=first.key, file=task.source)
+                          f"{low:.3g} m/s (each reached from {v0:g} m/s braking at "
+                          f"{DECEL:g} m/s^2: {v0 * v0 / (2.0 * DECEL):.0f} m to stop); nor "
+                          f"{gap.message}", key=first.key, file=task.source)
     raise first
 
 
