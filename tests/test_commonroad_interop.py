@@ -194,8 +194,10 @@ def test_simulate_writes_a_solution_commonroad_accepts(
     pps = solution.planning_problem_solutions[0]
     traj = pps.trajectory
     assert traj.state_list[0].time_step == 0
-    assert np.allclose(traj.state_list[0].position, problems.planning_problem_dict[100]
-                       .initial_state.position, atol=1e-9)
+    initial = problems.planning_problem_dict[100].initial_state
+    assert np.allclose(traj.state_list[0].position, initial.position, atol=1e-9)
+    # and at the initial speed (the speed profile starts there, never at a lower cap)
+    assert traj.state_list[0].velocity == pytest.approx(initial.velocity, abs=1e-9)
     dyn = VehicleDynamics.from_model(pps.vehicle_model, pps.vehicle_type)
     ego = create_collision_object(TrajectoryPrediction(traj, dyn.shape))
     assert not create_collision_checker(scenario).collide(ego)
