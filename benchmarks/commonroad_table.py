@@ -3,7 +3,8 @@
 For each scenario: plan and drive with the defaults of ``ohmdrive simulate FILE.xml``
 (``commonroad2`` preset, bicycle plant, rbf-ftc with the robust tuning), check with the
 drivability checker, and report collision, road departure, goal reached, feasible, min
-clearance, peak lateral acceleration (``|Vx r|`` of the run), the start offset, the max
+clearance, peak lateral acceleration (``|Vx r|`` of the run, and ``v^2 |kappa|`` of the
+plan), the start offset, the max
 cross-track error after 2 s, planning and simulation time, or why the task is refused.
 Then every controller on both plants on the scenarios that plan (US101 excepted: its
 closed loop runs at ~1 ms RK4 steps), to show which work on curved roads.
@@ -81,25 +82,27 @@ def main() -> None:
              f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load "
              f"average {os.getloadavg()[0]:.2f} at the start.", "",
              "| scenario | collision | road departure | goal reached | feasible | "
-             "min clearance [m] | peak lat. acc. [m/s^2] | start offset [m] | "
+             "min clearance [m] | peak lat. acc. [m/s^2] | plan peak lat. acc. [m/s^2] | "
+             "start offset [m] | "
              "max cross-track error after 2 s [m] | "
              "planning [s] | simulation [s] | RK4 step [ms] | speed profile |",
              "| --- | --- | --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: "
-             "| --- |"]
+             "| ---: | --- |"]
     refused: list[str] = []
     planned: list[Path] = []
     for f in files:
         r = _row(f)
         name = f.stem
         if "collision" not in r:
-            lines.append(f"| {name} | refused | | | | | | | | | | | |")
+            lines.append(f"| {name} | refused | | | | | | | | | | | | |")
             refused.append(f"- **{name}**: {r['refused']}")
             continue
         planned.append(f)
         lines.append(
             f"| {name} | {_yes(r['collision'])} | {_yes(r['road_departure'])} | "
             f"{_yes(r['goal_reached'])} | {_yes(r['feasible'])} | {r['min_clearance_m']} | "
-            f"{r['peak_lateral_accel_mps2']} | {r['start_offset_m']} | "
+            f"{r['peak_lateral_accel_mps2']} | {r['plan_peak_lateral_accel_mps2']} | "
+            f"{r['start_offset_m']} | "
             f"{r['max_cross_track_error_after_2s_m']} | "
             f"{r['planning_time_s']} | {r['simulation_time_s']} | "
             f"{1e3 * r['rk4_step_s']:.3g} | {r['speed_profile']} |")
