@@ -435,7 +435,7 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
     lanelets = _goal_lanelets(task, goal) if goal.polygons or goal.lanelets else None
     if goal.polygons and not lanelets:
         raise NoPathError("the goal position lies on no lanelet", key="goal", file=task.source)
-    first: OhmdriveError | None = None
+    errors: list[NoPathError] = []  # each attempt's, in order
     for scale in CRUISE_SCALES:  # full speed first, then slower cruise speeds
         top = math.inf if scale == 1.0 else scale * task.start.v
         for oncoming in (False, True):
@@ -443,14 +443,14 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
                 return _plan_on(task, goal, lanelets, oncoming, ego_length, ego_width, opts,
                                 began, top)
             except _Blocked as blocked:
-                first = first or blocked.error
+                errors.append(blocked.error)
                 if not blocked.corridor_has_oncoming:
                     break
             except NoPathError as exc:  # the goal window cannot be met at this speed
-                first = first or exc
+                errors.append(exc)
                 break
-    assert first is not None
-    if isinstance(first, NoPathError) and first.key == "obstacles":
+    first = errors[0]  # CRUISE_SCALES is not empty: every scale records one
+    if first.key == "obstacles":
         try:  # keep the lane and follow the gap the ego starts in (docs/commonroad.md)
             return _plan_on(task, goal, lanelets, False, ego_length, ego_width, opts, began,
                             0.0)
