@@ -34,6 +34,8 @@ class SimulationResult(Mapping[str, FloatArray]):
       ``X, Y, vy, psi, r``) and ``vx`` [m/s];
     - ``delta_cmd`` [rad]: the controller's command v; ``delta`` [rad]: the road-wheel angle
       applied (after fault and limits);
+    - ``y_meas`` [m], ``psi_meas`` [rad], ``r_meas`` [rad/s]: the measured lateral position,
+      yaw angle and yaw rate the controller saw (after sensor noise, bias and delay);
     - ``theta_hat``, ``h_hat``, ``w_norm``: the adaptive estimates (rbf-ftc only);
     - ``theta_f = g1 p`` and ``h_f = g1 d`` (eq. 12) and ``p``, ``d``: the true fault.
 

@@ -76,6 +76,7 @@ class _Stage:
     vel: float
     vx: float
     m: Measurement
+    sensed: Measurement
 
 
 class _Dynamics:
@@ -121,7 +122,8 @@ class _Dynamics:
         parts = [dxp, dxc]
         if self.n_act:
             parts.insert(1, np.array([loop.actuator.derivative(t, v, act_state)]))
-        return _Stage(np.concatenate(parts), v, delta, ref or _NAN_REF, m.pos, m.vel, vx, m)
+        return _Stage(np.concatenate(parts), v, delta, ref or _NAN_REF, m.pos, m.vel, vx, m,
+                      sensed)
 
     def tracked_gain(self, stage: _Stage) -> float:
         """Nominal input gain of the controller's tracked output at ``stage``.
@@ -178,14 +180,14 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
     """
     steps = check_grid(duration, dt)
     z = loop.initial_state()
-    need = (steps + 1) * (z.size + 9) * 8
+    need = (steps + 1) * (z.size + 12) * 8
     if need > MAX_TRACE_BYTES:
         raise ScenarioError(f"{steps:,} steps would need {need / 2**30:.0f} GiB of traces "
                             f"(limit {MAX_TRACE_BYTES / 2**30:.0f} GiB): shorten the run or "
                             "raise dt (a sweep keeps no traces)", key="simulation.duration")
     f = _Dynamics(loop, steps, dt)
     states = np.full((steps + 1, z.size), np.nan)
-    rec = np.full((steps + 1, 9), np.nan)
+    rec = np.full((steps + 1, 12), np.nan)
     every = max(1, steps // 100)
     diverged_at: float | None = None
     for k in range(steps + 1):
@@ -195,7 +197,7 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
             s1 = f(t, z, first=True)
         states[k] = z
         rec[k] = (s1.v, s1.delta, s1.ref.pos, s1.ref.vel, s1.ref.acc, s1.pos, s1.vel, s1.vx,
-                  f.tracked_gain(s1))
+                  f.tracked_gain(s1), s1.sensed.pos, s1.sensed.yaw, s1.sensed.yaw_rate)
         if _diverged(z, s1):
             diverged_at = t
             break
@@ -230,6 +232,8 @@ def _result(loop: ClosedLoop, t: FloatArray, states: FloatArray, rec: FloatArray
     sig["vx"] = rec[:, 7]
     sig["delta_cmd"] = rec[:, 0]
     sig["delta"] = rec[:, 1]
+    # what the controller saw (sensor noise, bias, delay): the diagnosis works from these
+    sig["y_meas"], sig["psi_meas"], sig["r_meas"] = rec[:, 9], rec[:, 10], rec[:, 11]
     ctrl = loop.controller.state_names
     if "theta_hat" in ctrl:
         sig["theta_hat"] = states[:, names.index("theta_hat")]

@@ -1,0 +1,53 @@
+"""Detector thresholds from a target mean time between false alarms.
+
+For a CUSUM on white N(0, 1) data the mean time between false alarms grows exponentially
+with the threshold (Siegmund's approximation, B&N 1993 eq. 5.2.44:
+``ARL0 = (exp(h') - h' - 1) / (nu^2 / 2)`` samples, ``h' = h + 1.166 nu``), and so does the
+GLR's. Real residuals are coloured and heavier-tailed (model mismatch), so the rate of alarms
+of one residual channel is modelled as ``rate(h) = exp(a - b h)`` per second, with ``a`` and
+``b`` fitted on fault-free runs of the realistic setup (nonlinear tyres, 50 ms actuator lag,
+sensor noise and delay, lane changes at 10-25 m/s) by ``benchmarks/calibrate_diagnosis.py``.
+The monitor watches ``n`` channels and alarms on any, so each channel gets the rate
+``1 / (n T)`` for a target ``T`` of the whole monitor:
+``h = (a + ln(n T)) / b``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from types import MappingProxyType
+
+
+@dataclass(frozen=True)
+class TailFit:
+    """``rate(h) = exp(a - b h)`` alarms per second of one residual channel.
+
+    Attributes
+    ----------
+    a : float
+        Log rate [ln(1/s)] at ``h = 0``.
+    b : float
+        Decay per unit of threshold, > 0.
+    source : str
+        Where the numbers come from.
+    """
+
+    a: float
+    b: float
+    source: str
+
+
+# fitted by benchmarks/calibrate_diagnosis.py (see docs/diagnosis.md for the run)
+CALIBRATION: MappingProxyType[str, TailFit] = MappingProxyType({
+    "cusum": TailFit(a=2.75, b=1.0, source="benchmarks/calibrate_diagnosis.py"),
+    "glr": TailFit(a=2.75, b=1.0, source="benchmarks/calibrate_diagnosis.py"),
+})
+
+
+def threshold(method: str, false_alarm_interval: float, channels: int,
+              fit: TailFit | None = None) -> float:
+    """Threshold of each channel's detector for a monitor-wide mean time between false
+    alarms of ``false_alarm_interval`` [s] over ``channels`` channels."""
+    f = fit if fit is not None else CALIBRATION[method]
+    return max(0.0, (f.a + math.log(channels * false_alarm_interval)) / f.b)

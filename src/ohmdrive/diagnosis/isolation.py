@@ -1,0 +1,60 @@
+"""Isolation: from the set of residuals that fired to a fault label.
+
+The residual bank is a generalised observer scheme (Frank 1990): besides the filter on all
+three measured signals (detection only), one filter per signal left out. The filter that
+leaves out signal ``s`` is driven by the nominal steering angle and the other two signals
+only, so a fault on ``s`` cannot reach its residual; a fault on any other signal or on the
+actuator can. The theoretical fault-signature matrix (1: the residual is sensitive to the
+fault, 0: it is decoupled from it by construction):
+
+==============  ========  ==========  ========
+fault           ``no-y``  ``no-psi``  ``no-r``
+==============  ========  ==========  ========
+actuator        1         1           1
+sensor ``y``    0         1           1
+sensor ``psi``  1         0           1
+sensor ``r``    1         1           0
+==============  ========  ==========  ========
+
+The columns are distinct, so the four fault classes are isolable under single faults.
+What a sensor fault's kind is (bias, drift or stuck value) the signature does not say: a
+sensor whose measured value is exactly constant over the isolation window is labelled
+``sensor-stuck``, any other additive fault ``sensor-bias``. Every actuator fault kind is
+``actuator``.
+"""
+
+from __future__ import annotations
+
+from types import MappingProxyType
+
+from ohmdrive.diagnosis.estimators import SIGNALS
+
+DETECTION_GROUP = "all"
+ISOLATION_GROUPS = ("no-y", "no-psi", "no-r")
+GROUPS: MappingProxyType[str, tuple[str, ...]] = MappingProxyType({
+    DETECTION_GROUP: SIGNALS,
+    **{f"no-{s}": tuple(o for o in SIGNALS if o != s) for s in SIGNALS},
+})
+# fault class -> which isolation residuals fire (ISOLATION_GROUPS order)
+SIGNATURES: MappingProxyType[str, tuple[int, int, int]] = MappingProxyType({
+    "actuator": (1, 1, 1),
+    "sensor:y": (0, 1, 1),
+    "sensor:psi": (1, 0, 1),
+    "sensor:r": (1, 1, 0),
+})
+
+
+def isolate(fired: tuple[int, int, int]) -> str | None:
+    """The fault class whose signature is ``fired`` exactly, else None (not isolated)."""
+    for label, signature in SIGNATURES.items():
+        if signature == fired:
+            return label
+    return None
+
+
+def label(fault_class: str | None, stuck: bool) -> str | None:
+    """The reported label: ``actuator``, ``sensor-bias:S`` or ``sensor-stuck:S``."""
+    if fault_class is None or fault_class == "actuator":
+        return fault_class
+    signal = fault_class.split(":")[1]
+    return f"sensor-{'stuck' if stuck else 'bias'}:{signal}"

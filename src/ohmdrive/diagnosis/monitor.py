@@ -1,0 +1,324 @@
+"""The fault monitor: residual bank, sequential tests and isolation over a simulation result.
+
+It runs offline over what a real monitor would have had online: the controller's steering
+command ``delta_cmd`` and the measured ``y_meas``, ``psi_meas``, ``r_meas`` of the trace,
+with the vehicle, actuator and sensor models of the scenario (never the true state or the
+true fault). Steps:
+
+1. The nominal actuator (saturation, rate limit, lag of :mod:`ohmdrive.faults`, fault-free)
+   turns the command into the nominal road-wheel angle.
+2. The measurements are realigned by the known sensor delay and averaged over blocks of
+   ``sample_time``; the input is averaged over the same blocks.
+3. The residual bank (:data:`~ohmdrive.diagnosis.isolation.GROUPS`) filters them; each
+   normalised innovation channel gets a CUSUM or GLR detector whose threshold is set from
+   the target mean time between false alarms (:mod:`~ohmdrive.diagnosis.calibration`).
+4. The first alarm is the detection; the isolation residuals that fire within
+   ``isolation_window`` after it give the signature, hence the label.
+
+Alarm times are when the data that raised them was available: block end plus sensor delay.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ohmdrive.diagnosis.calibration import threshold
+from ohmdrive.diagnosis.detection import Detection, Method, detect
+from ohmdrive.diagnosis.estimators import (
+    SIGNALS,
+    ExtendedKalman,
+    FilterOutput,
+    FloatArray,
+    LateralFilter,
+    LinearKalman,
+    NoiseModel,
+    block_std,
+)
+from ohmdrive.diagnosis.isolation import GROUPS, ISOLATION_GROUPS, isolate, label
+from ohmdrive.errors import ScenarioError
+from ohmdrive.faults import SteeringLimits, actuator_rate, actuator_target
+from ohmdrive.params import VehicleParams
+from ohmdrive.sensors import Sensors
+from ohmdrive.sim.result import SimulationResult
+from ohmdrive.vehicle.tyres import TyreParams
+
+MEASURED = ("y_meas", "psi_meas", "r_meas")  # trace columns, in SIGNALS order
+SENSOR_CHANNEL = {"y": "pos", "psi": "yaw", "r": "yaw_rate"}
+STD_FLOOR = (1e-3, 1e-4, 1e-4)  # m, rad, rad/s: the noise floor of ideal sensors
+SUPPORTED_MODELS = ("bicycle", "nonlinear")
+
+
+@dataclass(frozen=True)
+class DiagnosisConfig:
+    """Options of the monitor (the ``[diagnosis]`` table and the design constants).
+
+    Attributes
+    ----------
+    method : {"cusum", "glr"}
+        Sequential test.
+    false_alarm_interval : float
+        Target mean time between false alarms [s] of the whole monitor, > 0.
+    estimator : {"ekf", "kf"}
+        Extended KF on the plant's tyre model, or steady-state KF on the linear bicycle.
+    sample_time : float
+        Residual sample time [s] (measurement averaging block).
+    nu : float
+        CUSUM design change [residual standard deviations].
+    window : int
+        GLR window [samples].
+    isolation_window : float
+        Time [s] after the first alarm over which the signature is collected.
+    q_vy, q_r : float
+        Process-noise densities of the estimators (:class:`NoiseModel`).
+    """
+
+    method: Method = "cusum"
+    false_alarm_interval: float = 3600.0
+    estimator: str = "ekf"
+    sample_time: float = 0.01
+    nu: float = 1.0
+    window: int = 50
+    isolation_window: float = 0.5
+    q_vy: float = 0.01
+    q_r: float = 5e-5
+
+    def __post_init__(self) -> None:
+        if self.method not in ("cusum", "glr"):
+            raise ScenarioError(f"must be 'cusum' or 'glr', got {self.method!r}", key="method")
+        if not math.isfinite(self.false_alarm_interval) or self.false_alarm_interval <= 0:
+            raise ScenarioError(f"must be finite and > 0 s, got {self.false_alarm_interval!r}",
+                                key="false_alarm_interval")
+        if self.estimator not in ("ekf", "kf"):
+            raise ScenarioError(f"must be 'ekf' or 'kf', got {self.estimator!r}",
+                                key="estimator")
+
+
+@dataclass(frozen=True)
+class Plant:
+    """What the monitor knows of the car: the nominal models of the scenario.
+
+    Attributes
+    ----------
+    model : {"bicycle", "nonlinear"}
+        Vehicle model kind.
+    params : VehicleParams
+        Vehicle parameters.
+    tyres : TyreParams or None
+        Magic-formula tyres (``nonlinear``).
+    limits : SteeringLimits or None
+        Steering actuator limits and servo bandwidth.
+    sensors : Sensors or None
+        Sensor noise and delay.
+    dt : float
+        Simulation step [s] of the traces.
+    """
+
+    model: str
+    params: VehicleParams
+    tyres: TyreParams | None
+    limits: SteeringLimits | None
+    sensors: Sensors | None
+    dt: float
+
+    def __post_init__(self) -> None:
+        if self.model not in SUPPORTED_MODELS:
+            raise ScenarioError(f"diagnosis needs a plant with a global pose "
+                                f"({' or '.join(SUPPORTED_MODELS)}): the estimators do not "
+                                f"support model = {self.model!r}", key="vehicle.model")
+
+
+@dataclass(frozen=True)
+class DiagnosisReport:
+    """What the monitor found in one run.
+
+    Attributes
+    ----------
+    times : ndarray
+        Availability time [s] of each residual sample.
+    residuals : dict of str to ndarray
+        Normalised residuals ``res_GROUP_SIGNAL``.
+    alarms : dict of str to ndarray of bool
+        Alarm flags per residual group ``alarm_GROUP``.
+    alarm_times : ndarray
+        Times [s] of all alarms (any channel), sorted, without repeats.
+    detected_at, detection_delay : float or None
+        First alarm at or after the onset (the first alarm if ``onset`` is None) and its
+        delay after the onset [s].
+    isolated : str or None
+        Label of the isolated fault, None if not detected or not isolated.
+    false_alarms : int
+        Alarms before the onset (every alarm if ``onset`` is None).
+    fired : tuple of int
+        The isolation signature collected after the detection.
+    """
+
+    times: FloatArray
+    residuals: dict[str, FloatArray]
+    alarms: dict[str, np.ndarray]
+    alarm_times: FloatArray
+    detected_at: float | None
+    detection_delay: float | None
+    isolated: str | None
+    false_alarms: int
+    fired: tuple[int, int, int] = field(default=(0, 0, 0))
+
+    def metrics(self) -> dict[str, float | int | str | None]:
+        """The ``diagnosis`` entry of ``metrics.json``."""
+        return {"detected_at": self.detected_at, "isolated": self.isolated,
+                "false_alarms": self.false_alarms, "detection_delay": self.detection_delay}
+
+    def trace_columns(self, t: FloatArray) -> dict[str, FloatArray]:
+        """Residuals and alarm flags on the trace's grid ``t`` (latest available value)."""
+        idx = np.searchsorted(self.times, t + 1e-12, side="right") - 1
+        ok = idx >= 0
+        out: dict[str, FloatArray] = {}
+        for name, values in self.residuals.items():
+            col = np.full(len(t), np.nan)
+            col[ok] = values[idx[ok]]
+            out[name] = col
+        for name, flags in self.alarms.items():
+            hit = np.zeros(len(t))
+            at = np.searchsorted(t, self.times[flags] - 1e-12)
+            hit[at[at < len(t)]] = 1.0
+            out[name] = hit
+        return out
+
+
+def nominal_angle(cmd: FloatArray, limits: SteeringLimits | None, dt: float) -> FloatArray:
+    """Road-wheel angle of the fault-free actuator for the command history ``cmd``."""
+    if limits is None:
+        return cmd.copy()
+    out = np.empty(len(cmd))
+    state = 0.0
+    for k, v in enumerate(cmd.tolist()):
+        out[k] = state
+        target = actuator_target(v, 1.0, 0.0, limits.steer_max)
+        state += dt * actuator_rate(target, state, limits.bandwidth, limits.rate_max)
+    return out
+
+
+@dataclass(frozen=True)
+class Blocks:
+    """The monitor's input: block-averaged and delay-aligned samples."""
+
+    u: FloatArray
+    z: FloatArray
+    vx: FloatArray
+    times: FloatArray
+    raw_range: FloatArray  # per block and signal, max - min of the raw measurement
+    block: int
+
+
+def make_blocks(result: SimulationResult, plant: Plant, sample_time: float,
+                measured: FloatArray | None = None) -> Blocks:
+    """Average the trace into blocks of ``sample_time``; ``measured`` replaces the
+    measured signals (n, 3) of the trace, for tests of the detector alone."""
+    n_all = len(result.t)
+    z_raw = measured if measured is not None else np.column_stack(
+        [result[c] for c in MEASURED])
+    finite = np.isfinite(z_raw).all(axis=1) & np.isfinite(result["delta_cmd"])
+    n_ok = int(np.argmin(finite)) if not finite.all() else n_all
+    lag = 0 if plant.sensors is None else round(plant.sensors.delay / plant.dt)
+    block = max(1, round(sample_time / plant.dt))
+    half = block // 2
+    delta = nominal_angle(result["delta_cmd"][:n_ok], plant.limits, plant.dt)
+    z_al = z_raw[lag:n_ok]  # z_al[k]: the state at sample k
+    n_state = len(z_al)
+    n_blocks = (n_state - block) // block
+    if n_blocks < 2:
+        raise ScenarioError(f"the run is too short for diagnosis blocks of {sample_time} s",
+                            key="diagnosis")
+    j = np.arange(1, n_blocks + 1)
+    starts = j * block - half
+    idx = starts[:, None] + np.arange(block)[None, :]
+    z = z_al[idx].mean(axis=1)
+    rng = z_al[idx].max(axis=1) - z_al[idx].min(axis=1)
+    u = delta[(j * block)[:, None] + np.arange(block)[None, :]].mean(axis=1)
+    times = (starts + block - 1 + lag) * plant.dt
+    return Blocks(u=u, z=z, vx=result["vx"][j * block], times=times, raw_range=rng,
+                  block=block)
+
+
+def make_filter(plant: Plant, config: DiagnosisConfig, signals: tuple[str, ...], block: int
+                ) -> LateralFilter:
+    """The estimator of the residual group measuring ``signals``."""
+    std = [0.0, 0.0, 0.0]
+    if plant.sensors is not None:
+        std = [getattr(plant.sensors, SENSOR_CHANNEL[s]).std for s in SIGNALS]
+    noise = NoiseModel(meas_std=tuple(block_std(s, block, f)  # type: ignore[arg-type]
+                                      for s, f in zip(std, STD_FLOOR, strict=True)),
+                       q_vy=config.q_vy, q_r=config.q_r)
+    td = block * plant.dt
+    if config.estimator == "kf":
+        return LinearKalman(plant.params, signals, noise, td)
+    return ExtendedKalman(plant.params, signals, noise, td, plant.tyres)
+
+
+def residual_bank(blocks: Blocks, plant: Plant, config: DiagnosisConfig
+                  ) -> dict[str, FilterOutput]:
+    """Every residual group's filter output."""
+    return {g: make_filter(plant, config, sig, blocks.block).run(blocks.u, blocks.z, blocks.vx)
+            for g, sig in GROUPS.items()}
+
+
+def n_channels() -> int:
+    """Number of scalar residuals the detectors watch."""
+    return sum(len(s) for s in GROUPS.values())
+
+
+def diagnose(result: SimulationResult, plant: Plant, config: DiagnosisConfig,
+             onset: float | None = None, measured: FloatArray | None = None
+             ) -> DiagnosisReport:
+    """Detect and isolate a fault in ``result``.
+
+    Parameters
+    ----------
+    result
+        A simulation with ``delta_cmd``, ``vx`` and the measured signals in its trace.
+    plant
+        The nominal models.
+    config
+        Monitor options.
+    onset
+        Onset [s] of the first fault, if known (for the false-alarm and delay counts).
+    measured
+        Replacement measured signals (n, 3), ``y, psi, r``: a fault added downstream of the
+        sensors, to test the monitor alone.
+    """
+    blocks = make_blocks(result, plant, config.sample_time, measured)
+    outputs = residual_bank(blocks, plant, config)
+    h = threshold(config.method, config.false_alarm_interval, n_channels())
+    residuals: dict[str, FloatArray] = {}
+    alarms: dict[str, np.ndarray] = {}
+    for group, out in outputs.items():
+        flags = np.zeros(len(blocks.times), dtype=bool)
+        for i, sig in enumerate(GROUPS[group]):
+            x = out.normalised[:, i]
+            residuals[f"res_{group}_{sig}"] = x
+            found: Detection = detect(x, config.method, h, config.nu, config.window)
+            flags[found.alarms] = True
+        alarms[f"alarm_{group}"] = flags
+    any_alarm = np.logical_or.reduce(list(alarms.values()))
+    alarm_times = blocks.times[any_alarm]
+    start = -math.inf if onset is None else onset
+    false_alarms = int(np.count_nonzero(alarm_times < start - 1e-12))
+    after = alarm_times[alarm_times >= start - 1e-12]
+    if after.size == 0:
+        return DiagnosisReport(blocks.times, residuals, alarms, alarm_times, None, None, None,
+                               false_alarms)
+    t_det = float(after[0])
+    window = (blocks.times >= t_det - 1e-12) & (blocks.times <= t_det
+                                                 + config.isolation_window + 1e-12)
+    fired = tuple(int(alarms[f"alarm_{g}"][window].any()) for g in ISOLATION_GROUPS)
+    fault_class = isolate(fired)  # type: ignore[arg-type]
+    stuck = False
+    if fault_class is not None and fault_class.startswith("sensor:"):
+        col = SIGNALS.index(fault_class.split(":")[1])
+        stuck = bool(np.all(blocks.raw_range[window, col] == 0.0))
+    return DiagnosisReport(blocks.times, residuals, alarms, alarm_times, t_det,
+                           None if onset is None else t_det - onset,
+                           label(fault_class, stuck), false_alarms,
+                           fired)  # type: ignore[arg-type]
