@@ -11,9 +11,11 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from matplotlib.figure import Figure
 
+from ohmdrive.diagnosis.run import with_diagnosis
 from ohmdrive.metrics import METRIC_NAMES, compute_metrics
 from ohmdrive.outputs import ensure_writable_dir, write_bytes_atomic, write_text_atomic
 from ohmdrive.plots.tracking import (
@@ -57,7 +59,9 @@ def run_scenario(scenario: Scenario, progress: Progress | None = None,
 
     system = loop if loop is not None else build_closed_loop(scenario)
     result = simulate(system, scenario.duration, scenario.dt, tick)
-    return Run(scenario, result, compute_metrics(result, scenario.settle_time))
+    metrics: dict[str, Any] = dict(compute_metrics(result, scenario.settle_time))
+    result = with_diagnosis(scenario, result, metrics)  # [diagnosis]: docs/diagnosis.md
+    return Run(scenario, result, metrics)
 
 
 def _run_pair(pair: tuple[str, str]) -> Run:

@@ -17,6 +17,8 @@ from typing import Any, Literal
 from ohmdrive.control import Controller, OpenLoopController
 from ohmdrive.control.context import ControllerContext
 from ohmdrive.control.registry import CONTROLLERS, gain_keys
+from ohmdrive.diagnosis.monitor import DiagnosisConfig
+from ohmdrive.diagnosis.table import parse_diagnosis
 from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.faults import NO_FAULT, Actuator, ActuatorFault, SteeringLimits
 from ohmdrive.params import VehicleParams, preset
@@ -134,6 +136,7 @@ class Scenario:
     dt: float
     settle_time: float
     start: Literal["rest", "on-reference"]
+    diagnosis: DiagnosisConfig | None = None  # the [diagnosis] table (None: no monitor)
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
@@ -204,6 +207,8 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
     fault = _fault(root.table("fault", None)) if root.has("fault") else None
     limits = _limits(root.table("actuator", None), params, model)
     sensors = _sensors(root.table("sensors", None))
+    diagnosis = (parse_diagnosis(root.table("diagnosis"), model) if root.has("diagnosis")
+                 else None)
     sim = root.table("simulation")
     duration = sim.number("duration")
     dt = sim.number("dt")
@@ -232,8 +237,8 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
     return Scenario(name=name, source=source, params=params, model=model,  # type: ignore[arg-type]
                     speed=speed, reference=reference, planning=planning, controller=controller,
                     gains=gains, fault=fault, tyres=tyres, sensors=sensors, limits=limits,
-                    duration=duration, dt=dt,
-                    settle_time=settle, start=start)  # type: ignore[arg-type]
+                    duration=duration, dt=dt, settle_time=settle,
+                    start=start, diagnosis=diagnosis)  # type: ignore[arg-type]
 
 
 def default_settle_time(reference: SineReference | StepSteer | LaneChange,

@@ -192,11 +192,15 @@ class LinearKalman(LateralFilter):
         innov, std = np.empty((n, m)), np.empty((n, m))
         est = np.empty((n, len(self.states)))
         x = self.initial_state(z[0])
+        grid = np.maximum(SPEED_GRID, np.round(vx / SPEED_GRID) * SPEED_GRID)
+        ad = bd = p = gain = np.empty(0)
         for k in range(n):
-            ad, bd, p, gain = self.matrices(float(vx[k]))
+            if k == 0 or grid[k] != grid[k - 1]:
+                ad, bd, p, gain = self.matrices(float(vx[k]))
+                s_std = np.sqrt(np.diag(self.h @ p @ self.h.T) + np.diag(self.r_cov))
             e = zs[k] - self.h @ x
             innov[k] = e
-            std[k] = np.sqrt(np.diag(self.h @ p @ self.h.T) + np.diag(self.r_cov))
+            std[k] = s_std
             x = x + gain @ e
             est[k] = x
             x = ad @ x + bd[:, 0] * u[k]

@@ -51,6 +51,14 @@ STD_FLOOR = (1e-3, 1e-4, 1e-4)  # m, rad, rad/s: the noise floor of ideal sensor
 SUPPORTED_MODELS = ("bicycle", "nonlinear")
 
 
+def check_supported(model: str) -> None:
+    """Refuse a plant model the estimators do not support (key ``vehicle.model``)."""
+    if model not in SUPPORTED_MODELS:
+        raise ScenarioError(f"diagnosis needs a plant with a global pose "
+                            f"({' or '.join(SUPPORTED_MODELS)}); the estimators do not support "
+                            f"{model!r}", key="vehicle.model")
+
+
 @dataclass(frozen=True)
 class DiagnosisConfig:
     """Options of the monitor (the ``[diagnosis]`` table and the design constants).
@@ -61,8 +69,9 @@ class DiagnosisConfig:
         Sequential test.
     false_alarm_interval : float
         Target mean time between false alarms [s] of the whole monitor, > 0.
-    estimator : {"ekf", "kf"}
-        Extended KF on the plant's tyre model, or steady-state KF on the linear bicycle.
+    estimator : {"kf", "ekf"}
+        Steady-state KF on the linear bicycle (the default), or the extended KF on the
+        plant's own tyre model.
     sample_time : float
         Residual sample time [s] (measurement averaging block).
     nu : float
@@ -77,11 +86,11 @@ class DiagnosisConfig:
 
     method: Method = "cusum"
     false_alarm_interval: float = 3600.0
-    estimator: str = "ekf"
+    estimator: str = "kf"
     sample_time: float = 0.01
     nu: float = 1.0
     window: int = 50
-    isolation_window: float = 0.5
+    isolation_window: float = 1.5
     q_vy: float = 0.01
     q_r: float = 5e-5
 
@@ -124,10 +133,7 @@ class Plant:
     dt: float
 
     def __post_init__(self) -> None:
-        if self.model not in SUPPORTED_MODELS:
-            raise ScenarioError(f"diagnosis needs a plant with a global pose "
-                                f"({' or '.join(SUPPORTED_MODELS)}): the estimators do not "
-                                f"support model = {self.model!r}", key="vehicle.model")
+        check_supported(self.model)
 
 
 @dataclass(frozen=True)
@@ -237,7 +243,7 @@ def make_blocks(result: SimulationResult, plant: Plant, sample_time: float,
     z = z_al[idx].mean(axis=1)
     rng = z_al[idx].max(axis=1) - z_al[idx].min(axis=1)
     u = delta[(j * block)[:, None] + np.arange(block)[None, :]].mean(axis=1)
-    times = (starts + block - 1 + lag) * plant.dt
+    times = np.asarray((starts + block - 1 + lag) * plant.dt, dtype=np.float64)
     return Blocks(u=u, z=z, vx=result["vx"][j * block], times=times, raw_range=rng,
                   block=block)
 

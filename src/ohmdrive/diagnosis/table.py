@@ -1,0 +1,31 @@
+"""The ``[diagnosis]`` scenario table.
+
+Keys: ``enabled`` (bool, default true), ``method`` (``"cusum"`` or ``"glr"``, default
+``"cusum"``), ``false_alarm_interval`` (s, > 0, default 3600: the target mean time between
+false alarms) and ``reconfigure`` (bool, default false). Reconfiguration (the virtual
+sensor) is not available yet: ``reconfigure = true`` is an error, not an ignored key.
+"""
+
+from __future__ import annotations
+
+from ohmdrive.diagnosis.detection import METHODS
+from ohmdrive.diagnosis.monitor import DiagnosisConfig, check_supported
+from ohmdrive.errors import ScenarioError
+from ohmdrive.schema import Table, build
+
+
+def parse_diagnosis(table: Table, model: str) -> DiagnosisConfig | None:
+    """The monitor options of a ``[diagnosis]`` table on plant ``model`` (None: disabled)."""
+    enabled = table.boolean("enabled", True)
+    method = table.choice("method", METHODS, "cusum")
+    interval = table.number("false_alarm_interval", 3600.0)
+    reconfigure = table.boolean("reconfigure", False)
+    table.done()
+    if reconfigure:
+        raise ScenarioError("reconfiguration (switching to the estimator's virtual sensor) is "
+                            "not available yet: set it to false", key=table.key("reconfigure"))
+    if not enabled:
+        return None
+    check_supported(model)
+    return build(DiagnosisConfig, table.prefix, method=method,
+                 false_alarm_interval=interval)
