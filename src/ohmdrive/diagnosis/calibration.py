@@ -2,11 +2,12 @@
 
 For a CUSUM on white N(0, 1) data the mean time between false alarms grows exponentially
 with the threshold (Siegmund's approximation, B&N 1993 eq. 5.2.44:
-``ARL0 = (exp(h') - h' - 1) / (nu^2 / 2)`` samples, ``h' = h + 1.166 nu``), and so does the
-GLR's. Real residuals are coloured and heavier-tailed (model mismatch), so the rate of alarms
-of one residual channel is modelled as ``rate(h) = exp(a - b h)`` per second, with ``a`` and
+``ARL0 = (exp(h') - h' - 1) / (nu^2 / 2)`` samples, ``h' = h + 1.166 nu``, one-sided; half
+that for the two-sided test, ``tests/diagnosis/test_detection.py``), and so does the GLR's.
+Real residuals are coloured and heavier-tailed (model mismatch), so the rate of alarms of one
+residual channel is modelled as ``rate(h) = exp(a - b h)`` per second, with ``a`` and
 ``b`` fitted on fault-free runs of the realistic setup (nonlinear tyres, 50 ms actuator lag,
-sensor noise and delay, lane changes at 10-25 m/s) by ``benchmarks/calibrate_diagnosis.py``.
+sensor noise and delay, lane changes at 10-25 m/s) by ``benchmarks/bench_diagnosis.py calibrate``.
 The monitor watches ``n`` channels and alarms on any, so each channel gets the rate
 ``1 / (n T)`` for a target ``T`` of the whole monitor:
 ``h = (a + ln(n T)) / b``.
@@ -38,10 +39,10 @@ class TailFit:
     source: str
 
 
-# fitted by benchmarks/calibrate_diagnosis.py (see docs/diagnosis.md for the run)
+# fitted by `python benchmarks/bench_diagnosis.py calibrate` (docs/diagnosis.md)
 CALIBRATION: MappingProxyType[str, TailFit] = MappingProxyType({
-    "cusum": TailFit(a=2.75, b=1.0, source="benchmarks/calibrate_diagnosis.py"),
-    "glr": TailFit(a=2.75, b=1.0, source="benchmarks/calibrate_diagnosis.py"),
+    "cusum": TailFit(a=2.75, b=1.0, source="white-noise theory (placeholder)"),
+    "glr": TailFit(a=2.75, b=1.0, source="white-noise theory (placeholder)"),
 })
 
 
