@@ -38,6 +38,7 @@ from ohmdrive.diagnosis.monitor import (
     Plant,
     diagnose,
     make_blocks,
+    monitored,
     n_channels,
     residual_bank,
 )
@@ -136,7 +137,8 @@ def residuals(case: str, seed: int, config: DiagnosisConfig) -> np.ndarray:
     plant = plant_of(seed)
     blocks = make_blocks(res, plant, config.sample_time)
     outs = residual_bank(blocks, plant, config)
-    return np.column_stack([o.normalised for o in outs.values()])
+    return np.column_stack([monitored(o.normalised[:, i], blocks.times, config)
+                            for o in outs.values() for i in range(o.normalised.shape[1])])
 
 
 def cmd_calibrate(args: argparse.Namespace) -> None:
@@ -169,51 +171,67 @@ def cmd_calibrate(args: argparse.Namespace) -> None:
     print(json.dumps({m: {"a": out[m]["a"], "b": out[m]["b"]} for m in METHODS}))
 
 
+def evaluate_seed(job: tuple[str, int, str, str, float]) -> dict[str, Any]:
+    """One cached run through the monitor: its false alarms, or each injected case."""
+    case, seed, method, estimator, interval = job
+    config = DiagnosisConfig(method=method, estimator=estimator,  # type: ignore[arg-type]
+                             false_alarm_interval=interval)
+    res = load(case, seed)
+    plant = plant_of(seed)
+    t_on = onset(seed)
+    out: dict[str, Any] = {"cases": {}}
+    if case != "none":
+        r = diagnose(res, plant, config, onset=t_on)
+        out["cases"][case] = (r.detection_delay, r.isolated)
+        return out
+    out["false_alarms"] = diagnose(res, plant, config).false_alarms
+    out["seconds"] = float(res.t[-1])
+    z = np.column_stack([res[c] for c in MEASURED])
+    on = res.t >= t_on - 1e-12
+    for name, (sig, kind, value) in SENSOR_CASES.items():
+        zz = z.copy()
+        col = ("y", "psi", "r").index(sig)
+        zz[on, col] = zz[on, col] + value if kind == "bias" else z[np.argmax(on), col]
+        r = diagnose(res, plant, config, onset=t_on, measured=zz)
+        out["cases"][name] = (r.detection_delay, r.isolated)
+    return out
+
+
 def cmd_evaluate(args: argparse.Namespace) -> None:
     rows: dict[str, Any] = {}
+    t0 = time.perf_counter()
     for method in METHODS:
-        config = DiagnosisConfig(method=method, estimator=args.estimator,
-                                 false_alarm_interval=args.interval)
         h = threshold(method, args.interval, n_channels())
         held = [s for s in done_seeds("none") if s % 2 == 1]
-        alarms = 0
-        seconds = 0.0
+        jobs = [("none", s, method, args.estimator, args.interval) for s in held]
+        jobs += [(c, s, method, args.estimator, args.interval) for c in ACTUATOR_CASES
+                 for s in done_seeds(c)]
+        alarms, seconds = 0, 0.0
         results: dict[str, list[tuple[float | None, str | None]]] = {}
-        for seed in held:
-            res = load("none", seed)
-            plant = plant_of(seed)
-            rep = diagnose(res, plant, config)
-            alarms += rep.false_alarms
-            seconds += float(res.t[-1])
-            z = np.column_stack([res[c] for c in MEASURED])
-            t_on = onset(seed)
-            on = res.t >= t_on - 1e-12
-            for case, (sig, kind, value) in SENSOR_CASES.items():
-                zz = z.copy()
-                col = ("y", "psi", "r").index(sig)
-                zz[on, col] = zz[on, col] + value if kind == "bias" else z[np.argmax(on), col]
-                r = diagnose(res, plant, config, onset=t_on, measured=zz)
-                results.setdefault(case, []).append((r.detection_delay, r.isolated))
-        for case in ACTUATOR_CASES:
-            for seed in done_seeds(case):
-                r = diagnose(load(case, seed), plant_of(seed), config, onset=onset(seed))
-                results.setdefault(case, []).append((r.detection_delay, r.isolated))
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            for got in pool.map(evaluate_seed, jobs, chunksize=4):
+                alarms += got.get("false_alarms", 0)
+                seconds += got.get("seconds", 0.0)
+                for case, value in got["cases"].items():
+                    results.setdefault(case, []).append(value)
         table = {}
-        for case, got in results.items():
-            delays = [d for d, _ in got if d is not None]
-            correct = sum(1 for _, lab in got if lab == EXPECTED[case])
-            table[case] = {"runs": len(got), "missed": len(got) - len(delays),
+        for case, found in results.items():
+            delays = [d for d, _ in found if d is not None]
+            table[case] = {"runs": len(found), "missed": len(found) - len(delays),
                            "median_delay": float(np.median(delays)) if delays else None,
                            "p95_delay": float(np.percentile(delays, 95)) if delays else None,
-                           "isolated_correctly": correct,
-                           "labels": {k: sum(1 for _, lab in got if str(lab) == k)
-                                      for k in sorted({str(lab) for _, lab in got})}}
+                           "isolated_correctly": sum(1 for _, lab in found
+                                                     if lab == EXPECTED[case]),
+                           "labels": {k: sum(1 for _, lab in found if str(lab) == k)
+                                      for k in sorted({str(lab) for _, lab in found})}}
         rows[method] = {"threshold": h, "fault_free_hours": seconds / 3600.0,
                         "false_alarms": alarms,
                         "false_alarms_per_hour": alarms / (seconds / 3600.0),
                         "held_out_runs": len(held), "cases": table}
     rows["false_alarm_interval"] = args.interval
+    rows["estimator"] = args.estimator
     rows["calibration"] = {m: CALIBRATION[m].__dict__ for m in METHODS}
+    rows["wall_s"] = time.perf_counter() - t0
     rows["load_average"] = os.getloadavg()[0]
     text = json.dumps(rows, indent=1)
     print(text)
@@ -230,7 +248,8 @@ def main() -> None:
     s.add_argument("--workers", type=int, default=2)
     for name in ("calibrate", "evaluate"):
         p = sub.add_parser(name)
-        p.add_argument("--estimator", default="ekf", choices=("ekf", "kf"))
+        p.add_argument("--estimator", default="kf", choices=("kf", "ekf"))
+        p.add_argument("--workers", type=int, default=2)
         p.add_argument("--interval", type=float, default=3600.0)
         p.add_argument("--out", default="")
     args = ap.parse_args()

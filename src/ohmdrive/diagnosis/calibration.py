@@ -41,8 +41,8 @@ class TailFit:
 
 # fitted by `python benchmarks/bench_diagnosis.py calibrate` (docs/diagnosis.md)
 CALIBRATION: MappingProxyType[str, TailFit] = MappingProxyType({
-    "cusum": TailFit(a=2.75, b=1.0, source="white-noise theory (placeholder)"),
-    "glr": TailFit(a=2.75, b=1.0, source="white-noise theory (placeholder)"),
+    "cusum": TailFit(a=-0.789, b=0.550, source="180 fault-free runs, 0.50 h, even seeds"),
+    "glr": TailFit(a=1.678, b=0.713, source="180 fault-free runs, 0.50 h, even seeds"),
 })
 
 

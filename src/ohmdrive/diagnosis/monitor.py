@@ -80,6 +80,10 @@ class DiagnosisConfig:
         GLR window [samples].
     isolation_window : float
         Time [s] after the first alarm over which the signature is collected.
+    warmup : float
+        Residuals before this time [s] are not tested: the start-up transient (on the
+        realistic setup the first 0.4 s held the only large fault-free residuals, during
+        the first rate-limited steering of the manoeuvre; their cause is not pinned down).
     q_vy, q_r : float
         Process-noise densities of the estimators (:class:`NoiseModel`).
     """
@@ -91,6 +95,7 @@ class DiagnosisConfig:
     nu: float = 1.0
     window: int = 50
     isolation_window: float = 1.5
+    warmup: float = 0.5
     q_vy: float = 0.01
     q_r: float = 5e-5
 
@@ -270,6 +275,11 @@ def residual_bank(blocks: Blocks, plant: Plant, config: DiagnosisConfig
             for g, sig in GROUPS.items()}
 
 
+def monitored(x: FloatArray, times: FloatArray, config: DiagnosisConfig) -> FloatArray:
+    """The residual the detectors test: zero during the warm-up."""
+    return np.where(times < config.warmup, 0.0, x)
+
+
 def n_channels() -> int:
     """Number of scalar residuals the detectors watch."""
     return sum(len(s) for s in GROUPS.values())
@@ -302,7 +312,7 @@ def diagnose(result: SimulationResult, plant: Plant, config: DiagnosisConfig,
     for group, out in outputs.items():
         flags = np.zeros(len(blocks.times), dtype=bool)
         for i, sig in enumerate(GROUPS[group]):
-            x = out.normalised[:, i]
+            x = monitored(out.normalised[:, i], blocks.times, config)
             residuals[f"res_{group}_{sig}"] = x
             found: Detection = detect(x, config.method, h, config.nu, config.window)
             flags[found.alarms] = True
