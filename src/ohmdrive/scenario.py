@@ -18,6 +18,8 @@ from typing import Any, Literal
 from ohmdrive.control import Controller, OpenLoopController
 from ohmdrive.control.context import ControllerContext
 from ohmdrive.control.registry import CONTROLLERS, gain_keys
+from ohmdrive.diagnosis.monitor import DiagnosisConfig
+from ohmdrive.diagnosis.table import parse_diagnosis
 from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.faults import Actuator, ActuatorFault, ActuatorFaultKind, SteeringLimits
 from ohmdrive.faults.base import Fault, SensorFaultKind
@@ -165,6 +167,7 @@ class Scenario:
     def all_faults(self) -> tuple[Fault, ...]:
         """``[fault]`` (if any) then ``[[faults]]``, in the order they are applied."""
         return ((self.fault,) if self.fault is not None else ()) + self.faults
+    diagnosis: DiagnosisConfig | None = None  # the [diagnosis] table (None: no monitor)
 
 
 def read_toml(path: str | Path) -> dict[str, Any]:
@@ -262,6 +265,8 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
     faults = parse_faults(root.raw("faults", []))
     limits = _limits(root.table("actuator", None), params, model)
     sensors = _sensors(root.table("sensors", None))
+    diagnosis = (parse_diagnosis(root.table("diagnosis"), model) if root.has("diagnosis")
+                 else None)
     sim = root.table("simulation")
     duration = sim.number("duration")
     dt = sim.number("dt")
@@ -293,7 +298,7 @@ def parse_scenario(data: Mapping[str, Any], source: str = "<inline>") -> Scenari
                     gains=gains, fault=fault, tyres=tyres, sensors=sensors, limits=limits,
                     duration=duration, dt=dt,
                     settle_time=settle, start=start,  # type: ignore[arg-type]
-                    commonroad=cr, faults=faults)
+                    commonroad=cr, faults=faults, diagnosis=diagnosis)
 
 
 def default_settle_time(reference: SineReference | StepSteer | LaneChange,
