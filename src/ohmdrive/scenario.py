@@ -141,6 +141,8 @@ class Scenario:
     faults : tuple of Fault
         The ``[[faults]]`` array (:mod:`ohmdrive.faults.registry`); ``fault`` (the old
         ``[fault]`` table, an ``actuator`` fault) is applied before them.
+    diagnosis : DiagnosisConfig or None
+        The ``[diagnosis]`` table (:mod:`ohmdrive.diagnosis`; None: no fault monitor).
     """
 
     name: str
