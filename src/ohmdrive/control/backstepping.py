@@ -49,7 +49,17 @@ class BacksteppingGains:
 
 
 class BacksteppingController(Controller):
-    """Classic backstepping on the nominal model ``x2' = f1 + g1 delta``."""
+    """Classic backstepping on the nominal model ``x2' = f1 + g1 delta``.
+
+    Parameters
+    ----------
+    gains
+        The controller's gains (:class:`BacksteppingGains`).
+    nominal
+        Nominal model ``m -> (f1, g1)`` of the lateral channel ``Y'' = f1 + g1 delta``.
+    yaw_nominal
+        Nominal model ``m -> (f2, g2)`` of the yaw channel ``r' = f2 + g2 delta`` (a preview point).
+    """
 
     kind = "backstepping"
 
@@ -60,6 +70,19 @@ class BacksteppingController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
+        """Steering command ``v`` [rad] and the time derivative of the controller state.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        z
+            Controller state.
+        m
+            Measurement of the vehicle.
+        ref
+            Reference sample (None for an open-loop manoeuvre).
+        """
         ref = require_reference(ref, self.kind)
         m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal,
                                         self.gains.preview_time)

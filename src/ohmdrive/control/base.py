@@ -37,6 +37,15 @@ class Controller(ABC):
 
         A sampled-data controller (MPC) computes and holds its command here; continuous
         controllers ignore it.
+
+        Parameters
+        ----------
+        t
+            Time of the step [s].
+        m
+            Measurement at the start of the step.
+        ref
+            Reference sample (None for an open-loop manoeuvre).
         """
         return None
 
@@ -47,7 +56,19 @@ class Controller(ABC):
     @abstractmethod
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
-        """Steering command ``v`` [rad] and the time derivative of the controller state."""
+        """Steering command ``v`` [rad] and the time derivative of the controller state.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        z
+            Controller state.
+        m
+            Measurement of the vehicle.
+        ref
+            Reference sample (None for an open-loop manoeuvre).
+        """
 
 
 _NO_STATE: FloatArray = np.zeros(0)
@@ -74,7 +95,25 @@ class TrackingErrors:
 
 def error_values(pos: float, vel: float, ref_pos: float, ref_vel: float, ref_acc: float,
                  k1: float, k2: float) -> tuple[float, float, float]:
-    """``(e1, e2, nu)`` (scalar kernel, shared with the batch runner)."""
+    """``(e1, e2, nu)`` (scalar kernel, shared with the batch runner).
+
+    Parameters
+    ----------
+    pos
+        Tracked lateral position [m].
+    vel
+        Its rate [m/s].
+    ref_pos
+        Reference position [m].
+    ref_vel
+        Reference velocity [m/s].
+    ref_acc
+        Reference acceleration [m/s^2].
+    k1
+        Backstepping gain of ``e1`` [1/s].
+    k2
+        Backstepping gain of ``e2`` [1/s].
+    """
     e1 = pos - ref_pos
     e1_dot = vel - ref_vel
     alpha = -k1 * e1 + ref_vel
@@ -84,7 +123,15 @@ def error_values(pos: float, vel: float, ref_pos: float, ref_vel: float, ref_acc
 
 
 def require_reference(ref: ReferenceSample | None, kind: str) -> ReferenceSample:
-    """The reference sample a tracking controller needs (a real error, not an assert)."""
+    """The reference sample a tracking controller needs (a real error, not an assert).
+
+    Parameters
+    ----------
+    ref
+        The reference sample, or None.
+    kind
+        The controller kind, named in the error.
+    """
     if ref is None:
         raise ScenarioError(f"{kind!r} tracks a trajectory: it needs a reference (an "
                             "open-loop manoeuvre has none)", key="reference")
@@ -92,7 +139,13 @@ def require_reference(ref: ReferenceSample | None, kind: str) -> ReferenceSample
 
 
 def check_preview_time(value: float) -> None:
-    """A preview time must be finite and >= 0 s."""
+    """A preview time must be finite and >= 0 s.
+
+    Parameters
+    ----------
+    value
+        The preview time [s].
+    """
     if not math.isfinite(value) or value < 0:
         raise ScenarioError(f"must be finite and >= 0 s, got {value!r}", key="preview_time")
 
@@ -106,6 +159,15 @@ def preview(m: Measurement, ref: ReferenceSample, preview_time: float
     no sideslip, since then ``Vx sin psi_d = y_d'``). A point ahead damps the yaw mode
     that output-Y backstepping leaves lightly damped at speed (zeros of Y/delta at
     -3.4 +- 10.1j at 25 m/s; docs/control.md).
+
+    Parameters
+    ----------
+    m
+        Measurement of the vehicle.
+    ref
+        Reference sample at the CG.
+    preview_time
+        Preview time ``t_p`` [s] (0: the CG itself).
     """
     if preview_time == 0.0:
         return m, ref
@@ -124,6 +186,21 @@ def preview_drift(f1: float, g1: float, f2: float, g2: float, m: Measurement,
 
     ``f1, g1`` are the CG's (``Y'' = f1 + g1 delta``), ``f2, g2`` the yaw acceleration's
     (``r' = f2 + g2 delta``); constant speed assumed for the ``d`` terms.
+
+    Parameters
+    ----------
+    f1
+        Drift of the CG's lateral acceleration [m/s^2].
+    g1
+        Its input gain [m/s^2/rad].
+    f2
+        Drift of the yaw acceleration [rad/s^2].
+    g2
+        Its input gain [1/s^2].
+    m
+        Measurement of the vehicle.
+    preview_time
+        Preview time ``t_p`` [s].
     """
     d = preview_time * m.vx
     sin_psi, cos_psi = math.sin(m.yaw), math.cos(m.yaw)
@@ -141,6 +218,17 @@ def tracked_gain(m: Measurement, nominal: NominalDrift, yaw_nominal: NominalDrif
 
     ``g1 cos psi`` of the CG's ``Y`` on a model with a global pose (``g1`` on the paper
     model), plus ``d cos psi g2`` for a preview point ``d = preview_time * Vx`` ahead.
+
+    Parameters
+    ----------
+    m
+        Measurement of the vehicle.
+    nominal
+        Nominal model of the lateral channel, ``m -> (f1, g1)``.
+    yaw_nominal
+        Nominal model of the yaw channel, ``m -> (f2, g2)``.
+    preview_time
+        Preview time [s] (0: the CG).
     """
     g = nominal(m)[1]
     if preview_time > 0:
@@ -154,6 +242,19 @@ def tracked_output(m: Measurement, ref: ReferenceSample, nominal: NominalDrift,
     """Measurement, reference and nominal ``(f, g)`` of the tracked output.
 
     The CG's lateral position (``preview_time = 0``), or the preview point's.
+
+    Parameters
+    ----------
+    m
+        Measurement of the vehicle.
+    ref
+        Reference sample at the CG.
+    nominal
+        Nominal model of the lateral channel, ``m -> (f1, g1)``.
+    yaw_nominal
+        Nominal model of the yaw channel, ``m -> (f2, g2)``.
+    preview_time
+        Preview time [s] (0: the CG).
     """
     f1, g1 = nominal(m)
     if preview_time > 0:
@@ -165,5 +266,17 @@ def tracked_output(m: Measurement, ref: ReferenceSample, nominal: NominalDrift,
 
 def tracking_errors(m: Measurement, ref: ReferenceSample, k1: float, k2: float
                     ) -> TrackingErrors:
-    """Error coordinates and the shared part of the control law."""
+    """Error coordinates and the shared part of the control law.
+
+    Parameters
+    ----------
+    m
+        Measurement of the (tracked) output.
+    ref
+        Reference sample.
+    k1
+        Backstepping gain of ``e1`` [1/s].
+    k2
+        Backstepping gain of ``e2`` [1/s].
+    """
     return TrackingErrors(*error_values(m.pos, m.vel, ref.pos, ref.vel, ref.acc, k1, k2))

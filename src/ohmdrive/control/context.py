@@ -43,7 +43,13 @@ class ControllerContext:
     manoeuvre: Any = None
 
     def require_path(self, kind: str) -> LateralPath:
-        """The planned path; a path controller built without one is an input error."""
+        """The planned path; a path controller built without one is an input error.
+
+        Parameters
+        ----------
+        kind
+            The controller kind, named in the error.
+        """
         if self.path is None:
             raise ScenarioError(f"{kind!r} tracks a planned path: needs reference.kind = "
                                 "'lane-change'", key="controller.kind")

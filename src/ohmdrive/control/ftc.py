@@ -66,6 +66,29 @@ def ftc_law(nu: float, e2: float, w_dot_h: float, h_hat: float, theta_raw: float
     """Control law and adaptation rates (scalar kernel, shared with the batch runner).
 
     Returns ``(v, theta^', h^', c)`` with ``w^' = c h(x)``.
+
+    Parameters
+    ----------
+    nu
+        Shared part of the law ``nu`` (eq. 18, corrected).
+    e2
+        Second backstepping error.
+    w_dot_h
+        RBF network output ``w^T h(x)``.
+    h_hat
+        Estimate of the bias term ``h^``.
+    theta_raw
+        Estimate ``theta^`` before projection.
+    theta_min
+        Lower bound of the projection of ``theta^``.
+    theta_max
+        Upper bound of the projection of ``theta^``.
+    r1
+        Lyapunov weight of the theta estimation error (eq. 13).
+    r2
+        Lyapunov weight of the h estimation error.
+    r3
+        Lyapunov weight of the w estimation error.
     """
     theta_hat = min(max(theta_raw, theta_min), theta_max)
     v = (nu - w_dot_h - h_hat) / theta_hat  # eq. (18), corrected
@@ -82,6 +105,23 @@ def printed_law(nu_printed: float, e2: float, w_dot_h: float, h_hat: float,
     ``nu_printed = -k2 e2 - k1 e1' + x_d''`` (eq. 18 without the ``-e1`` term), ``theta^``
     unprojected and eq. (17) with ``1/r2``. ``controller.law = "printed"``: the paper's
     laws for reproduction; docs/paper-errata.md shows where they fail.
+
+    Parameters
+    ----------
+    nu_printed
+        ``-k2 e2 - k1 e1' + x_d''`` (eq. 18 as printed).
+    e2
+        Second backstepping error.
+    w_dot_h
+        RBF network output ``w^T h(x)``.
+    h_hat
+        Estimate of the bias term ``h^``.
+    theta_hat
+        Estimate ``theta^`` (unprojected).
+    r1
+        Lyapunov weight of the theta estimation error (eq. 13).
+    r2
+        Lyapunov weight of the h (and, as printed, w) estimation error.
     """
     v = (nu_printed - w_dot_h - h_hat) / theta_hat  # eq. (18) as printed
     return v, e2 * v / r1, e2 / r2, e2 / r2  # eqs. (15), (16) and (17) as printed
@@ -243,11 +283,30 @@ class RBFFaultTolerantController(Controller):
         return z
 
     def features(self, m: Measurement) -> FloatArray:
-        """RBF inputs ``[x2, r]`` and hidden-layer outputs ``h(x)`` (eq. 8)."""
+        """RBF inputs ``[x2, r]`` and hidden-layer outputs ``h(x)`` (eq. 8).
+
+        Parameters
+        ----------
+        m
+            Measurement of the (tracked) output.
+        """
         return self.net.activations(np.array([m.vel, m.yaw_rate]))
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
+        """Steering command ``v`` [rad] and the time derivative of the controller state.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        z
+            Controller state.
+        m
+            Measurement of the vehicle.
+        ref
+            Reference sample (None for an open-loop manoeuvre).
+        """
         ref = require_reference(ref, self.kind)
         g = self.gains
         f1_nom = 0.0

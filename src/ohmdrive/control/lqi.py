@@ -30,7 +30,13 @@ from ohmdrive.vehicle.bicycle import BicycleModel
 
 @dataclass(frozen=True)
 class LQIGains(LQRGains):
-    """The ``lqr`` excursions plus ``max_integral`` [m s] for the integral state."""
+    """The ``lqr`` excursions plus ``max_integral`` [m s] for the integral state.
+
+    Attributes
+    ----------
+    max_integral
+        Acceptable integral of the lateral error [m s].
+    """
 
     max_integral: float = 0.05
 
@@ -40,7 +46,15 @@ class LQIGains(LQRGains):
 
 
 def augmented_model(params: VehicleParams, vx: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(A_i, B_i)`` of ``[Y, vy, psi, r, xi]`` with ``xi' = Y``."""
+    """``(A_i, B_i)`` of ``[Y, vy, psi, r, xi]`` with ``xi' = Y``.
+
+    Parameters
+    ----------
+    params
+        Vehicle parameters.
+    vx
+        Longitudinal speed [m/s].
+    """
     sys = BicycleModel(params).linearize(vx)
     a = np.zeros((5, 5))
     a[:4, :4] = sys.A
@@ -51,7 +65,13 @@ def augmented_model(params: VehicleParams, vx: float) -> tuple[np.ndarray, np.nd
 
 
 def lqi_weights(gains: LQIGains) -> tuple[np.ndarray, np.ndarray]:
-    """Bryson ``Q`` (5 x 5) and ``R`` (1 x 1)."""
+    """Bryson ``Q`` (5 x 5) and ``R`` (1 x 1).
+
+    Parameters
+    ----------
+    gains
+        The LQI gains (acceptable excursions).
+    """
     x_max = np.array([gains.max_lateral, gains.max_vy, gains.max_heading, gains.max_yaw_rate,
                       gains.max_integral])
     return np.diag(x_max**-2.0), np.array([[gains.max_steer**-2.0]])
@@ -67,7 +87,17 @@ def lqi_gain(params: VehicleParams, gains: LQIGains, vx: float) -> tuple[float, 
 
 
 class LQIController(Controller):
-    """Gain-scheduled LQR with integral action and curvature feedforward on a path."""
+    """Gain-scheduled LQR with integral action and curvature feedforward on a path.
+
+    Parameters
+    ----------
+    gains
+        The controller's gains (:class:`LQIGains`).
+    params
+        Vehicle parameters.
+    path
+        The planned path to track.
+    """
 
     kind = "lqi"
     state_names = ("lqi_integral",)
@@ -77,6 +107,19 @@ class LQIController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
+        """Steering command ``v`` [rad] and the time derivative of the controller state.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        z
+            Controller state.
+        m
+            Measurement of the vehicle.
+        ref
+            Reference sample (None for an open-loop manoeuvre).
+        """
         err, feedforward = path_errors(self.params, self.path, m)
         k = lqi_gain(self.params, self.gains, round(m.vx, 1))
         full = (*err, float(z[0]))
@@ -85,5 +128,11 @@ class LQIController(Controller):
 
 
 def build_lqi(ctx: ControllerContext) -> LQIController:
-    """The ``lqi`` controller of a scenario."""
+    """The ``lqi`` controller of a scenario.
+
+    Parameters
+    ----------
+    ctx
+        The scenario's controller context (vehicle, gains, path, limits).
+    """
     return LQIController(ctx.gains, ctx.params, ctx.require_path("lqi"))

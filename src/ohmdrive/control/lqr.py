@@ -29,7 +29,21 @@ from ohmdrive.vehicle.bicycle import BicycleModel
 
 @dataclass(frozen=True)
 class LQRGains:
-    """Acceptable excursions for Bryson's rule (Q = diag(1/x_max^2), R = 1/delta_max^2)."""
+    """Acceptable excursions for Bryson's rule (Q = diag(1/x_max^2), R = 1/delta_max^2).
+
+    Attributes
+    ----------
+    max_lateral
+        Acceptable lateral error [m].
+    max_vy
+        Acceptable lateral velocity [m/s].
+    max_heading
+        Acceptable heading error [rad].
+    max_yaw_rate
+        Acceptable yaw-rate error [rad/s].
+    max_steer
+        Acceptable steering angle [rad].
+    """
 
     max_lateral: float = 0.1
     max_vy: float = 0.5
@@ -54,7 +68,17 @@ def lqr_gain(params: VehicleParams, gains: LQRGains, vx: float) -> tuple[float, 
 def path_errors(p: VehicleParams, path: LateralPath, m: Measurement
                 ) -> tuple[tuple[float, float, float, float], float]:
     """Error state ``[Y - y_p, vy, psi - psi_p, r - Vx kappa]`` and the curvature
-    feedforward ``(L + K_us Vx^2) kappa`` at the car's station (shared with ``lqi``)."""
+    feedforward ``(L + K_us Vx^2) kappa`` at the car's station (shared with ``lqi``).
+
+    Parameters
+    ----------
+    p
+        Vehicle parameters.
+    path
+        The planned path.
+    m
+        Measurement of the vehicle.
+    """
     y_p, slope, curv = path.evaluate_at(m.station)
     kappa = curv / (1.0 + slope * slope) ** 1.5
     err = (m.pos - y_p, m.vy, m.yaw - math.atan(slope), m.yaw_rate - m.vx * kappa)
@@ -62,7 +86,17 @@ def path_errors(p: VehicleParams, path: LateralPath, m: Measurement
 
 
 class LQRController(Controller):
-    """Gain-scheduled LQR with curvature feedforward on a planned path ``y(X)``."""
+    """Gain-scheduled LQR with curvature feedforward on a planned path ``y(X)``.
+
+    Parameters
+    ----------
+    gains
+        The controller's gains (:class:`LQRGains`).
+    params
+        Vehicle parameters.
+    path
+        The planned path to track.
+    """
 
     kind = "lqr"
 
@@ -71,6 +105,19 @@ class LQRController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
+        """Steering command ``v`` [rad] and the time derivative of the controller state.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        z
+            Controller state.
+        m
+            Measurement of the vehicle.
+        ref
+            Reference sample (None for an open-loop manoeuvre).
+        """
         err, feedforward = path_errors(self.params, self.path, m)
         k = lqr_gain(self.params, self.gains, round(m.vx, 1))
         return feedforward - sum(ki * ei for ki, ei in zip(k, err, strict=True)), no_state()

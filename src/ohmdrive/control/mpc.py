@@ -135,7 +135,23 @@ class OffsetFreeMPCGains(MPCGains):
 
 @dataclass(frozen=True)
 class Discrete:
-    """ZOH model at one speed: ``x+ = A x + B (v + d) + E kappa``, terminal weight ``P``."""
+    """ZOH model at one speed: ``x+ = A x + B (v + d) + E kappa``, terminal weight ``P``.
+
+    Attributes
+    ----------
+    a
+        State matrix ``A`` of the zero-order-hold model.
+    b
+        Input matrix ``B``.
+    e
+        Curvature matrix ``E``.
+    p
+        Terminal weight ``P``.
+    x_ss
+        Steady state on a unit curvature.
+    v_ss
+        Steady steering command on a unit curvature [rad].
+    """
 
     a: FloatArray
     b: FloatArray
@@ -147,7 +163,17 @@ class Discrete:
 
 def continuous_model(params: VehicleParams, vx: float, bandwidth: float
                      ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """``(A, B, E)`` of the path-error model (module docstring) at speed ``vx``."""
+    """``(A, B, E)`` of the path-error model (module docstring) at speed ``vx``.
+
+    Parameters
+    ----------
+    params
+        Vehicle parameters.
+    vx
+        Longitudinal speed [m/s].
+    bandwidth
+        Bandwidth of the first-order steering servo [rad/s].
+    """
     c = lateral_coefficients(params, vx)
     a = np.array([
         [0.0, 1.0, vx, 0.0, 0.0],
@@ -162,7 +188,13 @@ def continuous_model(params: VehicleParams, vx: float, bandwidth: float
 
 
 def weights(g: MPCGains) -> tuple[FloatArray, float]:
-    """Bryson ``Q`` (zero weight on the servo state) and ``R``."""
+    """Bryson ``Q`` (zero weight on the servo state) and ``R``.
+
+    Parameters
+    ----------
+    g
+        The MPC gains (acceptable excursions).
+    """
     q = np.diag(np.array([g.max_lateral, g.max_vy, g.max_heading, g.max_yaw_rate]) ** -2.0)
     return scipy.linalg.block_diag(q, 0.0), g.max_steer**-2.0
 
@@ -198,6 +230,17 @@ class FixedPattern:
 
     ``values(v)`` returns the CSC data array for triplet values ``v``, the order OSQP's
     ``update(Ax=...)`` / ``update(Px=...)`` expects.
+
+    Parameters
+    ----------
+    rows
+        Row index of each triplet.
+    cols
+        Column index of each triplet.
+    shape
+        Shape of the matrix.
+    upper
+        Keep only the triplets on or above the diagonal (OSQP's upper-triangular ``P``).
     """
 
     def __init__(self, rows: list[int], cols: list[int], shape: tuple[int, int],
@@ -215,12 +258,24 @@ class FixedPattern:
         self.shape = shape
 
     def values(self, v: FloatArray) -> FloatArray:
-        """CSC data for triplet values ``v``."""
+        """CSC data for triplet values ``v``.
+
+        Parameters
+        ----------
+        v
+            Values of the triplets, in their order.
+        """
         vals = v[self.keep] if self.keep is not None else v
         return np.ascontiguousarray(vals[self.order])
 
     def csc(self, v: FloatArray) -> sp.csc_matrix:
-        """The matrix for triplet values ``v``."""
+        """The matrix for triplet values ``v``.
+
+        Parameters
+        ----------
+        v
+            Values of the triplets, in their order.
+        """
         m = self.matrix.copy()
         m.data = self.values(v)
         return m
@@ -228,7 +283,19 @@ class FixedPattern:
 
 @dataclass
 class SolveStats:
-    """Counters and per-solve wall times of one run."""
+    """Counters and per-solve wall times of one run.
+
+    Attributes
+    ----------
+    solves
+        Number of QP solves.
+    slack_steps
+        Steps whose QP needed the slack (a bound could not hold).
+    fallbacks
+        Steps at which OSQP failed and the previous plan was used.
+    times
+        Wall time of each solve [s].
+    """
 
     solves: int = 0
     slack_steps: int = 0
@@ -240,6 +307,19 @@ class LateralMPC:
     """The QP of the module docstring for horizon ``N``; one OSQP workspace, updated.
 
     ``solve(x0, kappa, speeds, v_prev, d_hat)`` returns the planned commands.
+
+    Parameters
+    ----------
+    params
+        Vehicle parameters.
+    gains
+        The MPC gains (horizon, weights).
+    steer_max
+        Steering-angle limit [rad].
+    rate_max
+        Steering-rate limit [rad/s].
+    bandwidth
+        Bandwidth of the first-order steering servo in the prediction model [rad/s].
     """
 
     def __init__(self, params: VehicleParams, gains: MPCGains, steer_max: float,
@@ -455,7 +535,19 @@ class LateralMPC:
 
 @dataclass(frozen=True)
 class BiasObserver:
-    """Steady-state Kalman filter on ``[x; d]`` with ``d+ = d`` and measured ``x[:4]``."""
+    """Steady-state Kalman filter on ``[x; d]`` with ``d+ = d`` and measured ``x[:4]``.
+
+    Attributes
+    ----------
+    a
+        State matrix of the augmented model ``[x; d]``.
+    b
+        Input matrix of the augmented model.
+    e
+        Curvature matrix of the augmented model.
+    gain
+        Steady-state Kalman gain.
+    """
 
     a: FloatArray  # 6 x 6
     b: FloatArray  # 6
@@ -484,7 +576,23 @@ def bias_observer(params: VehicleParams, gains: OffsetFreeMPCGains, vx: float,
 
 
 class MPCController(Controller):
-    """Sampled-data LTV MPC (module docstring); ``offset_free`` adds the bias observer."""
+    """Sampled-data LTV MPC (module docstring); ``offset_free`` adds the bias observer.
+
+    Parameters
+    ----------
+    gains
+        The controller's gains (:class:`MPCGains`).
+    params
+        Vehicle parameters.
+    path
+        The planned path to track.
+    steer_max
+        Steering-angle limit [rad].
+    rate_max
+        Steering-rate limit [rad/s].
+    bandwidth
+        Bandwidth of the first-order steering servo in the prediction model [rad/s].
+    """
 
     kind = "mpc"
 
@@ -538,7 +646,17 @@ class MPCController(Controller):
         self.delta_a = float(dm.a[4] @ x0 + dm.b[4] * (v + d_hat))
 
     def sample(self, t: float, m: Measurement, ref: ReferenceSample | None) -> None:
-        """Solve the QP at the sample instants and hold the command in between."""
+        """Solve the QP at the sample instants and hold the command in between.
+
+        Parameters
+        ----------
+        t
+            Time of the step [s].
+        m
+            Measurement at the start of the step.
+        ref
+            Reference sample (None for an open-loop manoeuvre).
+        """
         if t < self.next_sample - 1e-9:
             return
         self.next_sample = t + self.gains.sample_time
@@ -550,6 +668,19 @@ class MPCController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
+        """Steering command ``v`` [rad] and the time derivative of the controller state.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        z
+            Controller state.
+        m
+            Measurement of the vehicle.
+        ref
+            Reference sample (None for an open-loop manoeuvre).
+        """
         return self.command, no_state()
 
     def diagnostics(self) -> dict[str, float]:
@@ -560,7 +691,23 @@ class MPCController(Controller):
 
 
 class OffsetFreeMPCController(MPCController):
-    """MPC on the model with a steering-bias state estimated by a Kalman filter."""
+    """MPC on the model with a steering-bias state estimated by a Kalman filter.
+
+    Parameters
+    ----------
+    gains
+        The controller's gains (:class:`OffsetFreeMPCGains`).
+    params
+        Vehicle parameters.
+    path
+        The planned path to track.
+    steer_max
+        Steering-angle limit [rad].
+    rate_max
+        Steering-rate limit [rad/s].
+    bandwidth
+        Bandwidth of the first-order steering servo in the prediction model [rad/s].
+    """
 
     kind = "mpc-offset-free"
     gains: OffsetFreeMPCGains
@@ -590,11 +737,23 @@ def _actuator(ctx: ControllerContext) -> tuple[float, float, float]:
 
 
 def build_mpc(ctx: ControllerContext) -> MPCController:
-    """The ``mpc`` controller of a scenario."""
+    """The ``mpc`` controller of a scenario.
+
+    Parameters
+    ----------
+    ctx
+        The scenario's controller context (vehicle, gains, path, limits).
+    """
     return MPCController(ctx.gains, ctx.params, ctx.require_path("mpc"), *_actuator(ctx))
 
 
 def build_offset_free_mpc(ctx: ControllerContext) -> OffsetFreeMPCController:
-    """The ``mpc-offset-free`` controller of a scenario."""
+    """The ``mpc-offset-free`` controller of a scenario.
+
+    Parameters
+    ----------
+    ctx
+        The scenario's controller context (vehicle, gains, path, limits).
+    """
     return OffsetFreeMPCController(ctx.gains, ctx.params, ctx.require_path("mpc-offset-free"),
                                    *_actuator(ctx))

@@ -8,7 +8,13 @@ from ohmdrive.vehicle.base import Measurement
 
 
 class OpenLoopController(Controller):
-    """Commands the manoeuvre's steering profile, ignoring the measurements."""
+    """Commands the manoeuvre's steering profile, ignoring the measurements.
+
+    Parameters
+    ----------
+    manoeuvre
+        The open-loop steering manoeuvre.
+    """
 
     kind = "open-loop"
 
@@ -17,4 +23,17 @@ class OpenLoopController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
+        """Steering command ``v`` [rad] and the time derivative of the controller state.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        z
+            Controller state.
+        m
+            Measurement of the vehicle.
+        ref
+            Reference sample (None for an open-loop manoeuvre).
+        """
         return self.manoeuvre.steer_at(t), no_state()

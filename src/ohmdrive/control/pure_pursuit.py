@@ -39,7 +39,17 @@ class PurePursuitGains:
 
 
 class PurePursuitController(Controller):
-    """Pure pursuit on a planned path ``y(X)``."""
+    """Pure pursuit on a planned path ``y(X)``.
+
+    Parameters
+    ----------
+    gains
+        The controller's gains (:class:`PurePursuitGains`).
+    params
+        Vehicle parameters.
+    path
+        The planned path to track.
+    """
 
     kind = "pure-pursuit"
 
@@ -49,6 +59,19 @@ class PurePursuitController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
+        """Steering command ``v`` [rad] and the time derivative of the controller state.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        z
+            Controller state.
+        m
+            Measurement of the vehicle.
+        ref
+            Reference sample (None for an open-loop manoeuvre).
+        """
         p, g = self.params, self.gains
         x_r = m.station - p.lr * math.cos(m.yaw)  # rear axle
         y_r = m.pos - p.lr * math.sin(m.yaw)

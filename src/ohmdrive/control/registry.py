@@ -31,7 +31,21 @@ from ohmdrive.vehicle.base import lateral_coefficients
 
 @dataclass(frozen=True)
 class ControllerSpec:
-    """A registered controller kind."""
+    """A registered controller kind.
+
+    Attributes
+    ----------
+    kind
+        The ``controller.kind`` key.
+    gains
+        The kind's gains dataclass (None for open loop).
+    factory
+        Builds the controller from a :class:`~ohmdrive.control.context.ControllerContext`.
+    needs_path
+        Whether the kind tracks a planned path (path controllers).
+    summary
+        One-line description (docs and CLI help).
+    """
 
     kind: str
     gains: type[Any] | None

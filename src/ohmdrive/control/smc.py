@@ -29,7 +29,19 @@ from ohmdrive.vehicle.base import Measurement
 
 @dataclass(frozen=True)
 class SMCGains:
-    """SMC tuning: ``lam`` [1/s], ``eta`` [m/s^2], ``phi`` [m/s], ``preview_time`` [s]."""
+    """SMC tuning: ``lam`` [1/s], ``eta`` [m/s^2], ``phi`` [m/s], ``preview_time`` [s].
+
+    Attributes
+    ----------
+    lam
+        Slope of the sliding surface [1/s].
+    eta
+        Reaching gain [m/s^2].
+    phi
+        Boundary-layer width [m/s].
+    preview_time
+        Preview time of the tracked point [s].
+    """
 
     lam: float = 5.0
     eta: float = 10.0
@@ -42,7 +54,17 @@ class SMCGains:
 
 
 class SlidingModeController(Controller):
-    """Boundary-layer sliding-mode control on the nominal model ``x2' = f1 + g1 delta``."""
+    """Boundary-layer sliding-mode control on the nominal model ``x2' = f1 + g1 delta``.
+
+    Parameters
+    ----------
+    gains
+        The controller's gains (:class:`SMCGains`).
+    nominal
+        Nominal model ``m -> (f1, g1)`` of the lateral channel ``Y'' = f1 + g1 delta``.
+    yaw_nominal
+        Nominal model ``m -> (f2, g2)`` of the yaw channel ``r' = f2 + g2 delta`` (a preview point).
+    """
 
     kind = "smc"
 
@@ -53,6 +75,19 @@ class SlidingModeController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
+        """Steering command ``v`` [rad] and the time derivative of the controller state.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        z
+            Controller state.
+        m
+            Measurement of the vehicle.
+        ref
+            Reference sample (None for an open-loop manoeuvre).
+        """
         ref = require_reference(ref, self.kind)
         g = self.gains
         m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal, g.preview_time)

@@ -28,7 +28,17 @@ from ohmdrive.vehicle.base import Measurement
 
 
 class IntegralSlidingModeController(Controller):
-    """Boundary-layer SMC on ``s = e1' + 2 lam e1 + lam^2 int e1``."""
+    """Boundary-layer SMC on ``s = e1' + 2 lam e1 + lam^2 int e1``.
+
+    Parameters
+    ----------
+    gains
+        The controller's gains (:class:`SMCGains`).
+    nominal
+        Nominal model ``m -> (f1, g1)`` of the lateral channel ``Y'' = f1 + g1 delta``.
+    yaw_nominal
+        Nominal model ``m -> (f2, g2)`` of the yaw channel ``r' = f2 + g2 delta`` (a preview point).
+    """
 
     kind = "smc-integral"
     state_names = ("smc_integral",)
@@ -40,6 +50,19 @@ class IntegralSlidingModeController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
+        """Steering command ``v`` [rad] and the time derivative of the controller state.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        z
+            Controller state.
+        m
+            Measurement of the vehicle.
+        ref
+            Reference sample (None for an open-loop manoeuvre).
+        """
         ref = require_reference(ref, self.kind)
         g = self.gains
         m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal, g.preview_time)
@@ -51,6 +74,12 @@ class IntegralSlidingModeController(Controller):
 
 
 def build_smc_integral(ctx: ControllerContext) -> IntegralSlidingModeController:
-    """The ``smc-integral`` controller of a scenario."""
+    """The ``smc-integral`` controller of a scenario.
+
+    Parameters
+    ----------
+    ctx
+        The scenario's controller context (vehicle, gains, path, limits).
+    """
     return IntegralSlidingModeController(ctx.gains, ctx.model.nominal_drift,
                                          ctx.model.nominal_yaw_drift)

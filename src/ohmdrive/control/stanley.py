@@ -20,7 +20,15 @@ from ohmdrive.vehicle.base import Measurement
 
 @dataclass(frozen=True)
 class StanleyGains:
-    """Stanley tuning: cross-track gain ``k`` [1/s] and softening speed ``k_soft`` [m/s]."""
+    """Stanley tuning: cross-track gain ``k`` [1/s] and softening speed ``k_soft`` [m/s].
+
+    Attributes
+    ----------
+    k
+        Cross-track gain [1/s].
+    k_soft
+        Softening speed [m/s].
+    """
 
     k: float = 2.5
     k_soft: float = 1.0
@@ -30,7 +38,17 @@ class StanleyGains:
 
 
 class StanleyController(Controller):
-    """Stanley's front-axle controller on a planned path ``y(X)``."""
+    """Stanley's front-axle controller on a planned path ``y(X)``.
+
+    Parameters
+    ----------
+    gains
+        The controller's gains (:class:`StanleyGains`).
+    params
+        Vehicle parameters.
+    path
+        The planned path to track.
+    """
 
     kind = "stanley"
 
@@ -39,6 +57,19 @@ class StanleyController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
+        """Steering command ``v`` [rad] and the time derivative of the controller state.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        z
+            Controller state.
+        m
+            Measurement of the vehicle.
+        ref
+            Reference sample (None for an open-loop manoeuvre).
+        """
         lf = self.params.lf
         x_f = m.station + lf * math.cos(m.yaw)  # front axle
         y_f = m.pos + lf * math.sin(m.yaw)
