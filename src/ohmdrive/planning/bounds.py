@@ -75,6 +75,11 @@ class DriveBounds:
 
         ``|y''| <= 10/sqrt(3) |rise| / L^2`` and ``|y'''| <= 60 |rise| / L^3`` bound the
         curvature and (to first order in the slope) its rate.
+
+        Parameters
+        ----------
+        rise
+            Lateral rise of the blend [m].
         """
         r = abs(rise)
         return max(math.sqrt(QUINTIC_PEAK_D2 * r / self.max_curvature),
@@ -85,7 +90,17 @@ def curvature_and_rate(
     dy: FloatArray, d2y: FloatArray, d3y: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
     """Curvature ``kappa`` [1/m] and its arc-length rate ``dkappa/ds`` [1/m^2] from ``y(x)``'s
-    first three derivatives."""
+    first three derivatives.
+
+    Parameters
+    ----------
+    dy
+        First derivative ``dy/dx``.
+    d2y
+        Second derivative [1/m].
+    d3y
+        Third derivative [1/m^2].
+    """
     q = 1.0 + dy * dy
     kappa = d2y / q**1.5
     rate = (d3y * q - 3.0 * dy * d2y * d2y) / q**3
@@ -164,7 +179,15 @@ def assess(
 
 def over_limit_error(drive: Drivability, smoothing: str) -> NoPathError:
     """The :class:`NoPathError` for a path that breaks a bound (one line, the binding bound
-    and where; how to accept it)."""
+    and where; how to accept it).
+
+    Parameters
+    ----------
+    drive
+        The drivability figures of the path.
+    smoothing
+        The smoothing method that produced the path (named in the message).
+    """
     if drive.violation is None:
         raise ValueError("the path meets every bound")
     key, message = drive.violation

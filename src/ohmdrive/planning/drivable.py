@@ -48,7 +48,15 @@ class DrivablePlan:
 
 def path_drivability(path: Path, bounds: DriveBounds) -> Drivability:
     """Peak lateral acceleration and jerk of ``path`` at ``bounds.speed`` and the first bound
-    it breaks; a ``"paper"`` blend's curvature steps count as unbounded jerk."""
+    it breaks; a ``"paper"`` blend's curvature steps count as unbounded jerk.
+
+    Parameters
+    ----------
+    path
+        The path.
+    bounds
+        The bounds to check it against.
+    """
     xs, dy, d2y, d3y = path.check_derivatives()
     kappa, rate = curvature_and_rate(dy, d2y, d3y)
     steps = path.curvature_steps()
@@ -62,7 +70,21 @@ def path_drivability(path: Path, bounds: DriveBounds) -> Drivability:
 def smooth_plan(
     raw: Plan, road: Road, obstacles: Sequence[Obstacle], config: PlannerConfig, ego: Ego
 ) -> Path:
-    """Smooth the network path with ``config.smoothing`` under the config's bounds."""
+    """Smooth the network path with ``config.smoothing`` under the config's bounds.
+
+    Parameters
+    ----------
+    raw
+        The network (raw) plan.
+    road
+        The road.
+    obstacles
+        The obstacles.
+    config
+        The planner configuration.
+    ego
+        The ego vehicle (footprint, speed, margin).
+    """
     bounds = drive_bounds(config, ego)
     if config.smoothing == "qp":
         from ohmdrive.planning.qp import optimize_path
@@ -114,6 +136,17 @@ def path_metrics(
     Peak lateral acceleration and jerk (and where), the minimum signed distance between the
     oriented ego footprint and each obstacle (and the margin it must keep), the arc length,
     the number of lane changes, the network resistance and the over-limit flag.
+
+    Parameters
+    ----------
+    planned
+        The drivable plan.
+    road
+        The road.
+    obstacles
+        The obstacles.
+    ego
+        The ego vehicle (footprint, speed, margin).
     """
     path, drive = planned.path, planned.drivability
     xs = path.check_points()
@@ -141,6 +174,14 @@ def path_metrics(
 
 
 def count_lane_changes(path: Path, road: Road) -> int:
-    """How often the ego centre moves into another lane along the path's samples."""
+    """How often the ego centre moves into another lane along the path's samples.
+
+    Parameters
+    ----------
+    path
+        The path.
+    road
+        The road.
+    """
     lane = np.clip(np.floor(path.y / road.lane_width), 0, road.lanes - 1)
     return int(np.count_nonzero(np.diff(lane)))

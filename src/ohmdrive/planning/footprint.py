@@ -28,7 +28,17 @@ FloatArray = NDArray[np.float64]
 
 
 def half_extents(length: float, width: float, psi: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Half-extents ``(hx, hy)`` [m] of the bounding box of the rectangle rotated by ``psi``."""
+    """Half-extents ``(hx, hy)`` [m] of the bounding box of the rectangle rotated by ``psi``.
+
+    Parameters
+    ----------
+    length
+        Length of the rectangle [m].
+    width
+        Width of the rectangle [m].
+    psi
+        Heading [rad].
+    """
     c, s = np.abs(np.cos(psi)), np.abs(np.sin(psi))
     return 0.5 * (length * c + width * s), 0.5 * (length * s + width * c)
 
@@ -38,6 +48,15 @@ def max_half_extents(length: float, width: float, psi_max: FloatArray
     """Largest half-extents over headings ``|psi| <= psi_max`` (``psi_max < pi/2``).
 
     ``hy`` grows with ``|psi|`` up to ``atan(L/W)``; ``hx`` up to ``atan(W/L)``.
+
+    Parameters
+    ----------
+    length
+        Length of the rectangle [m].
+    width
+        Width of the rectangle [m].
+    psi_max
+        Largest absolute heading [rad].
     """
     hx, _ = half_extents(length, width, np.minimum(psi_max, math.atan2(width, length)))
     _, hy = half_extents(length, width, np.minimum(psi_max, math.atan2(length, width)))
@@ -165,6 +184,19 @@ def clearances(
 
     A moving obstacle is where it is when the ego is at the sample (``t = x / speed``).
     Negative: overlap (minus the penetration depth). Compare with ``ego.margin``.
+
+    Parameters
+    ----------
+    x
+        Stations of the path samples [m].
+    y
+        Lateral positions of the samples [m].
+    psi
+        Headings of the samples [rad].
+    obstacles
+        The obstacles.
+    ego
+        The ego vehicle (footprint, speed, margin).
     """
     ego_c = _corners(x, y, 0.5 * ego.length, 0.5 * ego.width, psi)
     zero = np.zeros_like(x)

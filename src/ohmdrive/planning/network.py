@@ -624,7 +624,15 @@ def _lateral_rows(
 
 def drive_bounds(config: PlannerConfig, ego: Ego) -> DriveBounds:
     """The :class:`DriveBounds` of a plan: the config's bounds at the ego's speed and turning
-    radius."""
+    radius.
+
+    Parameters
+    ----------
+    config
+        The planner configuration (curvature, lateral-acceleration and jerk bounds).
+    ego
+        The ego vehicle (footprint, speed, margin).
+    """
     return DriveBounds(ego.speed, config.max_lateral_accel, config.max_lateral_jerk,
                        ego.min_turning_radius)
 

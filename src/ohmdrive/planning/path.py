@@ -21,6 +21,13 @@ def blend(method: Blend, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatAr
 
     ``"paper"``: ``(1 + sin(pi (s - 1/2))) / 2`` -- eq. (7), corrected: see docs/planner.md.
     ``"g2"``: the quintic ``10 s^3 - 15 s^4 + 6 s^5`` (zero slope and curvature at both ends).
+
+    Parameters
+    ----------
+    method
+        The blend, ``"paper"`` or ``"g2"``.
+    s
+        Normalised position in [0, 1].
     """
     if method == "paper":
         # eq. (7), corrected: see docs/planner.md
@@ -37,7 +44,15 @@ def blend(method: Blend, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatAr
 
 
 def blend_third(method: Blend, s: FloatArray) -> FloatArray:
-    """Third derivative of the unit blend (see :func:`blend`)."""
+    """Third derivative of the unit blend (see :func:`blend`).
+
+    Parameters
+    ----------
+    method
+        The blend, ``"paper"`` or ``"g2"``.
+    s
+        Normalised position in [0, 1].
+    """
     if method == "paper":
         result: FloatArray = -0.5 * math.pi**3 * np.cos(math.pi * (s - 0.5))
         return result
@@ -116,6 +131,11 @@ class Path:
 
         The same piecewise rule and blend, without array overhead (a controller evaluates
         the path several times per integration step).
+
+        Parameters
+        ----------
+        x
+            Station [m].
         """
         if self.spline is not None:
             return self._spline_at(x)
@@ -153,7 +173,13 @@ class Path:
     def third_derivative(self, x: ArrayLike) -> FloatArray:
         """Third derivative of ``y`` [1/m^2] at ``x`` [m]: the blends' (the ``"paper"``
         curvature also steps at the transition ends, see :meth:`curvature_steps`), or the
-        spline's (constant between knots; at a knot, the piece to its right)."""
+        spline's (constant between knots; at a knot, the piece to its right).
+
+        Parameters
+        ----------
+        x
+            Stations [m].
+        """
         xs = np.asarray(x, dtype=np.float64)
         if self.spline is not None:
             return evaluate_spline(self.spline, xs)[3]
@@ -235,7 +261,25 @@ def evaluate_transitions(
     y_start: FloatArray,
     y_end: FloatArray,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Evaluate a piecewise flat/blended path; see :meth:`Path.evaluate`."""
+    """Evaluate a piecewise flat/blended path; see :meth:`Path.evaluate`.
+
+    Parameters
+    ----------
+    x
+        Stations [m].
+    method
+        The blend of the transitions.
+    y0
+        Lateral position before the first transition [m].
+    x_start
+        Start station of each transition [m].
+    x_end
+        End station of each transition [m].
+    y_start
+        Lateral position at each start [m].
+    y_end
+        Lateral position at each end [m].
+    """
     levels = np.concatenate(([y0], y_end))
     idx = np.searchsorted(x_start, x, side="right") - 1
     y = levels[idx + 1]
@@ -261,7 +305,15 @@ def evaluate_spline(
     spline: FloatArray, x: FloatArray
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
     """y and its first three derivatives for the piecewise-cubic (constant-jerk) path with
-    knots ``spline = [x, y, y', y'']``, at ``x`` [m]; flat (the end value) outside the knots."""
+    knots ``spline = [x, y, y', y'']``, at ``x`` [m]; flat (the end value) outside the knots.
+
+    Parameters
+    ----------
+    spline
+        Knots ``[x, y, y', y'']`` (rows).
+    x
+        Stations [m].
+    """
     kx = spline[:, 0]
     n = kx.size
     jerk = np.diff(spline[:, 3]) / np.diff(kx)

@@ -144,6 +144,15 @@ class QPModel:
 def qp_model(bounds: DriveBounds, ego: Ego, step: float) -> QPModel:
     """The :class:`QPModel` for ``bounds``, the ego footprint and the station ``step``.
 
+    Parameters
+    ----------
+    bounds
+        The drivability bounds.
+    ego
+        The ego vehicle (footprint, speed, margin).
+    step
+        Station step of the QP's knots [m].
+
     Raises
     ------
     NoPathError
@@ -170,7 +179,15 @@ def knots(length: float, station_step: float) -> FloatArray:
     [m] apart: spacing ``max(station_step, min(4 m, length / 256))``, as
     ``linspace(0, length, ceil(length / spacing) + 1)``: the network's stations up to 256 of
     them, coarser on longer roads (so the QP stays small: ADMM needs ~35 iterations on 257
-    knots from a cold start, ~250-350 on 1,001), never coarser than 4 m."""
+    knots from a cold start, ~250-350 on 1,001), never coarser than 4 m.
+
+    Parameters
+    ----------
+    length
+        Length of the road [m].
+    station_step
+        Spacing of the network's stations [m].
+    """
     spacing = max(station_step, min(MAX_KNOT_SPACING, length / MAX_KNOTS))
     result: FloatArray = np.linspace(0.0, length, math.ceil(length / spacing) + 1)
     return result
@@ -253,7 +270,19 @@ class PiecewiseJerkQP:
     def solve(self, q: FloatArray, lo: FloatArray, hi: FloatArray, *, accurate: bool = False
               ) -> tuple[str, FloatArray]:
         """Solve with linear cost ``q`` and bounds ``lo <= A z <= hi``; returns OSQP's status
-        and ``z = [l, l', l'']`` (``accurate``: to :data:`EPS_ACCURATE`)."""
+        and ``z = [l, l', l'']`` (``accurate``: to :data:`EPS_ACCURATE`).
+
+        Parameters
+        ----------
+        q
+            Linear cost.
+        lo
+            Lower bounds of ``A z``.
+        hi
+            Upper bounds of ``A z``.
+        accurate
+            Solve to the tighter tolerance :data:`EPS_ACCURATE`.
+        """
         if not bool(np.all(lo <= hi)):
             raise ValueError("lower bounds above upper bounds")
         with self._lock:
@@ -284,7 +313,19 @@ def qp_solver(n: int, step: float, weights: QPWeights, half_length: float = 2.4
 def near_stations(x: FloatArray, o: Obstacle, ego: Ego, model: QPModel) -> NDArray[np.bool_]:
     """Stations ``x`` [m] constrained by obstacle ``o``: those where the obstacle (inflated by
     the margin) overlaps the rotated footprint's longitudinal reach anywhere between the
-    station's neighbours (moving obstacles where they are when the ego passes)."""
+    station's neighbours (moving obstacles where they are when the ego passes).
+
+    Parameters
+    ----------
+    x
+        Stations [m].
+    o
+        The obstacle.
+    ego
+        The ego vehicle (footprint, speed, margin).
+    model
+        The QP model (footprint reach and pads).
+    """
     rate = 1.0 - o.vx / ego.speed
     half = 0.5 * o.length + ego.margin + model.reach + COLLISION_TOL
     if abs(rate) < 1e-12:
@@ -323,6 +364,21 @@ def corridor(
     stations) and ``c_lo, c_hi`` of both ``l -+ (L/2) l'`` (each obstacle on its side,
     ``sides[i]``: +1 left, -1 right, inflated by ``W/2``, the margin and the footprint pad, at
     its :func:`near_stations`; infinite where unconstrained).
+
+    Parameters
+    ----------
+    x
+        Stations [m].
+    road
+        The road.
+    obstacles
+        The obstacles.
+    ego
+        The ego vehicle (footprint, speed, margin).
+    model
+        The QP model (footprint reach and pads).
+    sides
+        Side on which the path passes each obstacle: +1 left, -1 right.
     """
     half_w = 0.5 * ego.width
     lo = np.full(x.size, half_w + model.edge_pad)

@@ -73,7 +73,13 @@ class Road:
         return self.lanes * self.lane_width
 
     def lane_center(self, lane: int) -> float:
-        """Lateral position [m] of the centre line of ``lane``."""
+        """Lateral position [m] of the centre line of ``lane``.
+
+        Parameters
+        ----------
+        lane
+            Lane index, from 0 (the lane between y = 0 and y = lane_width).
+        """
         return (lane + 0.5) * self.lane_width
 
     def lane_lines(self) -> FloatArray:
@@ -152,6 +158,19 @@ class InflatedBoxes:
     For obstacle ``i`` and an ego position ``(x, y)`` the ego collides iff
     ``|x * rate[i] - x0[i]| <= half_length[i]`` and ``|y - y0[i]| <= half_width[i]``,
     with ``rate = 1 - vx / ego.speed``.
+
+    Attributes
+    ----------
+    x0
+        Station of each obstacle at t = 0 [m].
+    y0
+        Lateral position of each obstacle's centre [m].
+    half_length
+        Half-length of each inflated box [m].
+    half_width
+        Half-width of each inflated box [m].
+    rate
+        ``1 - vx / ego.speed`` of each obstacle.
     """
 
     x0: FloatArray
@@ -166,7 +185,13 @@ class InflatedBoxes:
         return int(self.x0.size)
 
     def x_interval(self, i: int) -> tuple[float, float] | None:
-        """Ego positions ``x`` [m] at which obstacle ``i`` overlaps it along the road."""
+        """Ego positions ``x`` [m] at which obstacle ``i`` overlaps it along the road.
+
+        Parameters
+        ----------
+        i
+            Index of the obstacle.
+        """
         r, hl, x0 = float(self.rate[i]), float(self.half_length[i]), float(self.x0[i])
         if abs(r) < 1e-12:
             return (-math.inf, math.inf) if abs(x0) <= hl else None
@@ -216,6 +241,21 @@ def segments_hit_box(
 
     A slab (Liang-Barsky) test in the obstacle's relative frame, exact for segments; closed
     boxes, so touching counts as a hit. Arrays broadcast together.
+
+    Parameters
+    ----------
+    xa
+        Segment start stations [m].
+    ya
+        Segment start lateral positions [m].
+    xb
+        Segment end stations [m].
+    yb
+        Segment end lateral positions [m].
+    boxes
+        The inflated obstacles.
+    i
+        Index of the obstacle.
     """
     with np.errstate(divide="ignore", invalid="ignore"):
         return segments_hit_box_unchecked(xa, ya, xb, yb, boxes, i)
@@ -230,7 +270,23 @@ def segments_hit_box_unchecked(
     i: int,
 ) -> BoolArray:
     """:func:`segments_hit_box` without its ``np.errstate``: call it inside one that ignores
-    division by zero (axis-parallel segments)."""
+    division by zero (axis-parallel segments).
+
+    Parameters
+    ----------
+    xa
+        Segment start stations [m].
+    ya
+        Segment start lateral positions [m].
+    xb
+        Segment end stations [m].
+    yb
+        Segment end lateral positions [m].
+    boxes
+        The inflated obstacles.
+    i
+        Index of the obstacle.
+    """
     r = boxes.rate[i]
     x0 = boxes.x0[i]
     ua = xa * r - x0
@@ -256,7 +312,19 @@ def _slab(p: FloatArray, dp: FloatArray, half: float) -> tuple[FloatArray, Float
 
 
 def points_in_box(x: FloatArray, y: FloatArray, boxes: InflatedBoxes, i: int) -> BoolArray:
-    """Whether ego centre points ``(x, y)`` [m] lie in inflated obstacle ``i`` (closed)."""
+    """Whether ego centre points ``(x, y)`` [m] lie in inflated obstacle ``i`` (closed).
+
+    Parameters
+    ----------
+    x
+        Stations of the points [m].
+    y
+        Lateral positions of the points [m].
+    boxes
+        The inflated obstacles.
+    i
+        Index of the obstacle.
+    """
     u = np.abs(x * boxes.rate[i] - boxes.x0[i])
     v = np.abs(y - boxes.y0[i])
     result: BoolArray = (u <= boxes.half_length[i]) & (v <= boxes.half_width[i])
@@ -264,7 +332,17 @@ def points_in_box(x: FloatArray, y: FloatArray, boxes: InflatedBoxes, i: int) ->
 
 
 def polyline_hits(x: FloatArray, y: FloatArray, boxes: InflatedBoxes) -> list[int]:
-    """Indices of the inflated obstacles that the polyline ``(x, y)`` [m] touches."""
+    """Indices of the inflated obstacles that the polyline ``(x, y)`` [m] touches.
+
+    Parameters
+    ----------
+    x
+        Stations of the vertices [m].
+    y
+        Lateral positions of the vertices [m].
+    boxes
+        The inflated obstacles.
+    """
     if boxes.count == 0:
         return []
     hits: list[int] = []
@@ -379,7 +457,19 @@ def _check_layout(
 def checked_boxes(
     road: Road, obstacles: Sequence[Obstacle], planner_config: PlannerConfig, ego: Ego
 ) -> InflatedBoxes:
-    """:func:`validate_layout`, returning the inflated obstacles (``inflate``) it checked."""
+    """:func:`validate_layout`, returning the inflated obstacles (``inflate``) it checked.
+
+    Parameters
+    ----------
+    road
+        The road.
+    obstacles
+        The obstacles.
+    planner_config
+        The planner configuration.
+    ego
+        The ego vehicle (footprint, speed, margin).
+    """
     _check_layout(road, obstacles, planner_config, ego)
     boxes = inflate(obstacles, ego)
     if boxes.count:

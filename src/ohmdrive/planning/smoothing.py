@@ -288,7 +288,17 @@ def smooth(
 
 def check_oriented(path: Path, obstacles: Sequence[Obstacle], ego: Ego) -> None:
     """Raise :class:`NoPathError` unless the oriented ego footprint (heading ``psi`` at every
-    sample, :func:`ohmdrive.planning.footprint.oriented_hits`) clears every obstacle."""
+    sample, :func:`ohmdrive.planning.footprint.oriented_hits`) clears every obstacle.
+
+    Parameters
+    ----------
+    path
+        The smoothed path.
+    obstacles
+        The obstacles.
+    ego
+        The ego vehicle (footprint, speed, margin).
+    """
     if not obstacles:
         return
     _, _, d2y = path.evaluate(path.check_points())

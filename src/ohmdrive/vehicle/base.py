@@ -21,6 +21,21 @@ class LateralCoefficients:
 
     ``vy' = a22 vy + a24 r + g1 delta`` and ``r' = a42 vy + a44 r + g2 delta``
     (units: a22, a44 [1/s]; a24 [m/s]; a42 [1/(m s)]; g1 [m/(s^2 rad)]; g2 [1/(s^2 rad)]).
+
+    Attributes
+    ----------
+    a22
+        Coefficient a22 of eq. (1) [1/s].
+    a24
+        Coefficient a24 of eq. (1) [m/s].
+    a42
+        Coefficient a42 of eq. (2) [1/(m s)].
+    a44
+        Coefficient a44 of eq. (2) [1/s].
+    g1
+        Input gain g1 of eq. (1) [m/(s^2 rad)].
+    g2
+        Input gain g2 of eq. (2) [1/(s^2 rad)].
     """
 
     a22: float
@@ -37,6 +52,23 @@ def coefficient_values(m: float, iz: float, cf: float, cr: float, lf: float, lr:
 
     A plain scalar kernel (no Python objects), shared by the object models and the
     compiled batch runner: the one copy of these formulas.
+
+    Parameters
+    ----------
+    m
+        Mass [kg].
+    iz
+        Yaw moment of inertia [kg m^2].
+    cf
+        Front cornering stiffness [N/rad].
+    cr
+        Rear cornering stiffness [N/rad].
+    lf
+        CG to front axle [m].
+    lr
+        CG to rear axle [m].
+    vx
+        Longitudinal speed [m/s].
     """
     a22 = -(cf + cr) / (m * vx)  # eq. (1)
     a24 = -((lf * cf - lr * cr) / (m * vx) + vx)  # eq. (1)
@@ -89,7 +121,19 @@ class Measurement:
 
     def with_lateral(self, pos: float, vel: float, yaw: float, yaw_rate: float
                      ) -> Measurement:
-        """A copy with the lateral channels replaced (sensors, preview point)."""
+        """A copy with the lateral channels replaced (sensors, preview point).
+
+        Parameters
+        ----------
+        pos
+            Lateral position [m].
+        vel
+            Lateral rate [m/s].
+        yaw
+            Heading [rad].
+        yaw_rate
+            Yaw rate [rad/s].
+        """
         return Measurement(pos, vel, yaw, yaw_rate, self.vy, self.station, self.station_rate,
                            self.vx, self.ax)
 
@@ -99,6 +143,11 @@ class VehicleModel(ABC):
 
     A model integrates its own state vector; outside this class states are addressed by name
     (:attr:`state_names`, :meth:`index`).
+
+    Parameters
+    ----------
+    params
+        Vehicle parameters.
     """
 
     name: str
@@ -108,7 +157,13 @@ class VehicleModel(ABC):
         self.params = params
 
     def index(self, state: str) -> int:
-        """Position of ``state`` in the state vector."""
+        """Position of ``state`` in the state vector.
+
+        Parameters
+        ----------
+        state
+            Name of the state (one of :attr:`state_names`).
+        """
         return self.state_names.index(state)
 
     def initial_state(self) -> FloatArray:
@@ -117,31 +172,81 @@ class VehicleModel(ABC):
 
     @abstractmethod
     def state_on_reference(self, pos: float, vel: float, vx: float) -> FloatArray:
-        """A state with lateral position ``pos`` [m] and rate ``vel`` [m/s], yaw rate zero."""
+        """A state with lateral position ``pos`` [m] and rate ``vel`` [m/s], yaw rate zero.
+
+        Parameters
+        ----------
+        pos
+            Lateral position [m].
+        vel
+            Lateral rate [m/s].
+        vx
+            Longitudinal speed [m/s].
+        """
 
     @abstractmethod
     def derivatives(self, x: FloatArray, delta: float, vx: float, station: float) -> FloatArray:
         """Time derivative of the state for road-wheel angle ``delta`` [rad] at speed ``vx``.
 
         ``station`` is the distance travelled [m], used by models without a global X state.
+
+        Parameters
+        ----------
+        x
+            State vector.
+        delta
+            Road-wheel angle [rad].
+        vx
+            Longitudinal speed [m/s].
+        station
+            Distance travelled [m] (used by models without a global X state).
         """
 
     @abstractmethod
     def measure(self, x: FloatArray, vx: float, ax: float, station: float) -> Measurement:
-        """The measurement a controller sees at speed ``vx`` and acceleration ``ax``."""
+        """The measurement a controller sees at speed ``vx`` and acceleration ``ax``.
+
+        Parameters
+        ----------
+        x
+            State vector.
+        vx
+            Longitudinal speed [m/s].
+        ax
+            Longitudinal acceleration [m/s^2].
+        station
+            Distance travelled [m].
+        """
 
     @abstractmethod
     def nominal_drift(self, m: Measurement) -> tuple[float, float]:
         """Nominal ``(f1, g1)`` with ``x2' = f1 + g1 delta`` (eqs. 4 and 11) at measurement ``m``.
 
         This is the model knowledge of a model-based controller: fault-free parameters.
+
+        Parameters
+        ----------
+        m
+            Measurement of the vehicle.
         """
 
     def nominal_yaw_drift(self, m: Measurement) -> tuple[float, float]:
-        """Nominal ``(f2, g2)`` with ``r' = f2 + g2 delta`` (eqs. 2 and 6)."""
+        """Nominal ``(f2, g2)`` with ``r' = f2 + g2 delta`` (eqs. 2 and 6).
+
+        Parameters
+        ----------
+        m
+            Measurement of the vehicle.
+        """
         c = lateral_coefficients(self.params, m.vx)
         return c.a42 * m.vy + c.a44 * m.yaw_rate, c.g2
 
     @abstractmethod
     def linearize(self, vx: float) -> control.StateSpace:
-        """The LTI model at constant ``vx``: a python-control ``StateSpace``, named signals."""
+        """The LTI model at constant ``vx``: a python-control ``StateSpace``, named signals.
+
+        Parameters
+        ----------
+        vx
+            Longitudinal speed [m/s].
+        """

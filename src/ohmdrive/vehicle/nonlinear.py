@@ -31,7 +31,43 @@ def nonlinear_rhs(vy: float, psi: float, r: float, delta: float, vx: float, m: f
                   iz: float, cf: float, cr: float, lf: float, lr: float, fzf: float,
                   fzr: float, mu: float, shape: float, curvature: float
                   ) -> tuple[float, float, float, float, float]:
-    """``(X', Y', vy', psi', r')`` with magic-formula tyres (scalar kernel)."""
+    """``(X', Y', vy', psi', r')`` with magic-formula tyres (scalar kernel).
+
+    Parameters
+    ----------
+    vy
+        Lateral velocity [m/s].
+    psi
+        Heading [rad].
+    r
+        Yaw rate [rad/s].
+    delta
+        Road-wheel angle [rad].
+    vx
+        Longitudinal speed [m/s].
+    m
+        Mass [kg].
+    iz
+        Yaw moment of inertia [kg m^2].
+    cf
+        Front cornering stiffness [N/rad].
+    cr
+        Rear cornering stiffness [N/rad].
+    lf
+        CG to front axle [m].
+    lr
+        CG to rear axle [m].
+    fzf
+        Normal load on the front axle [N].
+    fzr
+        Normal load on the rear axle [N].
+    mu
+        Tyre-road friction coefficient.
+    shape
+        Magic-formula shape factor C.
+    curvature
+        Magic-formula curvature factor E.
+    """
     alpha_f = delta - math.atan2(vy + lf * r, vx)
     alpha_r = -math.atan2(vy - lr * r, vx)
     fyf = magic_formula(alpha_f, cf, mu * fzf, shape, curvature)
@@ -46,7 +82,16 @@ def nonlinear_rhs(vy: float, psi: float, r: float, delta: float, vx: float, m: f
 
 
 class NonlinearModel(BicycleModel):
-    """Single-track model with global pose and nonlinear (magic-formula) tyres."""
+    """Single-track model with global pose and nonlinear (magic-formula) tyres.
+
+    Parameters
+    ----------
+    params
+        Vehicle parameters.
+    tyres
+        Magic-formula shape of both axles (None: the defaults of
+        :class:`~ohmdrive.vehicle.tyres.TyreParams`).
+    """
 
     name = "nonlinear"
 
@@ -57,13 +102,32 @@ class NonlinearModel(BicycleModel):
         self.fzf, self.fzr = load * params.lr, load * params.lf
 
     def derivatives(self, x: FloatArray, delta: float, vx: float, station: float) -> FloatArray:
+        """Time derivative of the state for road-wheel angle ``delta`` [rad] at speed ``vx``.
+
+        Parameters
+        ----------
+        x
+            State vector.
+        delta
+            Road-wheel angle [rad].
+        vx
+            Longitudinal speed [m/s].
+        station
+            Distance travelled [m] (used by models without a global X state).
+        """
         p, t = self.params, self.tyres
         return np.array(nonlinear_rhs(float(x[2]), float(x[3]), float(x[4]), delta, vx, p.m,
                                       p.iz, p.cf, p.cr, p.lf, p.lr, self.fzf, self.fzr, t.mu,
                                       t.shape, t.curvature))
 
     def linearize(self, vx: float) -> control.StateSpace:
-        """The small-slip linearization: the linear bicycle's (same tyre stiffnesses)."""
+        """The small-slip linearization: the linear bicycle's (same tyre stiffnesses).
+
+        Parameters
+        ----------
+        vx
+            Longitudinal speed [m/s].
+        """
         sys = super().linearize(vx)
         sys.name = "nonlinear"
         return sys

@@ -45,7 +45,13 @@ class SpeedProfile:
         return len(self.speeds) == 1 or len(set(self.speeds)) == 1
 
     def at(self, t: float) -> tuple[float, float]:
-        """Speed [m/s] and acceleration [m/s^2] at time ``t`` [s]."""
+        """Speed [m/s] and acceleration [m/s^2] at time ``t`` [s].
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        """
         if self.is_constant:
             return self.speeds[0], 0.0
         k = int(np.searchsorted(self.times, t, side="right")) - 1
@@ -57,7 +63,13 @@ class SpeedProfile:
         return v0 + slope * (t - t0), slope
 
     def distance(self, t: float) -> float:
-        """Distance travelled from t = 0 to ``t`` [m] (exact for the piecewise-linear profile)."""
+        """Distance travelled from t = 0 to ``t`` [m] (exact for the piecewise-linear profile).
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        """
         knots = np.array([0.0, *[s for s in self.times if 0.0 < s < t], t])
         speeds = np.array([self.at(float(s))[0] for s in knots])
         return float(np.sum(0.5 * (speeds[1:] + speeds[:-1]) * np.diff(knots)))

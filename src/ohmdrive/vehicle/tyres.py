@@ -50,6 +50,19 @@ def magic_formula(alpha: float, stiffness: float, peak: float, shape: float, cur
     """Lateral force [N] at slip angle ``alpha`` [rad] (scalar kernel).
 
     ``stiffness`` is the cornering stiffness C_alpha [N/rad], ``peak`` = mu F_z [N].
+
+    Parameters
+    ----------
+    alpha
+        Slip angle [rad].
+    stiffness
+        Cornering stiffness C_alpha [N/rad].
+    peak
+        Peak force mu F_z [N].
+    shape
+        Shape factor C.
+    curvature
+        Curvature factor E.
     """
     b = stiffness / (shape * peak)
     ba = b * alpha
