@@ -36,20 +36,48 @@ class Reference(ABC):
 
     @abstractmethod
     def sample(self, t: float, m: Measurement) -> ReferenceSample:
-        """The desired position and its first two time derivatives."""
+        """The desired position and its first two time derivatives.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        m
+            Measurement of the vehicle (station and speed for a path).
+        """
 
 
 def sine_values(amplitude: float, omega: float, s: float, c: float
                 ) -> tuple[float, float, float, float]:
     """``x_d = A sin(omega t)`` and its first three derivatives, given ``s = sin(omega t)`` and
-    ``c = cos(omega t)`` (scalar kernel, shared with the batch runner)."""
+    ``c = cos(omega t)`` (scalar kernel, shared with the batch runner).
+
+    Parameters
+    ----------
+    amplitude
+        Amplitude A [m].
+    omega
+        Angular frequency [rad/s].
+    s
+        ``sin(omega t)``.
+    c
+        ``cos(omega t)``.
+    """
     a, w = amplitude, omega
     return a * s, a * w * c, -a * w * w * s, -a * w**3 * c
 
 
 @dataclass(frozen=True)
 class SineReference(Reference):
-    """``x_d = amplitude sin(omega t)`` (the paper's ``4 sin t``)."""
+    """``x_d = amplitude sin(omega t)`` (the paper's ``4 sin t``).
+
+    Attributes
+    ----------
+    amplitude
+        Amplitude [m].
+    omega
+        Angular frequency [rad/s].
+    """
 
     amplitude: float
     omega: float
@@ -61,6 +89,15 @@ class SineReference(Reference):
             raise ScenarioError(f"must be finite and > 0 rad/s, got {self.omega!r}", key="omega")
 
     def sample(self, t: float, m: Measurement) -> ReferenceSample:
+        """The desired position and its first two time derivatives.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        m
+            Measurement of the vehicle (unused).
+        """
         wt = self.omega * t
         return ReferenceSample(*sine_values(self.amplitude, self.omega, math.sin(wt),
                                             math.cos(wt)))
@@ -71,6 +108,13 @@ class StepSteer:
     """Open-loop road-wheel step of ``steer`` [rad] at ``t0`` [s] (ISO 7401 style).
 
     Through a rate-limited actuator the step becomes a ramp at the rate limit.
+
+    Attributes
+    ----------
+    steer
+        Road-wheel step [rad].
+    t0
+        Time of the step [s].
     """
 
     steer: float
@@ -83,7 +127,13 @@ class StepSteer:
             raise ScenarioError(f"must be finite and >= 0 s, got {self.t0!r}", key="t0")
 
     def steer_at(self, t: float) -> float:
-        """Commanded road-wheel angle [rad] at ``t``."""
+        """Commanded road-wheel angle [rad] at ``t``.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        """
         return self.steer if t >= self.t0 else 0.0
 
 
@@ -92,11 +142,23 @@ class LateralPath(Protocol):
 
     def evaluate(self, x: ArrayLike
                  ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """``y``, ``dy/dx`` and ``d2y/dx2`` at stations ``x`` [m]."""
+        """``y``, ``dy/dx`` and ``d2y/dx2`` at stations ``x`` [m].
+
+        Parameters
+        ----------
+        x
+            Stations [m].
+        """
         ...
 
     def evaluate_at(self, x: float) -> tuple[float, float, float]:
-        """The same at one station."""
+        """The same at one station.
+
+        Parameters
+        ----------
+        x
+            Station [m].
+        """
         ...
 
 
@@ -110,12 +172,28 @@ class PathReference(Reference):
     central difference of the analytic ``y''`` over ``jerk_step`` [m]. In ``paper`` mode the
     station is ``X = int Vx dt`` (the paper's ``X = Vx t``); in ``bicycle`` mode it is the
     measured global ``X``.
+
+    Attributes
+    ----------
+    path
+        The planned path ``y(X)``.
+    jerk_step
+        Station step of the central difference of ``y''`` [m].
     """
 
     path: LateralPath
     jerk_step: float = 1e-3
 
     def sample(self, t: float, m: Measurement) -> ReferenceSample:
+        """The desired position and its first two time derivatives.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        m
+            Measurement of the vehicle (its station, speed and acceleration).
+        """
         h = self.jerk_step
         y, dy, d2y = self.path.evaluate_at(m.station)
         d3y = (self.path.evaluate_at(m.station + h)[2]

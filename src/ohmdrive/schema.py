@@ -22,7 +22,15 @@ def _describe(value: object) -> str:
 
 
 class Table:
-    """A view of one table of the scenario file, addressed by dotted ``prefix``."""
+    """A view of one table of the scenario file, addressed by dotted ``prefix``.
+
+    Parameters
+    ----------
+    data
+        The table's parsed TOML value (anything else is refused as not a table).
+    prefix
+        Dotted key of the table in the file (``""`` at the root).
+    """
 
     def __init__(self, data: object, prefix: str) -> None:
         if not isinstance(data, Mapping):
@@ -32,15 +40,35 @@ class Table:
         self.used: set[str] = set()
 
     def key(self, name: str) -> str:
-        """Full dotted key of ``name``."""
+        """Full dotted key of ``name``.
+
+        Parameters
+        ----------
+        name
+            Key of the value in this table.
+        """
         return f"{self.prefix}.{name}" if self.prefix else name
 
     def has(self, name: str) -> bool:
-        """Whether the table sets ``name``."""
+        """Whether the table sets ``name``.
+
+        Parameters
+        ----------
+        name
+            Key of the value in this table.
+        """
         return name in self.data
 
     def raw(self, name: str, default: Any = _MISSING) -> Any:
-        """The untyped value of ``name`` (marked as used); the caller checks its type."""
+        """The untyped value of ``name`` (marked as used); the caller checks its type.
+
+        Parameters
+        ----------
+        name
+            Key of the value in this table.
+        default
+            Value when the key is absent (no default: the key is required).
+        """
         return self._raw(name, default)
 
     def _raw(self, name: str, default: Any) -> Any:
@@ -53,7 +81,19 @@ class Table:
 
     def number(self, name: str, default: float = _MISSING, *, positive: bool = False,
                nonnegative: bool = False) -> float:
-        """A finite float (an integer is accepted); optional sign checks."""
+        """A finite float (an integer is accepted); optional sign checks.
+
+        Parameters
+        ----------
+        name
+            Key of the value in this table.
+        default
+            Value when the key is absent (no default: the key is required).
+        positive
+            Require a value > 0.
+        nonnegative
+            Require a value >= 0.
+        """
         value = self._raw(name, default)
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ScenarioError(f"must be a number, got {_describe(value)}", key=self.key(name))
@@ -67,7 +107,17 @@ class Table:
         return value
 
     def integer(self, name: str, default: int = _MISSING, *, minimum: int | None = None) -> int:
-        """An integer, optionally at least ``minimum``."""
+        """An integer, optionally at least ``minimum``.
+
+        Parameters
+        ----------
+        name
+            Key of the value in this table.
+        default
+            Value when the key is absent (no default: the key is required).
+        minimum
+            Smallest value accepted (None: any).
+        """
         value = self._raw(name, default)
         if isinstance(value, bool) or not isinstance(value, int):
             raise ScenarioError(f"must be an integer, got {_describe(value)}", key=self.key(name))
@@ -76,7 +126,15 @@ class Table:
         return value
 
     def boolean(self, name: str, default: bool = _MISSING) -> bool:
-        """A TOML boolean."""
+        """A TOML boolean.
+
+        Parameters
+        ----------
+        name
+            Key of the value in this table.
+        default
+            Value when the key is absent (no default: the key is required).
+        """
         value = self._raw(name, default)
         if not isinstance(value, bool):
             raise ScenarioError(f"must be true or false, got {_describe(value)}",
@@ -84,14 +142,32 @@ class Table:
         return value
 
     def string(self, name: str, default: str = _MISSING) -> str:
-        """A string."""
+        """A string.
+
+        Parameters
+        ----------
+        name
+            Key of the value in this table.
+        default
+            Value when the key is absent (no default: the key is required).
+        """
         value = self._raw(name, default)
         if not isinstance(value, str):
             raise ScenarioError(f"must be a string, got {_describe(value)}", key=self.key(name))
         return value
 
     def choice(self, name: str, choices: Iterable[str], default: str = _MISSING) -> str:
-        """A string from ``choices``."""
+        """A string from ``choices``.
+
+        Parameters
+        ----------
+        name
+            Key of the value in this table.
+        choices
+            The accepted strings.
+        default
+            Value when the key is absent (no default: the key is required).
+        """
         options = tuple(choices)
         value = self.string(name, default)
         if value not in options:
@@ -100,7 +176,13 @@ class Table:
         return value
 
     def numbers(self, name: str) -> tuple[float, ...]:
-        """A non-empty array of finite numbers."""
+        """A non-empty array of finite numbers.
+
+        Parameters
+        ----------
+        name
+            Key of the value in this table.
+        """
         value = self._raw(name, _MISSING)
         if not isinstance(value, list) or not value:
             raise ScenarioError(f"must be a non-empty array of numbers, got {_describe(value)}",
@@ -109,12 +191,26 @@ class Table:
         return tuple(sub.number(str(i)) for i in range(len(value)))
 
     def table(self, name: str, default: Mapping[str, Any] | None = _MISSING) -> Table:
-        """A sub-table."""
+        """A sub-table.
+
+        Parameters
+        ----------
+        name
+            Key of the value in this table.
+        default
+            Contents when the key is absent (no default: the table is required).
+        """
         value = self._raw(name, default)
         return Table({} if value is None else value, self.key(name))
 
     def done(self, allowed_extra: Iterable[str] = ()) -> None:
-        """Refuse keys nobody asked for (``allowed_extra`` are known but unused here)."""
+        """Refuse keys nobody asked for (``allowed_extra`` are known but unused here).
+
+        Parameters
+        ----------
+        allowed_extra
+            Keys known elsewhere but not read here.
+        """
         extra = set(allowed_extra)
         for name in self.data:
             if name not in self.used and name not in extra:
@@ -122,7 +218,15 @@ class Table:
 
 
 def build(factory: Callable[..., T], prefix: str, **kwargs: Any) -> T:
-    """Call a validating constructor, prefixing the key of any :class:`ScenarioError`."""
+    """Call a validating constructor, prefixing the key of any :class:`ScenarioError`.
+
+    Parameters
+    ----------
+    factory
+        The validating constructor.
+    prefix
+        Dotted key of the table, prefixed to the error's key.
+    """
     try:
         return factory(**kwargs)
     except ScenarioError as exc:
@@ -135,6 +239,15 @@ def read_fields(cls: type[Any], table: Table, skip: Iterable[str] = ()) -> dict[
     ``int`` fields must be integers, ``float`` fields finite numbers, ``bool`` booleans and
     anything else a string (the class's own ``__post_init__`` checks ranges and choices).
     A field without a default must be present.
+
+    Parameters
+    ----------
+    cls
+        The dataclass.
+    table
+        The table to read.
+    skip
+        Fields not to read (the caller handles them).
     """
     out: dict[str, Any] = {}
     omitted = set(skip)

@@ -26,7 +26,15 @@ CHANNELS = ("pos", "vel", "yaw", "yaw_rate")
 
 @dataclass(frozen=True)
 class Channel:
-    """Noise on one channel: standard deviation ``std`` (>= 0) and constant ``bias``."""
+    """Noise on one channel: standard deviation ``std`` (>= 0) and constant ``bias``.
+
+    Attributes
+    ----------
+    std
+        Standard deviation of the noise (the channel's unit).
+    bias
+        Constant bias (the channel's unit).
+    """
 
     std: float = 0.0
     bias: float = 0.0
@@ -80,6 +88,17 @@ class SensorSampler:
     after the sensor's own noise, bias and delay (:func:`ohmdrive.faults.effect.
     sensor_reading`). At each step's first stage the injected error (faulted minus healthy
     reading) and the valid flag of every channel are recorded for the trace.
+
+    Parameters
+    ----------
+    sensors
+        The sensors (None: ideal, no noise, bias or delay).
+    steps
+        Number of simulation steps.
+    dt
+        Step [s].
+    faults
+        The sensor faults of the run.
     """
 
     def __init__(self, sensors: Sensors | None, steps: int, dt: float,
@@ -99,13 +118,31 @@ class SensorSampler:
         self.valid = np.full((steps + 1, 4), np.nan)
 
     def begin_step(self, k: int, true: Measurement) -> None:
-        """Record the true measurement at the start of step ``k``."""
+        """Record the true measurement at the start of step ``k``.
+
+        Parameters
+        ----------
+        k
+            Index of the step.
+        true
+            The true measurement.
+        """
         self.k = k
         self.history[k] = (true.pos, true.vel, true.yaw, true.yaw_rate)
 
     def sense(self, true: Measurement, t: float = 0.0, first: bool = False) -> Measurement:
         """What the controller sees at a stage (at time ``t``) of the current step;
-        ``first``: the step's first stage (the sample)."""
+        ``first``: the step's first stage (the sample).
+
+        Parameters
+        ----------
+        true
+            The true measurement at the stage.
+        t
+            Time of the stage [s].
+        first
+            Whether this is the step's first stage (the sample).
+        """
         if self.lag:
             base = self.history[max(self.k - self.lag, 0)]
         else:

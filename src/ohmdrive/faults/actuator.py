@@ -15,6 +15,13 @@ class ActuatorFault(ActuatorFaultKind):
     """Effectiveness ``p`` in (0, 1] (1 = healthy) and bias ``d`` [rad] (eq. 10).
 
     The old ``[fault]`` table is this kind.
+
+    Attributes
+    ----------
+    p
+        Effectiveness in (0, 1] (1 = healthy).
+    d
+        Bias [rad].
     """
 
     kind = "actuator"
@@ -33,7 +40,13 @@ class ActuatorFault(ActuatorFaultKind):
         return self.p == 1.0 and self.d == 0.0
 
     def at(self, time: float) -> tuple[float, float]:
-        """Effectiveness and bias ``(p, d)`` in force at ``time`` [s]."""
+        """Effectiveness and bias ``(p, d)`` in force at ``time`` [s].
+
+        Parameters
+        ----------
+        time
+            Time [s].
+        """
         return (self.p, self.d) if self.t <= time < self.t_end else (1.0, 0.0)
 
     def effect(self) -> ActuatorEffect:

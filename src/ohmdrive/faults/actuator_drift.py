@@ -10,7 +10,13 @@ from ohmdrive.faults.effect import ActuatorEffect
 
 @dataclass(frozen=True, kw_only=True)
 class ActuatorDrift(ActuatorFaultKind):
-    """``u = v + rate (time - t)`` on ``[t, t_end)``; ``rate`` in rad/s."""
+    """``u = v + rate (time - t)`` on ``[t, t_end)``; ``rate`` in rad/s.
+
+    Attributes
+    ----------
+    rate
+        Drift rate of the bias [rad/s].
+    """
 
     kind = "actuator-drift"
     rate: float

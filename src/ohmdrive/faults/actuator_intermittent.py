@@ -13,7 +13,19 @@ from ohmdrive.faults.effect import ActuatorEffect
 @dataclass(frozen=True, kw_only=True)
 class ActuatorIntermittent(ActuatorFaultKind):
     """On for the first ``duty`` fraction of every ``period`` [s] from ``t``; while on,
-    ``u = p v + d`` (eq. 10), while off healthy."""
+    ``u = p v + d`` (eq. 10), while off healthy.
+
+    Attributes
+    ----------
+    period
+        Period of the on/off cycle [s].
+    duty
+        Fraction of each period the fault is on, in (0, 1].
+    p
+        Effectiveness while on, in (0, 1].
+    d
+        Bias while on [rad].
+    """
 
     kind = "actuator-intermittent"
     period: float

@@ -19,7 +19,13 @@ from ohmdrive.faults.effect import SIGNALS, ActuatorEffect, SensorEffect
 
 
 def require_finite(obj: object, *names: str) -> None:
-    """Raise a :class:`ScenarioError` naming the first of ``names`` that is not finite."""
+    """Raise a :class:`ScenarioError` naming the first of ``names`` that is not finite.
+
+    Parameters
+    ----------
+    obj
+        The fault (or any object) whose attributes are checked.
+    """
     for name in names:
         value = getattr(obj, name)
         if not math.isfinite(value):
@@ -72,7 +78,13 @@ class ActuatorFaultKind(Fault):
 
 @dataclass(frozen=True, kw_only=True)
 class SensorFaultKind(Fault):
-    """A fault on one measured signal (``signal = "y" | "psi" | "r"``)."""
+    """A fault on one measured signal (``signal = "y" | "psi" | "r"``).
+
+    Attributes
+    ----------
+    signal
+        The measured signal, ``"y"``, ``"psi"`` or ``"r"``.
+    """
 
     path: ClassVar[str] = "sensor"
     signal: str

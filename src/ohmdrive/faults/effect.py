@@ -39,7 +39,27 @@ SIGNALS: dict[str, str] = {"y": "pos", "psi": "yaw", "r": "yaw_rate"}
 
 @dataclass(frozen=True)
 class ActuatorEffect:
-    """One actuator-path primitive (see the module docstring); times in s, angles in rad."""
+    """One actuator-path primitive (see the module docstring); times in s, angles in rad.
+
+    Attributes
+    ----------
+    t_on
+        Onset [s].
+    t_end
+        End [s] (inf: permanent).
+    p
+        Effectiveness.
+    d
+        Bias [rad].
+    rate
+        Ramp rate of the bias [rad/s].
+    period
+        Period of the on-phase [s] (inf: always on in the window).
+    duty
+        On fraction of each period.
+    hold
+        1 to lock the road-wheel angle, 0 otherwise.
+    """
 
     t_on: float
     t_end: float = math.inf
@@ -58,7 +78,25 @@ class ActuatorEffect:
 @dataclass(frozen=True)
 class SensorEffect:
     """One sensor-path primitive on channel ``channel`` (an index of
-    :data:`ohmdrive.sensors.CHANNELS`); ``value`` in the channel's unit, ``rate`` per s."""
+    :data:`ohmdrive.sensors.CHANNELS`); ``value`` in the channel's unit, ``rate`` per s.
+
+    Attributes
+    ----------
+    channel
+        Index of the channel in :data:`ohmdrive.sensors.CHANNELS`.
+    t_on
+        Onset [s].
+    t_end
+        End [s] (inf: permanent).
+    value
+        Additive offset (the channel's unit).
+    rate
+        Ramp rate of the offset (the channel's unit per s).
+    hold
+        1 to hold the last reading before the onset, 0 otherwise.
+    signalled
+        1 to mark the held reading invalid (a dropout), 0 otherwise.
+    """
 
     channel: float
     t_on: float
@@ -93,7 +131,19 @@ INACTIVE_SENSOR_ROW = SensorEffect(channel=-1.0, t_on=math.inf).row()
 
 def pack(rows: list[tuple[float, ...]] | tuple[tuple[float, ...], ...], n_columns: int,
          n_rows: int | None = None, pad: tuple[float, ...] | None = None) -> FloatArray:
-    """Rows as a C-contiguous ``(n_rows, n_columns)`` array, padded with ``pad``."""
+    """Rows as a C-contiguous ``(n_rows, n_columns)`` array, padded with ``pad``.
+
+    Parameters
+    ----------
+    rows
+        The rows (tuples of floats).
+    n_columns
+        Number of columns.
+    n_rows
+        Number of rows of the array (None: as many as given).
+    pad
+        Row used to pad up to ``n_rows``.
+    """
     n = len(rows) if n_rows is None else n_rows
     out = np.empty((n, n_columns))
     for i in range(n):
@@ -105,6 +155,19 @@ def on_phase(t: float, t_on: float, t_end: float, period: float, duty: float) ->
     """Whether a fault active on ``[t_on, t_end)`` is on at ``t``: in the window and, for
     an intermittent fault, in the first ``duty`` fraction of its ``period`` (scalar kernel;
     ``period = inf``: always on in the window).
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    t_on
+        Onset [s].
+    t_end
+        End [s].
+    period
+        Period [s] (inf: always on in the window).
+    duty
+        On fraction of each period.
     """
     if not (t >= t_on and t < t_end):
         return False
@@ -120,6 +183,13 @@ def actuator_affine(t: float, rows: Any) -> tuple[float, float, bool]:
 
     ``rows``: packed :class:`ActuatorEffect` rows, applied in order (scalar kernel). With
     no row on, ``(1, 0, False)``; one ``actuator`` fault gives ``(p, d, False)`` (eq. 10).
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    rows
+        Packed :class:`ActuatorEffect` rows.
     """
     g = 1.0
     o = 0.0
@@ -140,6 +210,17 @@ def held_angle(target: float, hold: bool, held: float, first: bool) -> tuple[flo
 
     ``held`` is the angle of the last sample before the lock (updated at a step's first
     stage, ``first``, while not held; NaN before any sample). Returns ``(angle, held)``.
+
+    Parameters
+    ----------
+    target
+        The angle the actuator would take [rad].
+    hold
+        Whether the angle is locked.
+    held
+        Angle of the last sample before the lock [rad] (NaN before any).
+    first
+        Whether this is the step's first stage.
     """
     if first and (not hold or held != held):
         held = target
@@ -155,6 +236,21 @@ def sensor_reading(t: float, x: float, channel: int, rows: Any, memory: Any, fir
     the reading of the last sample (``first`` stage of a step) before its onset (or of the
     first sample if the fault starts at once), and a ``signalled`` hold marks the result
     invalid. Returns ``(reading, valid)``.
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    x
+        The healthy reading.
+    channel
+        Index of the channel.
+    rows
+        Packed :class:`SensorEffect` rows.
+    memory
+        Held reading of each row (updated in place).
+    first
+        Whether this is the step's first stage (a sample).
     """
     out = x
     valid = True

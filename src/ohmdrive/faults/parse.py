@@ -16,6 +16,11 @@ _INDEXED = re.compile(r"^([A-Za-z_][\w-]*)\[(\d+)\]$")
 def parse_faults(raw: object) -> tuple[Fault, ...]:
     """The ``[[faults]]`` array of tables: each has a ``kind`` and that kind's keys.
 
+    Parameters
+    ----------
+    raw
+        The parsed value of the ``faults`` key.
+
     Raises
     ------
     ScenarioError
@@ -41,7 +46,17 @@ def parse_faults(raw: object) -> tuple[Fault, ...]:
 
 
 def check_faults(faults: tuple[Fault, ...], duration: float, open_loop: bool) -> None:
-    """Refuse faults that start after the run or sense what an open-loop run never reads."""
+    """Refuse faults that start after the run or sense what an open-loop run never reads.
+
+    Parameters
+    ----------
+    faults
+        The scenario's faults.
+    duration
+        Duration of the run [s].
+    open_loop
+        Whether the run is open loop (no measurement is read).
+    """
     for i, f in enumerate(faults):
         if f.t >= duration:
             raise ScenarioError(f"onset {f.t:g} s is not before the end of the run "
@@ -52,7 +67,15 @@ def check_faults(faults: tuple[Fault, ...], duration: float, open_loop: bool) ->
 
 
 def set_indexed(node: dict[str, Any], part: str) -> dict[str, Any]:
-    """The table ``name[i]`` of ``node`` (``"faults[0]"``) for a dotted override key."""
+    """The table ``name[i]`` of ``node`` (``"faults[0]"``) for a dotted override key.
+
+    Parameters
+    ----------
+    node
+        The table that holds the array.
+    part
+        One part of the dotted key, ``name[i]``.
+    """
     m = _INDEXED.match(part)
     if m is None:
         raise ScenarioError("is not a key or an array element name[i]", key=part)

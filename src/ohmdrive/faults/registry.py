@@ -37,12 +37,24 @@ FAULT_KINDS: tuple[str, ...] = tuple(FAULTS)
 
 
 def fault_keys(kind: str) -> tuple[str, ...]:
-    """The keys of a ``[[faults]]`` table of ``kind`` (besides ``kind``)."""
+    """The keys of a ``[[faults]]`` table of ``kind`` (besides ``kind``).
+
+    Parameters
+    ----------
+    kind
+        The fault kind.
+    """
     return tuple(f.name for f in fields(FAULTS[kind]))
 
 
 def summary(kind: str) -> str:
-    """One line on the kind: its module docstring's first line after the kind's name."""
+    """One line on the kind: its module docstring's first line after the kind's name.
+
+    Parameters
+    ----------
+    kind
+        The fault kind.
+    """
     doc = (sys.modules[FAULTS[kind].__module__].__doc__ or "").strip().splitlines()[0]
     doc = doc.replace("``", "`")
     return doc.split(": ", 1)[1] if ": " in doc else doc

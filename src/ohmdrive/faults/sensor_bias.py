@@ -10,7 +10,15 @@ from ohmdrive.faults.effect import SensorEffect
 
 @dataclass(frozen=True, kw_only=True)
 class SensorBias(SensorFaultKind):
-    """measured = healthy reading + ``value`` (the signal's unit: m, rad, rad/s)."""
+    """measured = healthy reading + ``value`` (the signal's unit: m, rad, rad/s).
+
+    Attributes
+    ----------
+    signal
+        The measured signal, ``"y"``, ``"psi"`` or ``"r"``.
+    value
+        Bias (the signal's unit: m, rad, rad/s).
+    """
 
     kind = "sensor-bias"
     value: float

@@ -10,7 +10,15 @@ from ohmdrive.faults.effect import SensorEffect
 
 @dataclass(frozen=True, kw_only=True)
 class SensorDrift(SensorFaultKind):
-    """measured = healthy reading + ``rate (time - t)``."""
+    """measured = healthy reading + ``rate (time - t)``.
+
+    Attributes
+    ----------
+    signal
+        The measured signal, ``"y"``, ``"psi"`` or ``"r"``.
+    rate
+        Drift rate (the signal's unit per s).
+    """
 
     kind = "sensor-drift"
     rate: float

@@ -13,7 +13,13 @@ class SensorDropout(SensorFaultKind):
     """No reading from ``t`` to ``t_end``: the controller's input holds the last valid
     reading (that of the last step before ``t``; zero-order hold) and the trace's
     ``valid_<signal>`` flag is 0. Unlike ``sensor-stuck`` the receiver knows the value is
-    stale."""
+    stale.
+
+    Attributes
+    ----------
+    signal
+        The measured signal, ``"y"``, ``"psi"`` or ``"r"``.
+    """
 
     kind = "sensor-dropout"
 

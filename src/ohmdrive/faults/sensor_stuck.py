@@ -11,7 +11,13 @@ from ohmdrive.faults.effect import SensorEffect
 @dataclass(frozen=True, kw_only=True)
 class SensorStuck(SensorFaultKind):
     """The sensor keeps reporting, as valid, the reading of the last step before ``t``
-    (of ``t = 0`` if it is stuck from the start). Silent: nothing marks it."""
+    (of ``t = 0`` if it is stuck from the start). Silent: nothing marks it.
+
+    Attributes
+    ----------
+    signal
+        The measured signal, ``"y"``, ``"psi"`` or ``"r"``.
+    """
 
     kind = "sensor-stuck"
 

@@ -23,13 +23,37 @@ from ohmdrive.faults.effect import N_ACTUATOR_COLUMNS, FloatArray, actuator_affi
 
 
 def actuator_target(v: float, p: float, d: float, steer_max: float) -> float:
-    """``sat(p v + d)`` (eq. 10 then the angle limit; scalar kernel)."""
+    """``sat(p v + d)`` (eq. 10 then the angle limit; scalar kernel).
+
+    Parameters
+    ----------
+    v
+        Controller command [rad].
+    p
+        Effectiveness.
+    d
+        Bias [rad].
+    steer_max
+        Angle limit [rad].
+    """
     angle = p * v + d  # eq. (10)
     return min(max(angle, -steer_max), steer_max)
 
 
 def actuator_rate(target: float, state: float, bandwidth: float, rate_max: float) -> float:
-    """Rate-limited servo: ``clip(bandwidth (target - state), +-rate_max)`` (scalar kernel)."""
+    """Rate-limited servo: ``clip(bandwidth (target - state), +-rate_max)`` (scalar kernel).
+
+    Parameters
+    ----------
+    target
+        Target angle [rad].
+    state
+        Current angle [rad].
+    bandwidth
+        Servo bandwidth [rad/s].
+    rate_max
+        Rate limit [rad/s].
+    """
     rate = bandwidth * (target - state)
     return min(max(rate, -rate_max), rate_max)
 
@@ -65,6 +89,13 @@ class Actuator:
     ``p v + d``); with limits it is the state ``delta`` described in the module docstring.
     A fault whose effect holds the angle (lock-in-place) freezes it
     (:func:`ohmdrive.faults.effect.held_angle` without limits; a zero rate with limits).
+
+    Attributes
+    ----------
+    faults
+        The faults of the command path.
+    limits
+        Angle, rate and servo limits (None: an algebraic, unlimited actuator).
     """
 
     faults: tuple[ActuatorFaultKind, ...] = ()
@@ -82,13 +113,31 @@ class Actuator:
 
     def command(self, t: float, v: float) -> tuple[float, bool]:
         """Angle the actuator drives toward for command ``v``, ``sat(g v + o)``, and
-        whether the angle is locked at ``t``."""
+        whether the angle is locked at ``t``.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        v
+            Controller command [rad].
+        """
         g, o, hold = actuator_affine(t, self.rows)
         steer_max = math.inf if self.limits is None else self.limits.steer_max
         return actuator_target(v, float(g), float(o), steer_max), bool(hold)
 
     def derivative(self, target: float, hold: bool, state: float) -> float:
-        """Time derivative of the actuator state (limits on; zero while locked)."""
+        """Time derivative of the actuator state (limits on; zero while locked).
+
+        Parameters
+        ----------
+        target
+            Target angle [rad].
+        hold
+            Whether the angle is locked.
+        state
+            Current angle [rad].
+        """
         if self.limits is None or hold:
             return 0.0
         lim = self.limits

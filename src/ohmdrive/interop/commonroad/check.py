@@ -106,7 +106,15 @@ def _model(name: str) -> Any:
 
 
 def steps_in_goal(task: Task, traj: EgoTrajectory) -> np.ndarray:
-    """Indices of the trajectory states that reach the goal (commonroad-io's ``is_reached``)."""
+    """Indices of the trajectory states that reach the goal (commonroad-io's ``is_reached``).
+
+    Parameters
+    ----------
+    task
+        The CommonRoad task (scenario and planning problem).
+    traj
+        The ego trajectory.
+    """
     states = traj.cr_trajectory().state_list
     goal = task.cr_problem.goal
     return np.array([i for i, st in enumerate(states) if goal.is_reached(st)], dtype=np.int64)

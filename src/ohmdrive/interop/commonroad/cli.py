@@ -20,12 +20,26 @@ from ohmdrive.scenario import Scenario
 
 
 def is_xml(path: Path) -> bool:
-    """Whether the CLI treats ``path`` as a CommonRoad file (not TOML)."""
+    """Whether the CLI treats ``path`` as a CommonRoad file (not TOML).
+
+    Parameters
+    ----------
+    path
+        The scenario file.
+    """
     return path.suffix.lower() in (".xml", ".pb")
 
 
 def names_commonroad(path: Path, overrides: dict[str, Any]) -> bool:
-    """Whether ``path`` is a CommonRoad file or a TOML file whose ``[road]`` points at one."""
+    """Whether ``path`` is a CommonRoad file or a TOML file whose ``[road]`` points at one.
+
+    Parameters
+    ----------
+    path
+        The scenario file.
+    overrides
+        The ``--set`` overrides (dotted keys).
+    """
     from ohmdrive.scenario import apply_overrides, read_toml
 
     if is_xml(path):
@@ -36,7 +50,15 @@ def names_commonroad(path: Path, overrides: dict[str, Any]) -> bool:
 
 def scenario_of(args: argparse.Namespace, overrides: dict[str, Any]) -> Scenario:
     """The scenario given on the command line: an XML file (with the documented defaults)
-    or a TOML file; ``--planning-problem`` sets ``road.planning_problem`` of the latter."""
+    or a TOML file; ``--planning-problem`` sets ``road.planning_problem`` of the latter.
+
+    Parameters
+    ----------
+    args
+        The parsed command line.
+    overrides
+        The ``--set`` overrides (dotted keys).
+    """
     from ohmdrive.interop.commonroad.run import xml_scenario
     from ohmdrive.scenario import load_scenario
 
@@ -55,7 +77,15 @@ def _png(task: Any, plan: Any, run: Any = None) -> bytes:
 
 
 def plan_command(scenario: Scenario, out: Path) -> int:
-    """Plan; write ``path.csv``, ``plan.json`` and ``plan.png``."""
+    """Plan; write ``path.csv``, ``plan.json`` and ``plan.png``.
+
+    Parameters
+    ----------
+    scenario
+        The scenario (with a CommonRoad road).
+    out
+        Output folder.
+    """
     from ohmdrive.interop.commonroad.run import plan_scenario, plan_summary
 
     try:
@@ -81,7 +111,15 @@ def plan_command(scenario: Scenario, out: Path) -> int:
 
 def simulate_command(scenario: Scenario, out: Path) -> int:
     """Plan, drive and check; refuse (exit 2, nothing written) unless every check passes;
-    write ``trace.csv``, ``solution.xml``, ``check.json`` and ``run.png``."""
+    write ``trace.csv``, ``solution.xml``, ``check.json`` and ``run.png``.
+
+    Parameters
+    ----------
+    scenario
+        The scenario (with a CommonRoad road).
+    out
+        Output folder.
+    """
     from ohmdrive.interop.commonroad.run import (
         check_json,
         refuse,

@@ -35,6 +35,17 @@ class LocalPath:
     :meth:`anchor` moves the frame to the foot point of a global position; :meth:`evaluate_at`
     then gives ``y``, ``dy/dx`` and ``d2y/dx2`` of the path at local abscissa ``x``
     (the :class:`~ohmdrive.reference.LateralPath` protocol).
+
+    Parameters
+    ----------
+    x
+        Global x of the path's vertices [m].
+    y
+        Global y of the vertices [m].
+    psi
+        Heading at the vertices [rad].
+    kappa
+        Curvature at the vertices [1/m].
     """
 
     def __init__(self, x: FloatArray, y: FloatArray, psi: FloatArray, kappa: FloatArray
@@ -47,7 +58,15 @@ class LocalPath:
         self._lo, self._hi = 0, x.size
 
     def foot(self, px: float, py: float) -> tuple[int, float, float, float, float]:
-        """Segment, foot point ``(x, y)``, heading and signed offset of ``(px, py)``."""
+        """Segment, foot point ``(x, y)``, heading and signed offset of ``(px, py)``.
+
+        Parameters
+        ----------
+        px
+            Global x of the point [m].
+        py
+            Global y of the point [m].
+        """
         lo = max(self.i0 - _WINDOW, 0)
         hi = min(self.i0 + _WINDOW, self.x.size - 1)
         ax, ay = self.x[lo:hi], self.y[lo:hi]
@@ -63,7 +82,15 @@ class LocalPath:
         return i, fx, fy, heading, offset
 
     def anchor(self, px: float, py: float) -> None:
-        """Anchor the local frame at the foot point of ``(px, py)``."""
+        """Anchor the local frame at the foot point of ``(px, py)``.
+
+        Parameters
+        ----------
+        px
+            Global x of the point [m].
+        py
+            Global y of the point [m].
+        """
         i, fx, fy, heading, _ = self.foot(px, py)
         self.i0 = i
         self.origin = (fx, fy, heading)
@@ -74,6 +101,13 @@ class LocalPath:
         self._lo, self._hi = lo, hi
 
     def evaluate_at(self, x: float) -> tuple[float, float, float]:
+        """``y``, ``dy/dx`` and ``d2y/dx2`` of the path at local abscissa ``x`` (anchored frame).
+
+        Parameters
+        ----------
+        x
+            Local abscissa [m].
+        """
         lx = self._lx
         k = int(np.searchsorted(lx, x)) - 1
         k = min(max(k, 0), lx.size - 2)
@@ -88,12 +122,25 @@ class LocalPath:
         return y, slope, kap * (1.0 + slope * slope) ** 1.5
 
     def evaluate(self, x: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """``y``, ``dy/dx`` and ``d2y/dx2`` at local abscissae ``x`` of the anchored frame.
+
+        Parameters
+        ----------
+        x
+            Local abscissae [m].
+        """
         xs = np.atleast_1d(np.asarray(x, dtype=np.float64))
         vals = np.array([self.evaluate_at(float(v)) for v in xs])
         return vals[:, 0], vals[:, 1], vals[:, 2]
 
     def to_local(self, m: Measurement) -> Measurement:
-        """``m`` (global pose) in the anchored frame."""
+        """``m`` (global pose) in the anchored frame.
+
+        Parameters
+        ----------
+        m
+            Measurement with the global pose.
+        """
         fx, fy, heading = self.origin
         c, s = math.cos(heading), math.sin(heading)
         dx, dy = m.station - fx, m.pos - fy
@@ -105,7 +152,15 @@ class LocalPath:
 
 
 class LocalFrameController(Controller):
-    """Run ``inner`` (built on ``path``) in the frame tangent to the path at the car."""
+    """Run ``inner`` (built on ``path``) in the frame tangent to the path at the car.
+
+    Parameters
+    ----------
+    inner
+        The path controller (built on ``path``).
+    path
+        The path, anchored at the car at every evaluation.
+    """
 
     def __init__(self, inner: Controller, path: LocalPath) -> None:
         self.inner, self.path = inner, path
@@ -118,6 +173,19 @@ class LocalFrameController(Controller):
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
+        """The inner controller's command and state derivative, in the frame anchored at the car.
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        z
+            Controller state.
+        m
+            Measurement with the global pose.
+        ref
+            Reference sample (unused: the inner controller tracks the path).
+        """
         self.path.anchor(m.station, m.pos)
         local = self.path.to_local(m)
         return self.inner.evaluate(t, z, local, self._reference.sample(t, local))
@@ -125,18 +193,45 @@ class LocalFrameController(Controller):
 
 @dataclass(frozen=True)
 class FootPointReference(Reference):
-    """The global ``Y`` of the path's foot point (for the run's ``y_ref`` and ``error``)."""
+    """The global ``Y`` of the path's foot point (for the run's ``y_ref`` and ``error``).
+
+    Attributes
+    ----------
+    path
+        The path.
+    """
 
     path: LocalPath
 
     def sample(self, t: float, m: Measurement) -> ReferenceSample:
+        """The global ``Y`` of the foot point of the car on the path (derivatives NaN: not used).
+
+        Parameters
+        ----------
+        t
+            Time [s].
+        m
+            Measurement with the global pose.
+        """
         _, _, fy, _, _ = self.path.foot(m.station, m.pos)
         return ReferenceSample(fy, math.nan, math.nan)
 
 
 @dataclass(frozen=True)
 class GlobalClosedLoop(ClosedLoop):
-    """A closed loop that starts at a global pose ``(x0, y0, psi0)``, at rest laterally."""
+    """A closed loop that starts at a global pose ``(x0, y0, psi0)``, at rest laterally.
+
+    Attributes
+    ----------
+    x0
+        Initial global x [m].
+    y0
+        Initial global y [m].
+    psi0
+        Initial heading [rad].
+    _names
+        Names of the plant states set to ``x0, y0, psi0`` (internal).
+    """
 
     x0: float = 0.0
     y0: float = 0.0

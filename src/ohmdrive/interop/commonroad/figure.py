@@ -20,7 +20,17 @@ _INSTANTS = 3
 
 def figure(task: Task, plan: CRPlan, run: CRRun | None = None) -> Figure:
     """Map with obstacles at ``_INSTANTS`` instants, the plan and (for a run) the driven path,
-    the cross-track error and the clearance."""
+    the cross-track error and the clearance.
+
+    Parameters
+    ----------
+    task
+        The CommonRoad task (scenario and planning problem).
+    plan
+        The plan.
+    run
+        The driven run (None: the plan only).
+    """
     fig = Figure(figsize=(12, 6.5), layout="constrained")
     if run is None:
         ax = fig.add_subplot(1, 1, 1)

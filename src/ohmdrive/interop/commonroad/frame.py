@@ -93,6 +93,13 @@ class Frame:
         """Global ``(x, y)`` [m] of frame coordinates ``(s, d)`` [m] (broadcast together).
 
         Beyond the ends the first and last segments are extended.
+
+        Parameters
+        ----------
+        s
+            Arc length [m].
+        d
+            Lateral offset [m], positive to the left.
         """
         sa, da = np.broadcast_arrays(np.asarray(s, dtype=np.float64),
                                      np.asarray(d, dtype=np.float64))
@@ -108,6 +115,13 @@ class Frame:
         :meth:`to_global`; ``d`` positive to the left).
 
         Points beyond the ends get ``s < 0`` or ``s > length`` on the extended end segments.
+
+        Parameters
+        ----------
+        x
+            Global x [m].
+        y
+            Global y [m].
         """
         px, py = np.broadcast_arrays(np.asarray(x, dtype=np.float64),
                                      np.asarray(y, dtype=np.float64))
@@ -166,11 +180,23 @@ class Frame:
         return self.s[j] + tj * seg_len, dd[rows, j]
 
     def heading(self, s: ArrayLike) -> FloatArray:
-        """Tangent heading [rad] at arc length ``s`` (linear between vertices)."""
+        """Tangent heading [rad] at arc length ``s`` (linear between vertices).
+
+        Parameters
+        ----------
+        s
+            Arc length [m].
+        """
         out: FloatArray = np.interp(np.asarray(s, dtype=np.float64), self.s, self.theta)
         return out
 
     def curvature(self, s: ArrayLike) -> FloatArray:
-        """Curvature [1/m] at arc length ``s`` (linear between vertices)."""
+        """Curvature [1/m] at arc length ``s`` (linear between vertices).
+
+        Parameters
+        ----------
+        s
+            Arc length [m].
+        """
         out: FloatArray = np.interp(np.asarray(s, dtype=np.float64), self.s, self.kappa)
         return out

@@ -103,7 +103,13 @@ def _write(path: Path, name: str, lanelets: list[Any], obstacles: list[Any], pro
 
 
 def straight_stopped_car(path: Path) -> Path:
-    """Two same-direction lanes, 200 m; a stopped car in the ego lane at x = 60 m."""
+    """Two same-direction lanes, 200 m; a stopped car in the ego lane at x = 60 m.
+
+    Parameters
+    ----------
+    path
+        The XML file to write.
+    """
     require("commonroad")
     from commonroad.geometry.shape import Rectangle
     from commonroad.scenario.obstacle import ObstacleType, StaticObstacle
@@ -119,7 +125,13 @@ def straight_stopped_car(path: Path) -> Path:
 
 
 def curve_slow_car(path: Path) -> Path:
-    """A left curve (R = 120 m, 1.2 rad) with two ego-direction lanes and an oncoming lane."""
+    """A left curve (R = 120 m, 1.2 rad) with two ego-direction lanes and an oncoming lane.
+
+    Parameters
+    ----------
+    path
+        The XML file to write.
+    """
     require("commonroad")
     radius, angle = 120.0, 1.2
     b0, b1, b2, b3 = (_arc(radius, angle, k * LANE) for k in range(4))
@@ -149,7 +161,13 @@ def curve_slow_car(path: Path) -> Path:
 
 
 def merge(path: Path) -> Path:
-    """An on-ramp (lanelet 1) beside the main lane (2) for 80 m; the main lane goes on (3)."""
+    """An on-ramp (lanelet 1) beside the main lane (2) for 80 m; the main lane goes on (3).
+
+    Parameters
+    ----------
+    path
+        The XML file to write.
+    """
     require("commonroad")
     lanes = [_lanelet(1, _line(0, 80, 0), _line(0, 80, LANE), adjacent_left=2,
                       adjacent_left_same_direction=True),
@@ -171,5 +189,11 @@ SCENARIOS: dict[str, Callable[[Path], Path]] = {
 
 
 def write_all(folder: Path) -> list[Path]:
-    """Write every scenario of :data:`SCENARIOS` to ``folder/NAME.xml``."""
+    """Write every scenario of :data:`SCENARIOS` to ``folder/NAME.xml``.
+
+    Parameters
+    ----------
+    folder
+        The folder to write to.
+    """
     return [make(Path(folder) / f"{name}.xml") for name, make in SCENARIOS.items()]

@@ -80,7 +80,25 @@ class PlanOptions:
 
 @dataclass(frozen=True, eq=False)
 class GoalWindow:
-    """Where and when the ego should be: frame ``s`` range [m], lane, time window [s]."""
+    """Where and when the ego should be: frame ``s`` range [m], lane, time window [s].
+
+    Attributes
+    ----------
+    s_lo
+        Start of the goal's frame ``s`` range [m].
+    s_hi
+        End of the range [m].
+    lane
+        Goal lane of the corridor (None: any).
+    t_lo
+        Start of the time window [s].
+    t_hi
+        End of the time window [s].
+    velocity
+        Goal speed interval [m/s] (None: any).
+    goal
+        The CommonRoad goal it comes from.
+    """
 
     s_lo: float
     s_hi: float

@@ -87,7 +87,13 @@ class Track:
     psi: FloatArray
 
     def footprint(self, step: int) -> FloatArray | None:
-        """Global polygon (K, 2) at time step ``step``, None where the obstacle does not exist."""
+        """Global polygon (K, 2) at time step ``step``, None where the obstacle does not exist.
+
+        Parameters
+        ----------
+        step
+            Time step.
+        """
         if self.static:
             k = 0
         else:
@@ -107,13 +113,29 @@ class Track:
 
 @dataclass(frozen=True)
 class Interval:
-    """A closed interval ``[lo, hi]``."""
+    """A closed interval ``[lo, hi]``.
+
+    Attributes
+    ----------
+    lo
+        Lower end.
+    hi
+        Upper end.
+    """
 
     lo: float
     hi: float
 
     def contains(self, value: float, tol: float = 1e-9) -> bool:
-        """Whether ``value`` lies in the interval (within ``tol``)."""
+        """Whether ``value`` lies in the interval (within ``tol``).
+
+        Parameters
+        ----------
+        value
+            The value.
+        tol
+            Tolerance.
+        """
         return self.lo - tol <= value <= self.hi + tol
 
 
@@ -142,7 +164,21 @@ class Goal:
 
 @dataclass(frozen=True)
 class Start:
-    """Initial state of the ego: position [m], heading [rad], speed [m/s], time step."""
+    """Initial state of the ego: position [m], heading [rad], speed [m/s], time step.
+
+    Attributes
+    ----------
+    x
+        Global x [m].
+    y
+        Global y [m].
+    psi
+        Heading [rad].
+    v
+        Speed [m/s].
+    step
+        Time step of the initial state.
+    """
 
     x: float
     y: float

@@ -72,11 +72,23 @@ class Corridor:
     oncoming: tuple[int, ...] = ()
 
     def y_of_d(self, d: FloatArray | float) -> FloatArray:
-        """Planner lateral position (from the right road edge) of frame offset ``d`` [m]."""
+        """Planner lateral position (from the right road edge) of frame offset ``d`` [m].
+
+        Parameters
+        ----------
+        d
+            Frame offset [m].
+        """
         return np.asarray(d, dtype=np.float64) + (self.spine_lane + 0.5) * self.lane_width
 
     def d_of_y(self, y: FloatArray | float) -> FloatArray:
-        """Frame offset ``d`` [m] of planner lateral position ``y``."""
+        """Frame offset ``d`` [m] of planner lateral position ``y``.
+
+        Parameters
+        ----------
+        y
+            Planner lateral position [m] (from the right road edge).
+        """
         return np.asarray(y, dtype=np.float64) - (self.spine_lane + 0.5) * self.lane_width
 
 
@@ -96,7 +108,19 @@ def _angle(a: float) -> float:
 
 
 def lanelets_at(task: Task, x: float, y: float, psi: float | None = None) -> list[int]:
-    """Lanelets whose polygon contains ``(x, y)``, best heading match first (within 60 deg)."""
+    """Lanelets whose polygon contains ``(x, y)``, best heading match first (within 60 deg).
+
+    Parameters
+    ----------
+    task
+        The CommonRoad task (scenario and planning problem).
+    x
+        Global x [m].
+    y
+        Global y [m].
+    psi
+        Heading [rad] to match (None: no heading check).
+    """
     hits = []
     for ll in task.lanelets.values():
         if _polygon(ll).contains_point((x, y), radius=1e-6):
@@ -120,7 +144,17 @@ def _neighbours(task: Task, lid: int) -> list[tuple[int, float]]:
 
 
 def search(task: Task, start: list[int], goals: set[int]) -> list[int] | None:
-    """Shortest lanelet route from any of ``start`` to any of ``goals`` (Dijkstra)."""
+    """Shortest lanelet route from any of ``start`` to any of ``goals`` (Dijkstra).
+
+    Parameters
+    ----------
+    task
+        The CommonRoad task (scenario and planning problem).
+    start
+        Lanelets the route may start on.
+    goals
+        Lanelets the route may end on.
+    """
     dist = {s: 0.0 for s in start}
     prev: dict[int, int] = {}
     heap = [(0.0, s) for s in start]

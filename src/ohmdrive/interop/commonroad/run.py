@@ -59,7 +59,17 @@ SETTLE = 2.0  # s: the tracking error after it excludes the start on the snapped
 
 def xml_scenario(path: Path, problem_id: int | None = None,
                  overrides: dict[str, Any] | None = None) -> Scenario:
-    """The scenario of a CommonRoad file given directly, with the documented defaults."""
+    """The scenario of a CommonRoad file given directly, with the documented defaults.
+
+    Parameters
+    ----------
+    path
+        The CommonRoad XML file.
+    problem_id
+        Planning problem id (None: the first).
+    overrides
+        Dotted keys to set (``--set``), e.g. ``{"vehicle.model": "nonlinear"}``.
+    """
     road: dict[str, Any] = {"commonroad": str(Path(path).resolve())}
     if problem_id is not None:
         road["planning_problem"] = problem_id
@@ -90,6 +100,11 @@ def _source(s: Scenario) -> CommonRoadSource:
 
 def plan_scenario(s: Scenario) -> tuple[Task, CRPlan]:
     """Read the CommonRoad file of ``s`` and plan its task.
+
+    Parameters
+    ----------
+    s
+        A scenario with a CommonRoad road.
 
     Raises
     ------
@@ -136,7 +151,13 @@ class CRRun:
     rk4_step: float = math.nan
 
     def tracking_error_until(self, step: int) -> float:
-        """Largest cross-track error [m] up to CommonRoad step ``step``."""
+        """Largest cross-track error [m] up to CommonRoad step ``step``.
+
+        Parameters
+        ----------
+        step
+            CommonRoad time step.
+        """
         t = (step - self.task.start.step) * self.task.dt
         err = np.abs(_cross_track(self))[self.result.t <= t + 1e-9]
         return float(np.nanmax(err)) if err.size else 0.0
@@ -178,6 +199,15 @@ def _model(s: Scenario) -> VehicleModel:
 def simulate_scenario(s: Scenario, task: Task | None = None, plan: CRPlan | None = None
                       ) -> CRRun:
     """Plan (unless given), drive in closed loop, sample at the scenario's ``dt`` and check.
+
+    Parameters
+    ----------
+    s
+        A scenario with a CommonRoad road.
+    task
+        The task, if already read (with ``plan``).
+    plan
+        Its plan, if already planned (with ``task``).
 
     Raises
     ------
@@ -272,7 +302,15 @@ def _finite(value: float, digits: int) -> float | None:
 
 
 def plan_summary(task: Task, plan: CRPlan) -> dict[str, Any]:
-    """``plan.json``: route, road, speed profile, goal window and the plan's figures."""
+    """``plan.json``: route, road, speed profile, goal window and the plan's figures.
+
+    Parameters
+    ----------
+    task
+        The CommonRoad task (scenario and planning problem).
+    plan
+        The plan.
+    """
     c = plan.corridor
     return {
         "scenario_id": task.scenario_id, "planning_problem": task.problem_id,
@@ -299,7 +337,13 @@ def plan_summary(task: Task, plan: CRPlan) -> dict[str, Any]:
 
 
 def speed_kind(plan: CRPlan) -> str:
-    """How the plan's speed profile was chosen (docs/commonroad.md, step 4)."""
+    """How the plan's speed profile was chosen (docs/commonroad.md, step 4).
+
+    Parameters
+    ----------
+    plan
+        The plan.
+    """
     if plan.cruise_cap == 0.0:
         kind = "gap following"
     elif plan.constant_speed:
@@ -312,7 +356,13 @@ def speed_kind(plan: CRPlan) -> str:
 
 
 def run_summary(run: CRRun) -> dict[str, Any]:
-    """``check.json``: the drivability checks, with the run's own figures beside them."""
+    """``check.json``: the drivability checks, with the run's own figures beside them.
+
+    Parameters
+    ----------
+    run
+        The planned and driven task.
+    """
     lat = np.abs(run.result["vx"] * run.result["r"])
     lat = lat[np.isfinite(lat)]
     err = _cross_track(run)
@@ -346,7 +396,13 @@ def _cross_track(run: CRRun) -> np.ndarray:
 
 def trace_frame(run: CRRun) -> Any:
     """``trace.csv``: the run's signals with global ``x, y``, frame ``s, d`` and the
-    cross-track error to the plan."""
+    cross-track error to the plan.
+
+    Parameters
+    ----------
+    run
+        The planned and driven task.
+    """
     df = run.result.to_dataframe()
     s, d = run.plan.corridor.frame.to_frenet(run.result["X"], run.result["Y"])
     df.insert(1, "x", run.result["X"])
@@ -358,12 +414,24 @@ def trace_frame(run: CRRun) -> Any:
 
 
 def check_json(run: CRRun) -> str:
-    """The text of ``check.json``."""
+    """The text of ``check.json``.
+
+    Parameters
+    ----------
+    run
+        The planned and driven task.
+    """
     return json.dumps(run_summary(run), indent=2, allow_nan=False) + "\n"
 
 
 def refuse(run: CRRun) -> None:
-    """Raise a :class:`NoPathError` naming why ``run`` is not a solution, if it is not."""
+    """Raise a :class:`NoPathError` naming why ``run`` is not a solution, if it is not.
+
+    Parameters
+    ----------
+    run
+        The planned and driven task.
+    """
     reason = run.refusal()
     if reason is not None:
         raise NoPathError(f"no solution written: {reason}", key="solution",
@@ -371,5 +439,11 @@ def refuse(run: CRRun) -> None:
 
 
 def solution_text(run: CRRun) -> str:
-    """The solution file of ``run``."""
+    """The solution file of ``run``.
+
+    Parameters
+    ----------
+    run
+        The planned and driven task.
+    """
     return solution_xml(run.task.cr_scenario.scenario_id, run.task.problem_id, run.trajectory)

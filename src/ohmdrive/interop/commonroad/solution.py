@@ -36,6 +36,11 @@ PRESET = "commonroad2"
 def vehicle_type_of(params: VehicleParams) -> str:
     """The CommonRoad vehicle type whose parameters ``params`` are.
 
+    Parameters
+    ----------
+    params
+        Vehicle parameters.
+
     Raises
     ------
     ScenarioError
@@ -51,7 +56,31 @@ def vehicle_type_of(params: VehicleParams) -> str:
 
 @dataclass(frozen=True, eq=False)
 class EgoTrajectory:
-    """The ego at the scenario's time steps (``steps[0]`` is the initial state's)."""
+    """The ego at the scenario's time steps (``steps[0]`` is the initial state's).
+
+    Attributes
+    ----------
+    steps
+        CommonRoad time steps.
+    x
+        Global x of the CG [m].
+    y
+        Global y of the CG [m].
+    psi
+        Heading [rad].
+    v
+        Speed [m/s].
+    steer
+        Road-wheel angle [rad].
+    length
+        Vehicle length [m].
+    width
+        Vehicle width [m].
+    wheelbase
+        Wheelbase [m].
+    vehicle_type
+        CommonRoad vehicle type of the solution.
+    """
 
     steps: NDArray[np.int64]
     x: FloatArray
@@ -77,7 +106,17 @@ class EgoTrajectory:
 
 
 def solution_xml(scenario_id: Any, problem_id: int, traj: EgoTrajectory) -> str:
-    """The solution file's text (``CommonRoadSolutionWriter.dump``)."""
+    """The solution file's text (``CommonRoadSolutionWriter.dump``).
+
+    Parameters
+    ----------
+    scenario_id
+        The CommonRoad scenario id.
+    problem_id
+        Planning problem id.
+    traj
+        The ego trajectory.
+    """
     from commonroad.common.solution import (
         CommonRoadSolutionWriter,
         CostFunction,

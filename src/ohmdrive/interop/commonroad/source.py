@@ -35,14 +35,28 @@ class CommonRoadSource:
 
 
 def is_commonroad(root: Table) -> bool:
-    """Whether the scenario's ``[road]`` table points at a CommonRoad file."""
+    """Whether the scenario's ``[road]`` table points at a CommonRoad file.
+
+    Parameters
+    ----------
+    root
+        The scenario file's root table.
+    """
     road = root.data.get("road")
     return isinstance(road, dict) and "commonroad" in road
 
 
 def commonroad_source(root: Table, source: str) -> CommonRoadSource:
     """Read ``[road] commonroad``, ``planning_problem`` and the optional ``[planner]``
-    ``max_lateral_accel`` and ``margin``; the path is relative to the TOML file."""
+    ``max_lateral_accel`` and ``margin``; the path is relative to the TOML file.
+
+    Parameters
+    ----------
+    root
+        The scenario file's root table.
+    source
+        The scenario file (the CommonRoad path is relative to it).
+    """
     vehicle = root.data.get("vehicle", {})
     for key in ("vx", "vx_profile"):
         if isinstance(vehicle, dict) and key in vehicle:
