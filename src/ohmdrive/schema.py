@@ -14,7 +14,16 @@ from typing import Any, TypeVar
 from ohmdrive.errors import ScenarioError
 
 T = TypeVar("T")
-_MISSING: Any = object()
+
+
+class _Required:
+    """The default that makes a key required (shown as ``REQUIRED`` in the API docs)."""
+
+    def __repr__(self) -> str:
+        return "REQUIRED"
+
+
+_MISSING: Any = _Required()
 
 
 def _describe(value: object) -> str:
