@@ -88,10 +88,19 @@ class SlidingModeController(Controller):
         ref
             Reference sample (None for an open-loop manoeuvre).
         """
-        ref = require_reference(ref, self.kind)
+        ref, e1, e1_dot, f1, g1 = self._tracking_errors(m, ref)
         g = self.gains
-        m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal, g.preview_time)
-        e1, e1_dot = m.pos - ref.pos, m.vel - ref.vel
         s = e1_dot + g.lam * e1
-        switching = g.eta * max(-1.0, min(1.0, s / g.phi))
-        return (ref.acc - g.lam * e1_dot - f1 - switching) / g1, no_state()
+        return (ref.acc - g.lam * e1_dot - f1 - self._switching(s)) / g1, no_state()
+
+    def _tracking_errors(self, m: Measurement, ref: ReferenceSample | None
+                         ) -> tuple[ReferenceSample, float, float, float, float]:
+        """The tracked output's reference, ``e1``, ``e1'`` and nominal ``f1``, ``g1``."""
+        ref = require_reference(ref, self.kind)
+        m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal,
+                                        self.gains.preview_time)
+        return ref, m.pos - ref.pos, m.vel - ref.vel, f1, g1
+
+    def _switching(self, s: float) -> float:
+        """The switching term ``eta sat(s / phi)`` (boundary layer of width ``phi``)."""
+        return self.gains.eta * max(-1.0, min(1.0, s / self.gains.phi))

@@ -14,20 +14,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ohmdrive.control.base import (
-    Controller,
-    FloatArray,
-    NominalDrift,
-    require_reference,
-    tracked_output,
-)
+from ohmdrive.control.base import FloatArray
 from ohmdrive.control.context import ControllerContext
-from ohmdrive.control.smc import SMCGains
+from ohmdrive.control.smc import SlidingModeController
 from ohmdrive.reference import ReferenceSample
 from ohmdrive.vehicle.base import Measurement
 
 
-class IntegralSlidingModeController(Controller):
+class IntegralSlidingModeController(SlidingModeController):
     """Boundary-layer SMC on ``s = e1' + 2 lam e1 + lam^2 int e1``.
 
     Parameters
@@ -42,11 +36,6 @@ class IntegralSlidingModeController(Controller):
 
     kind = "smc-integral"
     state_names = ("smc_integral",)
-
-    def __init__(self, gains: SMCGains, nominal: NominalDrift, yaw_nominal: NominalDrift
-                 ) -> None:
-        self.gains, self.nominal, self.yaw_nominal = gains, nominal, yaw_nominal
-        self.preview_time = gains.preview_time  # the traced theta_f uses the tracked point
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
@@ -63,13 +52,10 @@ class IntegralSlidingModeController(Controller):
         ref
             Reference sample (None for an open-loop manoeuvre).
         """
-        ref = require_reference(ref, self.kind)
+        ref, e1, e1_dot, f1, g1 = self._tracking_errors(m, ref)
         g = self.gains
-        m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal, g.preview_time)
-        e1, e1_dot = m.pos - ref.pos, m.vel - ref.vel
         s = e1_dot + 2.0 * g.lam * e1 + g.lam**2 * float(z[0])
-        switching = g.eta * max(-1.0, min(1.0, s / g.phi))
-        v = (ref.acc - 2.0 * g.lam * e1_dot - g.lam**2 * e1 - f1 - switching) / g1
+        v = (ref.acc - 2.0 * g.lam * e1_dot - g.lam**2 * e1 - f1 - self._switching(s)) / g1
         return v, np.array([e1])
 
 
