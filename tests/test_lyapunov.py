@@ -12,6 +12,7 @@ the identity must then fail by exactly the term the mutation leaves in ``V'``
 
 from __future__ import annotations
 
+import types
 from collections.abc import Callable
 from typing import Any
 
@@ -19,7 +20,6 @@ import numpy as np
 import pytest
 
 import ohmdrive.control.ftc as ftc
-from ohmdrive.control.base import TrackingErrors
 from ohmdrive.control.ftc import RBFFaultTolerantController
 from ohmdrive.report import scenario_path
 from ohmdrive.scenario import build_closed_loop, load_scenario
@@ -27,24 +27,33 @@ from ohmdrive.sim import simulate
 from ohmdrive.vehicle import lateral_coefficients
 
 R2, R3 = 2e-3, 5e-3  # eq. (13)'s weights of h~ and w~, different on purpose
-_LAW, _ERRORS = ftc.ftc_law, ftc.tracking_errors  # the corrected kernels the mutants wrap
+_LAW, _ERRORS = ftc.ftc_law, ftc.error_values  # the corrected kernels the mutants wrap
 
 
-def _law_with_1_over_r2(*args: float) -> tuple[float, float, float, float]:
-    v, d_theta, d_h, _ = _LAW(*args)
-    e2, r2 = args[1], args[8]
+def _law_with_1_over_r2(nu: float, e2: float, w_dot_h: float, h_hat: float, theta_raw: float,
+                        theta_min: float, theta_max: float, r1: float, r2: float, r3: float
+                        ) -> tuple[float, float, float, float]:
+    v, d_theta, d_h, _ = _LAW(nu, e2, w_dot_h, h_hat, theta_raw, theta_min, theta_max, r1,
+                              r2, r3)
     return v, d_theta, d_h, e2 / r2  # eq. (17) as printed
 
 
-def _errors_without_e1(*args: Any) -> TrackingErrors:
-    err = _ERRORS(*args)
-    return TrackingErrors(err.e1, err.e2, err.nu + err.e1)  # eq. (18) as printed
+def _errors_without_e1(pos: float, vel: float, ref_pos: float, ref_vel: float,
+                       ref_acc: float, k1: float, k2: float) -> tuple[float, float, float]:
+    e1, e2, nu = _ERRORS(pos, vel, ref_pos, ref_vel, ref_acc, k1, k2)
+    return e1, e2, nu + e1  # eq. (18) as printed
+
+
+def _mutant(name: str, fn: Callable[..., Any]) -> Any:
+    """The compiled law with its callee ``name`` replaced by ``fn``."""
+    law = ftc.rbf_ftc_law
+    return types.FunctionType(law.__code__, {**law.__globals__, name: fn}, law.__name__)
 
 
 MUTATIONS: dict[str, tuple[str, Callable[..., Any]] | None] = {
     "corrected": None,
     "1/r2 in eq. 17": ("ftc_law", _law_with_1_over_r2),
-    "no -e1 in eq. 18": ("tracking_errors", _errors_without_e1),
+    "no -e1 in eq. 18": ("error_values", _errors_without_e1),
 }
 _CACHE: dict[str, Any] = {}
 
@@ -57,7 +66,7 @@ def _trajectory(mutation: str) -> Any:
         mp = pytest.MonkeyPatch()
         patch = MUTATIONS[mutation]
         if patch is not None:
-            mp.setattr(ftc, *patch)
+            mp.setattr(RBFFaultTolerantController, "law", staticmethod(_mutant(*patch)))
         try:
             res = simulate(loop, s.duration, s.dt)
         finally:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -81,3 +82,66 @@ class RBFNetwork:
         mesh = np.meshgrid(*([axis] * dim), indexing="ij")
         centers = np.stack([m.ravel() for m in mesh], axis=1)
         return cls(centers, np.full(centers.shape[0], float(width)))
+
+
+#: Below this, the anchor activation of the recurrence would lose digits: evaluate directly.
+_RBF_TINY = 1e-100
+
+
+def rbf_axis(x: float, lower: float, upper: float, n: int, inv_two_b2: float, out: Any
+             ) -> None:
+    """``out[i] = exp(-(x - c_i)^2 / (2 b^2))``, centres ``c = linspace(lower, upper, n)``
+    (scalar kernel).
+
+    The 2-D RBF layer on a grid of centres (eq. 8) is separable: ``h_{ik} = g_i(x2) g_k(r)``,
+    so a 7 x 7 layer needs 2 x 7 one-dimensional factors instead of 49 exponentials. The
+    factors follow a recurrence from the middle centre ``m``: ``g_{i+1} = g_i q_i`` with
+    ``q_{i+1} = q_i K``, ``K = exp(-2 s^2 / (2 b^2))`` (and the mirror image downwards, whose
+    first ratio is K over the upward one), so one axis costs 3 exponentials whatever ``n``.
+    Far from the grid (anchor below 1e-100) it falls back to direct evaluation. Checked
+    against :meth:`RBFNetwork.activations` by the tests.
+
+    Parameters
+    ----------
+    x
+        The input.
+    lower
+        First centre.
+    upper
+        Last centre.
+    n
+        Number of centres.
+    inv_two_b2
+        ``1 / (2 b^2)``.
+    out
+        The ``n`` factors.
+    """
+    if n == 1:
+        d = x - 0.5 * (lower + upper)
+        out[0] = math.exp(-(d * d) * inv_two_b2)
+        return
+    step = (upper - lower) / (n - 1)
+    mid = n // 2
+    dm = x - (lower + mid * step)
+    g_mid = math.exp(-(dm * dm) * inv_two_b2)
+    if g_mid > _RBF_TINY:
+        k = math.exp(-2.0 * step * step * inv_two_b2)
+        out[mid] = g_mid
+        q0 = math.exp(step * (2.0 * dm - step) * inv_two_b2)
+        q = q0
+        g = g_mid
+        for i in range(mid + 1, n):
+            g *= q
+            q *= k
+            out[i] = g
+        q = k / q0  # exp(-s (2 dm + s) / (2 b^2)): the downward ratio
+        g = g_mid
+        for i in range(mid - 1, -1, -1):
+            g *= q
+            q *= k
+            out[i] = g
+    else:
+        for i in range(n):
+            c = upper if i == n - 1 else lower + i * step
+            d = x - c
+            out[i] = math.exp(-(d * d) * inv_two_b2)

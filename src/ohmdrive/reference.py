@@ -8,14 +8,19 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
-from typing import Protocol
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from functools import cached_property
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ohmdrive.errors import ScenarioError
-from ohmdrive.vehicle.base import Measurement
+from ohmdrive.planning.path import path_at
+from ohmdrive.vehicle.base import M_AX, M_STATION, M_STATION_RATE, Measurement
+
+FloatArray = NDArray[np.float64]
 
 
 @dataclass(frozen=True, slots=True)
@@ -31,8 +36,25 @@ class ReferenceSample:
     jerk: float = 0.0
 
 
+REFERENCE_LAYOUT = {f.name: i for i, f in enumerate(fields(ReferenceSample))}
+"""Positions of the :class:`ReferenceSample` fields in a reference array."""
+R_POS, R_VEL, R_ACC, R_JERK = (REFERENCE_LAYOUT[f.name] for f in fields(ReferenceSample))
+N_REFERENCE = len(REFERENCE_LAYOUT)
+
+
 class Reference(ABC):
-    """A lateral-position reference, evaluated at time ``t`` and the current measurement."""
+    """A lateral-position reference, evaluated at time ``t`` and the current measurement.
+
+    A reference the batch runner can run also names its compiled leaf, ``leaf(t, m, p,
+    path, out)`` (a measurement array ``m``, its :meth:`packed` parameters ``p``, the
+    scenario's packed path, the reference array ``out``), and packs its parameters.
+    """
+
+    leaf: Callable[..., None] | None = None
+
+    def packed(self) -> FloatArray:
+        """The parameters of :attr:`leaf` (empty by default)."""
+        return np.zeros(0)
 
     @abstractmethod
     def sample(self, t: float, m: Measurement) -> ReferenceSample:
@@ -67,6 +89,27 @@ def sine_values(amplitude: float, omega: float, s: float, c: float
     return a * s, a * w * c, -a * w * w * s, -a * w**3 * c
 
 
+def sine_reference(t: float, m: Any, p: Any, path: Any, out: Any) -> None:
+    """:class:`SineReference` at ``t`` into the reference array ``out`` (scalar kernel).
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    m
+        Measurement array (unused).
+    p
+        ``[amplitude, omega]``.
+    path
+        Packed path (unused).
+    out
+        Reference array.
+    """
+    wt = p[1] * t
+    out[R_POS], out[R_VEL], out[R_ACC], out[R_JERK] = sine_values(p[0], p[1], math.sin(wt),
+                                                                  math.cos(wt))
+
+
 @dataclass(frozen=True)
 class SineReference(Reference):
     """``x_d = amplitude sin(omega t)`` (the paper's ``4 sin t``).
@@ -81,6 +124,7 @@ class SineReference(Reference):
 
     amplitude: float
     omega: float
+    leaf = staticmethod(sine_reference)
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.amplitude):
@@ -98,9 +142,17 @@ class SineReference(Reference):
         m
             Measurement of the vehicle (unused).
         """
-        wt = self.omega * t
-        return ReferenceSample(*sine_values(self.amplitude, self.omega, math.sin(wt),
-                                            math.cos(wt)))
+        out = np.empty(N_REFERENCE)
+        sine_reference(t, None, self._packed, None, out)
+        return ReferenceSample(*(float(v) for v in out))
+
+    def packed(self) -> FloatArray:
+        """``[amplitude, omega]``."""
+        return np.array([self.amplitude, self.omega], dtype=np.float64)
+
+    @cached_property
+    def _packed(self) -> list[float]:
+        return [self.amplitude, self.omega]
 
 
 @dataclass(frozen=True)
@@ -162,6 +214,53 @@ class LateralPath(Protocol):
         ...
 
 
+def path_chain_rule(at: tuple[float, float, float], d2y_ahead: float, d2y_behind: float,
+                    h: float, rate: float, ax: float) -> tuple[float, float, float, float]:
+    """The time derivatives of ``y(X(t))`` (:class:`PathReference`; scalar kernel).
+
+    Parameters
+    ----------
+    at
+        ``y, y', y''`` at the station.
+    d2y_ahead
+        ``y''`` at the station plus ``h``.
+    d2y_behind
+        ``y''`` at the station minus ``h``.
+    h
+        Step of the central difference [m].
+    rate
+        Station rate ``X'`` [m/s].
+    ax
+        Longitudinal acceleration, taken as ``X''`` [m/s^2].
+    """
+    y, dy, d2y = at
+    d3y = (d2y_ahead - d2y_behind) / (2.0 * h)
+    return (y, dy * rate, d2y * rate * rate + dy * ax,
+            d3y * rate**3 + 3.0 * d2y * rate * ax)
+
+
+def path_reference(t: float, m: Any, p: Any, path: Any, out: Any) -> None:
+    """:class:`PathReference` on a packed path into ``out`` (scalar kernel).
+
+    Parameters
+    ----------
+    t
+        Time [s] (unused).
+    m
+        Measurement array (its station, station rate and acceleration).
+    p
+        ``[jerk_step]``.
+    path
+        Packed path (:attr:`ohmdrive.planning.Path.packed`).
+    out
+        Reference array.
+    """
+    h, x = p[0], m[M_STATION]
+    out[R_POS], out[R_VEL], out[R_ACC], out[R_JERK] = path_chain_rule(
+        path_at(x, path), path_at(x + h, path)[2], path_at(x - h, path)[2], h,
+        m[M_STATION_RATE], m[M_AX])
+
+
 @dataclass(frozen=True)
 class PathReference(Reference):
     """Track a planned path ``y(X)`` at the car's station ``X`` along the road.
@@ -183,6 +282,11 @@ class PathReference(Reference):
 
     path: LateralPath
     jerk_step: float = 1e-3
+    leaf = staticmethod(path_reference)
+
+    def packed(self) -> FloatArray:
+        """``[jerk_step]`` (the path itself travels as the scenario's packed path)."""
+        return np.array([self.jerk_step], dtype=np.float64)
 
     def sample(self, t: float, m: Measurement) -> ReferenceSample:
         """The desired position and its first two time derivatives.
@@ -194,10 +298,7 @@ class PathReference(Reference):
         m
             Measurement of the vehicle (its station, speed and acceleration).
         """
-        h = self.jerk_step
-        y, dy, d2y = self.path.evaluate_at(m.station)
-        d3y = (self.path.evaluate_at(m.station + h)[2]
-               - self.path.evaluate_at(m.station - h)[2]) / (2.0 * h)
-        rate = m.station_rate
-        return ReferenceSample(y, dy * rate, d2y * rate * rate + dy * m.ax,
-                               d3y * rate**3 + 3.0 * d2y * rate * m.ax)
+        h, at = self.jerk_step, self.path.evaluate_at
+        return ReferenceSample(*path_chain_rule(at(m.station), at(m.station + h)[2],
+                                                at(m.station - h)[2], h, m.station_rate,
+                                                m.ax))

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,6 +23,7 @@ from ohmdrive.faults.effect import N_SENSOR_COLUMNS, pack, sensor_reading
 from ohmdrive.vehicle.base import Measurement
 
 CHANNELS = ("pos", "vel", "yaw", "yaw_rate")
+N_CHANNELS = len(CHANNELS)
 
 
 @dataclass(frozen=True)
@@ -78,6 +80,40 @@ class Sensors:
     def ideal(self) -> bool:
         """True when the sensors add nothing (no noise, bias or delay)."""
         return self.delay == 0 and all(getattr(self, c) == Channel() for c in CHANNELS)
+
+
+def sensed_channels(base: Any, bias: Any, noise: Any, t: float, rows: Any, memory: Any,
+                    first: bool, out: Any, valid: Any) -> None:
+    """What the controller reads on each channel (scalar kernel, shared with the batch
+    runner): ``base + bias + noise`` then the sensor faults of ``rows``
+    (:func:`~ohmdrive.faults.effect.sensor_reading`).
+
+    Parameters
+    ----------
+    base
+        True (or delayed) value of each channel (:data:`CHANNELS` order).
+    bias
+        Each channel's bias.
+    noise
+        Each channel's noise sample of this step.
+    t
+        Time of the stage [s].
+    rows
+        Packed sensor-fault rows.
+    memory
+        Held readings of the rows (updated in place).
+    first
+        Whether this is the step's first stage (a sample).
+    out
+        The readings.
+    valid
+        1.0 where the reading is valid, 0.0 where a dropout is signalled.
+    """
+    for ch in range(N_CHANNELS):
+        reading, ok = sensor_reading(t, (base[ch] + bias[ch]) + noise[ch], ch, rows, memory,
+                                     first)
+        out[ch] = reading
+        valid[ch] = 1.0 if ok else 0.0
 
 
 class SensorSampler:
@@ -147,12 +183,13 @@ class SensorSampler:
             base = self.history[max(self.k - self.lag, 0)]
         else:
             base = np.array((true.pos, true.vel, true.yaw, true.yaw_rate))
-        read = (base + self.bias + self.noise[self.k]).tolist()
-        for ch in self.channels:
-            healthy = read[ch]
-            read[ch], valid = sensor_reading(t, healthy, ch, self.rows, self.memory, first)
-            if first:
+        read, valid = np.empty(N_CHANNELS), np.empty(N_CHANNELS)
+        sensed_channels(base, self.bias, self.noise[self.k], t, self.rows, self.memory, first,
+                        read, valid)
+        if first:
+            for ch in self.channels:
+                healthy = base[ch] + self.bias[ch] + self.noise[self.k, ch]
                 self.fault_error[self.k, ch] = read[ch] - healthy
-                self.valid[self.k, ch] = float(valid)
+                self.valid[self.k, ch] = valid[ch]
         pos, vel, yaw, yaw_rate = read
         return true.with_lateral(float(pos), float(vel), float(yaw), float(yaw_rate))

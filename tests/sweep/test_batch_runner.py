@@ -19,7 +19,7 @@ from ohmdrive.rbf import RBFNetwork
 from ohmdrive.report import scenario_path
 from ohmdrive.scenario import Scenario, build_closed_loop, load_scenario
 from ohmdrive.sim import SimulationResult, simulate
-from ohmdrive.sim._batch_kernel import rbf_axis
+from ohmdrive.rbf import rbf_axis
 from ohmdrive.sim.batch import BATCH_METRICS, FailureBounds, failure_reason, simulate_batch
 
 REL = 1e-9
@@ -123,11 +123,11 @@ def test_decimated_trace_keeps_every_nth_sample() -> None:
 @pytest.mark.parametrize("x", [-7.3, -6.0, -0.25, 0.0, 1.9, 5.5, 12.0, 40.0, 300.0])
 def test_separable_rbf_equals_the_network(x: float) -> None:
     net = RBFNetwork.grid(-6.0, 6.0, 7, 2.0)
-    g = np.empty((1, 7))
-    rbf_axis(x, -6.0, 6.0, 7, 1.0 / (2.0 * 2.0**2), g, 0)
-    gr = np.empty((1, 7))
-    rbf_axis(0.3, -6.0, 6.0, 7, 1.0 / 8.0, gr, 0)
-    h = np.outer(g[0], gr[0]).ravel()
+    g = np.empty(7)
+    rbf_axis(x, -6.0, 6.0, 7, 1.0 / (2.0 * 2.0**2), g)
+    gr = np.empty(7)
+    rbf_axis(0.3, -6.0, 6.0, 7, 1.0 / 8.0, gr)
+    h = np.outer(g, gr).ravel()
     expected = net.activations(np.array([x, 0.3]))
     np.testing.assert_allclose(h, expected, rtol=1e-12, atol=1e-300)
 
@@ -136,9 +136,9 @@ def test_rbf_axis_other_grids() -> None:
     for lo, hi, n, b in ((-3.0, 5.0, 4, 1.5), (0.0, 1.0, 1, 0.3), (-6.0, 6.0, 9, 2.0)):
         net = RBFNetwork.grid(lo, hi, n, b, dim=1)
         for x in (-4.0, 0.2, 2.5):
-            g = np.empty((1, n))
-            rbf_axis(x, lo, hi, n, 1.0 / (2.0 * b * b), g, 0)
-            np.testing.assert_allclose(g[0], net.activations(np.array([x])), rtol=1e-12)
+            g = np.empty(n)
+            rbf_axis(x, lo, hi, n, 1.0 / (2.0 * b * b), g)
+            np.testing.assert_allclose(g, net.activations(np.array([x])), rtol=1e-12)
 
 
 def _first_time(t: np.ndarray, mask: np.ndarray) -> float:

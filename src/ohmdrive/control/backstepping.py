@@ -7,17 +7,20 @@ so that ``e2' = -k2 e2 - e1`` and ``V = e1^2/2 + e2^2/2`` decreases as
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass
+from typing import Any
+
+import numpy as np
 
 from ohmdrive.control.base import (
     Controller,
     FloatArray,
     NominalDrift,
     check_preview_time,
-    no_state,
+    error_values,
+    evaluate_law,
     require_reference,
-    tracked_output,
-    tracking_errors,
+    tracked_values,
 )
 from ohmdrive.errors import require_positive
 from ohmdrive.reference import ReferenceSample
@@ -48,6 +51,37 @@ class BacksteppingGains:
         check_preview_time(self.preview_time)
 
 
+def backstepping_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any,
+                     path: Any, dz: Any) -> float:
+    """Backstepping on the nominal model: ``v = (nu - f1) / g1`` (eq. 18 with ``w^T h``,
+    ``h^`` and ``theta^`` replaced by the nominal model; a :data:`ControllerLaw`).
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    z
+        Augmented state.
+    ic
+        Index of the controller's first state (it has none).
+    m
+        Measurement array.
+    ref
+        Reference array.
+    nom
+        Nominal ``(f1, g1, f2, g2)``.
+    p
+        ``k1, k2, preview_time``.
+    path
+        Packed path (unused).
+    dz
+        Derivative of the augmented state (untouched).
+    """
+    pos, vel, rp, rv, ra, f1, g1 = tracked_values(m, ref, nom, p[2])
+    nu = error_values(pos, vel, rp, rv, ra, p[0], p[1])[2]
+    return (nu - f1) / g1
+
+
 class BacksteppingController(Controller):
     """Classic backstepping on the nominal model ``x2' = f1 + g1 delta``.
 
@@ -62,6 +96,7 @@ class BacksteppingController(Controller):
     """
 
     kind = "backstepping"
+    law = staticmethod(backstepping_law)
 
     def __init__(self, gains: BacksteppingGains, nominal: NominalDrift,
                  yaw_nominal: NominalDrift) -> None:
@@ -83,8 +118,9 @@ class BacksteppingController(Controller):
         ref
             Reference sample (None for an open-loop manoeuvre).
         """
-        ref = require_reference(ref, self.kind)
-        m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal,
-                                        self.gains.preview_time)
-        err = tracking_errors(m, ref, self.gains.k1, self.gains.k2)
-        return (err.nu - f1) / g1, no_state()
+        return evaluate_law(self, t, z, m, require_reference(ref, self.kind), self.nominal,
+                            self.yaw_nominal)
+
+    def packed(self) -> FloatArray:
+        """``k1, k2, preview_time`` (the fields of :class:`BacksteppingGains`)."""
+        return np.array(astuple(self.gains), dtype=np.float64)

@@ -6,15 +6,46 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ohmdrive.compiled import compiled
 from ohmdrive.errors import ScenarioError
-from ohmdrive.reference import ReferenceSample
-from ohmdrive.vehicle.base import Measurement
+from ohmdrive.planning.path import NO_PATH
+from ohmdrive.reference import N_REFERENCE, R_ACC, R_JERK, R_POS, R_VEL, ReferenceSample
+from ohmdrive.vehicle.base import (
+    M_AX,
+    M_POS,
+    M_R,
+    M_VEL,
+    M_VX,
+    M_YAW,
+    N_NOMINAL,
+    NOM_F1,
+    NOM_F2,
+    NOM_G1,
+    NOM_G2,
+    Measurement,
+    measurement_array,
+)
 
 FloatArray = NDArray[np.float64]
+
+
+ControllerLaw = Callable[..., float]
+"""A controller's compiled leaf: ``law(t, z, ic, m, ref, nom, p, path, dz) -> v``.
+
+``z`` is the augmented state with the controller's states from ``z[ic]`` (in
+:attr:`Controller.state_names` order), ``m`` the measurement array the controller reads
+(:data:`~ohmdrive.vehicle.base.MEASUREMENT_LAYOUT`), ``ref`` the reference array
+(:data:`~ohmdrive.reference.REFERENCE_LAYOUT`), ``nom`` the plant model's nominal
+``(f1, g1, f2, g2)`` at ``m``, ``p`` the controller's :meth:`Controller.packed` parameters,
+``path`` the scenario's packed path (:attr:`ohmdrive.planning.Path.packed`). It writes the
+derivatives of its states into ``dz[ic:]`` and returns the steering command [rad].
+"""
 
 
 class Controller(ABC):
@@ -22,11 +53,41 @@ class Controller(ABC):
 
     A controller never sees the plant's internals or the true fault. ``preview_time`` [s]
     says which output it tracks (:func:`preview`; 0: the CG).
+
+    A controller with a compiled definition names it in :attr:`law` and packs its
+    parameters in :meth:`packed`; :meth:`evaluate` then runs that leaf
+    (:func:`evaluate_law`), and the batch runner composes the same leaf.
     """
 
     kind: str
     state_names: tuple[str, ...] = ()
     preview_time: float = 0.0
+    law: ClassVar[ControllerLaw | None] = None
+    #: Names of the states the batch runner's ``estimates`` failure check bounds.
+    estimate_states: ClassVar[tuple[str, ...]] = ()
+
+    def packed(self) -> FloatArray:
+        """The parameters of :attr:`law` (empty by default)."""
+        return np.zeros(0)
+
+    def packed_path(self) -> FloatArray:
+        """The packed path :attr:`law` reads (flat at 0 by default)."""
+        return np.array(NO_PATH)
+
+    @property
+    def _packed_params(self) -> FloatArray:
+        return self._memo("_packed_params_memo", self.packed)
+
+    @property
+    def _packed_path(self) -> FloatArray:
+        return self._memo("_packed_path_memo", self.packed_path)
+
+    def _memo(self, key: str, make: Callable[[], FloatArray]) -> FloatArray:
+        value: FloatArray | None = self.__dict__.get(key)
+        if value is None:
+            value = np.ascontiguousarray(make(), dtype=np.float64)
+            self.__dict__[key] = value
+        return value
 
     def initial_state(self) -> FloatArray:
         """Initial controller state (adaptive estimates)."""
@@ -280,3 +341,91 @@ def tracking_errors(m: Measurement, ref: ReferenceSample, k1: float, k2: float
         Backstepping gain of ``e2`` [1/s].
     """
     return TrackingErrors(*error_values(m.pos, m.vel, ref.pos, ref.vel, ref.acc, k1, k2))
+
+
+def tracked_values(m: Any, ref: Any, nom: Any, preview_time: float
+                   ) -> tuple[float, float, float, float, float, float, float]:
+    """``(pos, vel, ref_pos, ref_vel, ref_acc, f, g)`` of the tracked output (scalar kernel
+    of :func:`tracked_output`: the CG, or the preview point ``d = preview_time * Vx`` ahead,
+    with ``p'' = f + g delta``).
+
+    Parameters
+    ----------
+    m
+        Measurement array.
+    ref
+        Reference array (at the CG).
+    nom
+        Nominal ``(f1, g1, f2, g2)`` at ``m``.
+    preview_time
+        Preview time [s] (0: the CG).
+    """
+    f, g = nom[NOM_F1], nom[NOM_G1]
+    pos, vel = m[M_POS], m[M_VEL]
+    rp, rv, ra = ref[R_POS], ref[R_VEL], ref[R_ACC]
+    if preview_time > 0.0:
+        d = preview_time * m[M_VX]
+        sin_psi, cos_psi = math.sin(m[M_YAW]), math.cos(m[M_YAW])
+        r = m[M_R]
+        f = f + d * (cos_psi * nom[NOM_F2] - r * r * sin_psi)
+        g = g + d * cos_psi * nom[NOM_G2]
+        pos = pos + d * sin_psi
+        vel = vel + d * r * cos_psi + preview_time * m[M_AX] * sin_psi
+        rp, rv, ra = rp + preview_time * rv, rv + preview_time * ra, \
+            ra + preview_time * ref[R_JERK]
+    return pos, vel, rp, rv, ra, f, g
+
+
+def reference_array(ref: ReferenceSample | None) -> FloatArray:
+    """``ref`` as a reference array (NaN for an open-loop manoeuvre).
+
+    Parameters
+    ----------
+    ref
+        The reference sample, or None.
+    """
+    if ref is None:
+        return np.full(N_REFERENCE, math.nan)
+    return np.array([ref.pos, ref.vel, ref.acc, ref.jerk])
+
+
+@cache
+def _compiled_law(law: ControllerLaw) -> Any:
+    return compiled(law)
+
+
+def evaluate_law(controller: Controller, t: float, z: FloatArray, m: Measurement,
+                 ref: ReferenceSample | None, nominal: NominalDrift | None = None,
+                 yaw_nominal: NominalDrift | None = None) -> tuple[float, FloatArray]:
+    """Run ``controller``'s compiled :attr:`~Controller.law` on its own state ``z``.
+
+    Parameters
+    ----------
+    controller
+        A controller with a compiled law.
+    t
+        Time [s].
+    z
+        The controller's state.
+    m
+        Measurement of the vehicle.
+    ref
+        Reference sample (None for an open-loop manoeuvre).
+    nominal
+        Nominal model of the lateral channel (None: zeros).
+    yaw_nominal
+        Nominal model of the yaw channel (None: zeros).
+    """
+    law = type(controller).law
+    if law is None:
+        raise TypeError(f"{controller.kind!r} has no compiled law")
+    nom = np.zeros(N_NOMINAL)
+    if nominal is not None:
+        nom[NOM_F1], nom[NOM_G1] = nominal(m)
+    if yaw_nominal is not None:
+        nom[NOM_F2], nom[NOM_G2] = yaw_nominal(m)
+    dz = np.empty(len(z))
+    v = _compiled_law(law)(t, np.ascontiguousarray(z, dtype=np.float64), 0,
+                           measurement_array(m), reference_array(ref), nom,
+                           controller._packed_params, controller._packed_path, dz)
+    return float(v), dz

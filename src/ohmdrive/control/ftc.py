@@ -39,7 +39,8 @@ and the estimates wind up (paper-notes section 3). Two remedies, selectable:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass, fields
+from typing import Any
 
 import numpy as np
 
@@ -48,16 +49,16 @@ from ohmdrive.control.base import (
     FloatArray,
     NominalDrift,
     check_preview_time,
-    preview,
+    error_values,
+    evaluate_law,
     require_reference,
-    tracked_output,
-    tracking_errors,
+    tracked_values,
 )
 from ohmdrive.errors import ScenarioError, require_positive
 from ohmdrive.faults import SteeringLimits, actuator_rate, actuator_target
-from ohmdrive.rbf import RBFNetwork
+from ohmdrive.rbf import RBFNetwork, rbf_axis
 from ohmdrive.reference import ReferenceSample
-from ohmdrive.vehicle.base import Measurement
+from ohmdrive.vehicle.base import M_R, Measurement
 
 
 def ftc_law(nu: float, e2: float, w_dot_h: float, h_hat: float, theta_raw: float,
@@ -233,6 +234,144 @@ class RBFFTCGains:
         return RBFNetwork.grid(self.rbf_lower, self.rbf_upper, self.rbf_points, self.rbf_width)
 
 
+@dataclass(frozen=True)
+class RBFFTCParams:
+    """The packed parameters of :func:`rbf_ftc_law` (one column per field, in order).
+
+    Attributes
+    ----------
+    k1, k2, r1, r2, r3 : float
+        As :class:`RBFFTCGains`.
+    theta_min, theta_max, theta0 : float
+        Projection bounds and initial value of ``theta^`` [m/(s^2 rad)].
+    rbf_lower, rbf_upper, rbf_points, rbf_width : float
+        The RBF grid (``rbf_points`` centres per input).
+    sigma : float
+        Leakage of the sigma-modification (0: off).
+    aux : float
+        1 with the auxiliary anti-windup system, else 0.
+    aux_gain : float
+        Its decay rate [1/s].
+    steer_max, rate_max, bandwidth : float
+        The actuator model of the auxiliary system (NaN without it).
+    nominal_model : float
+        1 if the law subtracts the nominal drift, else 0.
+    preview_time : float
+        Preview time of the tracked point [s].
+    printed : float
+        1 for the laws as printed (:func:`printed_law`), else 0.
+    """
+
+    k1: float
+    k2: float
+    r1: float
+    r2: float
+    r3: float
+    theta_min: float
+    theta_max: float
+    theta0: float
+    rbf_lower: float
+    rbf_upper: float
+    rbf_points: float
+    rbf_width: float
+    sigma: float
+    aux: float
+    aux_gain: float
+    steer_max: float
+    rate_max: float
+    bandwidth: float
+    nominal_model: float
+    preview_time: float
+    printed: float
+
+
+_C = {f.name: i for i, f in enumerate(fields(RBFFTCParams))}
+(C_K1, C_K2, C_R1, C_R2, C_R3, C_THMIN, C_THMAX, C_TH0, C_LO, C_HI, C_PTS, C_WIDTH, C_SIGMA,
+ C_AUX, C_AUXGAIN, C_SMAX, C_RMAX, C_BW, C_NOMINAL, C_PREVIEW, C_PRINTED) = (
+    _C[f.name] for f in fields(RBFFTCParams))
+
+
+def rbf_ftc_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,
+                dz: Any) -> float:
+    """The adaptive RBF fault-tolerant law with its adaptation (module docstring; a
+    :data:`~ohmdrive.control.base.ControllerLaw`).
+
+    States from ``z[ic]``: ``theta^``, ``h^``, the ``n^2`` weights ``w_{i n + k}`` (``i``
+    on the ``x2`` axis, ``k`` on the ``r`` axis of the grid), then the auxiliary system's
+    ``delta_model`` and ``xi`` if it is on.
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    z
+        Augmented state.
+    ic
+        Index of ``theta^`` in ``z``.
+    m
+        Measurement array.
+    ref
+        Reference array.
+    nom
+        Nominal ``(f1, g1, f2, g2)``.
+    p
+        :class:`RBFFTCParams` columns.
+    path
+        Packed path (unused).
+    dz
+        Derivative of the augmented state.
+    """
+    pos, vel, rp, rv, ra, f1, _g = tracked_values(m, ref, nom, p[C_PREVIEW])
+    e1, e2, nu = error_values(pos, vel, rp, rv, ra, p[C_K1], p[C_K2])
+    if p[C_NOMINAL] != 0.0:
+        nu = nu - f1
+    n = int(p[C_PTS])
+    iw = ic + 2
+    nw = n * n
+    gx = np.empty(n)
+    gy = np.empty(n)
+    inv = 1.0 / (2.0 * p[C_WIDTH] * p[C_WIDTH])
+    rbf_axis(vel, p[C_LO], p[C_HI], n, inv, gx)  # eq. (8) on the inputs [x2, r]
+    rbf_axis(m[M_R], p[C_LO], p[C_HI], n, inv, gy)
+    w_dot_h = 0.0
+    for i in range(n):
+        row = 0.0
+        for k in range(n):
+            row += z[iw + i * n + k] * gy[k]
+        w_dot_h += gx[i] * row
+    theta_raw, h_hat = z[ic], z[ic + 1]
+    r1, r2, r3 = p[C_R1], p[C_R2], p[C_R3]
+    tmin, tmax = p[C_THMIN], p[C_THMAX]
+    aux = p[C_AUX] != 0.0
+    if p[C_PRINTED] != 0.0:
+        v, d_theta, d_h, c_w = printed_law(nu + e1, e2, w_dot_h, h_hat, theta_raw, r1, r2)
+    else:
+        v, d_theta, d_h, c_w = ftc_law(nu, e2, w_dot_h, h_hat, theta_raw, tmin, tmax, r1, r2,
+                                       r3)
+        if aux:  # adapt on e2 - xi: the error the actuator could have removed
+            _v, d_theta, d_h, c_w = ftc_law(nu, e2 - z[iw + nw + 1], w_dot_h, h_hat,
+                                            theta_raw, tmin, tmax, r1, r2, r3)
+    sigma = p[C_SIGMA]
+    leak = sigma / r3
+    for i in range(n):
+        for k in range(n):
+            j = iw + i * n + k
+            dz[j] = c_w * (gx[i] * gy[k])
+            if sigma != 0.0:
+                dz[j] -= leak * z[j]
+    dz[ic], dz[ic + 1] = d_theta, d_h
+    if sigma != 0.0:
+        dz[ic] -= sigma * (theta_raw - p[C_TH0]) / r1
+        dz[ic + 1] -= sigma * h_hat / r2
+    if aux:  # the auxiliary system
+        d_model, xi = z[iw + nw], z[iw + nw + 1]
+        target = actuator_target(v, 1.0, 0.0, p[C_SMAX])
+        dz[iw + nw] = actuator_rate(target, d_model, p[C_BW], p[C_RMAX])
+        theta_hat = min(max(theta_raw, tmin), tmax)
+        dz[iw + nw + 1] = -p[C_AUXGAIN] * xi + theta_hat * (d_model - v)
+    return v
+
+
 class RBFFaultTolerantController(Controller):
     """Adaptive RBF backstepping that estimates ``theta_f``, ``h_f`` and the RBF weights.
 
@@ -253,6 +392,8 @@ class RBFFaultTolerantController(Controller):
     """
 
     kind = "rbf-ftc"
+    law = staticmethod(rbf_ftc_law)
+    estimate_states = ("h_hat", "w*")
 
     def __init__(self, gains: RBFFTCGains, g1_nominal: float,
                  actuator: SteeringLimits | None = None,
@@ -307,44 +448,17 @@ class RBFFaultTolerantController(Controller):
         ref
             Reference sample (None for an open-loop manoeuvre).
         """
-        ref = require_reference(ref, self.kind)
-        g = self.gains
-        f1_nom = 0.0
-        if self.nominal is None:
-            m, ref = preview(m, ref, g.preview_time)
-        else:  # the nominal drift of the tracked output (the preview point's), as backstepping
-            m, ref, f1_nom, _ = tracked_output(m, ref, self.nominal, self.yaw_nominal or
-                                               self.nominal, g.preview_time)
-        h = self.features(m)
-        err = tracking_errors(m, ref, g.k1, g.k2)
-        nu = err.nu - f1_nom
-        n = 2 + self.n_w
-        w_hat = z[2:n]
-        w_dot_h, h_hat, theta_raw = float(w_hat @ h), float(z[1]), float(z[0])
-        if g.law == "printed":
-            v, d_theta, d_h, c_w = printed_law(nu + err.e1, err.e2, w_dot_h, h_hat, theta_raw,
-                                               g.r1, g.r2)
-            dz = np.empty_like(z)
-            dz[0], dz[1], dz[2:n] = d_theta, d_h, c_w * h
-            return v, dz
-        v, d_theta, d_h, c_w = ftc_law(nu, err.e2, w_dot_h, h_hat, theta_raw, self.theta_min,
-                                       self.theta_max, g.r1, g.r2, g.r3)
-        if self.aux:  # adapt on e2 - xi: the error the actuator could have removed
-            _, d_theta, d_h, c_w = ftc_law(nu, err.e2 - float(z[n + 1]), w_dot_h, h_hat,
-                                           theta_raw, self.theta_min, self.theta_max,
-                                           g.r1, g.r2, g.r3)
-        dz = np.empty_like(z)
-        dz[0], dz[1] = d_theta, d_h
-        dz[2:n] = c_w * h
-        if g.uses_sigma:
-            dz[0] -= g.sigma * (theta_raw - self.theta0) / g.r1
-            dz[1] -= g.sigma * h_hat / g.r2
-            dz[2:n] -= (g.sigma / g.r3) * w_hat
-        lim = self.actuator
-        if lim is not None:  # the auxiliary system
-            d_model, xi = float(z[n]), float(z[n + 1])
-            target = actuator_target(v, 1.0, 0.0, lim.steer_max)
-            dz[n] = actuator_rate(target, d_model, lim.bandwidth, lim.rate_max)
-            theta_hat = min(max(theta_raw, self.theta_min), self.theta_max)
-            dz[n + 1] = -g.aux_gain * xi + theta_hat * (d_model - v)
-        return v, dz
+        return evaluate_law(self, t, z, m, require_reference(ref, self.kind), self.nominal,
+                            self.yaw_nominal)
+
+    def packed(self) -> FloatArray:
+        """The :class:`RBFFTCParams` of these gains, bounds and actuator model."""
+        g, lim = self.gains, self.actuator
+        nan = math.nan
+        return np.array(astuple(RBFFTCParams(
+            g.k1, g.k2, g.r1, g.r2, g.r3, self.theta_min, self.theta_max, self.theta0,
+            g.rbf_lower, g.rbf_upper, float(g.rbf_points), g.rbf_width,
+            g.sigma if g.uses_sigma else 0.0, float(self.aux), g.aux_gain,
+            lim.steer_max if lim else nan, lim.rate_max if lim else nan,
+            lim.bandwidth if lim else nan, float(self.nominal is not None), g.preview_time,
+            float(g.law == "printed"))), dtype=np.float64)

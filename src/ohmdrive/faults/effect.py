@@ -13,7 +13,7 @@ Every fault kind (:mod:`ohmdrive.faults.registry`) compiles to one primitive row
 
 Several rows compose in file order. The leaf functions below are plain scalar Python on
 float arrays: :func:`ohmdrive.sim.simulate` calls them as they are and the batch kernel
-compiles the same functions with Numba (:mod:`ohmdrive.sim._batch_kernel`), so the two
+compiles the same functions with Numba (:mod:`ohmdrive.sim.compose`), so the two
 runners share one definition of every fault. The column positions come from the fields
 of the primitives, not from hand-written numbers.
 """

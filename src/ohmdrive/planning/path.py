@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import bisect
 import math
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -14,6 +13,12 @@ from numpy.typing import ArrayLike, NDArray
 FloatArray = NDArray[np.float64]
 Blend = Literal["paper", "g2"]
 PathMethod = Literal["paper", "g2", "qp"]
+
+#: Kinds of a packed path (:attr:`Path.packed`).
+PATH_PAPER, PATH_G2, PATH_SPLINE = 0.0, 1.0, 2.0
+#: The packed path of a scenario without one (flat at 0).
+NO_PATH = (PATH_G2, 0.0, 0.0)
+_ROW = 4  # values per packed row
 
 
 def blend(method: Blend, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -129,46 +134,34 @@ class Path:
     def evaluate_at(self, x: float) -> tuple[float, float, float]:
         """Scalar :meth:`evaluate`: ``y``, ``dy/dx``, ``d2y/dx2`` at one station ``x`` [m].
 
-        The same piecewise rule and blend, without array overhead (a controller evaluates
-        the path several times per integration step).
+        The same piecewise rule and blend through the compiled leaf :func:`path_at` on
+        :attr:`packed` (a controller evaluates the path several times per integration step;
+        the batch runner runs the same function compiled).
 
         Parameters
         ----------
         x
             Station [m].
         """
-        if self.spline is not None:
-            return self._spline_at(x)
-        starts = self._starts
-        i = bisect.bisect_right(starts, x) - 1
-        if i < 0:
-            return self.y0, 0.0, 0.0
-        x0, x1, y0, y1 = self._pieces[i]
-        if x >= x1:
-            return y1, 0.0, 0.0
-        span, rise = x1 - x0, y1 - y0
-        b, db, d2b = blend(self.method, (x - x0) / span)  # type: ignore[arg-type]
-        return y0 + rise * float(b), rise * float(db) / span, rise * float(d2b) / span**2
-
-    def _spline_at(self, x: float) -> tuple[float, float, float]:
-        """:func:`evaluate_spline` at one ``x`` (same rule, Python floats)."""
-        knots, rows = self._knots
-        if x < knots[0]:
-            return rows[0][0], 0.0, 0.0
-        if x > knots[-1]:
-            return rows[-1][0], 0.0, 0.0
-        i = min(max(bisect.bisect_right(knots, x) - 1, 0), len(knots) - 2)
-        y0, p0, c0 = rows[i]
-        j = (rows[i + 1][2] - c0) / (knots[i + 1] - knots[i])
-        h = x - knots[i]
-        return (y0 + h * (p0 + h * (0.5 * c0 + h * j / 6.0)), p0 + h * (c0 + 0.5 * h * j),
-                c0 + h * j)
+        return path_at(x, self._packed_list)
 
     @cached_property
-    def _knots(self) -> tuple[list[float], list[tuple[float, float, float]]]:
-        spline = self.spline if self.spline is not None else np.zeros((0, 4))
-        return ([float(v) for v in spline[:, 0]],
-                [(float(a), float(b), float(c)) for a, b, c in spline[:, 1:4]])
+    def packed(self) -> FloatArray:
+        """The path as the float array :func:`path_at` reads: ``[kind, n, y0]`` then ``n``
+        rows of four (the spline's knots ``x, y, y', y''``, or the transitions'
+        ``x_start, x_end, y_start, y_end``); kind :data:`PATH_SPLINE`, :data:`PATH_PAPER` or
+        :data:`PATH_G2`."""
+        if self.spline is not None:
+            rows = np.asarray(self.spline[:, :4], dtype=np.float64)
+            kind = PATH_SPLINE
+        else:
+            rows = np.column_stack([self.x_start, self.x_end, self.y_start, self.y_end])
+            kind = PATH_PAPER if self.method == "paper" else PATH_G2
+        return np.concatenate([[kind, float(len(rows)), float(self.y0)], rows.ravel()])
+
+    @cached_property
+    def _packed_list(self) -> list[float]:
+        return [float(v) for v in self.packed]
 
     def third_derivative(self, x: ArrayLike) -> FloatArray:
         """Third derivative of ``y`` [1/m^2] at ``x`` [m]: the blends' (the ``"paper"``
@@ -236,15 +229,6 @@ class Path:
         xs = np.unique(np.concatenate(parts))
         result: FloatArray = xs[(xs >= self.x[0]) & (xs <= self.x[-1])]
         return result
-
-    @cached_property
-    def _starts(self) -> list[float]:
-        return [float(v) for v in self.x_start]
-
-    @cached_property
-    def _pieces(self) -> list[tuple[float, float, float, float]]:
-        return [(float(a), float(b), float(c), float(d)) for a, b, c, d in
-                zip(self.x_start, self.x_end, self.y_start, self.y_end, strict=True)]
 
     @property
     def length(self) -> float:
@@ -329,3 +313,71 @@ def evaluate_spline(
     d2y = np.where(inside, d2y, 0.0)
     d3y = np.where(inside & (x < kx[-1]), j, 0.0)
     return y, dy, d2y, d3y
+
+
+def blend_values(paper: bool, s: float) -> tuple[float, float, float]:
+    """Scalar :func:`blend`: the unit blend at ``s`` and its first two derivatives.
+
+    Parameters
+    ----------
+    paper
+        True for eq. (7) corrected (``"paper"``), False for the quintic ``"g2"``.
+    s
+        Normalised position in [0, 1].
+    """
+    if paper:
+        phase = math.pi * (s - 0.5)  # eq. (7), corrected: see docs/planner.md
+        return (0.5 * (1.0 + math.sin(phase)), 0.5 * math.pi * math.cos(phase),
+                -0.5 * math.pi**2 * math.sin(phase))
+    s2 = s * s
+    return (s2 * s * (10.0 - 15.0 * s + 6.0 * s2), 30.0 * s2 * (1.0 - 2.0 * s + s2),
+            60.0 * s * (1.0 - 3.0 * s + 2.0 * s2))
+
+
+def _last_at_or_before(x: float, p: Any, n: int, col: int) -> int:
+    """``bisect_right`` over column ``col`` of the ``n`` packed rows, minus one."""
+    lo, hi = 0, n
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if x < p[3 + _ROW * mid + col]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo - 1
+
+
+def path_at(x: float, p: Any) -> tuple[float, float, float]:
+    """``y``, ``dy/dx`` and ``d2y/dx2`` of the packed path ``p`` (:attr:`Path.packed`) at
+    station ``x`` [m] (scalar kernel, shared by :meth:`Path.evaluate_at` and the batch
+    runner). Flat outside the knots or transitions.
+
+    Parameters
+    ----------
+    x
+        Station [m].
+    p
+        Packed path.
+    """
+    n = int(p[1])
+    if p[0] == PATH_SPLINE:
+        last = 3 + _ROW * (n - 1)
+        if x < p[3]:
+            return p[4], 0.0, 0.0
+        if x > p[last]:
+            return p[last + 1], 0.0, 0.0
+        r = 3 + _ROW * min(max(_last_at_or_before(x, p, n, 0), 0), n - 2)
+        y0, p0, c0 = p[r + 1], p[r + 2], p[r + 3]
+        j = (p[r + _ROW + 3] - c0) / (p[r + _ROW] - p[r])  # constant jerk of the piece
+        h = x - p[r]
+        return (y0 + h * (p0 + h * (0.5 * c0 + h * j / 6.0)), p0 + h * (c0 + 0.5 * h * j),
+                c0 + h * j)
+    i = _last_at_or_before(x, p, n, 0)
+    if i < 0:
+        return p[2], 0.0, 0.0
+    r = 3 + _ROW * i
+    x0, x1, y0, y1 = p[r], p[r + 1], p[r + 2], p[r + 3]
+    if x >= x1:
+        return y1, 0.0, 0.0
+    span, rise = x1 - x0, y1 - y0
+    b, db, d2b = blend_values(p[0] == PATH_PAPER, (x - x0) / span)
+    return y0 + rise * b, rise * db / span, rise * d2b / span**2

@@ -1,51 +1,44 @@
 """Batched simulation: many scenarios integrated by one compiled kernel, metrics online.
 
-:func:`simulate_batch` takes validated :class:`~ohmdrive.scenario.Scenario` objects that may
-differ in any numeric value (the faults, speed, gains, reference amplitude and
-frequency, vehicle parameters, actuator limits, settle time, start mode) and integrates them
-with the RK4 stage structure of :func:`ohmdrive.sim.simulate` (the controller evaluated at
-every stage), from the same scalar leaf kernels (:mod:`ohmdrive.sim._batch_kernel`),
-the fault kernels of :mod:`ohmdrive.faults.effect` included: every fault kind runs
-(sensor faults on ideal sensors; noisy or delayed ``[sensors]`` are refused). Scenarios
-are grouped by structure (plant model, controller kind, limits on/off, RBF grid size,
-step count, dt); each group runs in one kernel, split over threads (the kernel releases the
-GIL).
+:func:`simulate_batch` takes validated :class:`~ohmdrive.scenario.Scenario` objects, builds
+each one's closed loop exactly as :func:`ohmdrive.sim.simulate` runs it
+(:func:`~ohmdrive.scenario.build_closed_loop`), and packs what its components define: the
+vehicle model's, controller's and reference's compiled leaves and parameters, the planned
+path, the speed profile, the actuator limits and fault rows, the sensors' noise (drawn from
+the scenario's seed, as ``simulate`` draws it), bias and delay, the sensor-fault rows and
+the initial state. Scenarios with the same structure (the same leaves and state sizes,
+:class:`~ohmdrive.sim.compose.Structure`) and grid share one kernel composed from those
+leaves (:mod:`ohmdrive.sim.compose`), split over threads (the kernel releases the GIL).
+
+Every plant, actuator, sensor set, fault kind, reference and speed profile runs, and every
+controller with a compiled law: all but the MPC baselines, whose QP is solved by OSQP at
+each sample (they stay single-run; :func:`check_batchable` says so).
 
 No trace is kept unless asked for: the metrics of :func:`ohmdrive.metrics.compute_metrics`
 are accumulated as the integration runs, with the failure checks of :class:`FailureBounds`.
-Supported: ``paper`` and ``bicycle`` plants, ``backstepping`` and ``rbf-ftc`` controllers,
-the ``sine`` reference at constant speed. A ``lane-change`` or ``step-steer`` reference, or
-a ``vx_profile``, is refused with a :class:`~ohmdrive.errors.ScenarioError`.
 """
 
 from __future__ import annotations
 
+import fnmatch
 import itertools
 import math
 import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import astuple, dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ohmdrive.control import BacksteppingGains, RBFFTCGains
 from ohmdrive.errors import ScenarioError
-from ohmdrive.faults import ActuatorFaultKind, SensorFaultKind
-from ohmdrive.faults.effect import (
-    INACTIVE_ACTUATOR_ROW,
-    INACTIVE_SENSOR_ROW,
-    N_ACTUATOR_COLUMNS,
-    N_SENSOR_COLUMNS,
-    pack,
-)
-from ohmdrive.reference import SineReference
-from ohmdrive.scenario import Scenario
-from ohmdrive.sim import _batch_kernel as K
-from ohmdrive.sim.simulate import check_grid
-from ohmdrive.vehicle import BicycleModel, PaperModel
+from ohmdrive.faults.effect import INACTIVE_ACTUATOR_ROW, INACTIVE_SENSOR_ROW, N_SENSOR_COLUMNS
+from ohmdrive.reference import PathReference
+from ohmdrive.scenario import Scenario, build_closed_loop
+from ohmdrive.sensors import N_CHANNELS, SensorSampler
+from ohmdrive.sim import compose as C
+from ohmdrive.sim.simulate import ClosedLoop, check_grid
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -53,13 +46,14 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-BATCH_METRICS: tuple[str, ...] = K.OUT_NAMES[:-1]
-"""Per-run metrics: those of :data:`ohmdrive.metrics.METRIC_NAMES`, then the final adaptive
-estimates ``theta_hat_end`` and ``h_hat_end`` (NaN for backstepping)."""
+BATCH_METRICS: tuple[str, ...] = C.OUT_NAMES[:-1]
+"""Per-run metrics: those of :data:`ohmdrive.metrics.METRIC_NAMES`, the largest error after
+the fault, then the final adaptive estimates ``theta_hat_end`` and ``h_hat_end`` (NaN for a
+controller without them)."""
 
 FAILURE_BITS: tuple[tuple[int, str], ...] = (
-    (K.FAIL_DIVERGED, "diverged"), (K.FAIL_LEFT_LANE, "left-lane"),
-    (K.FAIL_ESTIMATES, "estimates"),
+    (C.FAIL_DIVERGED, "diverged"), (C.FAIL_LEFT_LANE, "left-lane"),
+    (C.FAIL_ESTIMATES, "estimates"),
 )
 
 
@@ -143,80 +137,92 @@ class BatchResult:
         return [failure_reason(int(b)) for b in self.status]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class _Packed:
-    key: tuple[int, int, bool, int, bool, int, float]  # model, ctrl, limits, npts, sensing,
-    # steps, dt
-    row: FloatArray
+    structure: C.Structure
+    steps: int
+    dt: float
     state_names: tuple[str, ...]
-    faults: tuple[tuple[float, ...], ...]  # packed ActuatorEffect rows
-    sensor_faults: tuple[tuple[float, ...], ...]  # packed SensorEffect rows
+    arrays: dict[str, FloatArray]  # the per-scenario rows, by kernel argument
+
+
+_ARGUMENTS = ("run", "pm", "pc", "pr", "path", "speed", "act", "srows", "bias", "noise", "z0")
+_PADS: dict[str, tuple[float, ...] | float] = {"act": INACTIVE_ACTUATOR_ROW,
+                                               "srows": INACTIVE_SENSOR_ROW}
+
+
+def _refuse(s: Scenario, key: str, why: str) -> ScenarioError:
+    return ScenarioError(f"the batch runner cannot run this scenario: {why}", key=key,
+                         file=s.source)
+
+
+def _path(s: Scenario, loop: ClosedLoop) -> FloatArray:
+    """The packed path of the loop's reference (or the controller's)."""
+    ref = loop.reference
+    if isinstance(ref, PathReference):
+        packed = getattr(ref.path, "packed", None)
+        if packed is None:
+            raise _refuse(s, "road.commonroad", "its path is not a planned ohmdrive Path "
+                          "(CommonRoad routes run single with `ohmdrive simulate`)")
+        return np.asarray(packed, dtype=np.float64)
+    return loop.controller.packed_path()
 
 
 def _pack(s: Scenario) -> _Packed:
-    """Kernel structure and parameter row of one scenario (refusing what it cannot run)."""
-    where = s.source
-    if s.model not in ("paper", "bicycle"):
-        raise ScenarioError(f"the batch runner supports the paper and bicycle models, not "
-                            f"{s.model!r}", key="vehicle.model", file=where)
-    sensors = getattr(s, "sensors", None)
-    if sensors is not None and not sensors.ideal:
-        raise ScenarioError("the batch runner supports ideal sensors only", key="sensors",
-                            file=where)
-    if not isinstance(s.reference, SineReference):
-        raise ScenarioError("the batch runner supports the sine reference only (use "
-                            "`ohmdrive simulate` for lane changes and open-loop manoeuvres)",
-                            key="reference.kind", file=where)
-    if not s.speed.is_constant:
-        raise ScenarioError("the batch runner supports a constant speed only",
-                            key="vehicle.vx_profile", file=where)
-    vx = s.speed.speeds[0]
-    amp, om = s.reference.amplitude, s.reference.omega
-    on_ref = s.start == "on-reference"
-    if s.model == "bicycle" and on_ref and abs(amp * om) >= vx:
-        raise ScenarioError(f"the initial lateral rate {amp * om:g} m/s is not reachable at "
-                            f"vx = {vx:g} m/s (start = on-reference)",
-                            key="reference.amplitude", file=where)
-    v: dict[str, float] = {name: 0.0 for name in K.PARAM_NAMES}
-    pr = s.params
-    v.update(m=pr.m, iz=pr.iz, cf=pr.cf, cr=pr.cr, lf=pr.lf, lr=pr.lr, vx=vx, amplitude=amp,
-             omega=om, settle_time=s.settle_time, on_reference=float(on_ref))
-    faults = tuple(f for f in s.all_faults if isinstance(f, ActuatorFaultKind))
-    sensing = tuple(f for f in s.all_faults if isinstance(f, SensorFaultKind))
-    onsets = [f.t for f in (*faults, *sensing) if not f.is_null]
-    v.update(fault_t=min(onsets) if onsets else 0.0, has_fault=float(bool(onsets)))
-    if s.limits is not None:
-        v.update(steer_max=s.limits.steer_max, rate_max=s.limits.rate_max,
-                 bandwidth=s.limits.bandwidth)
-    g = s.gains
-    npts = 1
-    plant = PaperModel if s.model == "paper" else BicycleModel
-    names = [*plant.state_names, *(("delta",) if s.limits is not None else ())]
-    for key, plain in (("preview_time", 0.0), ("nominal_model", False), ("antiwindup", "none"),
-                       ("law", "corrected")):
-        if getattr(g, key, plain) != plain:
-            raise ScenarioError(f"the batch runner supports only {key} = {plain!r}",
-                                key=f"controller.{key}", file=where)
-    if isinstance(g, RBFFTCGains):
-        ctrl = K.CTRL_RBF_FTC
-        npts = g.rbf_points
-        v.update(k1=g.k1, k2=g.k2, r1=g.r1, r2=g.r2, r3=g.r3, theta0_ratio=g.theta0_ratio,
-                 theta_min_ratio=g.theta_min_ratio, theta_max_ratio=g.theta_max_ratio,
-                 rbf_lower=g.rbf_lower, rbf_upper=g.rbf_upper, rbf_width=g.rbf_width)
-        names += ["theta_hat", "h_hat", *(f"w{j}" for j in range(npts * npts))]
-    elif isinstance(g, BacksteppingGains):
-        ctrl = K.CTRL_BACKSTEPPING
-        v.update(k1=g.k1, k2=g.k2)
-    else:
-        raise ScenarioError(f"the batch runner does not support controller {s.controller!r}",
-                            key="controller.kind", file=where)
-    model = K.MODEL_PAPER if s.model == "paper" else K.MODEL_BICYCLE
+    """Kernel structure and per-scenario arrays of one scenario (refusing what it cannot
+    run)."""
+    loop = build_closed_loop(s)
+    ctrl = loop.controller
+    law = type(ctrl).law
+    if law is None:
+        raise _refuse(s, "controller.kind", f"{s.controller!r} solves a QP (OSQP) at each "
+                      "sample and has no compiled law: run it with `ohmdrive simulate`")
+    names = loop.state_names
+    n_plant, n_act = len(loop.model.state_names), len(loop.actuator.state_names)
+    sampler = None
+    sensors = loop.sensors
+    sensing = not ((sensors is None or sensors.ideal) and not loop.sensor_faults)
     steps = check_grid(s.duration, s.dt)
-    row = np.array([v[name] for name in K.PARAM_NAMES])
-    structure = (model, ctrl, s.limits is not None, npts, bool(sensing), steps, s.dt)
-    return _Packed(structure, row, tuple(names),
-                   tuple(f.effect().row() for f in faults),
-                   tuple(f.effect().row() for f in sensing))
+    if sensing:
+        sampler = SensorSampler(sensors, steps, s.dt, loop.sensor_faults)
+    ic = n_plant + n_act
+    estimates = tuple(i for i, nm in enumerate(names[ic:], ic)
+                      if any(fnmatch.fnmatchcase(nm, pat) for pat in ctrl.estimate_states))
+    structure = C.Structure(
+        model=loop.model.leaves, law=law,
+        reference=C.no_reference if loop.reference is None else _reference_leaf(s, loop),
+        n_plant=n_plant, n_actuator=n_act, n_controller=len(ctrl.state_names),
+        sensing=sensing, estimates=estimates,
+        theta=names.index("theta_hat") if "theta_hat" in names else -1,
+        h=names.index("h_hat") if "h_hat" in names else -1)
+    faults = [f for f in (*loop.actuator.faults, *loop.sensor_faults) if not f.is_null]
+    lim = loop.actuator.limits
+    run = C.RunParams(settle_time=s.settle_time,
+                      fault_t=min(f.t for f in faults) if faults else 0.0,
+                      has_fault=float(bool(faults)),
+                      steer_max=lim.steer_max if lim else math.inf,
+                      rate_max=lim.rate_max if lim else math.inf,
+                      bandwidth=lim.bandwidth if lim else 0.0,
+                      lag=float(sampler.lag if sampler else 0))
+    noisy = sampler is not None and bool(np.any(sampler.noise))
+    arrays = {
+        "run": np.array(astuple(run)), "pm": loop.model.packed(), "pc": ctrl.packed(),
+        "pr": np.zeros(0) if loop.reference is None else loop.reference.packed(),
+        "path": _path(s, loop), "speed": loop.speed.packed,
+        "act": loop.actuator.rows,
+        "srows": sampler.rows if sampler else np.zeros((0, N_SENSOR_COLUMNS)),
+        "bias": sampler.bias if sampler else np.zeros(N_CHANNELS),
+        "noise": sampler.noise if noisy and sampler else np.zeros((1, N_CHANNELS)),
+        "z0": loop.initial_state()}
+    return _Packed(structure, steps, s.dt, names, arrays)
+
+
+def _reference_leaf(s: Scenario, loop: ClosedLoop) -> Any:
+    leaf = getattr(loop.reference, "leaf", None)
+    if leaf is None:
+        raise _refuse(s, "reference.kind", f"the reference {type(loop.reference).__name__} "
+                      "has no compiled leaf")
+    return leaf
 
 
 def check_batchable(scenario: Scenario) -> None:
@@ -230,6 +236,18 @@ def check_batchable(scenario: Scenario) -> None:
     _pack(scenario)
 
 
+def _stack(rows: list[FloatArray], pad: tuple[float, ...] | float = 0.0) -> FloatArray:
+    """Per-scenario arrays stacked along a new first axis, padded to the longest."""
+    shape = tuple(max(r.shape[d] for r in rows) for d in range(rows[0].ndim))
+    if rows[0].ndim == 2:
+        shape = (max(shape[0], 1), shape[1])
+    out = np.empty((len(rows), *shape))
+    out[...] = np.asarray(pad, dtype=np.float64) if rows[0].ndim == 2 else pad
+    for i, r in enumerate(rows):
+        out[(i, *(slice(0, n) for n in r.shape))] = r
+    return np.ascontiguousarray(out)
+
+
 def default_threads() -> int:
     """Threads to use: the CPUs this process may run on."""
     try:
@@ -238,37 +256,18 @@ def default_threads() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def warm_up(model: str = "paper", controller: str = "rbf-ftc", limits: bool = False,
-            rbf_points: int = 7) -> None:
-    """Compile (or load from Numba's cache) the kernel of one structure, running 1 step.
+def warm_up(scenario: Scenario) -> None:
+    """Compile (once per process) the kernel of ``scenario``'s structure, running 1 step.
 
     Parameters
     ----------
-    model
-        ``"paper"`` or a model with a global pose (the bicycle kernel).
-    controller
-        ``"rbf-ftc"`` or ``"backstepping"``.
-    limits
-        Whether the actuator has limits.
-    rbf_points
-        RBF centres per input of rbf-ftc.
+    scenario
+        A batchable scenario.
     """
-    kernel = K.batch_kernel(K.MODEL_PAPER if model == "paper" else K.MODEL_BICYCLE,
-                            K.CTRL_RBF_FTC if controller == "rbf-ftc" else K.CTRL_BACKSTEPPING,
-                            limits, rbf_points)
-    params = np.zeros((1, len(K.PARAM_NAMES)))
-    for name, value in (("m", 1.0), ("iz", 1.0), ("cf", 1.0), ("cr", 1.0), ("lf", 1.0),
-                        ("lr", 1.0), ("vx", 10.0), ("omega", 1.0), ("k1", 1.0), ("k2", 1.0),
-                        ("r1", 1.0), ("r2", 1.0), ("r3", 1.0), ("theta0_ratio", 1.0),
-                        ("theta_min_ratio", 0.5), ("theta_max_ratio", 2.0),
-                        ("rbf_lower", -1.0), ("rbf_upper", 1.0), ("rbf_width", 1.0),
-                        ("steer_max", 1.0), ("rate_max", 1.0), ("bandwidth", 1.0)):
-        params[0, K.PARAM_NAMES.index(name)] = value
-    faults = np.array([[INACTIVE_ACTUATOR_ROW]])
-    sensing = np.array([[INACTIVE_SENSOR_ROW]])
-    kernel(1, 1e-3, params, faults, sensing, FailureBounds().as_array(),
-           np.full(1, -1, np.int64), 1,
-           np.zeros((1, 1, 1)), np.zeros((1, len(K.OUT_NAMES))), np.zeros(1, np.int64))
+    import dataclasses
+
+    one = dataclasses.replace(scenario, duration=scenario.dt)
+    simulate_batch([one], threads=1)
 
 
 def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | None = None,
@@ -306,30 +305,23 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
     n = len(scenarios)
     bvec = (bounds or FailureBounds()).as_array()
     packed = [_pack(s) for s in scenarios]
-    out = np.full((n, len(K.OUT_NAMES)), np.nan)
+    out = np.full((n, len(C.OUT_NAMES)), np.nan)
     status = np.zeros(n, np.int64)
     wanted = sorted(set(int(i) for i in traces))
     for i in wanted:
         if not 0 <= i < n:
             raise ScenarioError(f"scenario {i} does not exist (0..{n - 1})", key="traces")
-    groups: dict[tuple[int, int, bool, int, bool, int, float], list[int]] = {}
+    groups: dict[tuple[C.Structure, int, float], list[int]] = {}
     for i, pk in enumerate(packed):
-        groups.setdefault(pk.key, []).append(i)
+        groups.setdefault((pk.structure, pk.steps, pk.dt), []).append(i)
     n_threads = threads or default_threads()
     result_traces: dict[int, pd.DataFrame] = {}
     with ThreadPoolExecutor(max_workers=n_threads) as pool:
-        for key, idx in groups.items():
-            model, ctrl, limits, npts, sensing_on, steps, dt = key
-            kernel = K.batch_kernel(model, ctrl, limits, npts, sensing_on)
-            sel = np.array(idx)
-            params = np.ascontiguousarray(np.stack([packed[i].row for i in idx]))
-            n_rows = max(1, max(len(packed[i].faults) for i in idx))
-            faults = np.stack([pack(packed[i].faults, N_ACTUATOR_COLUMNS, n_rows,
-                                    INACTIVE_ACTUATOR_ROW) for i in idx])
-            n_rows = max(1, max(len(packed[i].sensor_faults) for i in idx))
-            sensing = np.stack([pack(packed[i].sensor_faults, N_SENSOR_COLUMNS, n_rows,
-                                     INACTIVE_SENSOR_ROW) for i in idx])
-            gout = np.full((len(idx), len(K.OUT_NAMES)), np.nan)
+        for (structure, steps, dt), idx in groups.items():
+            kernel = C.kernel(structure)
+            args = {name: _stack([packed[i].arrays[name] for i in idx], _PADS.get(name, 0.0))
+                    for name in _ARGUMENTS}
+            gout = np.full((len(idx), len(C.OUT_NAMES)), np.nan)
             gstat = np.zeros(len(idx), np.int64)
             slots = np.full(len(idx), -1, np.int64)
             mine = [i for i in wanted if i in set(idx)]
@@ -338,24 +330,24 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
             n_state = len(packed[idx[0]].state_names)
             n_samples = steps // trace_every + 1
             tr = np.full((max(len(mine), 1), n_samples if mine else 1,
-                          K.N_TRACE_FIXED + n_state if mine else 1), np.nan)
+                          C.N_TRACE_FIXED + n_state if mine else 1), np.nan)
             # Interleaved blocks balance the load (diverged runs stop early).
             n_blocks = min(len(idx), 4 * n_threads)
             edges = np.linspace(0, len(idx), n_blocks + 1).astype(int)
-            jobs = [pool.submit(kernel, steps, dt, params[a:b], faults[a:b], sensing[a:b], bvec,
-                                slots[a:b], trace_every, tr, gout[a:b], gstat[a:b])
+            jobs = [pool.submit(kernel, steps, dt, *(args[name][a:b] for name in _ARGUMENTS),
+                                bvec, slots[a:b], trace_every, tr, gout[a:b], gstat[a:b])
                     for a, b in itertools.pairwise(edges) if b > a]
             for job in jobs:
                 job.result()
-            out[sel] = gout
-            status[sel] = gstat
+            out[np.array(idx)] = gout
+            status[np.array(idx)] = gstat
             for s_, i in enumerate(mine):
-                names = [*K.TRACE_NAMES, *(f"state.{nm}" for nm in packed[i].state_names)]
+                names = [*C.TRACE_NAMES, *(f"state.{nm}" for nm in packed[i].state_names)]
                 df = pd.DataFrame(tr[s_], columns=names)
-                df.insert(K.N_TRACE_FIXED, "error", df["y"] - df["y_ref"])
+                df.insert(C.N_TRACE_FIXED, "error", df["y"] - df["y_ref"])
                 result_traces[i] = df
     metrics = {name: out[:, j] for j, name in enumerate(BATCH_METRICS)}
-    return BatchResult(metrics=metrics, status=status, fail_time=out[:, K.O_FAIL_T],
+    return BatchResult(metrics=metrics, status=status, fail_time=out[:, C.O_FAIL_T],
                        traces=result_traces)
 
 
@@ -371,13 +363,15 @@ def closed_loop_state_names(scenario: Scenario) -> tuple[str, ...]:
 
 
 def describe_structure(scenario: Scenario) -> dict[str, Any]:
-    """The structure key of a scenario (what must match to share a kernel call).
+    """The structure of a scenario (what must match to share a kernel call).
 
     Parameters
     ----------
     scenario
         The scenario.
     """
-    _model, _ctrl, limits, npts, sensing, steps, dt = _pack(scenario).key
-    return {"model": scenario.model, "controller": scenario.controller, "limits": limits,
-            "rbf_points": npts, "sensor_faults": sensing, "steps": steps, "dt": dt}
+    pk = _pack(scenario)
+    st = pk.structure
+    return {"model": scenario.model, "controller": scenario.controller,
+            "limits": st.n_actuator > 0, "controller_states": st.n_controller,
+            "sensing": st.sensing, "steps": pk.steps, "dt": pk.dt}

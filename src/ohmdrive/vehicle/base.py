@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, fields
 from functools import lru_cache
+from typing import Any, ClassVar
 
 import control
 import numpy as np
@@ -138,6 +140,85 @@ class Measurement:
                            self.vx, self.ax)
 
 
+def _layout(cls: type[Any]) -> dict[str, int]:
+    return {f.name: i for i, f in enumerate(fields(cls))}
+
+
+#: Positions of the :class:`Measurement` fields in a measurement array (the compiled
+#: components exchange measurements as float arrays in field order).
+MEASUREMENT_LAYOUT = _layout(Measurement)
+N_MEASUREMENT = len(MEASUREMENT_LAYOUT)
+M_POS, M_VEL, M_YAW, M_R, M_VY, M_STATION, M_STATION_RATE, M_VX, M_AX = (
+    MEASUREMENT_LAYOUT[f.name] for f in fields(Measurement))
+#: Positions in a nominal-model array: ``x2' = f1 + g1 delta``, ``r' = f2 + g2 delta``.
+NOM_F1, NOM_G1, NOM_F2, NOM_G2 = range(4)
+N_NOMINAL = 4
+
+
+def measurement_array(m: Measurement) -> FloatArray:
+    """``m`` as a float array in field order (:data:`MEASUREMENT_LAYOUT`).
+
+    Parameters
+    ----------
+    m
+        The measurement.
+    """
+    return np.array([getattr(m, name) for name in MEASUREMENT_LAYOUT])
+
+
+def measurement_of(a: FloatArray) -> Measurement:
+    """The :class:`Measurement` of a measurement array.
+
+    Parameters
+    ----------
+    a
+        A measurement array (:data:`MEASUREMENT_LAYOUT`).
+    """
+    return Measurement(*(float(v) for v in a[:N_MEASUREMENT]))
+
+
+@dataclass(frozen=True)
+class ModelLeaves:
+    """A vehicle model's compiled definition: plain scalar functions on float arrays that
+    :mod:`ohmdrive.sim.compose` compiles with Numba and the object model calls as they are.
+
+    ``p`` is the model's packed parameter array (:meth:`VehicleModel.packed`), ``z`` the
+    augmented state (the plant's states first, in :attr:`VehicleModel.state_names` order).
+
+    Attributes
+    ----------
+    measure
+        ``measure(z, vx, ax, station, p, out)``: fills the measurement array ``out``.
+    rhs
+        ``rhs(z, delta, vx, station, p, dz)``: writes the plant's derivatives into ``dz``.
+    nominal
+        ``nominal(m, p, out)``: the nominal ``(f1, g1, f2, g2)`` at measurement array ``m``
+        (the model knowledge of a model-based controller).
+    """
+
+    measure: Callable[..., None]
+    rhs: Callable[..., None]
+    nominal: Callable[..., None]
+
+
+def linear_nominal(m: Any, p: Any, out: Any) -> None:
+    """Nominal yaw channel ``(f2, g2)`` of eq. (2) into ``out[2:4]`` (scalar kernel).
+
+    Parameters
+    ----------
+    m
+        Measurement array.
+    p
+        Packed parameters ``m, iz, cf, cr, lf, lr`` (first six).
+    out
+        Nominal array (:data:`NOM_F1` ...).
+    """
+    _a22, _a24, a42, a44, _g1, g2 = coefficient_values(p[0], p[1], p[2], p[3], p[4], p[5],
+                                                        m[M_VX])
+    out[NOM_F2] = a42 * m[M_VY] + a44 * m[M_R]
+    out[NOM_G2] = g2
+
+
 class VehicleModel(ABC):
     """Interface of a lateral vehicle model with named states.
 
@@ -152,9 +233,114 @@ class VehicleModel(ABC):
 
     name: str
     state_names: tuple[str, ...]
+    leaves: ClassVar[ModelLeaves]
 
     def __init__(self, params: VehicleParams) -> None:
         self.params = params
+
+    def packed(self) -> FloatArray:
+        """The parameter array of :attr:`leaves`: ``m, iz, cf, cr, lf, lr`` (the fields of
+        :class:`~ohmdrive.params.VehicleParams` the lateral model uses)."""
+        p = self.params
+        return np.array([p.m, p.iz, p.cf, p.cr, p.lf, p.lr], dtype=np.float64)
+
+    def measure_array(self, x: FloatArray, vx: float, ax: float, station: float) -> FloatArray:
+        """:meth:`measure` as a measurement array, from :attr:`leaves`.
+
+        Parameters
+        ----------
+        x
+            State vector.
+        vx
+            Longitudinal speed [m/s].
+        ax
+            Longitudinal acceleration [m/s^2].
+        station
+            Distance travelled [m].
+        """
+        out = np.empty(N_MEASUREMENT)
+        self.leaves.measure(x, vx, ax, station, self._packed, out)
+        return out
+
+    def measure(self, x: FloatArray, vx: float, ax: float, station: float) -> Measurement:
+        """The measurement a controller sees at speed ``vx`` and acceleration ``ax``.
+
+        Parameters
+        ----------
+        x
+            State vector.
+        vx
+            Longitudinal speed [m/s].
+        ax
+            Longitudinal acceleration [m/s^2].
+        station
+            Distance travelled [m].
+        """
+        return measurement_of(self.measure_array(x, vx, ax, station))
+
+    def derivatives(self, x: FloatArray, delta: float, vx: float, station: float) -> FloatArray:
+        """Time derivative of the state for road-wheel angle ``delta`` [rad] at speed ``vx``.
+
+        ``station`` is the distance travelled [m], used by models without a global X state.
+
+        Parameters
+        ----------
+        x
+            State vector.
+        delta
+            Road-wheel angle [rad].
+        vx
+            Longitudinal speed [m/s].
+        station
+            Distance travelled [m] (used by models without a global X state).
+        """
+        dz = np.empty(len(self.state_names))
+        self.leaves.rhs(x, delta, vx, station, self._packed, dz)
+        return dz
+
+    def nominal_array(self, m: Measurement) -> FloatArray:
+        """Nominal ``(f1, g1, f2, g2)`` at ``m`` (:attr:`ModelLeaves.nominal`).
+
+        Parameters
+        ----------
+        m
+            Measurement of the vehicle.
+        """
+        out = np.empty(N_NOMINAL)
+        self.leaves.nominal(measurement_array(m), self._packed, out)
+        return out
+
+    def nominal_drift(self, m: Measurement) -> tuple[float, float]:
+        """Nominal ``(f1, g1)`` with ``x2' = f1 + g1 delta`` (eqs. 4 and 11) at measurement ``m``.
+
+        This is the model knowledge of a model-based controller: fault-free parameters.
+
+        Parameters
+        ----------
+        m
+            Measurement of the vehicle.
+        """
+        nom = self.nominal_array(m)
+        return float(nom[NOM_F1]), float(nom[NOM_G1])
+
+    def nominal_yaw_drift(self, m: Measurement) -> tuple[float, float]:
+        """Nominal ``(f2, g2)`` with ``r' = f2 + g2 delta`` (eqs. 2 and 6).
+
+        Parameters
+        ----------
+        m
+            Measurement of the vehicle.
+        """
+        nom = self.nominal_array(m)
+        return float(nom[NOM_F2]), float(nom[NOM_G2])
+
+    @property
+    def _packed(self) -> FloatArray:
+        cached: FloatArray | None = self.__dict__.get("_packed_cache")
+        if cached is None:
+            cached = self.packed()
+            self.__dict__["_packed_cache"] = cached
+        return cached
 
     def index(self, state: str) -> int:
         """Position of ``state`` in the state vector.
@@ -183,63 +369,6 @@ class VehicleModel(ABC):
         vx
             Longitudinal speed [m/s].
         """
-
-    @abstractmethod
-    def derivatives(self, x: FloatArray, delta: float, vx: float, station: float) -> FloatArray:
-        """Time derivative of the state for road-wheel angle ``delta`` [rad] at speed ``vx``.
-
-        ``station`` is the distance travelled [m], used by models without a global X state.
-
-        Parameters
-        ----------
-        x
-            State vector.
-        delta
-            Road-wheel angle [rad].
-        vx
-            Longitudinal speed [m/s].
-        station
-            Distance travelled [m] (used by models without a global X state).
-        """
-
-    @abstractmethod
-    def measure(self, x: FloatArray, vx: float, ax: float, station: float) -> Measurement:
-        """The measurement a controller sees at speed ``vx`` and acceleration ``ax``.
-
-        Parameters
-        ----------
-        x
-            State vector.
-        vx
-            Longitudinal speed [m/s].
-        ax
-            Longitudinal acceleration [m/s^2].
-        station
-            Distance travelled [m].
-        """
-
-    @abstractmethod
-    def nominal_drift(self, m: Measurement) -> tuple[float, float]:
-        """Nominal ``(f1, g1)`` with ``x2' = f1 + g1 delta`` (eqs. 4 and 11) at measurement ``m``.
-
-        This is the model knowledge of a model-based controller: fault-free parameters.
-
-        Parameters
-        ----------
-        m
-            Measurement of the vehicle.
-        """
-
-    def nominal_yaw_drift(self, m: Measurement) -> tuple[float, float]:
-        """Nominal ``(f2, g2)`` with ``r' = f2 + g2 delta`` (eqs. 2 and 6).
-
-        Parameters
-        ----------
-        m
-            Measurement of the vehicle.
-        """
-        c = lateral_coefficients(self.params, m.vx)
-        return c.a42 * m.vy + c.a44 * m.yaw_rate, c.g2
 
     @abstractmethod
     def linearize(self, vx: float) -> control.StateSpace:

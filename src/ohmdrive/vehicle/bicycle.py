@@ -8,12 +8,31 @@ the global lateral position ``Y`` (relative degree 2, input gain ``g1 cos psi``)
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import control
 import numpy as np
 
 from ohmdrive.errors import ScenarioError
-from ohmdrive.vehicle.base import FloatArray, Measurement, VehicleModel, lateral_coefficients
+from ohmdrive.vehicle.base import (
+    M_AX,
+    M_POS,
+    M_R,
+    M_STATION,
+    M_STATION_RATE,
+    M_VEL,
+    M_VX,
+    M_VY,
+    M_YAW,
+    NOM_F1,
+    NOM_G1,
+    FloatArray,
+    ModelLeaves,
+    VehicleModel,
+    coefficient_values,
+    lateral_coefficients,
+    linear_nominal,
+)
 
 
 def bicycle_rhs(vy: float, psi: float, r: float, delta: float, vx: float, a22: float,
@@ -82,6 +101,74 @@ def bicycle_drift(vy: float, psi: float, r: float, vx: float, ax: float, a22: fl
     return f1, g1 * cos_psi
 
 
+def bicycle_measure(z: Any, vx: float, ax: float, station: float, p: Any, out: Any) -> None:
+    """The measurement of state ``z = [X, Y, vy, psi, r, ...]`` (scalar kernel).
+
+    Parameters
+    ----------
+    z
+        Augmented state (the plant's first).
+    vx
+        Longitudinal speed [m/s].
+    ax
+        Longitudinal acceleration [m/s^2].
+    station
+        Distance travelled [m] (unused: the station is ``X``).
+    p
+        Packed parameters (unused).
+    out
+        Measurement array.
+    """
+    vy, psi = z[2], z[3]
+    cos_psi, sin_psi = math.cos(psi), math.sin(psi)
+    out[M_POS], out[M_VEL], out[M_YAW], out[M_R] = z[1], vx * sin_psi + vy * cos_psi, psi, z[4]
+    out[M_VY], out[M_STATION], out[M_STATION_RATE] = vy, z[0], vx * cos_psi - vy * sin_psi
+    out[M_VX], out[M_AX] = vx, ax
+
+
+def bicycle_derivatives(z: Any, delta: float, vx: float, station: float, p: Any, dz: Any
+                        ) -> None:
+    """The linear bicycle's ``(X', Y', vy', psi', r')`` into ``dz[0:5]`` (scalar kernel).
+
+    Parameters
+    ----------
+    z
+        Augmented state (the plant's first).
+    delta
+        Road-wheel angle [rad].
+    vx
+        Longitudinal speed [m/s].
+    station
+        Distance travelled [m] (unused).
+    p
+        Packed parameters ``m, iz, cf, cr, lf, lr``.
+    dz
+        Derivative of the augmented state.
+    """
+    a22, a24, a42, a44, g1, g2 = coefficient_values(p[0], p[1], p[2], p[3], p[4], p[5], vx)
+    dz[0], dz[1], dz[2], dz[3], dz[4] = bicycle_rhs(z[2], z[3], z[4], delta, vx, a22, a24,
+                                                    a42, a44, g1, g2)
+
+
+def bicycle_nominal(m: Any, p: Any, out: Any) -> None:
+    """Nominal ``(f1, g1 cos psi)`` of ``Y''`` and the yaw channel's (scalar kernel).
+
+    Parameters
+    ----------
+    m
+        Measurement array.
+    p
+        Packed parameters ``m, iz, cf, cr, lf, lr``.
+    out
+        Nominal array.
+    """
+    a22, a24, _a42, _a44, g1, _g2 = coefficient_values(p[0], p[1], p[2], p[3], p[4], p[5],
+                                                       m[M_VX])
+    out[NOM_F1], out[NOM_G1] = bicycle_drift(m[M_VY], m[M_YAW], m[M_R], m[M_VX], m[M_AX], a22,
+                                             a24, g1)
+    linear_nominal(m, p, out)
+
+
 class BicycleModel(VehicleModel):
     """Linear-tyre single-track model with global pose: ``x = [X, Y, vy, psi, r]``.
 
@@ -93,6 +180,7 @@ class BicycleModel(VehicleModel):
 
     name = "bicycle"
     state_names = ("X", "Y", "vy", "psi", "r")
+    leaves = ModelLeaves(bicycle_measure, bicycle_derivatives, bicycle_nominal)
 
     def state_on_reference(self, pos: float, vel: float, vx: float) -> FloatArray:
         """Heading such that ``Y' = vel`` with no sideslip (``|vel| < vx`` required).
@@ -111,55 +199,6 @@ class BicycleModel(VehicleModel):
                                 f"more than the speed vx = {vx:g} m/s allows: use "
                                 "start = 'rest'", key="simulation.start")
         return np.array([0.0, pos, 0.0, math.asin(vel / vx), 0.0])
-
-    def derivatives(self, x: FloatArray, delta: float, vx: float, station: float) -> FloatArray:
-        """Time derivative of the state for road-wheel angle ``delta`` [rad] at speed ``vx``.
-
-        Parameters
-        ----------
-        x
-            State vector.
-        delta
-            Road-wheel angle [rad].
-        vx
-            Longitudinal speed [m/s].
-        station
-            Distance travelled [m] (used by models without a global X state).
-        """
-        c = lateral_coefficients(self.params, vx)
-        return np.array(bicycle_rhs(float(x[2]), float(x[3]), float(x[4]), delta, vx, c.a22,
-                                    c.a24, c.a42, c.a44, c.g1, c.g2))
-
-    def measure(self, x: FloatArray, vx: float, ax: float, station: float) -> Measurement:
-        """The measurement a controller sees at speed ``vx`` and acceleration ``ax``.
-
-        Parameters
-        ----------
-        x
-            State vector.
-        vx
-            Longitudinal speed [m/s].
-        ax
-            Longitudinal acceleration [m/s^2].
-        station
-            Distance travelled [m].
-        """
-        big_x, big_y, vy, psi, r = x.tolist()
-        cos_psi, sin_psi = math.cos(psi), math.sin(psi)
-        return Measurement(pos=big_y, vel=vx * sin_psi + vy * cos_psi, yaw=psi, yaw_rate=r,
-                           vy=vy, station=big_x, station_rate=vx * cos_psi - vy * sin_psi,
-                           vx=vx, ax=ax)
-
-    def nominal_drift(self, m: Measurement) -> tuple[float, float]:
-        """Nominal ``(f1, g1)`` with ``x2' = f1 + g1 delta`` (eqs. 4 and 11) at measurement ``m``.
-
-        Parameters
-        ----------
-        m
-            Measurement of the vehicle.
-        """
-        c = lateral_coefficients(self.params, m.vx)
-        return bicycle_drift(m.vy, m.yaw, m.yaw_rate, m.vx, m.ax, c.a22, c.a24, c.g1)
 
     def linearize(self, vx: float) -> control.StateSpace:
         """Lateral dynamics about straight driving at ``vx``: states ``[Y, vy, psi, r]``.

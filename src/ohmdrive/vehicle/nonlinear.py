@@ -17,13 +17,14 @@ linear bicycle's.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import control
 import numpy as np
 
 from ohmdrive.params import GRAVITY, VehicleParams
-from ohmdrive.vehicle.base import FloatArray
-from ohmdrive.vehicle.bicycle import BicycleModel
+from ohmdrive.vehicle.base import FloatArray, ModelLeaves
+from ohmdrive.vehicle.bicycle import BicycleModel, bicycle_measure, bicycle_nominal
 from ohmdrive.vehicle.tyres import TyreParams, magic_formula
 
 
@@ -81,6 +82,30 @@ def nonlinear_rhs(vy: float, psi: float, r: float, delta: float, vx: float, m: f
             (lf * fyf * cos_d - lr * fyr) / iz)
 
 
+def nonlinear_derivatives(z: Any, delta: float, vx: float, station: float, p: Any, dz: Any
+                          ) -> None:
+    """:func:`nonlinear_rhs` into ``dz[0:5]`` (scalar kernel).
+
+    Parameters
+    ----------
+    z
+        Augmented state (the plant's first).
+    delta
+        Road-wheel angle [rad].
+    vx
+        Longitudinal speed [m/s].
+    station
+        Distance travelled [m] (unused).
+    p
+        Packed parameters (:meth:`NonlinearModel.packed`).
+    dz
+        Derivative of the augmented state.
+    """
+    dz[0], dz[1], dz[2], dz[3], dz[4] = nonlinear_rhs(
+        z[2], z[3], z[4], delta, vx, p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8],
+        p[9], p[10])
+
+
 class NonlinearModel(BicycleModel):
     """Single-track model with global pose and nonlinear (magic-formula) tyres.
 
@@ -94,6 +119,7 @@ class NonlinearModel(BicycleModel):
     """
 
     name = "nonlinear"
+    leaves = ModelLeaves(bicycle_measure, nonlinear_derivatives, bicycle_nominal)
 
     def __init__(self, params: VehicleParams, tyres: TyreParams | None = None) -> None:
         super().__init__(params)
@@ -101,24 +127,12 @@ class NonlinearModel(BicycleModel):
         load = params.m * GRAVITY / params.wheelbase
         self.fzf, self.fzr = load * params.lr, load * params.lf
 
-    def derivatives(self, x: FloatArray, delta: float, vx: float, station: float) -> FloatArray:
-        """Time derivative of the state for road-wheel angle ``delta`` [rad] at speed ``vx``.
-
-        Parameters
-        ----------
-        x
-            State vector.
-        delta
-            Road-wheel angle [rad].
-        vx
-            Longitudinal speed [m/s].
-        station
-            Distance travelled [m] (used by models without a global X state).
-        """
-        p, t = self.params, self.tyres
-        return np.array(nonlinear_rhs(float(x[2]), float(x[3]), float(x[4]), delta, vx, p.m,
-                                      p.iz, p.cf, p.cr, p.lf, p.lr, self.fzf, self.fzr, t.mu,
-                                      t.shape, t.curvature))
+    def packed(self) -> FloatArray:
+        """``m, iz, cf, cr, lf, lr``, the axle loads ``F_zf, F_zr`` [N] and the tyres'
+        ``mu, shape, curvature``."""
+        t = self.tyres
+        return np.concatenate([super().packed(),
+                               [self.fzf, self.fzr, t.mu, t.shape, t.curvature]])
 
     def linearize(self, vx: float) -> control.StateSpace:
         """The small-slip linearization: the linear bicycle's (same tyre stiffnesses).

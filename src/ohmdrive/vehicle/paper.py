@@ -7,10 +7,30 @@ paper; use :class:`~ohmdrive.vehicle.bicycle.BicycleModel` for anything physical
 
 from __future__ import annotations
 
+from typing import Any
+
 import control
 import numpy as np
 
-from ohmdrive.vehicle.base import FloatArray, Measurement, VehicleModel, lateral_coefficients
+from ohmdrive.vehicle.base import (
+    M_AX,
+    M_POS,
+    M_R,
+    M_STATION,
+    M_STATION_RATE,
+    M_VEL,
+    M_VX,
+    M_VY,
+    M_YAW,
+    NOM_F1,
+    NOM_G1,
+    FloatArray,
+    ModelLeaves,
+    VehicleModel,
+    coefficient_values,
+    lateral_coefficients,
+    linear_nominal,
+)
 
 
 def paper_rhs(vy: float, r: float, delta: float, a22: float, a24: float, a42: float,
@@ -61,6 +81,71 @@ def paper_drift(vy: float, r: float, a22: float, a24: float) -> float:
     return a22 * vy + a24 * r
 
 
+def paper_measure(z: Any, vx: float, ax: float, station: float, p: Any, out: Any) -> None:
+    """The measurement of state ``z = [y, vy, psi, r, ...]`` (scalar kernel).
+
+    Parameters
+    ----------
+    z
+        Augmented state (the plant's first).
+    vx
+        Longitudinal speed [m/s].
+    ax
+        Longitudinal acceleration [m/s^2].
+    station
+        Distance travelled [m] (the paper's ``X = Vx t``).
+    p
+        Packed parameters (unused).
+    out
+        Measurement array.
+    """
+    out[M_POS], out[M_VEL], out[M_YAW], out[M_R] = z[0], z[1], z[2], z[3]
+    out[M_VY], out[M_STATION], out[M_STATION_RATE] = z[1], station, vx
+    out[M_VX], out[M_AX] = vx, ax
+
+
+def paper_derivatives(z: Any, delta: float, vx: float, station: float, p: Any, dz: Any
+                      ) -> None:
+    """Eqs. (3)-(6) into ``dz[0:4]`` (scalar kernel).
+
+    Parameters
+    ----------
+    z
+        Augmented state (the plant's first).
+    delta
+        Road-wheel angle [rad].
+    vx
+        Longitudinal speed [m/s].
+    station
+        Distance travelled [m] (unused).
+    p
+        Packed parameters ``m, iz, cf, cr, lf, lr``.
+    dz
+        Derivative of the augmented state.
+    """
+    a22, a24, a42, a44, g1, g2 = coefficient_values(p[0], p[1], p[2], p[3], p[4], p[5], vx)
+    dz[0], dz[1], dz[2], dz[3] = paper_rhs(z[1], z[3], delta, a22, a24, a42, a44, g1, g2)
+
+
+def paper_nominal(m: Any, p: Any, out: Any) -> None:
+    """Nominal ``(f1, g1)`` of eq. (4) and the yaw channel's (scalar kernel).
+
+    Parameters
+    ----------
+    m
+        Measurement array.
+    p
+        Packed parameters ``m, iz, cf, cr, lf, lr``.
+    out
+        Nominal array.
+    """
+    a22, a24, _a42, _a44, g1, _g2 = coefficient_values(p[0], p[1], p[2], p[3], p[4], p[5],
+                                                       m[M_VX])
+    out[NOM_F1] = paper_drift(m[M_VY], m[M_R], a22, a24)  # eq. (4)
+    out[NOM_G1] = g1
+    linear_nominal(m, p, out)
+
+
 class PaperModel(VehicleModel):
     """LPV model of eqs. (3)-(6): ``x = [y, vy, psi, r]``, input ``delta``.
 
@@ -72,6 +157,7 @@ class PaperModel(VehicleModel):
 
     name = "paper"
     state_names = ("y", "vy", "psi", "r")
+    leaves = ModelLeaves(paper_measure, paper_derivatives, paper_nominal)
 
     def state_on_reference(self, pos: float, vel: float, vx: float) -> FloatArray:
         """A state with lateral position ``pos`` [m] and rate ``vel`` [m/s], yaw rate zero.
@@ -86,53 +172,6 @@ class PaperModel(VehicleModel):
             Longitudinal speed [m/s].
         """
         return np.array([pos, vel, 0.0, 0.0])
-
-    def derivatives(self, x: FloatArray, delta: float, vx: float, station: float) -> FloatArray:
-        """Time derivative of the state for road-wheel angle ``delta`` [rad] at speed ``vx``.
-
-        Parameters
-        ----------
-        x
-            State vector.
-        delta
-            Road-wheel angle [rad].
-        vx
-            Longitudinal speed [m/s].
-        station
-            Distance travelled [m] (used by models without a global X state).
-        """
-        c = lateral_coefficients(self.params, vx)
-        return np.array(paper_rhs(float(x[1]), float(x[3]), delta, c.a22, c.a24, c.a42, c.a44,
-                                  c.g1, c.g2))
-
-    def measure(self, x: FloatArray, vx: float, ax: float, station: float) -> Measurement:
-        """The measurement a controller sees at speed ``vx`` and acceleration ``ax``.
-
-        Parameters
-        ----------
-        x
-            State vector.
-        vx
-            Longitudinal speed [m/s].
-        ax
-            Longitudinal acceleration [m/s^2].
-        station
-            Distance travelled [m].
-        """
-        y, vy, psi, r = x.tolist()
-        return Measurement(pos=y, vel=vy, yaw=psi, yaw_rate=r, vy=vy, station=station,
-                           station_rate=vx, vx=vx, ax=ax)
-
-    def nominal_drift(self, m: Measurement) -> tuple[float, float]:
-        """Nominal ``(f1, g1)`` with ``x2' = f1 + g1 delta`` (eqs. 4 and 11) at measurement ``m``.
-
-        Parameters
-        ----------
-        m
-            Measurement of the vehicle.
-        """
-        c = lateral_coefficients(self.params, m.vx)
-        return paper_drift(m.vy, m.yaw_rate, c.a22, c.a24), c.g1  # eq. (4)
 
     def linearize(self, vx: float) -> control.StateSpace:
         """The LTI model at constant ``vx``: a python-control ``StateSpace``, named signals.
