@@ -41,11 +41,14 @@ def test_at_the_paper_gains_printed_and_corrected_agree() -> None:
 def test_with_faster_theta_adaptation_the_printed_laws_diverge() -> None:
     printed = run("paper-sine-fault", controller__law="printed", controller__r1=1e-3)
     corrected = run("paper-sine-fault", controller__r1=1e-3)
-    # measured: the printed run passes the 50 m divergence bound at t = 15.55 s with an RMS
-    # of 31.7 m over the samples before (the reference, which runs on, gives ~37 m); its
-    # estimates reach 1.45e6 (reference ~1e6); theta^ crosses zero (no projection)
+    # measured: the printed run passes the 50 m divergence bound at t = 12.78 s with an RMS
+    # of 30.5 m over the samples before (the reference, which runs on, gives ~37 m); its
+    # estimates reach 7.7e5 (reference ~1e6); theta^ crosses zero (no projection). The
+    # instant of the blow-up is not a property of the laws but of rounding: the same RBF
+    # layer evaluated three ways that agree to 1e-15 gives 11.2, 12.8 and 15.5 s
+    # (docs/paper-errata.md), so the test asserts only that it blows up after the fault.
     assert printed.metrics["diverged"] is True
-    assert printed.metrics["diverged_at"] == pytest.approx(15.5, abs=0.5)
+    assert 3.0 < printed.metrics["diverged_at"] < 20.0
     assert printed.metrics["rms_error_after_fault"] > 20.0
     assert _estimates_peak("paper-sine-fault", controller__law="printed",
                            controller__r1=1e-3) > 1e5

@@ -188,13 +188,13 @@ def test_no_fault_gives_no_after_fault_metric() -> None:
 
 
 def test_unsupported_scenarios_are_refused() -> None:
-    lane = load_scenario(scenario_path("lane-change-fault"))
+    mpc = load_scenario(scenario_path("lane-change-nonlinear"), {"controller": {"kind": "mpc"}})
     with pytest.raises(ScenarioError) as err:
-        simulate_batch([lane])
-    assert err.value.key == "reference.kind"
-    assert "sine reference only" in str(err.value)
+        simulate_batch([mpc])
+    assert err.value.key == "controller.kind"
+    assert "OSQP" in str(err.value)
     bike = _scenario("paper-sine", vehicle__model="bicycle", reference__amplitude=12.0,
                      simulation__start="on-reference")
-    with pytest.raises(ScenarioError, match="not reachable") as err:
+    with pytest.raises(ScenarioError, match="more than the speed") as err:
         simulate_batch([bike])
-    assert err.value.key == "reference.amplitude"
+    assert err.value.key == "simulation.start"
