@@ -1,15 +1,16 @@
-"""Batched simulator throughput: scenario-steps per second against the single-scenario runner.
+"""Batched simulator throughput: scenario-steps per second, against a plain NumPy batch.
 
-One scenario-step is one RK4 step (dt = 1e-3) of one scenario. The closed loop is the
-paper's fault scenario (``paper`` plant, adaptive RBF controller with 49 neurons, no
-limits). Measured in one run:
+One scenario-step is one RK4 step of one scenario. Measured in one run:
 
-* the batched simulator for N = 1, 100, 1000, 10000 (all CPUs; N = 1 runs on one thread);
-* the single-scenario simulator (``ohmdrive.sim.simulate``);
-* python-control's ``input_output_response`` on the same closed loop (the augmented
-  right-hand side of ``simulate`` as a ``NonlinearIOSystem``, outputs every 1e-3 s);
-* the kernel's cold compile time (empty cache in a subprocess) and warm start time (a new
-  process: import and first call from Numba's cache).
+* the paper plant with rbf-ftc (49 neurons, dt = 1e-3, the paper's fault scenario with
+  slightly different faults): the batch kernel at N = 1, 100, 1000 and 10000 (all CPUs;
+  N = 1 on one thread), the ratio of N = 10000 to N = 1000 (same duration), the
+  single-scenario simulator, and a plain NumPy batch of the same closed loop
+  (:func:`numpy_batch`: the RK4 loop vectorised across scenarios) as the ratio's base;
+* the realistic setup (``lane-change-nonlinear``: magic-formula tyres, 50 ms lag, rate and
+  angle limits, noisy delayed sensors, anti-windup, preview point, a planned lane change)
+  at N = 1000 with faults of every actuator kind;
+* the first-call compile time of each structure (the kernels are compiled per process).
 
 Usage: ``python benchmarks/bench_batch.py [--quick]``.
 """
@@ -18,23 +19,24 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
-import sys
-import tempfile
 import time
+from dataclasses import replace
 
 import numpy as np
 
+from ohmdrive.rbf import RBFNetwork
 from ohmdrive.report import scenario_path
-from ohmdrive.scenario import Scenario, build_closed_loop, load_scenario
-from ohmdrive.sim import simulate
-from ohmdrive.sim.batch import default_threads, simulate_batch, warm_up
-
-START_SNIPPET = (
-    "import time; t0 = time.perf_counter(); from ohmdrive.sim.batch import warm_up; "
-    "t1 = time.perf_counter(); warm_up('paper', 'rbf-ftc', False, 7); "
-    "print(t1 - t0, time.perf_counter() - t1)"
+from ohmdrive.scenario import (
+    Scenario,
+    apply_overrides,
+    build_closed_loop,
+    load_scenario,
+    parse_scenario,
+    read_toml,
 )
+from ohmdrive.sim import simulate
+from ohmdrive.sim.batch import default_threads, simulate_batch
+from ohmdrive.vehicle import lateral_coefficients
 
 
 def scenario(duration: float) -> Scenario:
@@ -44,23 +46,49 @@ def scenario(duration: float) -> Scenario:
         "simulation.settle_time": min(2.0, duration / 4)})
 
 
-def rate_batch(n: int, duration: float, repeat: int = 2) -> float:
-    """Best scenario-steps/s of ``n`` copies (slightly different faults) over ``repeat``."""
+def paper_runs(n: int, duration: float) -> list[Scenario]:
+    """``n`` copies of :func:`scenario` with effectiveness drawn in [0.5, 1]."""
     base = scenario(duration)
     rng = np.random.default_rng(0)
-    from dataclasses import replace
+    fault = base.fault
+    if fault is None:
+        raise SystemExit("paper-sine-fault has no fault")
+    return [replace(base, fault=replace(fault, p=float(p))) for p in rng.uniform(0.5, 1.0, n)]
 
-    assert base.fault is not None
-    runs = [replace(base, fault=replace(base.fault, p=float(p)))
-            for p in rng.uniform(0.5, 1.0, n)]
-    threads = 1 if n == 1 else default_threads()
-    steps = round(duration / base.dt) * n
+
+def realistic_runs(n: int, duration: float) -> list[Scenario]:
+    """``n`` lane changes on the realistic setup with a fault of each actuator kind in turn."""
+    kinds = ({"kind": "actuator", "t": 1.0, "p": 0.6, "d": 0.02},
+             {"kind": "actuator-stuck", "t": 1.0},
+             {"kind": "actuator-drift", "t": 1.0, "rate": 0.01},
+             {"kind": "actuator-intermittent", "t": 1.0, "period": 0.4, "duty": 0.5, "p": 0.5})
+    rng = np.random.default_rng(1)
+    runs = []
+    for i in range(n):
+        table = apply_overrides(read_toml(scenario_path("lane-change-nonlinear")), {
+            "simulation.duration": duration, "sensors.seed": int(rng.integers(2**31)),
+            "faults": [kinds[i % len(kinds)]]})
+        table.pop("fault")
+        runs.append(parse_scenario(table))
+    return runs
+
+
+def rate(runs: list[Scenario], threads: int, repeat: int = 2) -> float:
+    """Best scenario-steps/s of ``simulate_batch(runs)`` over ``repeat`` (packing included)."""
+    steps = sum(round(s.duration / s.dt) for s in runs)
     best = 0.0
     for _ in range(repeat):
         t0 = time.perf_counter()
         simulate_batch(runs, threads=threads)
         best = max(best, steps / (time.perf_counter() - t0))
     return best
+
+
+def first_call(runs: list[Scenario]) -> float:
+    """Seconds of the first call of a structure in this process (compilation)."""
+    t0 = time.perf_counter()
+    simulate_batch(runs[:1], threads=1)
+    return time.perf_counter() - t0
 
 
 def rate_single(duration: float) -> float:
@@ -72,38 +100,59 @@ def rate_single(duration: float) -> float:
     return round(duration / s.dt) / (time.perf_counter() - t0)
 
 
-def rate_iosys(duration: float) -> float:
-    """Output steps/s of python-control's ``input_output_response`` on the same loop."""
-    import control
+def numpy_batch(runs: list[Scenario]) -> float:
+    """Scenario-steps/s of a plain NumPy batch of the paper loop (rbf-ftc, corrected laws):
+    eqs. (3)-(6), (10) and (15)-(18) vectorised across scenarios, RK4 as ``simulate``."""
+    s0 = runs[0]
+    p = s0.params
+    g = s0.gains
+    vx = s0.speed.speeds[0]
+    c = lateral_coefficients(p, vx)
+    net = RBFNetwork.grid(g.rbf_lower, g.rbf_upper, g.rbf_points, g.rbf_width)
+    pf = np.array([r.fault.p if r.fault else 1.0 for r in runs])
+    df = np.array([r.fault.d if r.fault else 0.0 for r in runs])
+    tf = np.array([r.fault.t if r.fault else np.inf for r in runs])
+    n, nw = len(runs), net.size
+    amp, om = s0.reference.amplitude, s0.reference.omega
+    tmin, tmax = g.theta_min_ratio * c.g1, g.theta_max_ratio * c.g1
 
-    from ohmdrive.sim.simulate import _Dynamics  # the closed loop's augmented RHS
+    def rhs(t: float, z: np.ndarray) -> np.ndarray:
+        y, vy, r, th, hh, w = z[0], z[1], z[3], z[4], z[5], z[6:]
+        xd, xdd, xddd = amp * np.sin(om * t), amp * om * np.cos(om * t), \
+            -amp * om * om * np.sin(om * t)
+        e1, e1d = y - xd, vy - xdd
+        e2 = vy - (-g.k1 * e1 + xdd)
+        nu = -g.k2 * e2 - e1 - g.k1 * e1d + xddd
+        h = net.activations(np.stack([vy, r], axis=1))  # (n, nw)
+        wh = np.einsum("ij,ji->i", h, w)
+        thc = np.clip(th, tmin, tmax)
+        v = (nu - wh - hh) / thc
+        dth = e2 * v / g.r1
+        dth = np.where(((thc <= tmin) & (dth < 0)) | ((thc >= tmax) & (dth > 0)), 0.0, dth)
+        on = t >= tf
+        delta = np.where(on, pf * v + df, v)
+        dz = np.empty_like(z)
+        dz[0] = vy
+        dz[1] = c.a22 * vy + c.a24 * r + c.g1 * delta
+        dz[2] = r
+        dz[3] = c.a42 * vy + c.a44 * r + c.g2 * delta
+        dz[4], dz[5] = dth, e2 / g.r2
+        dz[6:] = (e2 / g.r3) * h.T
+        return dz
 
-    s = scenario(duration)
-    loop = build_closed_loop(s)
-    steps = round(duration / s.dt)
-    f = _Dynamics(loop, steps, s.dt)
-    z0 = loop.initial_state()
-    sys_ = control.nlsys(lambda t, x, u, params: f(t, x).dz, None, inputs=0,
-                         states=len(z0), outputs=len(z0), name="closed_loop")
-    t = np.arange(steps + 1) * s.dt
+    z = np.zeros((6 + nw, n))
+    z[4] = g.theta0_ratio * c.g1
+    dt = s0.dt
+    steps = round(s0.duration / dt)
     t0 = time.perf_counter()
-    control.input_output_response(sys_, t, 0, z0)
-    return steps / (time.perf_counter() - t0)
-
-
-def _python(code: str, env: dict[str, str]) -> list[float]:
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         env=env, check=True).stdout.split()
-    return [float(v) for v in out]
-
-
-def compile_and_start() -> tuple[float, float, float]:
-    """(cold compile [s], warm import [s], warm first call [s]) in fresh processes."""
-    with tempfile.TemporaryDirectory() as cache:
-        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        _imp, cold = _python(START_SNIPPET, env)
-        imp, warm = _python(START_SNIPPET, env)
-    return cold, imp, warm
+    for k in range(steps):
+        t = k * dt
+        k1 = rhs(t, z)
+        k2 = rhs(t + dt / 2, z + dt / 2 * k1)
+        k3 = rhs(t + dt / 2, z + dt / 2 * k2)
+        k4 = rhs(t + dt, z + dt * k3)
+        z = z + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return n * steps / (time.perf_counter() - t0)
 
 
 def main() -> None:
@@ -111,22 +160,27 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="shorter runs")
     args = parser.parse_args()
     q = 0.25 if args.quick else 1.0
-    print(f"CPUs: {default_threads()}; paper plant, rbf-ftc (49 neurons), RK4 dt = 1e-3")
-    cold, imp, warm = compile_and_start()
-    print(f"kernel compile (cold cache, new process): {cold:.2f} s; warm start: import "
-          f"{imp:.2f} s + first call {warm:.3f} s")
-    warm_up()
+    cpus = default_threads()
+    print(f"CPUs: {cpus}; load {os.getloadavg()[0]:.1f}")
+    paper, real = paper_runs(1, 1.0), realistic_runs(1, 1.0)
+    print(f"first call (compile) paper/rbf-ftc: {first_call(paper):.1f} s; realistic: "
+          f"{first_call(real):.1f} s")
     single = rate_single(2.0 * q)
-    iosys = rate_iosys(2.0 * q)
-    rows = [("single-scenario simulate", single), ("control.input_output_response", iosys)]
-    for n, duration in ((1, 20.0), (100, 20.0), (1000, 5.0), (10000, 1.0)):
-        rows.append((f"batch N = {n}", rate_batch(n, duration * q)))
-    print(f"\n{'runner':32s} {'scenario-steps/s':>16s} {'x single':>9s} {'x iosys':>9s}")
+    base = numpy_batch(paper_runs(1000, 1.0 * q))
+    rows = [("single-scenario simulate", single), ("NumPy batch N = 1000", base)]
+    for n, duration in ((1, 20.0), (100, 20.0), (1000, 2.0), (10000, 2.0)):
+        rows.append((f"batch N = {n}", rate(paper_runs(n, duration * q), 1 if n == 1 else cpus,
+                                            repeat=1 if n == 10000 else 2)))
+    rows.append(("realistic batch N = 1000", rate(realistic_runs(1000, 2.0 * q), cpus,
+                                                   repeat=1)))
+    print(f"\n{'runner':32s} {'scenario-steps/s':>16s} {'x single':>9s} {'x NumPy':>9s}")
     for name, r in rows:
-        print(f"{name:32s} {r:16.4g} {r / single:9.1f} {r / iosys:9.1f}")
-    target = dict(rows)["batch N = 1000"]
-    print(f"\ntarget: >= 4e6 scenario-steps/s at N = 1000: "
-          f"{'met' if target >= 4e6 else 'MISSED'} ({target:.3g})")
+        print(f"{name:32s} {r:16.4g} {r / single:9.1f} {r / base:9.1f}")
+    table = dict(rows)
+    print(f"\nN = 10000 / N = 1000: {table['batch N = 10000'] / table['batch N = 1000']:.2f} "
+          "(target >= 0.90)")
+    print(f"paper rbf-ftc N = 1000: {table['batch N = 1000']:.3g} (target >= 6e6)")
+    print(f"realistic N = 1000: {table['realistic batch N = 1000']:.3g} (target >= 2.5e6)")
 
 
 if __name__ == "__main__":

@@ -16,9 +16,11 @@ import pytest
 from ohmdrive.cli import main
 from ohmdrive.control.ftc import ftc_law, printed_law
 from ohmdrive.errors import ScenarioError
+from ohmdrive.metrics import compute_metrics
 from ohmdrive.report import scenario_path
-from ohmdrive.scenario import load_scenario
-from ohmdrive.sim.batch import check_batchable
+from ohmdrive.scenario import build_closed_loop, load_scenario
+from ohmdrive.sim import simulate
+from ohmdrive.sim.batch import simulate_batch
 from sim_cache import run
 
 
@@ -105,8 +107,10 @@ def test_printed_laws_with_antiwindup_are_refused(tmp_path: Path) -> None:
     assert info.value.key == "controller.antiwindup"
 
 
-def test_the_batch_runner_refuses_the_printed_laws() -> None:
-    s = load_scenario(scenario_path("paper-sine-fault"), {"controller.law": "printed"})
-    with pytest.raises(ScenarioError) as info:
-        check_batchable(s)
-    assert info.value.key == "controller.law"
+def test_the_batch_runner_runs_the_printed_laws_as_simulate_does() -> None:
+    s = load_scenario(scenario_path("paper-sine-fault"), {"controller.law": "printed",
+                                                          "simulation.duration": 4.0})
+    single = compute_metrics(simulate(build_closed_loop(s), s.duration, s.dt), s.settle_time)
+    batch = simulate_batch([s], threads=1)
+    for name in ("rms_error", "rms_error_after_fault", "peak_steer_cmd"):
+        assert batch.metrics[name][0] == pytest.approx(single[name], rel=1e-9)

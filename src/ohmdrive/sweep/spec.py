@@ -88,6 +88,10 @@ class SweepSpec:
         Decimation of the traces.
     plot_axes : tuple of str
         The two axes of the heat maps.
+    tuning : dict
+        ``[tuning.KIND]`` tables: the ``[controller]`` table of kind ``KIND`` (replacing the
+        base's, whose gains belong to the base's kind; axes on ``controller.*`` keys still
+        apply). Kinds without one run with the base's table, kind replaced.
     """
 
     name: str
@@ -103,6 +107,7 @@ class SweepSpec:
     trace_scenarios: tuple[int, ...]
     trace_every: int
     plot_axes: tuple[str, ...]
+    tuning: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def grid_axes(self) -> tuple[Axis, ...]:
@@ -181,7 +186,10 @@ class SweepSpec:
         controller
             Controller kind.
         """
-        return apply_overrides(self.base, {**values, "controller.kind": controller})
+        table = self.tuning.get(controller)
+        ctrl = {"controller": {**table, "kind": controller}} if table is not None else \
+            {"controller.kind": controller}
+        return apply_overrides(self.base, {**ctrl, **values})
 
     def build(self, values: Mapping[str, Any], controller: str) -> Scenario:
         """Validate one run's scenario; a problem names the sweep file and the axis keys.
@@ -216,6 +224,7 @@ class SweepSpec:
                         "estimate_bound": self.failure.estimate_bound},
             "traces": {"scenarios": list(self.trace_scenarios), "every": self.trace_every},
             "plot_axes": list(self.plot_axes),
+            **({"tuning": self.tuning} if self.tuning else {}),
         }
 
     def digest(self) -> str:
@@ -242,7 +251,8 @@ def spec_from_payload(p: Mapping[str, Any]) -> SweepSpec:
                      seed=p["seed"], controllers=tuple(p["controllers"]),
                      chunk_size=p["chunk_size"], failure=FailureBounds(**p["failure"]),
                      trace_scenarios=tuple(p["traces"]["scenarios"]),
-                     trace_every=p["traces"]["every"], plot_axes=tuple(p["plot_axes"]))
+                     trace_every=p["traces"]["every"], plot_axes=tuple(p["plot_axes"]),
+                     tuning={k: dict(v) for k, v in p.get("tuning", {}).items()})
 
 
 def _axis(name: str, raw: object) -> Axis:
@@ -350,11 +360,13 @@ def parse_sweep(data: Mapping[str, Any], source: str, folder: Path) -> SweepSpec
             raise ScenarioError(f"{v!r} is not an axis (axes: {', '.join(grid_keys)})",
                                 key=f"plots.{k}")
     pl.done()
+    tuning = _tuning(root.raw("tuning", {}), ctrl_raw)
+    root.used.add("tuning")
     root.done()
     spec = SweepSpec(name=name, source=source, base=base, base_source=base_source, axes=axes,
                      samples=samples, seed=seed, controllers=tuple(ctrl_raw), chunk_size=chunk,
                      failure=failure, trace_scenarios=tuple(sorted(set(tr_raw))),
-                     trace_every=every, plot_axes=(px, py))
+                     trace_every=every, plot_axes=(px, py), tuning=tuning)
     for i in spec.trace_scenarios:
         if not 0 <= i < spec.n_scenarios:
             raise ScenarioError(f"scenario {i} does not exist (0..{spec.n_scenarios - 1})",
@@ -421,3 +433,19 @@ def load_sweep(path: str | Path) -> SweepSpec:
         return parse_sweep(data, str(p), p.parent)
     except OhmdriveError as exc:
         raise exc.in_file(str(p)) from None
+
+
+def _tuning(raw: Any, controllers: list[str]) -> dict[str, dict[str, Any]]:
+    """The ``[tuning.KIND]`` tables (each kind one of ``sweep.controllers``, no ``kind``)."""
+    if not isinstance(raw, Mapping):
+        raise ScenarioError("must be a table of [tuning.KIND] tables", key="tuning")
+    out: dict[str, dict[str, Any]] = {}
+    for kind, table in raw.items():
+        if kind not in controllers:
+            raise ScenarioError(f"{kind!r} is not one of sweep.controllers "
+                                f"({', '.join(controllers)})", key=f"tuning.{kind}")
+        if not isinstance(table, Mapping) or "kind" in table:
+            raise ScenarioError("must be a table of controller keys (without kind)",
+                                key=f"tuning.{kind}")
+        out[str(kind)] = dict(table)
+    return out
