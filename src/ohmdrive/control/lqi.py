@@ -7,24 +7,32 @@ python-control's ``lqr`` on the augmented model ``A_i = [[A, 0], [C_y, 0]]``,
 ``B_i = [B; 0]`` with the ``lqr`` Bryson weights and ``1 / max_integral^2`` on ``xi``
 (Franklin, Powell and Emami-Naeini, *Feedback Control of Dynamic Systems*, sec. 7.12; the
 textbook remedy for a constant disturbance such as a steering bias). Feedforward and speed
-rescheduling as for ``lqr``.
+rescheduling (a packed gain table, :func:`~ohmdrive.control.lqr.schedule`) as for
+``lqr``.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any
 
 import control
 import numpy as np
 
-from ohmdrive.control.base import Controller, FloatArray
 from ohmdrive.control.context import ControllerContext
-from ohmdrive.control.lqr import LQRGains, path_errors
+from ohmdrive.control.lqr import (
+    LQRController,
+    LQRGains,
+    path_error_values,
+    path_station,
+    scheduled_row,
+)
 from ohmdrive.errors import require_positive
 from ohmdrive.params import VehicleParams
-from ohmdrive.reference import LateralPath, ReferenceSample
-from ohmdrive.vehicle.base import Measurement
+from ohmdrive.planning.path import path_at
+from ohmdrive.vehicle.base import M_VX
 from ohmdrive.vehicle.bicycle import BicycleModel
 
 
@@ -86,7 +94,79 @@ def lqi_gain(params: VehicleParams, gains: LQIGains, vx: float) -> tuple[float, 
     return tuple(float(v) for v in np.asarray(k).ravel())
 
 
-class LQIController(Controller):
+def lqi_command(t: float, z: Any, ic: int, m: Any, ref: Any, p: Any, y_p: float,
+                slope: float, curv: float, dz: Any) -> float:
+    """``delta = delta_ff - K [x; xi]`` and ``xi' = Y - y_p`` from the path's values at the
+    station (scalar kernel).
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    z
+        Augmented state.
+    ic
+        Index of ``xi`` in ``z``.
+    m
+        Measurement array.
+    ref
+        Reference array (unused).
+    p
+        Packed schedule (:func:`~ohmdrive.control.lqr.schedule`, 5 gains a row).
+    y_p
+        Path position [m].
+    slope
+        Path slope [-].
+    curv
+        ``d2y/dx2`` of the path [1/m].
+    dz
+        Derivative of the augmented state (``dz[ic]`` written).
+    """
+    e0, e1, e2, e3, feedforward = path_error_values(m, p, y_p, slope, curv)
+    dz[ic] = e0
+    r = scheduled_row(m[M_VX], p)
+    if r < 0:
+        return math.nan  # a speed off the packed table
+    acc = 0.0
+    acc += p[r] * e0
+    acc += p[r + 1] * e1
+    acc += p[r + 2] * e2
+    acc += p[r + 3] * e3
+    acc += p[r + 4] * z[ic]
+    return feedforward - acc
+
+
+def lqi_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,
+            dz: Any) -> float:
+    """LQR with integral action and curvature feedforward (module docstring; a
+    :data:`~ohmdrive.control.base.ControllerLaw`).
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    z
+        Augmented state.
+    ic
+        Index of ``xi`` in ``z``.
+    m
+        Measurement array.
+    ref
+        Reference array (unused).
+    nom
+        Nominal model (unused).
+    p
+        Packed schedule (:func:`~ohmdrive.control.lqr.schedule`).
+    path
+        Packed path (:func:`~ohmdrive.planning.path.path_at`).
+    dz
+        Derivative of the augmented state (``dz[ic]`` written).
+    """
+    y_p, slope, curv = path_at(path_station(m, p), path)
+    return lqi_command(t, z, ic, m, ref, p, y_p, slope, curv, dz)
+
+
+class LQIController(LQRController):
     """Gain-scheduled LQR with integral action and curvature feedforward on a path.
 
     Parameters
@@ -97,34 +177,25 @@ class LQIController(Controller):
         Vehicle parameters.
     path
         The planned path to track.
+    speeds
+        The speeds [m/s] the packed gain table covers (as :class:`LQRController`).
     """
 
     kind = "lqi"
     state_names = ("lqi_integral",)
+    law = staticmethod(lqi_law)
+    command = staticmethod(lqi_command)
+    gains: LQIGains
 
-    def __init__(self, gains: LQIGains, params: VehicleParams, path: LateralPath) -> None:
-        self.gains, self.params, self.path = gains, params, path
-
-    def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
-                 ) -> tuple[float, FloatArray]:
-        """Steering command ``v`` [rad] and the time derivative of the controller state.
+    def gain(self, vx: float) -> tuple[float, ...]:
+        """The gain on ``[x; xi]`` at speed ``vx`` [m/s] (python-control; cached).
 
         Parameters
         ----------
-        t
-            Time [s].
-        z
-            Controller state.
-        m
-            Measurement of the vehicle.
-        ref
-            Reference sample (None for an open-loop manoeuvre).
+        vx
+            Longitudinal speed [m/s].
         """
-        err, feedforward = path_errors(self.params, self.path, m)
-        k = lqi_gain(self.params, self.gains, round(m.vx, 1))
-        full = (*err, float(z[0]))
-        return (feedforward - sum(ki * ei for ki, ei in zip(k, full, strict=True)),
-                np.array([err[0]]))
+        return lqi_gain(self.params, self.gains, vx)
 
 
 def build_lqi(ctx: ControllerContext) -> LQIController:
@@ -135,4 +206,4 @@ def build_lqi(ctx: ControllerContext) -> LQIController:
     ctx
         The scenario's controller context (vehicle, gains, path, limits).
     """
-    return LQIController(ctx.gains, ctx.params, ctx.require_path("lqi"))
+    return LQIController(ctx.gains, ctx.params, ctx.require_path("lqi"), ctx.speed_range)

@@ -89,7 +89,7 @@ def _stanley(ctx: ControllerContext) -> Controller:
 
 
 def _lqr(ctx: ControllerContext) -> Controller:
-    return LQRController(ctx.gains, ctx.params, ctx.require_path("lqr"))
+    return LQRController(ctx.gains, ctx.params, ctx.require_path("lqr"), ctx.speed_range)
 
 
 _SPECS = (
