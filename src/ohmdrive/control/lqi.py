@@ -133,7 +133,8 @@ def lqi_command(t: float, z: Any, ic: int, m: Any, ref: Any, p: Any, y_p: float,
     acc += p[r + 2] * e2
     acc += p[r + 3] * e3
     acc += p[r + 4] * z[ic]
-    return feedforward - acc
+    v: float = feedforward - acc
+    return v
 
 
 def lqi_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,

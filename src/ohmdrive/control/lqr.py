@@ -90,14 +90,13 @@ def round_tenths(x: float) -> int:
     s = a + b
     bb = s - a
     e = (a - (s - bb)) + (b - bb)  # s + e == 20 x exactly
-    f = math.floor(s)
-    if f == s and e < 0.0:
-        f -= 1.0  # floor(20 x), exact
-    n = int(f)
+    n = math.floor(s)
+    if n == s and e < 0.0:
+        n -= 1  # floor(20 x), exact
     if n % 2 == 0:
         return n // 2  # 10 x in [n/2, n/2 + 1/2)
     j = (n - 1) // 2  # 10 x in [j + 1/2, j + 1)
-    if f == s and e == 0.0 and j % 2 == 0:
+    if n == s and e == 0.0 and j % 2 == 0:
         return j  # an exact tie: to even
     return j + 1
 
@@ -258,7 +257,8 @@ def lqr_command(t: float, z: Any, ic: int, m: Any, ref: Any, p: Any, y_p: float,
     acc += p[r + 1] * e1
     acc += p[r + 2] * e2
     acc += p[r + 3] * e3
-    return feedforward - acc
+    v: float = feedforward - acc
+    return v
 
 
 def lqr_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,

@@ -2,9 +2,43 @@
 
 from __future__ import annotations
 
-from ohmdrive.control.base import Controller, FloatArray, no_state
+from dataclasses import astuple
+from typing import Any
+
+import numpy as np
+
+from ohmdrive.control.base import Controller, FloatArray, evaluate_law
 from ohmdrive.reference import ReferenceSample, StepSteer
 from ohmdrive.vehicle.base import Measurement
+
+
+def step_steer_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,
+                   dz: Any) -> float:
+    """The step steer's road-wheel angle: ``steer`` from ``t0`` on, else 0 (a
+    :data:`~ohmdrive.control.base.ControllerLaw`; :meth:`ohmdrive.reference.StepSteer.steer_at`).
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    z
+        Augmented state.
+    ic
+        Index of the controller's first state (it has none).
+    m
+        Measurement array (unused).
+    ref
+        Reference array (NaN: an open-loop manoeuvre has none).
+    nom
+        Nominal model (unused).
+    p
+        ``steer`` [rad], ``t0`` [s] (the fields of :class:`~ohmdrive.reference.StepSteer`).
+    path
+        Packed path (unused).
+    dz
+        Derivative of the augmented state (untouched).
+    """
+    return p[0] if t >= p[1] else 0.0
 
 
 class OpenLoopController(Controller):
@@ -17,9 +51,14 @@ class OpenLoopController(Controller):
     """
 
     kind = "open-loop"
+    law = staticmethod(step_steer_law)
 
     def __init__(self, manoeuvre: StepSteer) -> None:
         self.manoeuvre = manoeuvre
+
+    def packed(self) -> FloatArray:
+        """``steer, t0`` (the fields of :class:`~ohmdrive.reference.StepSteer`)."""
+        return np.array(astuple(self.manoeuvre), dtype=np.float64)
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
@@ -36,4 +75,4 @@ class OpenLoopController(Controller):
         ref
             Reference sample (None for an open-loop manoeuvre).
         """
-        return self.manoeuvre.steer_at(t), no_state()
+        return evaluate_law(self, t, z, m, ref)

@@ -11,16 +11,19 @@ backstepping.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass, fields
+from typing import Any
+
+import numpy as np
 
 from ohmdrive.control.base import (
     Controller,
     FloatArray,
     NominalDrift,
     check_preview_time,
-    no_state,
+    evaluate_law,
     require_reference,
-    tracked_output,
+    tracked_values,
 )
 from ohmdrive.errors import require_positive
 from ohmdrive.reference import ReferenceSample
@@ -53,6 +56,60 @@ class SMCGains:
         check_preview_time(self.preview_time)
 
 
+_G = {f.name: i for i, f in enumerate(fields(SMCGains))}
+C_LAM, C_ETA, C_PHI, C_PREVIEW = (_G[f.name] for f in fields(SMCGains))
+
+
+def smc_switching(s: float, eta: float, phi: float) -> float:
+    """The switching term ``eta sat(s / phi)`` (boundary layer of width ``phi``; scalar
+    kernel, shared with ``smc-integral``).
+
+    Parameters
+    ----------
+    s
+        Sliding variable [m/s].
+    eta
+        Reaching gain [m/s^2].
+    phi
+        Boundary-layer width [m/s].
+    """
+    return eta * max(-1.0, min(1.0, s / phi))
+
+
+def smc_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,
+            dz: Any) -> float:
+    """Boundary-layer SMC on the nominal model (module docstring; a
+    :data:`~ohmdrive.control.base.ControllerLaw`).
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    z
+        Augmented state.
+    ic
+        Index of the controller's first state (it has none).
+    m
+        Measurement array.
+    ref
+        Reference array.
+    nom
+        Nominal ``(f1, g1, f2, g2)``.
+    p
+        ``lam, eta, phi, preview_time`` (the fields of :class:`SMCGains`).
+    path
+        Packed path (unused).
+    dz
+        Derivative of the augmented state (untouched).
+    """
+    pos, vel, rp, rv, ra, f1, g1 = tracked_values(m, ref, nom, p[C_PREVIEW])
+    lam = p[C_LAM]
+    e1, e1_dot = pos - rp, vel - rv
+    s = e1_dot + lam * e1
+    v: float = (ra - lam * e1_dot - f1 - smc_switching(s, p[C_ETA], p[C_PHI])) / g1
+    return v
+
+
 class SlidingModeController(Controller):
     """Boundary-layer sliding-mode control on the nominal model ``x2' = f1 + g1 delta``.
 
@@ -67,6 +124,7 @@ class SlidingModeController(Controller):
     """
 
     kind = "smc"
+    law = staticmethod(smc_law)
 
     def __init__(self, gains: SMCGains, nominal: NominalDrift, yaw_nominal: NominalDrift
                  ) -> None:
@@ -88,19 +146,9 @@ class SlidingModeController(Controller):
         ref
             Reference sample (None for an open-loop manoeuvre).
         """
-        ref, e1, e1_dot, f1, g1 = self._tracking_errors(m, ref)
-        g = self.gains
-        s = e1_dot + g.lam * e1
-        return (ref.acc - g.lam * e1_dot - f1 - self._switching(s)) / g1, no_state()
+        return evaluate_law(self, t, z, m, require_reference(ref, self.kind), self.nominal,
+                            self.yaw_nominal)
 
-    def _tracking_errors(self, m: Measurement, ref: ReferenceSample | None
-                         ) -> tuple[ReferenceSample, float, float, float, float]:
-        """The tracked output's reference, ``e1``, ``e1'`` and nominal ``f1``, ``g1``."""
-        ref = require_reference(ref, self.kind)
-        m, ref, f1, g1 = tracked_output(m, ref, self.nominal, self.yaw_nominal,
-                                        self.gains.preview_time)
-        return ref, m.pos - ref.pos, m.vel - ref.vel, f1, g1
-
-    def _switching(self, s: float) -> float:
-        """The switching term ``eta sat(s / phi)`` (boundary layer of width ``phi``)."""
-        return self.gains.eta * max(-1.0, min(1.0, s / self.gains.phi))
+    def packed(self) -> FloatArray:
+        """``lam, eta, phi, preview_time`` (the fields of :class:`SMCGains`)."""
+        return np.array(astuple(self.gains), dtype=np.float64)

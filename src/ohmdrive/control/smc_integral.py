@@ -12,13 +12,54 @@ Same nominal model, tuning defaults and preview point as ``smc``.
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Any
 
-from ohmdrive.control.base import FloatArray
+from ohmdrive.control.base import tracked_values
 from ohmdrive.control.context import ControllerContext
-from ohmdrive.control.smc import SlidingModeController
-from ohmdrive.reference import ReferenceSample
-from ohmdrive.vehicle.base import Measurement
+from ohmdrive.control.smc import (
+    C_ETA,
+    C_LAM,
+    C_PHI,
+    C_PREVIEW,
+    SlidingModeController,
+    smc_switching,
+)
+
+
+def smc_integral_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any,
+                     path: Any, dz: Any) -> float:
+    """Boundary-layer SMC on the integral surface (module docstring; a
+    :data:`~ohmdrive.control.base.ControllerLaw`).
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    z
+        Augmented state.
+    ic
+        Index of ``xi = int e1 dt`` in ``z``.
+    m
+        Measurement array.
+    ref
+        Reference array.
+    nom
+        Nominal ``(f1, g1, f2, g2)``.
+    p
+        ``lam, eta, phi, preview_time`` (the fields of :class:`~ohmdrive.control.smc.SMCGains`).
+    path
+        Packed path (unused).
+    dz
+        Derivative of the augmented state (``dz[ic] = e1``).
+    """
+    pos, vel, rp, rv, ra, f1, g1 = tracked_values(m, ref, nom, p[C_PREVIEW])
+    lam = p[C_LAM]
+    e1, e1_dot = pos - rp, vel - rv
+    s = e1_dot + 2.0 * lam * e1 + lam**2 * z[ic]
+    dz[ic] = e1
+    v: float = (ra - 2.0 * lam * e1_dot - lam**2 * e1 - f1
+                 - smc_switching(s, p[C_ETA], p[C_PHI])) / g1
+    return v
 
 
 class IntegralSlidingModeController(SlidingModeController):
@@ -36,27 +77,7 @@ class IntegralSlidingModeController(SlidingModeController):
 
     kind = "smc-integral"
     state_names = ("smc_integral",)
-
-    def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
-                 ) -> tuple[float, FloatArray]:
-        """Steering command ``v`` [rad] and the time derivative of the controller state.
-
-        Parameters
-        ----------
-        t
-            Time [s].
-        z
-            Controller state.
-        m
-            Measurement of the vehicle.
-        ref
-            Reference sample (None for an open-loop manoeuvre).
-        """
-        ref, e1, e1_dot, f1, g1 = self._tracking_errors(m, ref)
-        g = self.gains
-        s = e1_dot + 2.0 * g.lam * e1 + g.lam**2 * float(z[0])
-        v = (ref.acc - 2.0 * g.lam * e1_dot - g.lam**2 * e1 - f1 - self._switching(s)) / g1
-        return v, np.array([e1])
+    law = staticmethod(smc_integral_law)
 
 
 def build_smc_integral(ctx: ControllerContext) -> IntegralSlidingModeController:

@@ -9,13 +9,18 @@ there. Gains as in Hoffmann et al.: ``k = 2.5``, softening ``k_soft = 1 m/s``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass, fields
+from typing import Any
 
-from ohmdrive.control.base import Controller, FloatArray, no_state
+import numpy as np
+
+from ohmdrive.control.base import Controller, FloatArray, evaluate_law
+from ohmdrive.control.context import evaluate_path_law, packed_path_of
 from ohmdrive.errors import require_positive
 from ohmdrive.params import VehicleParams
+from ohmdrive.planning.path import path_at
 from ohmdrive.reference import LateralPath, ReferenceSample
-from ohmdrive.vehicle.base import Measurement
+from ohmdrive.vehicle.base import M_POS, M_STATION, M_VX, M_YAW, Measurement
 
 
 @dataclass(frozen=True)
@@ -37,6 +42,92 @@ class StanleyGains:
         require_positive(self, "k", "k_soft")
 
 
+_G = {f.name: i for i, f in enumerate(fields(StanleyGains))}
+C_K, C_SOFT = (_G[f.name] for f in fields(StanleyGains))
+C_LF = len(_G)  # then the front axle's distance from the CG
+
+
+def front_axle_station(m: Any, p: Any) -> float:
+    """Station of the front axle ``X + lf cos psi`` [m], where Stanley reads the path
+    (scalar kernel).
+
+    Parameters
+    ----------
+    m
+        Measurement array.
+    p
+        ``k, k_soft, lf``.
+    """
+    x_f: float = m[M_STATION] + p[C_LF] * math.cos(m[M_YAW])
+    return x_f
+
+
+def stanley_command(t: float, z: Any, ic: int, m: Any, ref: Any, p: Any, y_path: float,
+                    slope: float, curv: float, dz: Any) -> float:
+    """``-(psi - psi_path) - atan(k e / (k_soft + Vx))`` from the path's values at the front
+    axle (scalar kernel).
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    z
+        Augmented state.
+    ic
+        Index of the controller's first state (it has none).
+    m
+        Measurement array.
+    ref
+        Reference array (unused).
+    p
+        ``k, k_soft, lf``.
+    y_path
+        Path position at the front axle's station [m].
+    slope
+        Path slope there [-].
+    curv
+        ``d2y/dx2`` there (unused) [1/m].
+    dz
+        Derivative of the augmented state (untouched).
+    """
+    y_f = m[M_POS] + p[C_LF] * math.sin(m[M_YAW])  # front axle
+    psi_path = math.atan(slope)
+    cross_track = (y_f - y_path) * math.cos(psi_path)
+    heading_error = m[M_YAW] - psi_path
+    v: float = -heading_error - math.atan(p[C_K] * cross_track / (p[C_SOFT] + m[M_VX]))
+    return v
+
+
+def stanley_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,
+                dz: Any) -> float:
+    """Stanley's front-axle law (module docstring; a
+    :data:`~ohmdrive.control.base.ControllerLaw`).
+
+    Parameters
+    ----------
+    t
+        Time [s].
+    z
+        Augmented state.
+    ic
+        Index of the controller's first state (it has none).
+    m
+        Measurement array.
+    ref
+        Reference array (unused).
+    nom
+        Nominal model (unused).
+    p
+        ``k, k_soft`` (the fields of :class:`StanleyGains`), then ``lf`` [m].
+    path
+        Packed path (:func:`~ohmdrive.planning.path.path_at`).
+    dz
+        Derivative of the augmented state (untouched).
+    """
+    y_path, slope, curv = path_at(front_axle_station(m, p), path)
+    return stanley_command(t, z, ic, m, ref, p, y_path, slope, curv, dz)
+
+
 class StanleyController(Controller):
     """Stanley's front-axle controller on a planned path ``y(X)``.
 
@@ -51,9 +142,18 @@ class StanleyController(Controller):
     """
 
     kind = "stanley"
+    law = staticmethod(stanley_law)
 
     def __init__(self, gains: StanleyGains, params: VehicleParams, path: LateralPath) -> None:
         self.gains, self.params, self.path = gains, params, path
+
+    def packed(self) -> FloatArray:
+        """``k, k_soft`` (the fields of :class:`StanleyGains`), then ``lf`` [m]."""
+        return np.array([*astuple(self.gains), self.params.lf], dtype=np.float64)
+
+    def packed_path(self) -> FloatArray:
+        """The path's packed array (flat at 0 for a path without one)."""
+        return packed_path_of(self.path)
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
@@ -70,12 +170,7 @@ class StanleyController(Controller):
         ref
             Reference sample (None for an open-loop manoeuvre).
         """
-        lf = self.params.lf
-        x_f = m.station + lf * math.cos(m.yaw)  # front axle
-        y_f = m.pos + lf * math.sin(m.yaw)
-        y_path, slope, _ = self.path.evaluate_at(x_f)
-        psi_path = math.atan(slope)
-        cross_track = (y_f - y_path) * math.cos(psi_path)
-        heading_error = m.yaw - psi_path
-        g = self.gains
-        return -heading_error - math.atan(g.k * cross_track / (g.k_soft + m.vx)), no_state()
+        if getattr(self.path, "packed", None) is None:
+            return evaluate_path_law(self, self.path, front_axle_station, stanley_command, t,
+                                     z, m, ref)
+        return evaluate_law(self, t, z, m, ref)
