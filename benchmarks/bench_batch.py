@@ -58,10 +58,11 @@ def paper_runs(n: int, duration: float) -> list[Scenario]:
 
 def realistic_runs(n: int, duration: float) -> list[Scenario]:
     """``n`` lane changes on the realistic setup with a fault of each actuator kind in turn."""
-    kinds = ({"kind": "actuator", "t": 1.0, "p": 0.6, "d": 0.02},
-             {"kind": "actuator-stuck", "t": 1.0},
-             {"kind": "actuator-drift", "t": 1.0, "rate": 0.01},
-             {"kind": "actuator-intermittent", "t": 1.0, "period": 0.4, "duty": 0.5, "p": 0.5})
+    t = 0.4 * duration
+    kinds = ({"kind": "actuator", "t": t, "p": 0.6, "d": 0.02},
+             {"kind": "actuator-stuck", "t": t},
+             {"kind": "actuator-drift", "t": t, "rate": 0.01},
+             {"kind": "actuator-intermittent", "t": t, "period": 0.4, "duty": 0.5, "p": 0.5})
     rng = np.random.default_rng(1)
     runs = []
     for i in range(n):

@@ -622,7 +622,7 @@ def _sensors(table: Table) -> Sensors | None:
 def _make_controller(s: Scenario, model: VehicleModel, path: PlannedPath | None
                      ) -> Controller:
     ctx = ControllerContext(gains=s.gains, params=s.params, vx=s.speed.speeds[0],
-                            limits=s.limits, model=model, path=path)
+                            limits=s.limits, model=model, path=path, speeds=s.speed.speeds)
     try:
         return CONTROLLERS[s.controller].factory(ctx)
     except ScenarioError as exc:

@@ -15,11 +15,10 @@ import pytest
 
 from ohmdrive.errors import ScenarioError
 from ohmdrive.metrics import METRIC_NAMES, compute_metrics
-from ohmdrive.rbf import RBFNetwork
+from ohmdrive.rbf import RBFNetwork, rbf_axis
 from ohmdrive.report import scenario_path
 from ohmdrive.scenario import Scenario, build_closed_loop, load_scenario
 from ohmdrive.sim import SimulationResult, simulate
-from ohmdrive.rbf import rbf_axis
 from ohmdrive.sim.batch import BATCH_METRICS, FailureBounds, failure_reason, simulate_batch
 
 REL = 1e-9

@@ -244,7 +244,8 @@ def _stack(rows: list[FloatArray], pad: tuple[float, ...] | float = 0.0) -> Floa
     out = np.empty((len(rows), *shape))
     out[...] = np.asarray(pad, dtype=np.float64) if rows[0].ndim == 2 else pad
     for i, r in enumerate(rows):
-        out[(i, *(slice(0, n) for n in r.shape))] = r
+        index: tuple[int | slice, ...] = (i, *(slice(0, n) for n in r.shape))
+        out[index] = r
     return np.ascontiguousarray(out)
 
 

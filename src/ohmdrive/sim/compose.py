@@ -321,7 +321,7 @@ def _compose(st: Structure) -> Callable[..., None]:
             for i in range(nz):
                 if not math.isfinite(z[i]):
                     finite = False
-            if not finite or abs(e) > e_bound:  # simulate's _diverged
+            if not finite or abs(e) > e_bound:  # simulate's _diverged (NaN e: open loop)
                 status |= FAIL_DIVERGED
                 if status == FAIL_DIVERGED:
                     fail_t = t
@@ -367,12 +367,13 @@ def _compose(st: Structure) -> Callable[..., None]:
                   base, lag > 0, False, held, m, ms, ref, nom, read, valid)
             for i in range(nz):
                 z[i] = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        tracking = math.isfinite(se2)  # an open-loop manoeuvre has no reference: NaN errors
         if status & FAIL_DIVERGED:
             for i in range(O_FAIL_T):
                 o[i] = math.nan
         else:
-            o[O_RMS] = math.sqrt(se2 / nwin) if nwin > 0 else math.nan
-            o[O_MAX] = max_e if nwin > 0 else math.nan
+            o[O_RMS] = math.sqrt(se2 / nwin) if nwin > 0 and tracking else math.nan
+            o[O_MAX] = max_e if nwin > 0 and tracking else math.nan
             o[O_RMSF] = math.sqrt(sf / nf) if has_fault and nf > 0 else math.nan
             o[O_MAXF] = max_f if has_fault and nf > 0 else math.nan
             o[O_PS], o[O_PSC], o[O_PSR] = ps, psc, psr
