@@ -10,6 +10,8 @@ execute the same machine code. Compilation is lazy and memoized per process.
 from __future__ import annotations
 
 import functools
+import hashlib
+import inspect
 import types
 from collections.abc import Callable
 from typing import Any
@@ -48,3 +50,23 @@ def compiled(fn: Callable[..., Any]) -> Any:
         target.__module__ = fn.__module__
         target.__qualname__ = fn.__qualname__
     return numba.njit(nogil=True, error_model="numpy")(target)
+
+
+@functools.cache
+def source_digest(fn: Callable[..., Any]) -> str:
+    """SHA-256 of ``fn``'s source and, recursively, of the plain functions it calls by
+    global name (what :func:`compiled` compiles with it).
+
+    Parameters
+    ----------
+    fn
+        A plain leaf function.
+    """
+    if not isinstance(fn, types.FunctionType):
+        raise TypeError(f"not a plain function: {fn!r}")
+    h = hashlib.sha256(inspect.getsource(fn).encode())
+    for name in sorted(fn.__code__.co_names):
+        obj = fn.__globals__.get(name)
+        if isinstance(obj, types.FunctionType) and not str(obj.__module__).startswith(_NATIVE):
+            h.update(name.encode() + source_digest(obj).encode())
+    return h.hexdigest()

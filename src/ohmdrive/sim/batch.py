@@ -38,6 +38,7 @@ from ohmdrive.reference import PathReference
 from ohmdrive.scenario import Scenario, build_closed_loop
 from ohmdrive.sensors import N_CHANNELS, SensorSampler
 from ohmdrive.sim import compose as C
+from ohmdrive.sim import layout as L
 from ohmdrive.sim.simulate import ClosedLoop, check_grid
 
 if TYPE_CHECKING:
@@ -46,14 +47,14 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-BATCH_METRICS: tuple[str, ...] = C.OUT_NAMES[:-1]
+BATCH_METRICS: tuple[str, ...] = L.OUT_NAMES[:-1]
 """Per-run metrics: those of :data:`ohmdrive.metrics.METRIC_NAMES`, the largest error after
 the fault, then the final adaptive estimates ``theta_hat_end`` and ``h_hat_end`` (NaN for a
 controller without them)."""
 
 FAILURE_BITS: tuple[tuple[int, str], ...] = (
-    (C.FAIL_DIVERGED, "diverged"), (C.FAIL_LEFT_LANE, "left-lane"),
-    (C.FAIL_ESTIMATES, "estimates"),
+    (L.FAIL_DIVERGED, "diverged"), (L.FAIL_LEFT_LANE, "left-lane"),
+    (L.FAIL_ESTIMATES, "estimates"),
 )
 
 
@@ -197,7 +198,7 @@ def _pack(s: Scenario) -> _Packed:
         h=names.index("h_hat") if "h_hat" in names else -1)
     faults = [f for f in (*loop.actuator.faults, *loop.sensor_faults) if not f.is_null]
     lim = loop.actuator.limits
-    run = C.RunParams(settle_time=s.settle_time,
+    run = L.RunParams(settle_time=s.settle_time,
                       fault_t=min(f.t for f in faults) if faults else 0.0,
                       has_fault=float(bool(faults)),
                       steer_max=lim.steer_max if lim else math.inf,
@@ -306,7 +307,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
     n = len(scenarios)
     bvec = (bounds or FailureBounds()).as_array()
     packed = [_pack(s) for s in scenarios]
-    out = np.full((n, len(C.OUT_NAMES)), np.nan)
+    out = np.full((n, len(L.OUT_NAMES)), np.nan)
     status = np.zeros(n, np.int64)
     wanted = sorted(set(int(i) for i in traces))
     for i in wanted:
@@ -322,7 +323,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
             kernel = C.kernel(structure)
             args = {name: _stack([packed[i].arrays[name] for i in idx], _PADS.get(name, 0.0))
                     for name in _ARGUMENTS}
-            gout = np.full((len(idx), len(C.OUT_NAMES)), np.nan)
+            gout = np.full((len(idx), len(L.OUT_NAMES)), np.nan)
             gstat = np.zeros(len(idx), np.int64)
             slots = np.full(len(idx), -1, np.int64)
             mine = [i for i in wanted if i in set(idx)]
@@ -331,7 +332,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
             n_state = len(packed[idx[0]].state_names)
             n_samples = steps // trace_every + 1
             tr = np.full((max(len(mine), 1), n_samples if mine else 1,
-                          C.N_TRACE_FIXED + n_state if mine else 1), np.nan)
+                          L.N_TRACE_FIXED + n_state if mine else 1), np.nan)
             # Interleaved blocks balance the load (diverged runs stop early).
             n_blocks = min(len(idx), 4 * n_threads)
             edges = np.linspace(0, len(idx), n_blocks + 1).astype(int)
@@ -343,12 +344,12 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
             out[np.array(idx)] = gout
             status[np.array(idx)] = gstat
             for s_, i in enumerate(mine):
-                names = [*C.TRACE_NAMES, *(f"state.{nm}" for nm in packed[i].state_names)]
+                names = [*L.TRACE_NAMES, *(f"state.{nm}" for nm in packed[i].state_names)]
                 df = pd.DataFrame(tr[s_], columns=names)
-                df.insert(C.N_TRACE_FIXED, "error", df["y"] - df["y_ref"])
+                df.insert(L.N_TRACE_FIXED, "error", df["y"] - df["y_ref"])
                 result_traces[i] = df
     metrics = {name: out[:, j] for j, name in enumerate(BATCH_METRICS)}
-    return BatchResult(metrics=metrics, status=status, fail_time=out[:, C.O_FAIL_T],
+    return BatchResult(metrics=metrics, status=status, fail_time=out[:, L.O_FAIL_T],
                        traces=result_traces)
 
 

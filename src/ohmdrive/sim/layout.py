@@ -1,0 +1,95 @@
+"""The batch kernel's data layout: per-scenario scalars, metrics, failure bits, traces.
+
+The columns of :class:`RunParams` and :class:`RunMetrics` are their fields' positions:
+derived, not numbered by hand.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any
+
+
+@dataclass(frozen=True)
+class RunParams:
+    """Per-scenario scalars of the kernel (one column per field).
+
+    Attributes
+    ----------
+    settle_time
+        Start of the metrics window [s].
+    fault_t
+        Onset of the first fault [s] (start of the after-fault metrics).
+    has_fault
+        1 with a fault, else 0.
+    steer_max, rate_max, bandwidth
+        Actuator limits (unused without limits).
+    lag
+        Sensor delay in steps.
+    """
+
+    settle_time: float
+    fault_t: float
+    has_fault: float
+    steer_max: float
+    rate_max: float
+    bandwidth: float
+    lag: float
+
+
+@dataclass(frozen=True)
+class RunMetrics:
+    """Per-scenario outputs of the kernel (one column per field; :mod:`ohmdrive.metrics`).
+
+    Attributes
+    ----------
+    rms_error, max_error
+        Over the window ``t >= settle_time`` [m].
+    rms_error_after_fault, max_error_after_fault
+        Over ``t >= fault_t`` [m] (NaN without a fault).
+    peak_steer, peak_steer_cmd, peak_steer_rate
+        Over the window [rad, rad, rad/s].
+    theta_hat_end, h_hat_end
+        Final adaptive estimates (NaN for a controller without them).
+    fail_time
+        Time of the first failure [s] (NaN if none).
+    """
+
+    rms_error: float
+    max_error: float
+    rms_error_after_fault: float
+    max_error_after_fault: float
+    peak_steer: float
+    peak_steer_cmd: float
+    peak_steer_rate: float
+    theta_hat_end: float
+    h_hat_end: float
+    fail_time: float
+
+
+def _columns(cls: type[Any]) -> dict[str, int]:
+    return {f.name: i for i, f in enumerate(fields(cls))}
+
+
+RUN_COLUMNS = _columns(RunParams)
+METRIC_COLUMNS = _columns(RunMetrics)
+OUT_NAMES: tuple[str, ...] = tuple(METRIC_COLUMNS)
+_P = RUN_COLUMNS
+_O = METRIC_COLUMNS
+P_SETTLE, P_FAULT_T, P_HAS_FAULT = _P["settle_time"], _P["fault_t"], _P["has_fault"]
+P_SMAX, P_RMAX, P_BW, P_LAG = _P["steer_max"], _P["rate_max"], _P["bandwidth"], _P["lag"]
+O_RMS, O_MAX, O_RMSF, O_MAXF = (_O["rms_error"], _O["max_error"],
+                                _O["rms_error_after_fault"], _O["max_error_after_fault"])
+O_PS, O_PSC, O_PSR = _O["peak_steer"], _O["peak_steer_cmd"], _O["peak_steer_rate"]
+O_TH, O_H, O_FAIL_T = _O["theta_hat_end"], _O["h_hat_end"], _O["fail_time"]
+
+# Failure bits and the bounds vector.
+FAIL_DIVERGED = 1
+FAIL_LEFT_LANE = 2
+FAIL_ESTIMATES = 4
+B_ERROR, B_LANE, B_ESTIMATE = range(3)
+
+#: Leading trace columns (then the augmented state).
+TRACE_NAMES: tuple[str, ...] = ("t", "y_ref", "y_ref_dot", "y_ref_ddot", "y", "y_dot",
+                                "delta_cmd", "delta")
+N_TRACE_FIXED = len(TRACE_NAMES)
