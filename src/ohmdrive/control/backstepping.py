@@ -52,7 +52,7 @@ class BacksteppingGains:
 
 
 def backstepping_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any,
-                     path: Any, dz: Any) -> float:
+                     path: Any, dz: Any, work: Any) -> float:
     """Backstepping on the nominal model: ``v = (nu - f1) / g1`` (eq. 18 with ``w^T h``,
     ``h^`` and ``theta^`` replaced by the nominal model; a :data:`ControllerLaw`).
 
@@ -76,6 +76,8 @@ def backstepping_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: A
         Packed path (unused).
     dz
         Derivative of the augmented state (untouched).
+    work
+        Scratch space (:attr:`~ohmdrive.control.base.Controller.work_size` floats).
     """
     pos, vel, rp, rv, ra, f1, g1 = tracked_values(m, ref, nom, p[2])
     nu = error_values(pos, vel, rp, rv, ra, p[0], p[1])[2]

@@ -36,7 +36,7 @@ FloatArray = NDArray[np.float64]
 
 
 ControllerLaw = Callable[..., float]
-"""A controller's compiled leaf: ``law(t, z, ic, m, ref, nom, p, path, dz) -> v``.
+"""A controller's compiled leaf: ``law(t, z, ic, m, ref, nom, p, path, dz, work) -> v``.
 
 ``z`` is the augmented state with the controller's states from ``z[ic]`` (in
 :attr:`Controller.state_names` order), ``m`` the measurement array the controller reads
@@ -44,7 +44,8 @@ ControllerLaw = Callable[..., float]
 (:data:`~ohmdrive.reference.REFERENCE_LAYOUT`), ``nom`` the plant model's nominal
 ``(f1, g1, f2, g2)`` at ``m``, ``p`` the controller's :meth:`Controller.packed` parameters,
 ``path`` the scenario's packed path (:attr:`ohmdrive.planning.Path.packed`). It writes the
-derivatives of its states into ``dz[ic:]`` and returns the steering command [rad].
+derivatives of its states into ``dz[ic:]`` and returns the steering command [rad];
+``work`` is scratch space of :attr:`Controller.work_size` floats (a law allocates nothing).
 """
 
 
@@ -69,6 +70,11 @@ class Controller(ABC):
     def packed(self) -> FloatArray:
         """The parameters of :attr:`law` (empty by default)."""
         return np.zeros(0)
+
+    @property
+    def work_size(self) -> int:
+        """Floats of scratch space :attr:`law` needs (0 by default)."""
+        return 0
 
     def packed_path(self) -> FloatArray:
         """The packed path :attr:`law` reads (flat at 0 by default)."""
@@ -427,5 +433,6 @@ def evaluate_law(controller: Controller, t: float, z: FloatArray, m: Measurement
     dz = np.empty(len(z))
     v = _compiled_law(law)(t, np.ascontiguousarray(z, dtype=np.float64), 0,
                            measurement_array(m), reference_array(ref), nom,
-                           controller._packed_params, controller._packed_path, dz)
+                           controller._packed_params, controller._packed_path, dz,
+                           np.empty(max(controller.work_size, 1)))
     return float(v), dz

@@ -292,7 +292,7 @@ _C = {f.name: i for i, f in enumerate(fields(RBFFTCParams))}
 
 
 def rbf_ftc_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,
-                dz: Any) -> float:
+                dz: Any, work: Any) -> float:
     """The adaptive RBF fault-tolerant law with its adaptation (module docstring; a
     :data:`~ohmdrive.control.base.ControllerLaw`).
 
@@ -320,6 +320,8 @@ def rbf_ftc_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, p
         Packed path (unused).
     dz
         Derivative of the augmented state.
+    work
+        Scratch space (:attr:`~ohmdrive.control.base.Controller.work_size` floats).
     """
     pos, vel, rp, rv, ra, f1, _g = tracked_values(m, ref, nom, p[C_PREVIEW])
     e1, e2, nu = error_values(pos, vel, rp, rv, ra, p[C_K1], p[C_K2])
@@ -328,8 +330,8 @@ def rbf_ftc_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, p
     n = int(p[C_PTS])
     iw = ic + 2
     nw = n * n
-    gx = np.empty(n)
-    gy = np.empty(n)
+    gx = work[:n]
+    gy = work[n:2 * n]
     inv = 1.0 / (2.0 * p[C_WIDTH] * p[C_WIDTH])
     rbf_axis(vel, p[C_LO], p[C_HI], n, inv, gx)  # eq. (8) on the inputs [x2, r]
     rbf_axis(m[M_R], p[C_LO], p[C_HI], n, inv, gy)
@@ -450,6 +452,11 @@ class RBFFaultTolerantController(Controller):
         """
         return evaluate_law(self, t, z, m, require_reference(ref, self.kind), self.nominal,
                             self.yaw_nominal)
+
+    @property
+    def work_size(self) -> int:
+        """The two axes of RBF factors (:func:`~ohmdrive.rbf.rbf_axis`)."""
+        return 2 * self.gains.rbf_points
 
     def packed(self) -> FloatArray:
         """The :class:`RBFFTCParams` of these gains, bounds and actuator model."""

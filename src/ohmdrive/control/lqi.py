@@ -138,7 +138,7 @@ def lqi_command(t: float, z: Any, ic: int, m: Any, ref: Any, p: Any, y_p: float,
 
 
 def lqi_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,
-            dz: Any) -> float:
+            dz: Any, work: Any) -> float:
     """LQR with integral action and curvature feedforward (module docstring; a
     :data:`~ohmdrive.control.base.ControllerLaw`).
 
@@ -162,6 +162,8 @@ def lqi_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path:
         Packed path (:func:`~ohmdrive.planning.path.path_at`).
     dz
         Derivative of the augmented state (``dz[ic]`` written).
+    work
+        Scratch space (:attr:`~ohmdrive.control.base.Controller.work_size` floats).
     """
     y_p, slope, curv = path_at(path_station(m, p), path)
     return lqi_command(t, z, ic, m, ref, p, y_p, slope, curv, dz)

@@ -262,7 +262,7 @@ def lqr_command(t: float, z: Any, ic: int, m: Any, ref: Any, p: Any, y_p: float,
 
 
 def lqr_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,
-            dz: Any) -> float:
+            dz: Any, work: Any) -> float:
     """Gain-scheduled LQR with curvature feedforward (module docstring; a
     :data:`~ohmdrive.control.base.ControllerLaw`).
 
@@ -286,6 +286,8 @@ def lqr_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path:
         Packed path (:func:`~ohmdrive.planning.path.path_at`).
     dz
         Derivative of the augmented state (untouched).
+    work
+        Scratch space (:attr:`~ohmdrive.control.base.Controller.work_size` floats).
     """
     y_p, slope, curv = path_at(path_station(m, p), path)
     return lqr_command(t, z, ic, m, ref, p, y_p, slope, curv, dz)

@@ -13,7 +13,7 @@ from ohmdrive.vehicle.base import Measurement
 
 
 def step_steer_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,
-                   dz: Any) -> float:
+                   dz: Any, work: Any) -> float:
     """The step steer's road-wheel angle: ``steer`` from ``t0`` on, else 0 (a
     :data:`~ohmdrive.control.base.ControllerLaw`; :meth:`ohmdrive.reference.StepSteer.steer_at`).
 
@@ -37,6 +37,8 @@ def step_steer_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any
         Packed path (unused).
     dz
         Derivative of the augmented state (untouched).
+    work
+        Scratch space (:attr:`~ohmdrive.control.base.Controller.work_size` floats).
     """
     return p[0] if t >= p[1] else 0.0
 

@@ -114,7 +114,7 @@ def pure_pursuit_command(t: float, z: Any, ic: int, m: Any, ref: Any, p: Any, y_
 
 
 def pure_pursuit_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any,
-                     path: Any, dz: Any) -> float:
+                     path: Any, dz: Any, work: Any) -> float:
     """Pure pursuit (module docstring; a :data:`~ohmdrive.control.base.ControllerLaw`).
 
     Parameters
@@ -138,6 +138,8 @@ def pure_pursuit_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: A
         Packed path (:func:`~ohmdrive.planning.path.path_at`).
     dz
         Derivative of the augmented state (untouched).
+    work
+        Scratch space (:attr:`~ohmdrive.control.base.Controller.work_size` floats).
     """
     y_goal, slope, curv = path_at(goal_station(m, p), path)
     return pure_pursuit_command(t, z, ic, m, ref, p, y_goal, slope, curv, dz)

@@ -77,7 +77,7 @@ def smc_switching(s: float, eta: float, phi: float) -> float:
 
 
 def smc_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,
-            dz: Any) -> float:
+            dz: Any, work: Any) -> float:
     """Boundary-layer SMC on the nominal model (module docstring; a
     :data:`~ohmdrive.control.base.ControllerLaw`).
 
@@ -101,6 +101,8 @@ def smc_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path:
         Packed path (unused).
     dz
         Derivative of the augmented state (untouched).
+    work
+        Scratch space (:attr:`~ohmdrive.control.base.Controller.work_size` floats).
     """
     pos, vel, rp, rv, ra, f1, g1 = tracked_values(m, ref, nom, p[C_PREVIEW])
     lam = p[C_LAM]

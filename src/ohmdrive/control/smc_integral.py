@@ -27,7 +27,7 @@ from ohmdrive.control.smc import (
 
 
 def smc_integral_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any,
-                     path: Any, dz: Any) -> float:
+                     path: Any, dz: Any, work: Any) -> float:
     """Boundary-layer SMC on the integral surface (module docstring; a
     :data:`~ohmdrive.control.base.ControllerLaw`).
 
@@ -51,6 +51,8 @@ def smc_integral_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: A
         Packed path (unused).
     dz
         Derivative of the augmented state (``dz[ic] = e1``).
+    work
+        Scratch space (:attr:`~ohmdrive.control.base.Controller.work_size` floats).
     """
     pos, vel, rp, rv, ra, f1, g1 = tracked_values(m, ref, nom, p[C_PREVIEW])
     lam = p[C_LAM]

@@ -99,7 +99,7 @@ def stanley_command(t: float, z: Any, ic: int, m: Any, ref: Any, p: Any, y_path:
 
 
 def stanley_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,
-                dz: Any) -> float:
+                dz: Any, work: Any) -> float:
     """Stanley's front-axle law (module docstring; a
     :data:`~ohmdrive.control.base.ControllerLaw`).
 
@@ -123,6 +123,8 @@ def stanley_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, p
         Packed path (:func:`~ohmdrive.planning.path.path_at`).
     dz
         Derivative of the augmented state (untouched).
+    work
+        Scratch space (:attr:`~ohmdrive.control.base.Controller.work_size` floats).
     """
     y_path, slope, curv = path_at(front_axle_station(m, p), path)
     return stanley_command(t, z, ic, m, ref, p, y_path, slope, curv, dz)

@@ -67,6 +67,7 @@ if TYPE_CHECKING:  # bound by ohmdrive.sim.compose.kernel before the module runs
     estimates: Any = None
     i_theta: int = 0
     i_h: int = 0
+    work_size: int = 0
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
@@ -75,7 +76,7 @@ _njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 def stage(t: float, z: Any, dz: Any, run: Any, pm: Any, pc: Any, pr: Any, path: Any,
           speed: Any, act: Any, srows: Any, bias: Any, noise: Any, mem: Any, base: Any,
           delayed: bool, first: bool, held: float, m: Any, ms: Any, ref: Any, nom: Any,
-          read: Any, valid: Any) -> tuple[float, float, float]:
+          read: Any, valid: Any, work: Any) -> tuple[float, float, float]:
     """``_Dynamics.__call__`` of :mod:`ohmdrive.sim.simulate`: ``(v, delta, held)``."""
     vx, ax, station = speed_at(t, speed)
     measure(z, vx, ax, station, pm, m)
@@ -88,7 +89,7 @@ def stage(t: float, z: Any, dz: Any, run: Any, pm: Any, pc: Any, pr: Any, path: 
         sense(base, bias, noise, t, srows, mem, first, read, valid)
         ms[M_POS], ms[M_VEL], ms[M_YAW], ms[M_R] = read[0], read[1], read[2], read[3]
     nominal(ms, pm, nom)
-    v = law(t, z, ic, ms, ref, nom, pc, path, dz)
+    v = law(t, z, ic, ms, ref, nom, pc, path, dz, work)
     g, o, hold = affine(t, act)
     if n_act > 0:
         delta = z[n_plant]
@@ -114,6 +115,7 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
     ms = np.empty(N_MEASUREMENT)
     ref = np.empty(N_REFERENCE)
     nom = np.empty(N_NOMINAL)
+    work = np.empty(max(work_size, 1))
     read = np.empty(N_CHANNELS)
     valid = np.empty(N_CHANNELS)
     base = np.zeros(N_CHANNELS)
@@ -153,7 +155,7 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
             base[0], base[1], base[2], base[3] = old[0], old[1], old[2], old[3]
         v, delta, held = stage(t, z, k1, run, pm, pc, pr, path, speed, act, srows, bias,
                                nk, mem, base, lag > 0, True, held, m, ms, ref, nom, read,
-                               valid)
+                               valid, work)
         rp, rv = ref[R_POS], ref[R_VEL]
         pos = m[M_POS]
         e = pos - rp
@@ -204,15 +206,15 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
         for i in range(nz):
             zt[i] = z[i] + half * k1[i]
         stage(t + half, zt, k2, run, pm, pc, pr, path, speed, act, srows, bias, nk, mem,
-              base, lag > 0, False, held, m, ms, ref, nom, read, valid)
+              base, lag > 0, False, held, m, ms, ref, nom, read, valid, work)
         for i in range(nz):
             zt[i] = z[i] + half * k2[i]
         stage(t + half, zt, k3, run, pm, pc, pr, path, speed, act, srows, bias, nk, mem,
-              base, lag > 0, False, held, m, ms, ref, nom, read, valid)
+              base, lag > 0, False, held, m, ms, ref, nom, read, valid, work)
         for i in range(nz):
             zt[i] = z[i] + dt * k3[i]
         stage(t + dt, zt, k4, run, pm, pc, pr, path, speed, act, srows, bias, nk, mem,
-              base, lag > 0, False, held, m, ms, ref, nom, read, valid)
+              base, lag > 0, False, held, m, ms, ref, nom, read, valid, work)
         for i in range(nz):
             z[i] = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     tracking = math.isfinite(se2)  # an open-loop manoeuvre has no reference: NaN errors

@@ -195,7 +195,7 @@ def _pack(s: Scenario) -> _Packed:
         n_plant=n_plant, n_actuator=n_act, n_controller=len(ctrl.state_names),
         sensing=sensing, estimates=estimates,
         theta=names.index("theta_hat") if "theta_hat" in names else -1,
-        h=names.index("h_hat") if "h_hat" in names else -1)
+        h=names.index("h_hat") if "h_hat" in names else -1, work=ctrl.work_size)
     faults = [f for f in (*loop.actuator.faults, *loop.sensor_faults) if not f.is_null]
     lim = loop.actuator.limits
     run = L.RunParams(settle_time=s.settle_time,

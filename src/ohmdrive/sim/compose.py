@@ -81,6 +81,8 @@ class Structure:
         Indices of the states the ``estimates`` failure check bounds.
     theta, h
         Indices of ``theta^`` and ``h^`` (-1: none).
+    work
+        Scratch floats of the law (:attr:`~ohmdrive.control.base.Controller.work_size`).
     """
 
     model: ModelLeaves
@@ -93,6 +95,7 @@ class Structure:
     estimates: tuple[int, ...]
     theta: int
     h: int
+    work: int
 
 
 def kernel(structure: Structure) -> Callable[..., None]:
@@ -151,7 +154,8 @@ def _bindings(st: Structure) -> dict[str, Any]:
     return {**{k: compiled(f) for k, f in leaves.items()}, "n_plant": st.n_plant,
             "n_act": st.n_actuator, "ic": ic, "nz": ic + st.n_controller,
             "sensing": st.sensing, "estimates": np.array(st.estimates, dtype=np.int64),
-            "i_theta": st.theta, "i_h": st.h, "_leaves": leaves}
+            "i_theta": st.theta, "i_h": st.h, "work_size": st.work,
+            "_leaves": leaves}
 
 
 def _digest(st: Structure, bindings: dict[str, Any]) -> str:
@@ -161,7 +165,7 @@ def _digest(st: Structure, bindings: dict[str, Any]) -> str:
     for key, fn in sorted(bindings["_leaves"].items()):
         h.update(key.encode() + source_digest(fn).encode())
     h.update(repr((st.n_plant, st.n_actuator, st.n_controller, st.sensing, st.estimates,
-                   st.theta, st.h, numba.__version__, sys.version_info[:2])).encode())
+                   st.theta, st.h, st.work, numba.__version__, sys.version_info[:2])).encode())
     return h.hexdigest()[:20]
 
 
