@@ -109,7 +109,8 @@ def test_a_speed_off_the_packed_table_commands_nan(loops: dict[str, Any]) -> Non
     ctrl = loops["lqr"].controller
     m = _measurements(ctrl.path)[0]
     fast = compiled(lqr_law)
-    args = (np.zeros(0), np.zeros(4), ctrl.packed(), ctrl.packed_path(), np.zeros(0))
+    args = (np.zeros(0), np.zeros(4), ctrl.packed(), ctrl.packed_path(), np.zeros(0),
+            np.zeros(1))
     on = measurement_array(m)
     off = on.copy()
     off[7] = 30.0
@@ -271,7 +272,7 @@ def test_lqi_law_writes_only_its_state(loops: dict[str, Any]) -> None:
     z = np.array([9.0, 9.0, 0.05])
     dz = np.full(3, -1.0)
     compiled(lqi_law)(0.0, z, 2, m, np.zeros(4), np.zeros(4), ctrl.packed(),
-                      ctrl.packed_path(), dz)
+                      ctrl.packed_path(), dz, np.zeros(1))
     assert dz[0] == dz[1] == -1.0 and dz[2] != -1.0
 
 
