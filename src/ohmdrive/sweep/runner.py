@@ -96,7 +96,9 @@ def compute_chunk(payload: dict[str, Any], k: int, threads: int | None = None
             data = spec.scenario_data(values, ctrl)
             inputs = {key: v for key, v in _flatten(data)
                       if key not in values and key != "controller.kind"}
-            rows.append({"scenario": i, "controller": ctrl, **values, **inputs})
+            axis = {key: json.dumps(v) if isinstance(v, list | dict) else v
+                    for key, v in values.items()}  # an array axis value as JSON text
+            rows.append({"scenario": i, "controller": ctrl, **axis, **inputs})
     res = simulate_batch(scenarios, bounds=spec.failure, traces=trace_idx,
                          trace_every=spec.trace_every, threads=threads or 1)
     df = pd.DataFrame(rows)
