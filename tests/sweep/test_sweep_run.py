@@ -165,8 +165,9 @@ def test_heat_map_marks_exactly_the_failed_cells_on_a_constructed_frame() -> Non
 
 
 def test_example_sweep_with_the_realistic_tuning_fails_nowhere(tmp_path: Path) -> None:
-    """sweeps/small-speed-gain.toml (docs/sweep.md): 0 of 24 rbf-ftc runs fail (16 of 24
-    with the paper's laws), median RMS error 0.46 mm."""
+    """sweeps/small-speed-gain.toml (docs/sweep.md): with the recommended configuration
+    (preview 0.2 s, anti-windup "both") 0 of 24 rbf-ftc runs fail (16 of 24 with the paper's
+    laws), median RMS error of the CG 6.44 mm."""
     import pandas as pd
 
     from ohmdrive.sweep import load_sweep
@@ -177,5 +178,5 @@ def test_example_sweep_with_the_realistic_tuning_fails_nowhere(tmp_path: Path) -
     ftc = df[df["controller"] == "rbf-ftc"]
     assert len(ftc) == 24 and int(ftc["failed"].sum()) == 0
     assert int(df[df["controller"] == "backstepping"]["failed"].sum()) == 0
-    assert float(ftc["rms_error"].median()) == pytest.approx(4.64e-4, rel=0.01)
-    assert float(ftc["rms_error"].max()) == pytest.approx(1.199e-3, rel=0.01)
+    assert float(ftc["rms_error"].median()) == pytest.approx(6.442e-3, rel=0.01)
+    assert float(ftc["rms_error"].max()) == pytest.approx(2.292e-2, rel=0.01)
