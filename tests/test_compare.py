@@ -5,7 +5,19 @@ from __future__ import annotations
 import pytest
 
 from ohmdrive.cli import main
-from ohmdrive.compare import COMPARED, FAULTS, PLANTS, SPEEDS, Case, cases, markdown, run_case
+import math
+
+from ohmdrive.compare import (
+    COMPARED,
+    FAULTS,
+    PLANTS,
+    SPEEDS,
+    Case,
+    batch_rows,
+    cases,
+    markdown,
+    run_case,
+)
 
 
 def test_the_matrix_covers_every_combination_once() -> None:
@@ -31,3 +43,20 @@ def test_one_case_measures_what_the_table_reports() -> None:
 def test_compare_refuses_zero_workers(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["compare", "--workers", "0", "--out", "/nonexistent/x"]) == 2
     assert "--workers: must be >= 1" in capsys.readouterr().err
+
+
+# The cases compare runs through the batch runner give run_case's rows to 1e-9: a fault-free
+# run (whose after-fault window still starts at 1.6 s) and a faulted one at 25 m/s.
+BATCH_CASES = (Case("matrix", "lqr", "none", "linear", 10.0, 1.0, 0.0),
+               Case("matrix", "rbf-ftc", "both", "nonlinear", 25.0, 0.5, 0.03))
+
+
+def test_the_batch_runner_gives_the_rows_of_run_case() -> None:
+    for case, row in zip(BATCH_CASES, batch_rows(BATCH_CASES, threads=1), strict=True):
+        single = run_case(case)
+        assert row.keys() == single.keys()
+        for key, value in single.items():
+            if isinstance(value, float) and math.isfinite(value):
+                assert row[key] == pytest.approx(value, rel=1e-9, abs=1e-12), (case, key)
+            else:
+                assert row[key] == value, (case, key)

@@ -28,8 +28,9 @@ import numpy as np
 
 from ohmdrive.outputs import ensure_writable_dir, write_bytes_atomic, write_text_atomic
 from ohmdrive.report import scenario_path
-from ohmdrive.scenario import build_closed_loop, load_scenario, read_toml
+from ohmdrive.scenario import Scenario, build_closed_loop, load_scenario, read_toml
 from ohmdrive.sim import simulate
+from ohmdrive.sim.batch import simulate_batch
 
 BASE = "lane-change-nonlinear"
 COMPARED = ("rbf-ftc", "backstepping", "lqr", "smc", "stanley", "pure-pursuit", "lqi",
@@ -106,8 +107,8 @@ def overrides(case: Case, base: dict[str, Any]) -> dict[str, Any]:
             "simulation.duration": DURATION}
 
 
-def run_case(case: Case) -> dict[str, Any]:
-    """Simulate one case; return its inputs and metrics as a flat row.
+def case_scenario(case: Case) -> Scenario:
+    """The validated scenario of one case.
 
     Parameters
     ----------
@@ -115,7 +116,19 @@ def run_case(case: Case) -> dict[str, Any]:
         The comparison case.
     """
     path = scenario_path(BASE)
-    scenario = load_scenario(path, overrides(case, read_toml(path)))
+    return load_scenario(path, overrides(case, read_toml(path)))
+
+
+def run_case(case: Case) -> dict[str, Any]:
+    """Simulate one case (:func:`ohmdrive.sim.simulate`); return its inputs and metrics as a
+    flat row.
+
+    Parameters
+    ----------
+    case
+        The comparison case.
+    """
+    scenario = case_scenario(case)
     res = simulate(build_closed_loop(scenario), scenario.duration, scenario.dt)
     err = res["error"]
     after = res.t >= FAULT_TIME
@@ -147,9 +160,54 @@ def cases() -> list[Case]:
     return out
 
 
+def batch_rows(todo: Sequence[Case], threads: int | None = None) -> list[dict[str, Any]]:
+    """The rows of :func:`run_case` for cases the batch runner runs, from one
+    :func:`~ohmdrive.sim.batch.simulate_batch` call (equal to :func:`run_case` to 1e-9:
+    ``tests/test_compare.py``).
+
+    Parameters
+    ----------
+    todo
+        Cases whose controller has a compiled law.
+    threads
+        Threads of the batch kernel (default: all CPUs).
+    """
+    res = simulate_batch([case_scenario(c) for c in todo], after_fault=FAULT_TIME,
+                         threads=threads)
+    rows = []
+    for i, case in enumerate(todo):
+        diverged = bool(res.status[i] & 1)
+
+        def metric(name: str, i: int = i, diverged: bool = diverged) -> float:
+            return float("inf") if diverged else float(res.metrics[name][i])
+
+        rows.append({**case.__dict__, "rms_error": metric("rms_error"),
+                     "max_error": metric("max_error"),
+                     "max_error_after_fault": metric("max_error_after_fault"),
+                     "rms_error_after_fault": metric("rms_error_after_fault"),
+                     "peak_steer": float(res.metrics["peak_steer"][i]),
+                     "peak_steer_rate": float(res.metrics["peak_steer_rate"][i]),
+                     "left_lane": bool(metric("max_error") > LEFT_LANE),
+                     "mpc_slack_steps": 0, "mpc_fallbacks": 0})
+    return rows
+
+
+def batchable(case: Case) -> bool:
+    """Whether the batch runner runs ``case`` (its controller has a compiled law).
+
+    Parameters
+    ----------
+    case
+        The comparison case.
+    """
+    return not case.controller.startswith("mpc")
+
+
 def run_all(todo: Sequence[Case], workers: int,
             progress: Callable[[int], None] | None = None) -> list[dict[str, Any]]:
-    """Run the cases on ``workers`` processes, in order.
+    """Run the cases, in order: those with a compiled controller law in one batch-runner
+    call, the MPC cases (their QP is solved by OSQP at each sample) on ``workers``
+    processes.
 
     Parameters
     ----------
@@ -160,13 +218,19 @@ def run_all(todo: Sequence[Case], workers: int,
     progress
         Called with 1 after each finished case.
     """
-    rows: list[dict[str, Any]] = []
+    fast = [c for c in todo if batchable(c)]
+    slow = [c for c in todo if not batchable(c)]
+    done: dict[int, dict[str, Any]] = {}
+    for c, row in zip(fast, batch_rows(fast) if fast else [], strict=True):
+        done[id(c)] = row
+        if progress is not None:
+            progress(1)
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        for row in pool.map(run_case, todo, chunksize=2):
-            rows.append(row)
+        for c, row in zip(slow, pool.map(run_case, slow, chunksize=2), strict=True):
+            done[id(c)] = row
             if progress is not None:
                 progress(1)
-    return rows
+    return [done[id(c)] for c in todo]
 
 
 def compare(out: str | Path, workers: int = 2,

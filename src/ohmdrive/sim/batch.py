@@ -169,9 +169,10 @@ def _path(s: Scenario, loop: ClosedLoop) -> FloatArray:
     return loop.controller.packed_path()
 
 
-def _pack(s: Scenario) -> _Packed:
+def _pack(s: Scenario, after_fault: float | None = None) -> _Packed:
     """Kernel structure and per-scenario arrays of one scenario (refusing what it cannot
-    run)."""
+    run); ``after_fault``: start of the after-fault metrics (default: the first fault's
+    onset)."""
     loop = build_closed_loop(s)
     ctrl = loop.controller
     law = type(ctrl).law
@@ -198,9 +199,10 @@ def _pack(s: Scenario) -> _Packed:
         h=names.index("h_hat") if "h_hat" in names else -1, work=ctrl.work_size)
     faults = [f for f in (*loop.actuator.faults, *loop.sensor_faults) if not f.is_null]
     lim = loop.actuator.limits
-    run = L.RunParams(settle_time=s.settle_time,
-                      fault_t=min(f.t for f in faults) if faults else 0.0,
-                      has_fault=float(bool(faults)),
+    onset = after_fault if after_fault is not None else (min(f.t for f in faults) if faults
+                                                         else None)
+    run = L.RunParams(settle_time=s.settle_time, fault_t=0.0 if onset is None else onset,
+                      has_fault=float(onset is not None),
                       steer_max=lim.steer_max if lim else math.inf,
                       rate_max=lim.rate_max if lim else math.inf,
                       bandwidth=lim.bandwidth if lim else 0.0,
@@ -274,7 +276,8 @@ def warm_up(scenario: Scenario) -> None:
 
 def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | None = None,
                    traces: Sequence[int] = (), trace_every: int = 1,
-                   threads: int | None = None) -> BatchResult:
+                   threads: int | None = None, after_fault: float | None = None
+                   ) -> BatchResult:
     """Integrate many scenarios together; metrics online, traces only on request.
 
     Parameters
@@ -289,6 +292,10 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
         Keep every ``trace_every``-th sample of those traces (``t = 0`` always kept).
     threads
         Worker threads (default: the CPUs available).
+    after_fault
+        Start of the window of ``rms_error_after_fault`` and ``max_error_after_fault`` [s]
+        for every scenario (default: each scenario's first fault onset; none without a
+        fault).
 
     Returns
     -------
@@ -306,7 +313,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
         raise ScenarioError(f"must be >= 1, got {trace_every}", key="trace_every")
     n = len(scenarios)
     bvec = (bounds or FailureBounds()).as_array()
-    packed = [_pack(s) for s in scenarios]
+    packed = [_pack(s, after_fault) for s in scenarios]
     out = np.full((n, len(L.OUT_NAMES)), np.nan)
     status = np.zeros(n, np.int64)
     wanted = sorted(set(int(i) for i in traces))
