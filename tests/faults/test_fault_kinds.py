@@ -62,6 +62,14 @@ def test_stuck_without_limits_holds_the_last_angle_before_onset() -> None:
     assert r["delta"][k - 1] != r["delta"][k - 2]
 
 
+def test_hardover_drives_the_angle_to_its_value_whatever_the_command() -> None:
+    _, r = run(scenario([{"kind": "actuator-hardover", "t": 0.5, "angle": 0.02}]))
+    on = r.t >= 0.5 - 1e-12
+    np.testing.assert_array_equal(r["delta"][on], 0.02)  # paper model: u = 0 v + angle
+    np.testing.assert_array_equal(r["p"][on], 0.0)
+    assert np.ptp(r["delta_cmd"][on]) > 0.0  # the controller still commands
+
+
 def test_drift_ramps_the_bias_at_its_rate() -> None:
     _, r = run(scenario([{"kind": "actuator-drift", "t": 0.5, "rate": 0.02}]))
     expected = np.where(r.t >= 0.5, 0.02 * (r.t - 0.5), 0.0)

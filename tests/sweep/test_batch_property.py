@@ -36,7 +36,8 @@ REL = 1e-9
 METRICS = ("rms_error", "max_error", "rms_error_after_fault", "peak_steer",
            "peak_steer_cmd", "peak_steer_rate")
 SENSOR_KINDS = ("sensor-bias", "sensor-drift", "sensor-stuck", "sensor-dropout")
-ACTUATOR_KINDS = ("actuator", "actuator-stuck", "actuator-drift", "actuator-intermittent")
+ACTUATOR_KINDS = ("actuator", "actuator-stuck", "actuator-drift", "actuator-intermittent",
+                  "actuator-hardover")
 
 # (base scenario, overrides that fix the structure). Together they cover every plant, the
 # sine and the lane-change references, limits on and off, ideal and noisy delayed sensors,
@@ -83,6 +84,8 @@ def faults(draw: st.DrawFn, sensing: bool) -> list[dict[str, Any]]:
             f["duty"] = draw(st.floats(0.1, 0.9))
         if kind == "actuator-drift":
             f["rate"] = draw(st.floats(-0.02, 0.02))
+        if kind == "actuator-hardover":
+            f["angle"] = draw(st.floats(-0.05, 0.05))
         if kind.startswith("sensor-"):
             f["signal"] = draw(st.sampled_from(("y", "psi", "r")))
             if kind == "sensor-bias":

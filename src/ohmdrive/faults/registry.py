@@ -13,6 +13,7 @@ from types import MappingProxyType
 
 from ohmdrive.faults.actuator import ActuatorFault
 from ohmdrive.faults.actuator_drift import ActuatorDrift
+from ohmdrive.faults.actuator_hardover import ActuatorHardover
 from ohmdrive.faults.actuator_intermittent import ActuatorIntermittent
 from ohmdrive.faults.actuator_stuck import ActuatorStuck
 from ohmdrive.faults.base import Fault
@@ -26,6 +27,7 @@ _KINDS: tuple[type[Fault], ...] = (
     ActuatorStuck,
     ActuatorDrift,
     ActuatorIntermittent,
+    ActuatorHardover,
     SensorBias,
     SensorDrift,
     SensorStuck,
