@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from ohmdrive.cli import main
-import math
-
 from ohmdrive.compare import (
     COMPARED,
     FAULTS,
