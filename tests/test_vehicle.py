@@ -105,3 +105,14 @@ def test_speed_profile_schedules_the_lpv_coefficients() -> None:
     assert prof.at(2.0) == (20.0, 0.0)
     assert prof.distance(1.0) == pytest.approx(15.0)
     assert prof.distance(2.0) == pytest.approx(35.0)
+
+
+def test_the_model_choices_are_the_registrys() -> None:
+    from typing import get_args
+
+    from ohmdrive.scenario import MODEL_KINDS, ModelKind
+    from ohmdrive.vehicle.registry import MODELS, build_model
+
+    assert MODEL_KINDS == tuple(MODELS) == get_args(ModelKind)
+    for kind in MODELS:
+        assert build_model(kind, PRESETS["dyna"]).name == kind

@@ -42,17 +42,15 @@ from ohmdrive.schema import Table, build, read_fields
 from ohmdrive.sensors import CHANNELS, Channel, Sensors
 from ohmdrive.sim.simulate import ClosedLoop, check_grid
 from ohmdrive.vehicle import (
-    BicycleModel,
-    NonlinearModel,
-    PaperModel,
     SpeedProfile,
     TyreParams,
     VehicleModel,
 )
+from ohmdrive.vehicle.registry import MODELS, build_model
 
 ModelKind = Literal["paper", "bicycle", "nonlinear"]
 ControllerKind = str  # a key of ohmdrive.control.registry.CONTROLLERS
-MODEL_KINDS: tuple[str, ...] = ("paper", "bicycle", "nonlinear")
+MODEL_KINDS: tuple[str, ...] = tuple(MODELS)  # the vehicle-model registry's names
 DEFAULT_TIME_CONSTANT = 0.05  # s, steering servo lag of the nonlinear plant (docs/model.md)
 DEFAULT_SERVO_BANDWIDTH = 100.0  # 1/s, near-ideal rate-limited servo of the bicycle mode
 _TYRE_KEYS = {"mu": "mu", "tyre_shape": "shape", "tyre_curvature": "curvature"}
@@ -637,11 +635,7 @@ def build_closed_loop(s: Scenario) -> ClosedLoop:
     s
         The scenario.
     """
-    model: VehicleModel
-    if s.model == "nonlinear":
-        model = NonlinearModel(s.params, s.tyres)
-    else:
-        model = PaperModel(s.params) if s.model == "paper" else BicycleModel(s.params)
+    model = build_model(s.model, s.params, s.tyres)
     actuator = Actuator(faults=tuple(f for f in s.all_faults
                                      if isinstance(f, ActuatorFaultKind)), limits=s.limits)
     controller: Controller
