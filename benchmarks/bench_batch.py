@@ -95,6 +95,7 @@ def first_call(runs: list[Scenario]) -> float:
 def rate_single(duration: float) -> float:
     """Scenario-steps/s of the object simulator."""
     s = scenario(duration)
+    simulate(build_closed_loop(s), 10 * s.dt, s.dt)  # compile the controller's law first
     loop = build_closed_loop(s)
     t0 = time.perf_counter()
     simulate(loop, s.duration, s.dt)
