@@ -61,6 +61,10 @@ BAD = [
     ('"fault.p" = {min = 0.5, max = 1.5, num = 3}', "", "axes.fault.p", "(0, 1]"),
     ('"fault.p" = {values = [0.5]}', 'controllers = ["lqr-typo"]', "axes",
      "controller.kind: must be one of"),
+    ('"fault.p" = {values = [0.5]}', 'controllers = ["rbf-ftc"]\n[tuning.lqr]\nmax_steer = 0.1',
+     "tuning.lqr", "is not one of sweep.controllers"),
+    ('"fault.p" = {values = [0.5]}', 'controllers = ["lqr"]\n[tuning.lqr]\nkind = "smc"',
+     "tuning.lqr", "without kind"),
 ]
 
 
