@@ -25,7 +25,6 @@ Steps (docs/commonroad.md):
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import re
 import time
@@ -44,8 +43,8 @@ from ohmdrive.planning.drivable import plan_path
 from ohmdrive.vehicle.speed import SpeedProfile
 
 FloatArray = NDArray[np.float64]
-ACCEL = 1.5  # m/s^2, largest longitudinal acceleration of the profile
-DECEL = 3.0  # m/s^2, largest deceleration of the profile
+ACCEL = 1.5  # m/s^2, largest longitudinal acceleration of the comfort profile
+DECEL = 3.0  # m/s^2, largest deceleration of the comfort profile
 V_MIN = 1.5  # m/s, slowest speed (the linear-tyre plant needs Vx > 0)
 ROAD_SHARE = 0.75  # part of the lateral-acceleration limit the road's curvature may use
 STATION_STEP = 1.0  # m
@@ -55,6 +54,49 @@ GAP_GAIN = 1.5  # 1/s, natural frequency of the gap-following law
 V_CREEP = 0.3  # m/s, slowest speed of the gap-following profile
 #: Cruise-speed caps tried in turn, as fractions of the initial speed (1.0: no cap)
 CRUISE_SCALES = (1.0, 0.75, 0.5, 0.3)
+WINDOW_MISSED = "no speed profile reaches the goal region in its time window"
+STEER_SHARE = 0.5  # part of the steering-rate limit the path's curvature rate may use
+CURVATURE_TOL = 0.02  # relative excess of v^2 |kappa| over the limit that triggers a re-plan
+CURVATURE_PASSES = 4  # speed-profile passes over the planned path's total curvature
+
+
+@dataclass(frozen=True)
+class Longitudinal:
+    """How a speed profile is built: its limits and the curvature its curve speed reads.
+
+    Parameters
+    ----------
+    name
+        Shown in ``plan.json`` and in the messages.
+    accel
+        Largest longitudinal acceleration [m/s^2].
+    decel
+        Largest deceleration [m/s^2].
+    road_share
+        Part of the lateral-acceleration limit the road's curvature may use.
+    window
+        Half window [m] of the moving average of the road's ``|kappa|`` for the curve
+        speed (0: one reference vertex each side).
+    min_curvature
+        Plan on the in-lane minimum-curvature line instead of the centre line.
+    """
+
+    name: str
+    accel: float
+    decel: float
+    road_share: float
+    window: float
+    min_curvature: bool
+
+
+#: The comfort profile, tried first: the centre line, 0.75 of the lateral limit for the
+#: road, its curvature averaged over a 10 m chord (as the data README measures it)
+COMFORT = Longitudinal("comfort", ACCEL, DECEL, ROAD_SHARE, CURVE_WINDOW, False)
+#: The minimum-time profile, when the comfort one misses the goal's time window: the
+#: in-lane minimum-curvature line, the whole lateral limit on its curvature, firm braking
+#: (6 m/s^2, 0.6 g) and acceleration (3 m/s^2); the KS model of the BMW 320i allows
+#: 11.5 m/s^2 (commonroad-vehicle-models' ``longitudinal.a_max``)
+MIN_TIME = Longitudinal("minimum-time", 3.0, 6.0, 1.0, 0.0, True)
 
 
 @dataclass(frozen=True)
@@ -71,11 +113,20 @@ class PlanOptions:
         Lateral-jerk limit [m/s^3] of the lane change (the upper end of the planner's 2-5
         range: B471's overtake of a car stopped 26 m ahead needs more than the TOML
         default of 3).
+    wheelbase
+        Wheelbase [m] of the car (the steering angle of a curvature).
+    max_steer_rate
+        Road-wheel steering-rate limit [rad/s] of the car; the speed profile keeps the
+        kinematic steering rate of the path within ``STEER_SHARE`` of it (``inf``: no cap).
+        CommonRoad's KS feasibility check bounds the same rate (0.4 rad/s for its three
+        cars).
     """
 
     max_lateral_accel: float = 3.0
     margin: float = 0.3
     max_lateral_jerk: float = 5.0
+    wheelbase: float = 2.579
+    max_steer_rate: float = math.inf
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,6 +196,9 @@ class CRPlan:
         Wall-clock time of the plan [s].
     cruise_cap : float
         Cap on the cruise speed that the plan needed [m/s] (``inf``: none).
+    longitudinal : str
+        Name of the profile's :class:`Longitudinal` limits (``"comfort"`` or
+        ``"minimum-time"``).
     """
 
     corridor: Corridor
@@ -168,6 +222,7 @@ class CRPlan:
     peak_lateral_accel: float
     planning_time: float
     cruise_cap: float = math.inf
+    longitudinal: str = "comfort"
 
 
 def _goal_lanelets(task: Task, goal: Goal) -> set[int]:
@@ -194,13 +249,32 @@ def _goal_window(task: Task, goal: Goal, corridor: Corridor) -> GoalWindow:
     return GoalWindow(float(s.min()), float(s.max()), corridor.goal_lane, t_lo, t_hi, vel, goal)
 
 
-def _curve_speed(frame: Frame, a_road: float) -> FloatArray:
+def _curve_speed(frame: Frame, a_road: float, window: float = CURVE_WINDOW) -> FloatArray:
+    """``sqrt(a_road / kappa_w)`` [m/s] at the frame's vertices, ``kappa_w`` the moving
+    average of ``|kappa|`` over ``+-window`` [m] (at least one vertex each side)."""
     k = np.abs(frame.kappa)
-    n = max(1, round(CURVE_WINDOW / float(np.median(np.diff(frame.s)))))
+    n = max(1, round(window / float(np.median(np.diff(frame.s)))))
     kernel = np.ones(2 * n + 1) / (2 * n + 1)
     kw = np.convolve(np.pad(k, n, mode="edge"), kernel, mode="valid")
     with np.errstate(divide="ignore"):
         out: FloatArray = np.sqrt(a_road / np.maximum(kw, 1e-9))
+    return out
+
+
+def _steer_speed(s: FloatArray, kappa: FloatArray, opts: PlanOptions) -> FloatArray:
+    """Fastest speed [m/s] at which a car following ``kappa(s)`` steers within
+    ``STEER_SHARE`` of ``opts.max_steer_rate``: the kinematic steering angle is
+    ``delta = atan(L kappa)``, so ``ddelta/dt = L kappa' v / (1 + (L kappa)^2)`` and
+    ``v <= STEER_SHARE rate (1 + (L kappa)^2) / (L |kappa'|)`` (``kappa'`` by central
+    differences, each station's the larger of its two sides')."""
+    if not math.isfinite(opts.max_steer_rate) or s.size < 3:
+        return np.full(s.size, math.inf)
+    slope = np.abs(np.diff(kappa) / np.maximum(np.diff(s), 1e-9))
+    k1 = np.maximum(np.r_[slope[0], slope], np.r_[slope, slope[-1]])
+    lk = opts.wheelbase * kappa
+    with np.errstate(divide="ignore"):
+        out: FloatArray = STEER_SHARE * opts.max_steer_rate * (1.0 + lk * lk) / (
+            opts.wheelbase * k1)
     return out
 
 
@@ -212,41 +286,60 @@ class _Profile:
     t: FloatArray
 
 
-def _profile(s: FloatArray, sigma: FloatArray, v0: float, cap: FloatArray) -> _Profile:
-    """``v <= cap`` where the limits allow: a backward pass at ``DECEL`` into the lower caps
+def _profile(s: FloatArray, sigma: FloatArray, v0: float, cap: FloatArray,
+             accel: float = ACCEL, decel: float = DECEL) -> _Profile:
+    """``v <= cap`` where the limits allow: a backward pass at ``decel`` into the lower caps
     ahead, then a forward pass from the initial speed ``v0`` (the ego's, at the first
-    station) at most ``ACCEL`` up and ``DECEL`` down: a cap below ``v0`` near the start is
-    reached after the braking distance, never by a jump of speed."""
+    station) at most ``accel`` up and ``decel`` down: a cap below ``v0`` near the start is
+    reached after the braking distance, never by a jump of speed. With ``v0`` within the
+    caps this is the minimum-time profile under the caps and the two limits (the
+    forward-backward method: each station's speed is the largest that the braking limit
+    towards every lower cap ahead and the acceleration limit from the start allow)."""
     v = np.array(cap, dtype=np.float64)
     ds = np.diff(sigma)
     for k in range(v.size - 2, -1, -1):  # backward pass: deceleration limit
-        v[k] = min(v[k], math.sqrt(v[k + 1] ** 2 + 2.0 * DECEL * ds[k]))
+        v[k] = min(v[k], math.sqrt(v[k + 1] ** 2 + 2.0 * decel * ds[k]))
     v[0] = v0
     for k in range(1, v.size):  # forward pass: acceleration and deceleration limits
-        v[k] = min(v[k], math.sqrt(v[k - 1] ** 2 + 2.0 * ACCEL * ds[k - 1]))
-        v[k] = max(v[k], math.sqrt(max(v[k - 1] ** 2 - 2.0 * DECEL * ds[k - 1], 0.0)))
+        v[k] = min(v[k], math.sqrt(v[k - 1] ** 2 + 2.0 * accel * ds[k - 1]))
+        v[k] = max(v[k], math.sqrt(max(v[k - 1] ** 2 - 2.0 * decel * ds[k - 1], 0.0)))
     v = np.maximum(v, V_MIN)
     t = np.concatenate([[0.0], np.cumsum(2.0 * ds / (v[1:] + v[:-1]))])
     return _Profile(s, sigma, v, t)
 
 
 def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0: float,
-                opts: PlanOptions, v_top: float = math.inf) -> tuple[_Profile, bool]:
+                opts: PlanOptions, v_top: float = math.inf, limits: Longitudinal = COMFORT,
+                path_cap: tuple[FloatArray, FloatArray, FloatArray] | None = None
+                ) -> tuple[_Profile, bool]:
     """The speed profile (and whether it is the constant initial speed); cruise speeds at
-    most ``v_top`` [m/s]."""
+    most ``v_top`` [m/s], within ``limits``, and, where ``path_cap`` is given (stations
+    [m], ``|kappa|`` [1/m], steering-rate speed cap [m/s] of a planned path), within the
+    lateral-acceleration limit on the path's total curvature and its steering rate."""
     frame = corridor.frame
     s = np.arange(s0, frame.length, STATION_STEP)
     sigma = np.concatenate([[0.0], np.cumsum(
         (1.0 - frame.curvature(s[:-1]) * d0) * STATION_STEP)])
     v0 = task.start.v
-    v_curve = np.interp(s, frame.s, _curve_speed(frame, ROAD_SHARE * opts.max_lateral_accel))
-    cap = np.minimum(v_curve, v_top)
-    if goal.velocity is not None:
-        lo, hi = goal.velocity
-        cap[s >= goal.s_lo] = np.minimum(cap[s >= goal.s_lo],
-                                         max(min(hi, 0.5 * (lo + hi)), min(V_MIN, hi)))
     s_target = 0.5 * (max(goal.s_lo, s0) + min(goal.s_hi, s[-1])) if math.isfinite(
         goal.s_lo) else None
+
+    steer = np.interp(s, frame.s, _steer_speed(frame.s, frame.kappa, opts))
+
+    def caps(a_lat: float, steer_scale: float = 1.0) -> FloatArray:
+        """The speed caps at lateral limit ``a_lat``, steering-rate caps scaled."""
+        out = np.minimum(np.interp(s, frame.s, _curve_speed(
+            frame, limits.road_share * a_lat, limits.window)), v_top)
+        out = np.minimum(out, steer_scale * steer)
+        if path_cap is not None:
+            at, kappa_env, steer_cap = path_cap  # the path's curve speed at this limit
+            out = np.minimum(out, _station_min(s, at, np.minimum(
+                np.sqrt(a_lat / np.maximum(kappa_env, 1e-9)), steer_scale * steer_cap)))
+        if goal.velocity is not None:
+            lo, hi = goal.velocity
+            out[s >= goal.s_lo] = np.minimum(out[s >= goal.s_lo],
+                                             max(min(hi, 0.5 * (lo + hi)), min(V_MIN, hi)))
+        return out
 
     def ok(p: _Profile) -> bool:
         if s_target is None:
@@ -254,18 +347,23 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
         t_in = np.interp([max(goal.s_lo, s0) + 1.0, goal.s_hi - 1.0], p.s, p.t)
         return bool(t_in[0] <= goal.t_hi - TIME_MARGIN and t_in[1] >= goal.t_lo + TIME_MARGIN)
 
-    const = _profile(s, sigma, v0, np.full(s.size, v0))
+    def profile(cap_v: FloatArray) -> _Profile:
+        return _profile(s, sigma, v0, cap_v, limits.accel, limits.decel)
+
+    cap = caps(opts.max_lateral_accel)
+    const = profile(np.full(s.size, v0))
     if bool(np.all(cap >= v0)) and ok(const):
         return const, True
     if s_target is None:
-        return _profile(s, sigma, v0, np.minimum(cap, v0)), False
+        return profile(np.minimum(cap, v0)), False
     t_goal = 0.5 * (max(goal.t_lo, 0.0) + min(goal.t_hi, goal.t_lo + 10.0))
+    v_fast = min(max(v0, 1.25 * v0 + 1.0), v_top)
 
     def arrival(vc: float) -> tuple[_Profile, float]:
-        p = _profile(s, sigma, v0, np.minimum(cap, vc))
+        p = profile(np.minimum(cap, vc))
         return p, float(np.interp(s_target, p.s, p.t))
 
-    lo_v, hi_v = V_MIN, min(max(v0, 1.25 * v0 + 1.0), v_top)
+    lo_v, hi_v = V_MIN, v_fast
     best = arrival(hi_v)[0]
     for _ in range(40):
         mid = 0.5 * (lo_v + hi_v)
@@ -274,18 +372,68 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
             lo_v = mid
         else:
             hi_v = mid
-    if not ok(best):
-        fast = arrival(min(max(v0, 1.25 * v0 + 1.0), v_top))[0]
-        entry = float(np.interp(max(goal.s_lo, s0) + 1.0, fast.s, fast.t))
-        limits = f"the lateral-acceleration limit {opts.max_lateral_accel:g} m/s^2 (curve speed)"
+    if ok(best):
+        return best, False
+    fast = arrival(v_fast)[0]  # the fastest: a window too short for the bisection's aim
+    if ok(fast):
+        return fast, False
+    entry = float(np.interp(max(goal.s_lo, s0) + 1.0, fast.s, fast.t))
+    window = f"[{goal.t_lo:g}, {goal.t_hi:g}] s"
+    if limits is COMFORT:
+        what = f"the lateral-acceleration limit {opts.max_lateral_accel:g} m/s^2 (curve speed)"
         if goal.velocity is not None:
-            limits += " and the goal velocity"
+            what += " and the goal velocity"
         raise NoPathError(
-            f"no speed profile reaches the goal region in its time window "
-            f"[{goal.t_lo:g}, {goal.t_hi:g}] s: within {limits} the ego enters it at "
-            f"{entry:.2f} s at the earliest; ohmdrive's profile is a curve-limited cruise "
-            "speed (no speed planning beyond it)", key="goal", file=task.source)
-    return best, False
+            f"{WINDOW_MISSED} {window}: within "
+            f"{what} the ego enters it at {entry:.2f} s at the earliest; ohmdrive's profile "
+            "is a curve-limited cruise speed (no speed planning beyond it)", key="goal",
+            file=task.source)
+
+    def fastest_entry(a_lat: float, steer_scale: float = 1.0) -> float:
+        p = profile(np.minimum(caps(a_lat, steer_scale), v_fast))
+        return float(np.interp(max(goal.s_lo, s0) + 1.0, p.s, p.t))
+
+    latest = goal.t_hi - TIME_MARGIN
+    full = fastest_entry(1e3, 1.0 / STEER_SHARE)  # no lateral limit, the whole steer rate
+    k_peak = int(np.argmax(np.abs(frame.kappa) * (frame.s >= s0)))
+    velocity = " and the goal velocity" if goal.velocity is not None else ""
+    if full > latest:
+        need = (f"even at the full steering rate {opts.max_steer_rate:g} rad/s (CommonRoad's "
+                f"KS bound) and no lateral limit it enters at {full:.2f} s, held back by "
+                f"its sharpest bend (curvature {abs(frame.kappa[k_peak]):.3f} 1/m, "
+                f"{frame.s[k_peak] - s0:.0f} m ahead): missing capability, a path outside "
+                "the ego lanelet's bounds (ohmdrive keeps the ego box inside them)")
+    else:
+        lo_a, hi_a = opts.max_lateral_accel, 1e3
+        for _ in range(40):
+            mid = math.sqrt(lo_a * hi_a)
+            lo_a, hi_a = (lo_a, mid) if fastest_entry(mid, 1.0 / STEER_SHARE) <= latest \
+                else (mid, hi_a)
+        need = (f"it needs a lateral-acceleration limit of {hi_a:.2f} m/s^2 "
+                "(planner.max_lateral_accel) with the full steering rate")
+    raise NoPathError(
+        f"{WINDOW_MISSED} {window}: the minimum-time profile ({corridor.reference}, "
+        f"{corridor.reference_shift:.2f} m off the centre line at most; lateral "
+        f"acceleration <= {opts.max_lateral_accel:g} m/s^2 on its curvature{velocity}; "
+        f"steering rate <= {STEER_SHARE:g} x {opts.max_steer_rate:g} rad/s; "
+        f"+{limits.accel:g}/-{limits.decel:g} m/s^2) enters it at {entry:.2f} s at the "
+        f"earliest ({TIME_MARGIN:g} s inside the window needed); {need}", key="goal",
+        file=task.source)
+
+
+def _station_min(s: FloatArray, at: FloatArray, value: FloatArray) -> FloatArray:
+    """At each station of the even grid ``s``, the smallest ``value`` sampled at ``at`` within
+    one station step (the profile is linear between stations: a cap met at the stations
+    must hold between them too); the interpolated value where no sample is that near."""
+    out = np.interp(s, at, value)
+    if s.size < 2:
+        return out
+    step = float(s[1] - s[0])
+    k = np.floor((at - s[0]) / step).astype(np.int64)
+    for j in (k, k + 1):  # the stations on both sides of each sample
+        ok = (j >= 0) & (j < s.size)
+        np.minimum.at(out, j[ok], value[ok])
+    return out
 
 
 def _lane_intervals(task: Task, corridor: Corridor, s0: float, d0: float, band: float,
@@ -468,6 +616,8 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
                 errors.append(exc)
                 break
     first = errors[0]  # CRUISE_SCALES is not empty: every scale records one
+    if first.key == "goal" and first.message.startswith(WINDOW_MISSED):
+        return _plan_min_time(task, goal, lanelets, ego_length, ego_width, opts, began)
     if first.key == "obstacles":
         try:  # keep the lane and follow the gap the ego starts in (docs/commonroad.md)
             return _plan_on(task, goal, lanelets, False, ego_length, ego_width, opts, began,
@@ -485,6 +635,25 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
     raise first
 
 
+def _plan_min_time(task: Task, goal: Goal, lanelets: set[int] | None, ego_length: float,
+                   ego_width: float, opts: PlanOptions, began: float) -> CRPlan:
+    """The :data:`MIN_TIME` profile on the in-lane minimum-curvature line: the comfort
+    profile misses the goal's time window. Same-direction lanes first, then with the
+    oncoming lane; its own error (the earliest entry it reaches, the limit it would need)
+    when it fails too."""
+    try:
+        return _plan_on(task, goal, lanelets, False, ego_length, ego_width, opts, began,
+                        math.inf, MIN_TIME)
+    except _Blocked as blocked:
+        if not blocked.corridor_has_oncoming:
+            raise blocked.error from None
+    try:
+        return _plan_on(task, goal, lanelets, True, ego_length, ego_width, opts, began,
+                        math.inf, MIN_TIME)
+    except _Blocked as blocked:
+        raise blocked.error from None
+
+
 class _Blocked(Exception):
     """No collision-free path on this corridor (carries the user-facing error)."""
 
@@ -495,18 +664,91 @@ class _Blocked(Exception):
 
 def _plan_on(task: Task, goal: Goal, lanelets: set[int] | None, oncoming: bool,
              ego_length: float, ego_width: float, opts: PlanOptions, began: float,
-             v_top: float) -> CRPlan:
+             v_top: float, limits: Longitudinal = COMFORT) -> CRPlan:
+    """Plan on one corridor; the speed profile and the path are iterated until the profile
+    keeps ``v^2 |kappa|`` of the planned path (road and lane change together) within the
+    lateral-acceleration limit (``CURVATURE_PASSES`` passes at most)."""
     st = task.start
+    inset = 0.5 * ego_width + opts.margin if limits.min_curvature else None
     corridor = build_corridor(task, st.v * max(goal.steps.hi - st.step, 0) * task.dt
-                              if math.isfinite(goal.steps.hi) else 200.0, lanelets, oncoming)
+                              if math.isfinite(goal.steps.hi) else 200.0, lanelets, oncoming,
+                              inset)
     window = _goal_window(task, goal, corridor)
     s0a, d0a = corridor.frame.to_frenet(st.x, st.y)
     s0, d0 = float(s0a), float(d0a)
-    if v_top > 0.0:
-        prof, constant = _speed_plan(task, corridor, window, s0, d0, opts, v_top)
-    else:
-        prof, constant = _gap_profile(task, corridor, window, s0, d0, ego_length, ego_width,
-                                      opts), False
+    a_lat = opts.max_lateral_accel
+    path_cap: tuple[FloatArray, FloatArray, FloatArray] | None = None
+    for _ in range(CURVATURE_PASSES):
+        if v_top > 0.0:
+            prof, constant = _speed_plan(task, corridor, window, s0, d0, opts, v_top, limits,
+                                         path_cap)
+        else:
+            prof, constant = _gap_profile(task, corridor, window, s0, d0, ego_length,
+                                          ego_width, opts), False
+        plan = _plan_path_at(task, corridor, window, s0, d0, prof, constant, ego_length,
+                             ego_width, opts, oncoming, began, v_top, limits)
+        steer = _steer_speed(plan.s, plan.kappa, opts)
+        over = (plan.v**2 * np.abs(plan.kappa) > a_lat * (1.0 + CURVATURE_TOL)) | (
+            plan.v > steer * (1.0 + CURVATURE_TOL))
+        if v_top == 0.0 or not over.any():
+            return plan
+        # forward-backward pass again under the curve speed of the path's total curvature
+        kappa_env = np.abs(plan.kappa)
+        if path_cap is not None:
+            kappa_env = np.maximum(kappa_env, np.interp(plan.s, path_cap[0], path_cap[1]))
+            steer = np.minimum(steer, np.interp(plan.s, path_cap[0], path_cap[2]))
+        path_cap = (plan.s, kappa_env, steer)
+    raise NoPathError(
+        f"after {CURVATURE_PASSES} passes of the speed profile over the planned path's "
+        f"curvature it still breaks the limits: lateral acceleration up to "
+        f"{plan.peak_lateral_accel:.2f} m/s^2 (limit {a_lat:g}), steering rate up to "
+        f"{float(np.max(plan.v / steer)) * STEER_SHARE * opts.max_steer_rate:.2f} rad/s "
+        f"({STEER_SHARE:g} of {opts.max_steer_rate:g} allowed)",
+        key="planner.max_lateral_accel", file=task.source)
+
+
+def _lateral_budgets(corridor: Corridor, prof: _Profile, s0: float, length: float,
+                     opts: PlanOptions, speed: float) -> tuple[float, float]:
+    """The lane change's lateral-acceleration and lateral-jerk bounds at ``speed`` [m/s]:
+    what the road's own curvature and curvature rate leave of the limits along the profile.
+
+    Along the road at speed ``v`` the car has ``a_road = v^2 kappa_r`` and
+    ``j_road = d/dt (v^2 kappa_r) = v^3 kappa_r' + 2 v a_x kappa_r`` (``a_x = v dv/ds``);
+    the lane change may use ``max(a_lat - |a_road|, 0.1 a_lat)`` and
+    ``max(j_lat - |j_road|, 0.1 j_lat)`` (``kappa_r`` for the jerk: averaged over
+    ``+-CURVE_WINDOW``, as for the comfort curve speed). The planner bounds curvature by
+    ``a / v^2`` and curvature rate by ``j / v^3`` at one speed, so the tightest station
+    sets them:
+    ``kappa_max = min_s a_left / v^2``, ``kappa'_max = min_s j_left / v^3``, handed over as
+    ``kappa_max speed^2`` and ``kappa'_max speed^3``.
+    """
+    frame = corridor.frame
+    st = s0 + np.arange(0.0, length, 1.0)
+    v = np.interp(st, prof.s, prof.v)
+    a_left = np.maximum(opts.max_lateral_accel
+                        - v**2 * np.interp(st, frame.s, np.abs(frame.kappa)),
+                        0.1 * opts.max_lateral_accel)
+    # the curvature rate of the road's curvature averaged over +-CURVE_WINDOW (a 10 m
+    # chord): the reference's vertex-to-vertex rate is noise (and the smoothing spline's
+    # ends bend it over a vertex or two)
+    n = max(1, round(CURVE_WINDOW / float(np.median(np.diff(frame.s)))))
+    k_avg = np.convolve(np.pad(frame.kappa, n, mode="edge"), np.ones(2 * n + 1) / (2 * n + 1),
+                        mode="valid")
+    kr = np.interp(st, frame.s, k_avg)
+    kr1 = np.interp(st, frame.s, np.gradient(k_avg, frame.s))
+    ax = v * np.gradient(v, st) if st.size > 1 else np.zeros_like(v)
+    j_road = np.abs(v**3 * kr1 + 2.0 * v * ax * kr)
+    j_left = np.maximum(opts.max_lateral_jerk - j_road, 0.1 * opts.max_lateral_jerk)
+    return (float(np.min(a_left / v**2)) * speed**2,
+            float(np.min(j_left / v**3)) * speed**3)
+
+
+def _plan_path_at(task: Task, corridor: Corridor, window: GoalWindow, s0: float, d0: float,
+                  prof: _Profile, constant: bool, ego_length: float, ego_width: float,
+                  opts: PlanOptions, oncoming: bool, began: float, v_top: float,
+                  limits: Longitudinal) -> CRPlan:
+    """The path for one speed profile (obstacles at the times the profile reaches them)."""
+    st = task.start
     horizon = _horizon(window, prof)
     s_end = float(np.interp(horizon, prof.t, prof.s))
     lookahead = 10.0 + 1.0 * float(prof.v.max())
@@ -524,16 +766,10 @@ def _plan_on(task: Task, goal: Goal, lanelets: set[int] | None, oncoming: bool,
     road = Road(lanes=corridor.lanes, lane_width=w, length=length)
     start_lane = min(max(int(corridor.y_of_d(d0) // w), 0), corridor.lanes - 1)
     target = window.lane if window.lane is not None else start_lane
+    accel, jerk = _lateral_budgets(corridor, prof, s0, length, opts, ego.speed)
     cfg = PlannerConfig(start_y=float(corridor.y_of_d(d0)), target_lane=target,
-                        station_step=STATION_STEP, lateral_step=w / 12.0)
-    v_s = np.interp(s0 + np.arange(0.0, length, 1.0), prof.s, prof.v)
-    k_w = np.interp(s0 + np.arange(0.0, length, 1.0), corridor.frame.s,
-                    np.abs(corridor.frame.kappa))
-    budget = np.maximum(opts.max_lateral_accel - v_s**2 * k_w, 0.1 * opts.max_lateral_accel)
-    max_curv = float(np.min(budget / v_s**2))
-    # the bound the planner checks at the ego speed: the road's curvature is taken off it
-    cfg = dataclasses.replace(cfg, max_lateral_accel=max_curv * ego.speed**2,
-                              max_lateral_jerk=opts.max_lateral_jerk)
+                        station_step=STATION_STEP, lateral_step=w / 12.0,
+                        max_lateral_accel=accel, max_lateral_jerk=jerk)
     try:
         planned = plan_path(road, boxes, cfg, ego)
         raw, path = planned.plan, planned.path
@@ -554,7 +790,8 @@ def _plan_on(task: Task, goal: Goal, lanelets: set[int] | None, oncoming: bool,
                   obstacles=tuple(boxes), s=s, d=d, x=gx, y=gy, psi=psi, kappa=kappa,
                   speed=speed, v=v, t=t, horizon=horizon, constant_speed=constant,
                   peak_lateral_accel=float(np.max(v**2 * np.abs(kappa))),
-                  planning_time=time.perf_counter() - began, cruise_cap=v_top)
+                  planning_time=time.perf_counter() - began, cruise_cap=v_top,
+                  longitudinal=limits.name)
 
 
 def _global_heading_curvature(frame: Frame, s: FloatArray, d: FloatArray, path: Path

@@ -3,7 +3,11 @@
 The route is a shortest path (Dijkstra, by length) over successor links and same-direction
 adjacency. The *spine* is the chain of lanelets, linked by successors, that ends in the goal
 lanelet and runs parallel to the route; the reference path is the spine's centre line,
-smoothed (a cubic smoothing spline, about 5 cm rms) and resampled every ``REF_STEP`` m.
+smoothed (a cubic smoothing spline, about 5 cm rms) and resampled every ``REF_STEP`` m; or,
+for the minimum-time speed profile, the *in-lane minimum-curvature line*
+(:func:`min_curvature_line`): the smoothed centre line shifted along its normals by
+``a(s)``, the shifts minimising the squared second differences of the points (the squared
+curvature) within the spine lanelet's bounds less the ego's half width and margin.
 The lanes beside the spine are its same-direction neighbours; lane widths come from the
 lanelet bounds. A lane that does not exist along a stretch (a lane that ends or begins) is
 closed there by a blocking box, so the planner sees one multi-lane road of constant width.
@@ -13,6 +17,7 @@ CommonRoad's route planner would need commonroad-clcs, which pins ``osqp~=0.6.5`
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import math
 from dataclasses import dataclass
@@ -21,6 +26,8 @@ import numpy as np
 from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 from scipy.interpolate import splev, splprep
+from scipy.optimize import lsq_linear
+from scipy.sparse import diags, identity, vstack
 
 from ohmdrive.errors import NoPathError
 from ohmdrive.interop.commonroad.frame import Frame
@@ -30,6 +37,12 @@ FloatArray = NDArray[np.float64]
 REF_STEP = 0.5  # m, vertex spacing of the reference path
 LANE_CHANGE_COST = 10.0  # m, cost of one lateral step in the route search
 EXTEND = 60.0  # m of road beyond the goal (or beyond the distance of a time-only goal)
+#: Weight of the squared shift against the squared second differences of the
+#: minimum-curvature line [1/m^2, relative]: keeps the line on the centre where the
+#: curvature does not care (straights); 1e-6 moves a 0.5 m apex shift by < 1 mm
+SHIFT_WEIGHT = 1e-6
+CENTRE_LINE = "centre line"
+MIN_CURVATURE = "in-lane minimum-curvature line"
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,6 +71,11 @@ class Corridor:
         Lane of the goal lanelet (None for a goal in time only).
     oncoming : tuple of int
         Opposite-direction lanelets made part of the road (to overtake through them).
+    reference : str
+        What the reference path is: ``"centre line"`` (the spine's, smoothed) or
+        ``"in-lane minimum-curvature line"``.
+    reference_shift : float
+        Largest distance of the reference from the spine's smoothed centre line [m].
     """
 
     frame: Frame
@@ -70,6 +88,8 @@ class Corridor:
     closed: tuple[tuple[int, float, float], ...]
     goal_lane: int | None
     oncoming: tuple[int, ...] = ()
+    reference: str = CENTRE_LINE
+    reference_shift: float = 0.0
 
     def y_of_d(self, d: FloatArray | float) -> FloatArray:
         """Planner lateral position (from the right road edge) of frame offset ``d`` [m].
@@ -258,6 +278,78 @@ def _smooth_centre(task: Task, spine: list[int]) -> Frame:
     return Frame.from_points(np.asarray(fx), np.asarray(fy))
 
 
+def _densify(poly: FloatArray, step: float) -> FloatArray:
+    """The polyline with vertices at most ``step`` [m] apart."""
+    seg = np.hypot(*np.diff(poly, axis=0).T)
+    out = [poly[:1]]
+    for a, b, length in zip(poly[:-1], poly[1:], seg, strict=True):
+        n = max(1, math.ceil(length / step))
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    return np.concatenate(out)
+
+
+def spine_bounds(task: Task, frame: Frame, spine: tuple[int, ...] | list[int]
+                 ) -> tuple[FloatArray, FloatArray]:
+    """Offsets ``d`` [m] of the spine lanelets' right and left bounds at the frame's vertices.
+
+    Parameters
+    ----------
+    task
+        The CommonRoad task.
+    frame
+        The frame to measure in.
+    spine
+        The lanelets whose bounds to take.
+    """
+    out = []
+    for side in ("right", "left"):
+        pts = np.concatenate([_densify(getattr(task.lanelets[lid], side), REF_STEP)
+                              for lid in spine])
+        s, d = frame.to_frenet(pts[:, 0], pts[:, 1])
+        order = np.argsort(s)
+        out.append(np.interp(frame.s, s[order], d[order]).astype(np.float64))
+    return out[0], out[1]
+
+
+def min_curvature_line(frame: Frame, lo: FloatArray, hi: FloatArray) -> tuple[Frame, FloatArray]:
+    """The minimum-curvature line within ``lo <= a <= hi`` of ``frame`` (at its vertices).
+
+    The points ``Q_i = P_i + a_i n_i`` (``P_i``, ``n_i``: the frame's vertices and unit
+    normals) minimise ``sum |Q_{i-1} - 2 Q_i + Q_{i+1}|^2 + SHIFT_WEIGHT h^2 sum a_i^2``
+    (``h``: the vertex spacing), a bounded linear least-squares problem (``lsq_linear``).
+    The second difference is ``h^2`` times the curvature vector of the points, so this is
+    the discrete minimum of the integral of the squared curvature: the line that cuts the
+    bends within the bounds.
+
+    Parameters
+    ----------
+    frame
+        The centre line (vertices about evenly spaced).
+    lo, hi
+        Bounds of the shift ``a`` [m] at the vertices (``lo <= hi``; equal to pin it).
+
+    Returns
+    -------
+    tuple of (Frame, ndarray)
+        The line and the shifts ``a`` [m].
+    """
+    n = frame.s.size
+    if n < 3:
+        return frame, np.zeros(n)
+    h = float(np.median(np.diff(frame.s)))
+    d2 = diags([np.ones(n - 2), -2.0 * np.ones(n - 2), np.ones(n - 2)], [0, 1, 2],
+               shape=(n - 2, n))
+    a_mat = vstack([d2 @ diags(frame.nx), d2 @ diags(frame.ny),
+                    math.sqrt(SHIFT_WEIGHT) * h * identity(n)]).tocsr()
+    b = np.concatenate([-(d2 @ frame.x), -(d2 @ frame.y), np.zeros(n)])
+    mid = 0.5 * (lo + hi)
+    lo_c, hi_c = np.minimum(lo, mid), np.maximum(hi, mid + 1e-9)
+    res = lsq_linear(a_mat, b, bounds=(lo_c, hi_c), tol=1e-12, lsmr_tol="auto")
+    shift = np.clip(np.asarray(res.x, dtype=np.float64), lo_c, hi_c)
+    line = Frame.from_points(frame.x + shift * frame.nx, frame.y + shift * frame.ny)
+    return line, shift
+
+
 def _width(ll: Lanelet) -> float:
     n = min(ll.left.shape[0], ll.right.shape[0])
     if ll.left.shape[0] == ll.right.shape[0]:
@@ -266,7 +358,7 @@ def _width(ll: Lanelet) -> float:
 
 
 def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | None,
-                   oncoming: bool = False) -> Corridor:
+                   oncoming: bool = False, inset: float | None = None) -> Corridor:
     """Route, reference path and lane layout from the start to the goal.
 
     Parameters
@@ -280,6 +372,11 @@ def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | N
     oncoming
         Add the opposite-direction lane beside the leftmost lane to the road (to overtake
         through it); the route itself uses same-direction links only.
+    inset
+        None: the reference is the smoothed centre line. Otherwise the in-lane
+        minimum-curvature line, kept this far [m] inside the spine lanelet's bounds (the
+        ego's half width and margin) and through the initial state (pinned from the
+        frame's start to it).
 
     Raises
     ------
@@ -304,7 +401,18 @@ def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | N
     spine = _spine(task, route)
     _extend(task, spine, ahead)
     frame = _smooth_centre(task, spine)
-    return _layout(task, frame, route, spine, goal_lanelets, oncoming)
+    corridor = _layout(task, frame, route, spine, goal_lanelets, oncoming)
+    if inset is None:
+        return corridor
+    right, left = spine_bounds(task, frame, spine)
+    lo, hi = right + inset, left - inset
+    s_start, d_start = frame.to_frenet(st.x, st.y)
+    pin = frame.s <= float(s_start)
+    lo[pin] = hi[pin] = float(d_start)
+    line, shift = min_curvature_line(frame, lo, hi)
+    return dataclasses.replace(_layout(task, line, route, spine, goal_lanelets, oncoming),
+                               reference=MIN_CURVATURE,
+                               reference_shift=float(np.max(np.abs(shift))))
 
 
 def _layout(task: Task, frame: Frame, route: list[int], spine: list[int],

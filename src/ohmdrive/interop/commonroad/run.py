@@ -115,7 +115,8 @@ def plan_scenario(s: Scenario) -> tuple[Task, CRPlan]:
     """
     src = _source(s)
     task = read_task(src.path, src.planning_problem)
-    opts = PlanOptions(max_lateral_accel=src.max_lateral_accel, margin=src.margin)
+    opts = PlanOptions(max_lateral_accel=src.max_lateral_accel, margin=src.margin,
+                       wheelbase=s.params.wheelbase, max_steer_rate=s.params.steer_rate_max)
     return task, plan_task(task, s.params.length, s.params.width, opts)
 
 
