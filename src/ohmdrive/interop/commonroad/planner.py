@@ -38,6 +38,7 @@ from ohmdrive.errors import NoPathError, OhmdriveError
 from ohmdrive.interop.commonroad.frame import Frame
 from ohmdrive.interop.commonroad.reader import Goal, Task
 from ohmdrive.interop.commonroad.route import Corridor, build_corridor, lanelets_at
+from ohmdrive.interop.commonroad.source import DEFAULT_LATERAL_JERK
 from ohmdrive.planning import Ego, Obstacle, Path, Plan, PlannerConfig, Road
 from ohmdrive.planning.drivable import plan_path
 from ohmdrive.vehicle.speed import SpeedProfile
@@ -110,9 +111,9 @@ class PlanOptions:
     margin
         Safety margin around obstacles [m].
     max_lateral_jerk
-        Lateral-jerk limit [m/s^3] of the lane change (the upper end of the planner's 2-5
-        range: B471's overtake of a car stopped 26 m ahead needs more than the TOML
-        default of 3).
+        Lateral-jerk limit [m/s^3], road and lane change together (``planner.max_lateral_jerk``
+        of a TOML scenario; the default is
+        :data:`~ohmdrive.interop.commonroad.source.DEFAULT_LATERAL_JERK`).
     wheelbase
         Wheelbase [m] of the car (the steering angle of a curvature).
     max_steer_rate
@@ -124,7 +125,7 @@ class PlanOptions:
 
     max_lateral_accel: float = 3.0
     margin: float = 0.3
-    max_lateral_jerk: float = 5.0
+    max_lateral_jerk: float = DEFAULT_LATERAL_JERK
     wheelbase: float = 2.579
     max_steer_rate: float = math.inf
 

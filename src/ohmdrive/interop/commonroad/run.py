@@ -116,6 +116,7 @@ def plan_scenario(s: Scenario) -> tuple[Task, CRPlan]:
     src = _source(s)
     task = read_task(src.path, src.planning_problem)
     opts = PlanOptions(max_lateral_accel=src.max_lateral_accel, margin=src.margin,
+                       max_lateral_jerk=src.max_lateral_jerk,
                        wheelbase=s.params.wheelbase, max_steer_rate=s.params.steer_rate_max)
     return task, plan_task(task, s.params.length, s.params.width, opts)
 

@@ -10,6 +10,10 @@ from ohmdrive.schema import Table
 
 DEFAULT_LATERAL_ACCEL = 3.0  # m/s^2, road curvature and lane change together
 DEFAULT_MARGIN = 0.3  # m
+#: m/s^3, lateral-jerk limit of the lane change with the road's own jerk taken off: the
+#: upper end of the planner's 2-5 range (B471's overtake of a car stopped 26 m ahead needs
+#: more than the TOML planner's default of 3)
+DEFAULT_LATERAL_JERK = 5.0
 
 
 @dataclass(frozen=True)
@@ -26,12 +30,16 @@ class CommonRoadSource:
         Lateral-acceleration limit of the plan [m/s^2] (``planner.max_lateral_accel``).
     margin : float
         Safety margin around obstacles [m] (``planner.margin``).
+    max_lateral_jerk : float
+        Lateral-jerk limit of the plan [m/s^3] (``planner.max_lateral_jerk``), road and
+        lane change together (default 5).
     """
 
     path: Path
     planning_problem: int | None = None
     max_lateral_accel: float = DEFAULT_LATERAL_ACCEL
     margin: float = DEFAULT_MARGIN
+    max_lateral_jerk: float = DEFAULT_LATERAL_JERK
 
 
 def is_commonroad(root: Table) -> bool:
@@ -48,7 +56,8 @@ def is_commonroad(root: Table) -> bool:
 
 def commonroad_source(root: Table, source: str) -> CommonRoadSource:
     """Read ``[road] commonroad``, ``planning_problem`` and the optional ``[planner]``
-    ``max_lateral_accel`` and ``margin``; the path is relative to the TOML file.
+    ``max_lateral_accel``, ``margin`` and ``max_lateral_jerk``; the path is relative to the
+    TOML file.
 
     Parameters
     ----------
@@ -71,6 +80,7 @@ def commonroad_source(root: Table, source: str) -> CommonRoadSource:
     planner = root.table("planner", {})
     a_lat = planner.number("max_lateral_accel", DEFAULT_LATERAL_ACCEL, positive=True)
     margin = planner.number("margin", DEFAULT_MARGIN, nonnegative=True)
+    jerk = planner.number("max_lateral_jerk", DEFAULT_LATERAL_JERK, positive=True)
     planner.done()
     return CommonRoadSource(path=path, planning_problem=pp, max_lateral_accel=a_lat,
-                            margin=margin)
+                            margin=margin, max_lateral_jerk=jerk)
