@@ -56,6 +56,7 @@ V_CREEP = 0.3  # m/s, slowest speed of the gap-following profile
 #: Cruise-speed caps tried in turn, as fractions of the initial speed (1.0: no cap)
 CRUISE_SCALES = (1.0, 0.75, 0.5, 0.3)
 WINDOW_MISSED = "no speed profile reaches the goal region in its time window"
+EDGE_TOL = 0.05  # m, a real road edge this little inside the planner's gets no box
 STEER_SHARE = 0.5  # part of the steering-rate limit the path's curvature rate may use
 CURVATURE_TOL = 0.02  # relative excess of v^2 |kappa| over the limit that triggers a re-plan
 CURVATURE_PASSES = 4  # speed-profile passes over the planned path's total curvature
@@ -554,6 +555,7 @@ def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, l
             boxes.append(Obstacle(x=0.5 * (xa + xb), y=0.5 * (lo_c + hi_c),
                                   length=max(seg, 1e-3), width=max(hi_c - lo_c, 1e-3)))
             labels.append(f"CommonRoad obstacle {tr.id}")
+    boxes += _edge_boxes(corridor, stations, s0, ego, labels)
     for lane, s_a, s_b in corridor.closed:
         xa, xb = max(s_a - s0, 0.0), min(s_b - s0, length)
         if xb > xa:
@@ -563,14 +565,46 @@ def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, l
     return boxes
 
 
-def _runs(k: NDArray[np.int64], lo: FloatArray, hi: FloatArray
+def _edge_boxes(corridor: Corridor, stations: FloatArray, s0: float, ego: Ego,
+                labels: list[str]) -> list[Obstacle]:
+    """Boxes where the real road edge lies inside the planner's road (a lane narrower than
+    ``corridor.lane_width``, or off-centre from the reference).
+
+    The planner keeps the ego's centre half its width inside its own road edges and
+    inflates a box by the half width *and* the margin, so a box reaching ``e - margin``
+    keeps the ego box off a real edge ``e`` (``e`` inside by more than the margin); an
+    edge inside by ``EDGE_TOL`` to the margin gets a 1 mm sliver at the planner's edge
+    (conservative by the margin less ``e``). ``labels`` receives what each box stands for.
+    """
+    width = corridor.lanes * corridor.lane_width
+    out: list[Obstacle] = []
+    if corridor.edge_s.size == 0:
+        return out
+    reach = 0.5 * ego.length + ego.margin
+    for side, edge in (("right", corridor.edge_right), ("left", corridor.edge_left)):
+        e = np.interp(s0 + stations, corridor.edge_s, edge)
+        depth = e if side == "right" else width - e  # how far the real edge is inside
+        hit = np.flatnonzero(np.isfinite(depth) & (depth > EDGE_TOL))
+        for a, b, _, deepest in _runs(hit, depth[hit], depth[hit], tol=0.1):
+            t = max(deepest - ego.margin, 1e-3)
+            xa, xb = stations[a], stations[b]
+            seg = (xb - xa) + STATION_STEP - 2.0 * reach
+            out.append(Obstacle(x=0.5 * (xa + xb),
+                                y=0.5 * t if side == "right" else width - 0.5 * t,
+                                length=max(seg, 1e-3), width=t))
+            labels.append(f"the {side} road edge ({deepest:.2f} m inside the "
+                          f"planner's from s = {xa + s0:.0f} to {xb + s0:.0f} m)")
+    return out
+
+
+def _runs(k: NDArray[np.int64], lo: FloatArray, hi: FloatArray, tol: float = 0.5
           ) -> list[tuple[int, int, float, float]]:
-    """Contiguous station runs with d extents within 0.5 m of the run's first."""
+    """Contiguous station runs with d extents within ``tol`` [m] of the run's first."""
     out: list[tuple[int, int, float, float]] = []
     start = 0
     for i in range(1, k.size + 1):
-        if i == k.size or k[i] != k[i - 1] + 1 or abs(lo[i] - lo[start]) > 0.5 \
-                or abs(hi[i] - hi[start]) > 0.5:
+        if i == k.size or k[i] != k[i - 1] + 1 or abs(lo[i] - lo[start]) > tol \
+                or abs(hi[i] - hi[start]) > tol:
             out.append((int(k[start]), int(k[i - 1]), float(lo[start:i].min()),
                         float(hi[start:i].max())))
             start = i

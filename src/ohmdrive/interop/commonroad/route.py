@@ -20,7 +20,9 @@ from __future__ import annotations
 import dataclasses
 import heapq
 import math
+import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from matplotlib.path import Path as MplPath
@@ -62,7 +64,9 @@ class Corridor:
     spine_lane : int
         Index of the spine's lane (0 = rightmost).
     lane_width : float
-        Narrowest lane width along the route [m] (from the lanelet bounds).
+        The planner's lane width [m]: the median of the route's lanelet widths (each the
+        median distance between its bounds). Where the real road is narrower, the planner
+        gets edge boxes (``edge_right``, ``edge_left``).
     lane_offsets : tuple of float
         Measured median offset [m] of each lane's centre line from the reference.
     closed : tuple of (int, float, float)
@@ -71,6 +75,15 @@ class Corridor:
         Lane of the goal lanelet (None for a goal in time only).
     oncoming : tuple of int
         Opposite-direction lanelets made part of the road (to overtake through them).
+    edge_s : ndarray
+        Stations [m] (1 m apart, from 0) of ``edge_right`` and ``edge_left``.
+    edge_right, edge_left : ndarray
+        The real road edges [m] in planner coordinates ``y`` (``y_of_d`` of the outer
+        bounds of the outermost lanes' lanelets; the outermost where lanelets overlap;
+        NaN where that lane is absent).
+    width_range : tuple of float
+        Narrowest and widest width of the spine lane along the reference [m] (its bounds'
+        ``d`` at each vertex).
     reference : str
         What the reference path is: ``"centre line"`` (the spine's, smoothed) or
         ``"in-lane minimum-curvature line"``.
@@ -88,6 +101,10 @@ class Corridor:
     closed: tuple[tuple[int, float, float], ...]
     goal_lane: int | None
     oncoming: tuple[int, ...] = ()
+    edge_s: FloatArray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    edge_right: FloatArray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    edge_left: FloatArray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    width_range: tuple[float, float] = (math.nan, math.nan)
     reference: str = CENTRE_LINE
     reference_shift: float = 0.0
 
@@ -426,6 +443,8 @@ def _layout(task: Task, frame: Frame, route: list[int], spine: list[int],
     offsets: list[list[float]] = [[] for _ in range(lanes)]
     widths = []
     lane_of: dict[int, int] = {}
+    right: list[FloatArray] = []  # (s, d) points of the right road edge, per lanelet
+    left: list[FloatArray] = []
     for g, lid in zip(groups, spine, strict=True):
         base = n_right - g.index(lid)
         for j, member in enumerate(g):
@@ -437,6 +456,16 @@ def _layout(task: Task, frame: Frame, route: list[int], spine: list[int],
             offsets[lane].extend(d.tolist())
             if member in route or member in spine:
                 widths.append(_width(ll))
+            if lane == 0:
+                right.append(_bound_sd(frame, ll.right))
+            if lane == lanes - 1:  # an oncoming lanelet's own right bound is our left
+                same = j == 0 or _same_direction(task, g[j - 1], member)
+                left.append(_bound_sd(frame, ll.left if same else ll.right))
+    w = float(np.median(widths))
+    shift = (n_right + 0.5) * w
+    edge_right = _edge(grid, right, np.nanmin) + shift
+    edge_left = _edge(grid, left, np.nanmax) + shift
+    b_right, b_left = spine_bounds(task, frame, spine)
     closed = []
     for lane in range(lanes):
         gaps = ~covered[lane]
@@ -448,12 +477,36 @@ def _layout(task: Task, frame: Frame, route: list[int], spine: list[int],
         lanes_of_goal = [lane_of[g] for g in goal_lanelets if g in lane_of]
         goal_lane = lanes_of_goal[0] if lanes_of_goal else n_right
     return Corridor(frame=frame, route=tuple(route), spine=tuple(spine), lanes=lanes,
-                    spine_lane=n_right, lane_width=float(min(widths)),
+                    spine_lane=n_right, lane_width=w,
                     lane_offsets=tuple(float(np.median(o)) if o else math.nan
                                        for o in offsets),
                     closed=tuple(closed), goal_lane=goal_lane,
                     oncoming=tuple(sorted({g[-1] for g in groups if oncoming and len(g) > 1
-                                           and not _same_direction(task, g[-2], g[-1])})))
+                                           and not _same_direction(task, g[-2], g[-1])})),
+                    edge_s=grid, edge_right=edge_right, edge_left=edge_left,
+                    width_range=(float(np.min(b_left - b_right)),
+                                 float(np.max(b_left - b_right))))
+
+
+def _bound_sd(frame: Frame, bound: FloatArray) -> FloatArray:
+    """``(s, d)`` rows of a lanelet bound, densified to ``REF_STEP``, sorted by ``s``."""
+    pts = _densify(bound, REF_STEP)
+    s, d = frame.to_frenet(pts[:, 0], pts[:, 1])
+    order = np.argsort(s)
+    return np.stack([s[order], d[order]], axis=1)
+
+
+def _edge(grid: FloatArray, bounds: list[FloatArray], pick: Any) -> FloatArray:
+    """The edge ``d`` on ``grid`` from several lanelets' bounds: each interpolated over its
+    own ``s`` extent, the outermost (``pick``) where they overlap, NaN where none is."""
+    rows = np.full((max(len(bounds), 1), grid.size), np.nan)
+    for i, sd in enumerate(bounds):
+        inside = (grid >= sd[0, 0]) & (grid <= sd[-1, 0])
+        rows[i, inside] = np.interp(grid[inside], sd[:, 0], sd[:, 1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns stay NaN
+        out: FloatArray = pick(rows, axis=0)
+    return out
 
 
 def _same_direction(task: Task, a: int, b: int) -> bool:
