@@ -330,7 +330,7 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
 
     def caps(a_lat: float, steer_scale: float = 1.0) -> FloatArray:
         """The speed caps at lateral limit ``a_lat``, steering-rate caps scaled."""
-        out = np.minimum(np.interp(s, frame.s, _curve_speed(
+        out: FloatArray = np.minimum(np.interp(s, frame.s, _curve_speed(
             frame, limits.road_share * a_lat, limits.window)), v_top)
         out = np.minimum(out, steer_scale * steer)
         if path_cap is not None:

@@ -28,8 +28,7 @@ import numpy as np
 from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 from scipy.interpolate import splev, splprep
-from scipy.optimize import lsq_linear
-from scipy.sparse import diags, identity, vstack
+from scipy.sparse import diags, identity
 
 from ohmdrive.errors import NoPathError
 from ohmdrive.interop.commonroad.frame import Frame
@@ -40,8 +39,8 @@ REF_STEP = 0.5  # m, vertex spacing of the reference path
 LANE_CHANGE_COST = 10.0  # m, cost of one lateral step in the route search
 EXTEND = 60.0  # m of road beyond the goal (or beyond the distance of a time-only goal)
 #: Weight of the squared shift against the squared second differences of the
-#: minimum-curvature line [1/m^2, relative]: keeps the line on the centre where the
-#: curvature does not care (straights); 1e-6 moves a 0.5 m apex shift by < 1 mm
+#: minimum-curvature line [relative, per h^2]: keeps the line on the centre where the
+#: curvature does not care (straights)
 SHIFT_WEIGHT = 1e-6
 CENTRE_LINE = "centre line"
 MIN_CURVATURE = "in-lane minimum-curvature line"
@@ -333,10 +332,11 @@ def min_curvature_line(frame: Frame, lo: FloatArray, hi: FloatArray) -> tuple[Fr
 
     The points ``Q_i = P_i + a_i n_i`` (``P_i``, ``n_i``: the frame's vertices and unit
     normals) minimise ``sum |Q_{i-1} - 2 Q_i + Q_{i+1}|^2 + SHIFT_WEIGHT h^2 sum a_i^2``
-    (``h``: the vertex spacing), a bounded linear least-squares problem (``lsq_linear``).
-    The second difference is ``h^2`` times the curvature vector of the points, so this is
-    the discrete minimum of the integral of the squared curvature: the line that cuts the
-    bends within the bounds.
+    (``h``: the vertex spacing), a bounded linear least-squares problem. The second
+    difference is ``h^2`` times the curvature vector of the points, so this is the discrete
+    minimum of the integral of the squared curvature: the line that cuts the bends within
+    the bounds. Solved exactly by :func:`_bounded_least_squares` (the normal equations
+    are banded: a sparse solve per active-set step).
 
     Parameters
     ----------
@@ -356,15 +356,55 @@ def min_curvature_line(frame: Frame, lo: FloatArray, hi: FloatArray) -> tuple[Fr
     h = float(np.median(np.diff(frame.s)))
     d2 = diags([np.ones(n - 2), -2.0 * np.ones(n - 2), np.ones(n - 2)], [0, 1, 2],
                shape=(n - 2, n))
-    a_mat = vstack([d2 @ diags(frame.nx), d2 @ diags(frame.ny),
-                    math.sqrt(SHIFT_WEIGHT) * h * identity(n)]).tocsr()
-    b = np.concatenate([-(d2 @ frame.x), -(d2 @ frame.y), np.zeros(n)])
+    ax, ay = d2 @ diags(frame.nx), d2 @ diags(frame.ny)
+    hess = (ax.T @ ax + ay.T @ ay + SHIFT_WEIGHT * h**2 * identity(n)).tocsc()
+    grad0 = ax.T @ (d2 @ frame.x) + ay.T @ (d2 @ frame.y)
     mid = 0.5 * (lo + hi)
-    lo_c, hi_c = np.minimum(lo, mid), np.maximum(hi, mid + 1e-9)
-    res = lsq_linear(a_mat, b, bounds=(lo_c, hi_c), tol=1e-12, lsmr_tol="auto")
-    shift = np.clip(np.asarray(res.x, dtype=np.float64), lo_c, hi_c)
+    shift = _bounded_least_squares(hess, np.asarray(grad0, dtype=np.float64),
+                                   np.minimum(lo, mid), np.maximum(hi, mid))
     line = Frame.from_points(frame.x + shift * frame.nx, frame.y + shift * frame.ny)
     return line, shift
+
+
+def _bounded_least_squares(hess: Any, grad0: FloatArray, lo: FloatArray, hi: FloatArray,
+                           iterations: int = 5000) -> FloatArray:
+    """``argmin 1/2 a^T H a + g^T a`` over ``lo <= a <= hi`` (``H`` sparse positive
+    definite): the primal active-set method (Nocedal and Wright, Numerical Optimization,
+    2nd ed., Algorithm 16.3). From a feasible point, step towards the minimum over the
+    free variables (the others held at their bounds), stopping at the first bound in the
+    way, which joins the active set; at a free minimum, release the bound whose multiplier
+    has the wrong sign by the most, or stop (the KKT conditions hold)."""
+    from scipy.sparse.linalg import spsolve
+
+    n = grad0.size
+    a = np.clip(np.zeros(n), lo, hi)
+    free = lo < hi
+    scale = max(1.0, float(np.abs(grad0).max()))
+    for _ in range(iterations):
+        idx = np.flatnonzero(free)
+        fixed = ~free
+        if idx.size:
+            rhs = -(grad0[idx] + hess[idx][:, fixed] @ a[fixed])
+            target = np.atleast_1d(spsolve(hess[idx][:, idx].tocsc(), rhs))
+            step = target - a[idx]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                room = np.where(step > 0.0, (hi[idx] - a[idx]) / step,
+                                np.where(step < 0.0, (lo[idx] - a[idx]) / step, np.inf))
+            k = int(np.argmin(room))
+            if room[k] < 1.0:  # a bound in the way: stop there, it becomes active
+                a[idx] += max(room[k], 0.0) * step
+                a[idx[k]] = hi[idx[k]] if step[k] > 0.0 else lo[idx[k]]
+                free[idx[k]] = False
+                continue
+            a[idx] = target
+        g = hess @ a + grad0  # the multipliers of the active bounds
+        movable = fixed & (lo < hi)
+        wrong = np.where(movable & (a <= lo), -g, 0.0) + np.where(movable & (a >= hi), g, 0.0)
+        j = int(np.argmax(wrong))
+        if wrong[j] <= 1e-12 * scale:
+            break
+        free[j] = True
+    return a
 
 
 def _width(ll: Lanelet) -> float:

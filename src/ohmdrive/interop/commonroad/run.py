@@ -318,6 +318,8 @@ def plan_summary(task: Task, plan: CRPlan) -> dict[str, Any]:
         "scenario_id": task.scenario_id, "planning_problem": task.problem_id,
         "route": list(c.route), "reference_lanelets": list(c.spine), "lanes": c.lanes,
         "lane_width_m": round(c.lane_width, 4),
+        "spine_lane_width_range_m": [_finite(w, 4) for w in c.width_range],
+        "reference": c.reference, "reference_shift_m": round(c.reference_shift, 4),
         "lane_offsets_m": [_finite(o, 3) for o in c.lane_offsets],
         "closed_lane_stretches": [list(v) for v in c.closed],
         "start_s_m": round(plan.s0, 3), "start_d_m": round(plan.d0, 3),
@@ -329,6 +331,7 @@ def plan_summary(task: Task, plan: CRPlan) -> dict[str, Any]:
         "cruise_cap_mps": None if not math.isfinite(plan.cruise_cap)
         else round(plan.cruise_cap, 3),
         "constant_speed": plan.constant_speed, "speed_profile": speed_kind(plan),
+        "longitudinal_limits": plan.longitudinal,
         "speed_min_mps": round(float(plan.v.min()), 3),
         "speed_max_mps": round(float(plan.v.max()), 3),
         "horizon_s": round(plan.horizon, 3), "planner_boxes": len(plan.obstacles),
@@ -352,6 +355,8 @@ def speed_kind(plan: CRPlan) -> str:
         kind = "constant"
     elif math.isfinite(plan.cruise_cap):
         kind = f"cruise capped at {plan.cruise_cap:.3g} m/s"
+    elif plan.longitudinal != "comfort":
+        kind = f"{plan.longitudinal} on the {plan.corridor.reference}"
     else:
         kind = "curve-limited cruise"
     return kind + (", oncoming lane" if plan.corridor.oncoming else "")

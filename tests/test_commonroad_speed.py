@@ -1,0 +1,311 @@
+"""CommonRoad planner: the minimum-time speed profile, the in-lane minimum-curvature line,
+the steering-rate and lateral-jerk budgets, the real road edges and ``planner.max_lateral_jerk``
+(issue 12, docs/commonroad.md, "Speed profile")."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+pytest.importorskip("commonroad")
+pytest.importorskip("commonroad_dc")
+
+from ohmdrive.cli import main
+from ohmdrive.errors import NoPathError
+from ohmdrive.interop.commonroad import generate
+from ohmdrive.interop.commonroad.frame import Frame
+from ohmdrive.interop.commonroad.planner import (
+    EDGE_TOL,
+    MIN_TIME,
+    STEER_SHARE,
+    PlanOptions,
+    _edge_boxes,
+    _lateral_budgets,
+    _Profile,
+    _profile,
+    _station_min,
+    _steer_speed,
+)
+from ohmdrive.interop.commonroad.route import Corridor, min_curvature_line
+from ohmdrive.interop.commonroad.run import plan_scenario, xml_scenario
+from ohmdrive.planning import Ego
+
+_ROOT = Path(__file__).resolve().parents[1]
+SHARED = next((p for p in (_ROOT / "../shared/commonroad", _ROOT / "../../shared/commonroad")
+               if p.is_dir()), _ROOT / "../shared/commonroad")
+needs_shared = pytest.mark.skipif(not SHARED.is_dir(),
+                                  reason=f"public CommonRoad scenarios not found at {SHARED}")
+
+
+def _corridor(frame: Frame, **kw: object) -> Corridor:
+    base: dict[str, object] = dict(frame=frame, route=(), spine=(), lanes=1, spine_lane=0,
+                                   lane_width=3.5, lane_offsets=(0.0,), closed=(),
+                                   goal_lane=None)
+    base.update(kw)
+    return Corridor(**base)  # type: ignore[arg-type]
+
+
+# --- the minimum-time profile (forward-backward passes) -----------------------------------
+
+@settings(max_examples=60, deadline=None)
+@given(caps=st.lists(st.floats(2.0, 25.0), min_size=5, max_size=40),
+       v0=st.floats(2.0, 25.0), accel=st.floats(0.5, 4.0), decel=st.floats(1.0, 9.0))
+def test_profile_is_the_fastest_within_the_caps_and_limits(
+        caps: list[float], v0: float, accel: float, decel: float) -> None:
+    # stations 2 m apart, a cap at each; v0 within what braking can bring down to every
+    # cap ahead (the other case, braking forced from t = 0, has its own test)
+    sigma = np.arange(len(caps)) * 2.0
+    cap = np.array(caps)
+    gap = sigma[None, :] - sigma[:, None]
+    ahead = np.where(gap >= 0.0, np.sqrt(np.maximum(cap[None, :]**2 + 2.0 * decel * gap, 0.0)),
+                     np.inf).min(axis=1)
+    v0 = min(v0, float(ahead[0]))
+    prof = _profile(sigma, sigma, v0, cap, accel, decel)
+    v = prof.v
+    assert v[0] == pytest.approx(max(v0, 1.5))
+    dv2 = np.diff(v**2) / np.diff(sigma)
+    assert dv2.max() <= 2.0 * accel + 1e-6 and dv2.min() >= -2.0 * decel - 1e-6
+    assert np.all(v <= np.maximum(cap, 1.5) + 1e-6) or v0 > cap[0]
+    # the fastest such profile: any profile within the caps and the two limits has, at
+    # station i, v_i <= sqrt(c_j^2 + 2 decel (s_j - s_i)) for every j >= i and
+    # v_i <= sqrt(c_j^2 + 2 accel (s_i - s_j)) for every j <= i (c_0 = v0): v reaches it
+    start = cap.copy()
+    start[0] = v0
+    behind = np.where(gap <= 0.0, np.sqrt(np.maximum(start[None, :]**2 - 2.0 * accel * gap,
+                                                     0.0)), np.inf).min(axis=1)
+    bound = np.minimum(ahead, behind)
+    bound[0] = v0
+    assert np.allclose(v, np.maximum(bound, 1.5), atol=1e-6)
+    # time: the trapezoid rule of d sigma / v
+    assert prof.t[-1] == pytest.approx(float(np.sum(2.0 * np.diff(sigma) / (v[1:] + v[:-1]))))
+
+
+def test_station_min_holds_the_cap_between_stations() -> None:
+    s = np.arange(0.0, 10.0, 1.0)
+    at = np.array([2.5, 7.2])
+    value = np.array([3.0, 4.0])
+    out = _station_min(s, at, value)
+    # a sample between two stations caps both (the profile is linear between them)
+    near = np.abs(s[:, None] - at[None, :]) < 1.0
+    expect = np.minimum(np.interp(s, at, value),
+                        np.where(near, value[None, :], np.inf).min(axis=1))
+    assert np.array_equal(out, expect)
+    assert out[2] == out[3] == 3.0 and out[8] == 4.0
+
+
+# --- steering rate and lateral jerk ---------------------------------------------------------
+
+@settings(max_examples=40, deadline=None)
+@given(c=st.floats(1e-3, 0.05), k0=st.floats(-0.2, 0.2), wheelbase=st.floats(2.0, 3.5),
+       rate=st.floats(0.2, 1.0))
+def test_steer_speed_is_the_kinematic_steering_rate_bound(
+        c: float, k0: float, wheelbase: float, rate: float) -> None:
+    # a clothoid kappa = k0 + c s: a car at the cap speed v steers at
+    # d/dt atan(L kappa) = L c v / (1 + (L kappa)^2) = STEER_SHARE rate exactly
+    s = np.linspace(0.0, 10.0, 41)
+    kappa = k0 + c * s
+    v = _steer_speed(s, kappa, PlanOptions(wheelbase=wheelbase, max_steer_rate=rate))
+    steer_rate = wheelbase * c * v / (1.0 + (wheelbase * kappa) ** 2)
+    assert np.allclose(steer_rate, STEER_SHARE * rate, rtol=1e-9)
+    assert np.all(np.isinf(_steer_speed(s, kappa, PlanOptions())))  # no limit: no cap
+
+
+def test_lateral_budgets_take_the_roads_curvature_rate_off() -> None:
+    # a clothoid road kappa_r = c s at constant speed v: the road's own lateral jerk is
+    # v^3 c (a_x = 0), the lane change may use j - v^3 c; on a straight road the whole j
+    c, v = 1e-4, 10.0
+    s = np.linspace(0.0, 200.0, 801)
+    theta = 0.5 * c * s**2
+    x = np.concatenate([[0.0], np.cumsum(np.cos(theta[:-1]) * np.diff(s))])
+    y = np.concatenate([[0.0], np.cumsum(np.sin(theta[:-1]) * np.diff(s))])
+    frame = Frame.from_points(x, y)
+    stations = np.arange(0.0, 150.0, 1.0)
+    prof = _Profile(stations, stations, np.full(stations.size, v), stations / v)
+    opts = PlanOptions()
+    accel, jerk = _lateral_budgets(_corridor(frame), prof, 20.0, 100.0, opts, v)
+    assert jerk == pytest.approx(opts.max_lateral_jerk - v**3 * c, rel=0.02)
+    # the curvature is largest at the far end of the stretch: a_lat - v^2 kappa_r there
+    assert accel == pytest.approx(opts.max_lateral_accel - v**2 * c * 119.0, rel=0.02)
+    straight = Frame.from_points(s, np.zeros_like(s))
+    accel, jerk = _lateral_budgets(_corridor(straight), prof, 20.0, 100.0, opts, v)
+    assert (accel, jerk) == pytest.approx((opts.max_lateral_accel, opts.max_lateral_jerk))
+
+
+# --- the in-lane minimum-curvature line ---------------------------------------------------
+
+def _corner(angle: float, radius: float, straight: float = 30.0) -> Frame:
+    """A straight, a circular arc turning left by ``angle``, a straight (0.5 m vertices)."""
+    a = np.linspace(0.0, angle, max(3, math.ceil(radius * angle / 0.5) + 1))
+    arc = np.stack([straight + radius * np.sin(a), radius * (1.0 - np.cos(a))], axis=1)
+    lead = np.stack([np.arange(0.0, straight, 0.5), np.zeros(round(straight / 0.5))], axis=1)
+    h = np.array([math.cos(angle), math.sin(angle)])
+    tail = arc[-1] + np.arange(0.5, straight, 0.5)[:, None] * h
+    pts = np.concatenate([lead, arc, tail])
+    return Frame.from_points(pts[:, 0], pts[:, 1])
+
+
+def _energy(centre: Frame, shift: np.ndarray) -> float:
+    """The objective of :func:`min_curvature_line` at ``shift`` (in its own units)."""
+    from ohmdrive.interop.commonroad.route import SHIFT_WEIGHT
+
+    h = float(np.median(np.diff(centre.s)))
+    qx, qy = centre.x + shift * centre.nx, centre.y + shift * centre.ny
+    return float(np.sum(np.diff(qx, 2) ** 2 + np.diff(qy, 2) ** 2)
+                 + SHIFT_WEIGHT * h**2 * np.sum(shift**2))
+
+
+@settings(max_examples=30, deadline=None)
+@given(angle=st.floats(0.3, 1.5), radius=st.floats(6.0, 40.0), half=st.floats(0.1, 1.0))
+def test_min_curvature_line_stays_in_its_bounds_and_lowers_the_curvature(
+        angle: float, radius: float, half: float) -> None:
+    centre = _corner(angle, radius)
+    n = centre.s.size
+    line, shift = min_curvature_line(centre, np.full(n, -half), np.full(n, half))
+    assert np.all(shift >= -half - 1e-9) and np.all(shift <= half + 1e-9)
+    # its objective is at most the centre line's (shift 0 is feasible) and the KKT
+    # conditions hold: the gradient vanishes where the shift is inside its bounds
+    assert _energy(centre, shift) <= _energy(centre, np.zeros(n)) + 1e-15
+    eps = 1e-6
+    inside = np.flatnonzero((shift > -half + 1e-6) & (shift < half - 1e-6))
+    for i in inside[:: max(1, inside.size // 10)]:
+        up, down = shift.copy(), shift.copy()
+        up[i] += eps
+        down[i] -= eps
+        slope = (_energy(centre, up) - _energy(centre, down)) / (2.0 * eps)
+        assert abs(slope) < 1e-6
+    assert np.allclose(line.x, centre.x + shift * centre.nx)
+
+
+@pytest.mark.parametrize(("angle", "radius", "half"),
+                         [(1.5, 6.0, 0.25), (0.3125, 7.0, 1.0), (1.0, 15.0, 0.6)])
+def test_min_curvature_line_is_the_bounded_least_squares_minimum(
+        angle: float, radius: float, half: float) -> None:
+    # cross-check against scipy's bounded-variable least squares (BVLS, an independent
+    # active-set code) on the same objective
+    from scipy.optimize import lsq_linear
+    from scipy.sparse import diags, identity, vstack
+
+    from ohmdrive.interop.commonroad.route import SHIFT_WEIGHT
+
+    centre = _corner(angle, radius, straight=8.0)
+    n = centre.s.size
+    lo, hi = np.full(n, -half), np.full(n, half)
+    _, shift = min_curvature_line(centre, lo, hi)
+    d2 = diags([np.ones(n - 2), -2.0 * np.ones(n - 2), np.ones(n - 2)], [0, 1, 2],
+               shape=(n - 2, n))
+    h = float(np.median(np.diff(centre.s)))
+    a = vstack([d2 @ diags(centre.nx), d2 @ diags(centre.ny),
+                math.sqrt(SHIFT_WEIGHT) * h * identity(n)]).toarray()
+    b = np.concatenate([-(d2 @ centre.x), -(d2 @ centre.y), np.zeros(n)])
+    ref = lsq_linear(a, b, bounds=(lo, hi), method="bvls", tol=1e-14)
+    assert np.allclose(shift, ref.x, atol=1e-7)
+    assert _energy(centre, shift) == pytest.approx(_energy(centre, ref.x), rel=1e-9)
+
+
+def test_min_curvature_line_keeps_pinned_shifts() -> None:
+    centre = _corner(1.0, 15.0)
+    lo, hi = np.full(centre.s.size, -0.6), np.full(centre.s.size, 0.6)
+    pin = centre.s <= 10.0
+    lo[pin] = hi[pin] = 0.25
+    _, shift = min_curvature_line(centre, lo, hi)
+    assert np.allclose(shift[pin], 0.25, atol=1e-8)
+
+
+# --- the real road edges ----------------------------------------------------------------
+
+def test_edge_boxes_keep_the_ego_off_a_real_edge_inside_the_planners() -> None:
+    frame = Frame.from_points(np.arange(0.0, 101.0), np.zeros(101))
+    grid = np.arange(0.0, 101.0)
+    right = np.where((grid >= 40.0) & (grid <= 60.0), 0.8, 0.0)  # the lane narrows by 0.8
+    left = np.where(grid >= 80.0, 3.5 - 0.2, 3.5)  # 0.2 m inside: a sliver
+    corridor = _corridor(frame, edge_s=grid, edge_right=right, edge_left=left)
+    ego = Ego(length=4.5, width=1.6, speed=10.0, margin=0.3)
+    labels: list[str] = []
+    boxes = _edge_boxes(corridor, np.arange(0.0, 90.0, 1.0), 0.0, ego, labels)
+    assert len(boxes) == len(labels) == 2
+    r, lf = boxes
+    # inflated by half the ego width and the margin, the box keeps the ego's centre
+    # 0.8 + 0.8 m from the planner's right edge, its side on the real edge
+    assert r.y + 0.5 * r.width + 0.5 * ego.width + ego.margin == pytest.approx(0.8 + 0.8)
+    # ... over exactly the narrow stretch (inflated by the half length and the margin)
+    assert r.x - 0.5 * r.length - 0.5 * ego.length - ego.margin == pytest.approx(39.5)
+    assert r.x + 0.5 * r.length + 0.5 * ego.length + ego.margin == pytest.approx(60.5)
+    # 0.2 m (> EDGE_TOL, < the margin) inside: a 1 mm sliver at the planner's left edge
+    assert 0.2 > EDGE_TOL and lf.width == pytest.approx(1e-3) and lf.y > 3.49
+    assert "right road edge (0.80 m inside" in labels[0]
+
+
+# --- the TOML key -----------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def scenarios(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("crs")
+    return {p.stem: p for p in generate.write_all(folder)}
+
+
+def _toml(xml: Path, extra: str) -> Path:
+    toml = xml.parent / f"{xml.stem}-jerk.toml"
+    toml.write_text(f'name = "x"\n[vehicle]\npreset = "commonroad2"\n[road]\n'
+                    f'commonroad = "{xml.name}"\n[reference]\nkind = "lane-change"\n'
+                    f'[controller]\nkind = "stanley"\n[planner]\n{extra}\n'
+                    '[simulation]\nduration = 60.0\ndt = 0.01\n')
+    return toml
+
+
+def test_toml_max_lateral_jerk_reaches_the_planner(scenarios: dict[str, Path],
+                                                   tmp_path: Path) -> None:
+    from ohmdrive.scenario import load_scenario
+
+    toml = _toml(scenarios["straight-stopped-car"], "max_lateral_jerk = 2.0")
+    s = load_scenario(toml)
+    assert s.commonroad is not None and s.commonroad.max_lateral_jerk == 2.0
+    # the path's curvature rate stays within 2 / v^3 (v: the plan's top speed, at which
+    # the planner checks it), below the default's 5 / v^3 that the default plan reaches
+    def peak_rate(plan: object) -> float:
+        _, _, d2 = plan.path.evaluate(plan.path.x)  # type: ignore[attr-defined]
+        return float(np.abs(np.gradient(d2, plan.path.x)).max())  # type: ignore[attr-defined]
+
+    _, soft = plan_scenario(s)
+    _, hard = plan_scenario(xml_scenario(scenarios["straight-stopped-car"]))
+    v = float(soft.v.max())
+    assert peak_rate(soft) <= 2.0 / v**3 * 1.05
+    assert peak_rate(hard) > 2.0 / v**3 * 1.05
+    # the command line reads it too
+    assert main(["plan", str(toml), "--out", str(tmp_path / "plan")]) == 0
+
+
+def test_toml_max_lateral_jerk_must_be_positive(scenarios: dict[str, Path], tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    toml = _toml(scenarios["straight-stopped-car"], "max_lateral_jerk = -1.0")
+    out = tmp_path / "out"
+    assert main(["plan", str(toml), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "planner.max_lateral_jerk" in err and str(toml) in err
+    assert not out.exists()
+
+
+# --- Flensburg --------------------------------------------------------------------------
+
+@needs_shared
+def test_flensburg_needs_more_than_the_ks_steering_rate_allows() -> None:
+    # the comfort profile misses the window [9.9, 10] s; so does the minimum-time profile
+    # on the in-lane minimum-curvature line, also at CommonRoad's full steering rate
+    # 0.4 rad/s with no lateral-acceleration limit at all
+    with pytest.raises(NoPathError) as info:
+        plan_scenario(xml_scenario(SHARED / "DEU_Flensburg-15_1_T-1.xml"))
+    msg = info.value.message
+    assert msg.startswith("no speed profile reaches the goal region in its time window "
+                          "[9.9, 10] s: the minimum-time profile (in-lane minimum-curvature "
+                          "line")
+    assert f"+{MIN_TIME.accel:g}/-{MIN_TIME.decel:g} m/s^2" in msg
+    found = re.search(r"even at the full steering rate 0.4 rad/s \(CommonRoad's KS bound\) "
+                      r"and no lateral limit it enters at ([\d.]+) s", msg)
+    assert found is not None and float(found.group(1)) > 10.0 - 0.3
+    assert "missing capability, a path outside the ego lanelet's bounds" in msg
