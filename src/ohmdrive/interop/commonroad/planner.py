@@ -341,7 +341,7 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
             lo, hi = goal.velocity
             out[s >= goal.s_lo] = np.minimum(out[s >= goal.s_lo],
                                              max(min(hi, 0.5 * (lo + hi)), min(V_MIN, hi)))
-        return out
+        return np.asarray(out, dtype=np.float64)
 
     def ok(p: _Profile) -> bool:
         if s_target is None:
