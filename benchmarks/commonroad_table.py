@@ -42,8 +42,9 @@ VARIANTS: dict[str, dict[str, Any]] = {
 }
 #: Its closed loop runs at sub-millisecond RK4 steps (0.3 m/s): in the main table only
 SLOW = {"USA_US101-4_1_T-1"}
-#: The refused S-bend, planned again with higher lateral-acceleration limits
-STRETCH = ("DEU_Flensburg-15_1_T-1", (6.0, 8.0, 12.0))
+#: The refused S-bend, planned again with higher lateral-acceleration limits (the
+#: steering rate binds: the earliest entry into the goal stays the same)
+STRETCH = ("DEU_Flensburg-15_1_T-1", (6.0, 12.0))
 PLANTS = ("bicycle", "nonlinear")
 TRACKED = 0.5  # m: "ok" needs every check and a cross-track error below this after 2 s
 

@@ -52,7 +52,10 @@ STATION_STEP = 1.0  # m
 CURVE_WINDOW = 5.0  # m, half window of the curvature average for the curve speed
 TIME_MARGIN = 0.3  # s, kept inside the goal's time window
 GAP_GAIN = 1.5  # 1/s, natural frequency of the gap-following law
-V_CREEP = 0.3  # m/s, slowest speed of the gap-following profile
+#: m/s, slowest speeds of the gap-following profile, tried in turn: US101 (the ego creeps
+#: in a jam) solves at 0.6 m/s, and the closed loop's RK4 step (stable at the lowest
+#: speed, ``run._stable_step``) is twice that of 0.3 m/s
+CREEP_SPEEDS = (0.6, 0.3)
 #: Cruise-speed caps tried in turn, as fractions of the initial speed (1.0: no cap)
 CRUISE_SCALES = (1.0, 0.75, 0.5, 0.3)
 WINDOW_MISSED = "no speed profile reaches the goal region in its time window"
@@ -456,12 +459,28 @@ def _lane_intervals(task: Task, corridor: Corridor, s0: float, d0: float, band: 
 
 def _gap_profile(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0: float,
                  ego_length: float, ego_width: float, opts: PlanOptions) -> _Profile:
+    """:func:`_gap_profile_at` at the slowest speeds of :data:`CREEP_SPEEDS` in turn
+    (the fastest that works: the closed loop's RK4 step shrinks with the slowest speed);
+    the last one's error if none works."""
+    error: NoPathError | None = None
+    for creep in CREEP_SPEEDS:
+        try:
+            return _gap_profile_at(task, corridor, goal, s0, d0, ego_length, ego_width, opts,
+                                   creep)
+        except NoPathError as exc:
+            error = exc
+    raise error if error is not None else NoPathError("no creep speed", key="obstacles")
+
+
+def _gap_profile_at(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0: float,
+                    ego_length: float, ego_width: float, opts: PlanOptions, creep: float
+                    ) -> _Profile:
     """Keep the lane and ride in the middle of the gap the ego starts in.
 
     At each step the gap is bounded by the nearest obstacle in the lane behind and ahead of
     the ego (their predicted trajectories); the ego's station follows the gap's middle
     through a critically damped second-order law (``GAP_GAIN``) within ``-DECEL`` to
-    ``ACCEL`` and speeds >= ``V_CREEP``; with nobody ahead it keeps its initial speed, with
+    ``ACCEL`` and speeds >= ``creep`` [m/s]; with nobody ahead it keeps its initial speed, with
     nobody behind it aims 2 m behind the gap's front.
 
     Raises
@@ -491,7 +510,7 @@ def _gap_profile(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0
         rate = 0.0 if math.isnan(mid_prev) else (mid - mid_prev) / dt
         mid_prev = mid
         acc = GAP_GAIN**2 * (mid - pos[k]) + 2.0 * GAP_GAIN * (rate - vel[k])
-        vel[k + 1] = max(vel[k] + dt * min(max(acc, -DECEL), ACCEL), V_CREEP)
+        vel[k + 1] = max(vel[k] + dt * min(max(acc, -DECEL), ACCEL), creep)
         pos[k + 1] = pos[k] + 0.5 * dt * (vel[k] + vel[k + 1])
     for k in range(n + 1):
         for lo, hi in lanes[k]:
