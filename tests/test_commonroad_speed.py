@@ -309,3 +309,28 @@ def test_flensburg_needs_more_than_the_ks_steering_rate_allows() -> None:
                       r"and no lateral limit it enters at ([\d.]+) s", msg)
     assert found is not None and float(found.group(1)) > 10.0 - 0.3
     assert "missing capability, a path outside the ego lanelet's bounds" in msg
+
+
+def test_profile_is_run_again_over_the_planned_paths_curvature(
+        scenarios: dict[str, Path], monkeypatch: pytest.MonkeyPatch) -> None:
+    # curve-slow-car at 2.5 m/s^2: the first plan's pass around the slower car on the
+    # curve steers faster than half the 0.4 rad/s limit; the speed profile runs again
+    # under the path's caps and the path is planned again at the new times
+    import ohmdrive.interop.commonroad.planner as planner
+
+    calls: list[float] = []
+    first = planner._plan_path_at
+
+    def spy(*args: object, **kw: object) -> object:
+        plan = first(*args, **kw)  # type: ignore[arg-type]
+        calls.append(plan.peak_lateral_accel)
+        return plan
+
+    monkeypatch.setattr(planner, "_plan_path_at", spy)
+    s = xml_scenario(scenarios["curve-slow-car"], None, {"planner.max_lateral_accel": 2.5})
+    _, plan = plan_scenario(s)
+    assert len(calls) >= 2
+    opts = PlanOptions(max_steer_rate=s.params.steer_rate_max, wheelbase=s.params.wheelbase)
+    steer = _steer_speed(plan.s, plan.kappa, opts)
+    assert float(np.max(plan.v / steer)) <= 1.02
+    assert plan.peak_lateral_accel <= 2.5 * 1.02
