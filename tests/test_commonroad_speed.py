@@ -334,3 +334,34 @@ def test_profile_is_run_again_over_the_planned_paths_curvature(
     steer = _steer_speed(plan.s, plan.kappa, opts)
     assert float(np.max(plan.v / steer)) <= 1.02
     assert plan.peak_lateral_accel <= 2.5 * 1.02
+
+
+def _tight_curve(path: Path, steps: tuple[int, int]) -> Path:
+    """One lane: a 20 m straight, then a left arc (right bound R = 25 m, 3 rad); the ego at
+    10 m/s on the straight; the goal 8 m long, 48 m ahead, in the arc (R = 23.25 m at the
+    lane centre: 8.35 m/s at 3 m/s^2)."""
+    from ohmdrive.interop.commonroad.generate import LANE, _arc, _lanelet, _line, _problem, _write
+
+    lead, radius = 20.0, 25.0
+    lanes = [_lanelet(1, _line(0.0, lead, 0.0), _line(0.0, lead, LANE), successor=[2]),
+             _lanelet(2, _arc(radius, 3.0, 0.0, lead), _arc(radius, 3.0, LANE, lead),
+                      predecessor=[1])]
+    rc = radius - 0.5 * LANE
+    a = 30.0 / rc
+    goal = (lead + rc * math.sin(a), radius - rc * math.cos(a))
+    pp = _problem(100, (2.0, 0.5 * LANE, 0.0, 10.0), goal, (8.0, LANE), a, steps)
+    return _write(path, "ohmdrive-tight-curve", lanes, [], pp)
+
+
+def test_min_time_refusal_names_the_lateral_limit_it_would_need(tmp_path: Path) -> None:
+    # window [4.2, 4.6] s: the comfort profile misses it, so the minimum-time profile is
+    # tried; it enters the goal too late at 3 m/s^2 and says what limit would do
+    xml = _tight_curve(tmp_path / "tight.xml", (42, 46))
+    with pytest.raises(NoPathError) as info:
+        plan_scenario(xml_scenario(xml))
+    msg = info.value.message
+    assert "the minimum-time profile (in-lane minimum-curvature line" in msg
+    found = re.search(r"enters it at ([\d.]+) s at the earliest", msg)
+    assert found is not None and float(found.group(1)) > 4.6 - 0.3
+    need = re.search(r"needs a lateral-acceleration limit of about ([\d.]+) m/s\^2", msg)
+    assert need is not None and float(need.group(1)) > 3.0

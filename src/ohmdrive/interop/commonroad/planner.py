@@ -399,23 +399,28 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
         return float(np.interp(max(goal.s_lo, s0) + 1.0, p.s, p.t))
 
     latest = goal.t_hi - TIME_MARGIN
+    shared = fastest_entry(1e3)  # no lateral limit, the profile's share of the steer rate
     full = fastest_entry(1e3, 1.0 / STEER_SHARE)  # no lateral limit, the whole steer rate
     k_peak = int(np.argmax(np.abs(frame.kappa) * (frame.s >= s0)))
     velocity = " and the goal velocity" if goal.velocity is not None else ""
-    if full > latest:
+    if shared <= latest:
+        lo_a, hi_a = opts.max_lateral_accel, 1e3
+        for _ in range(40):
+            mid = math.sqrt(lo_a * hi_a)
+            lo_a, hi_a = (lo_a, mid) if fastest_entry(mid) <= latest else (mid, hi_a)
+        need = (f"it needs a lateral-acceleration limit of about {hi_a:.2f} m/s^2 "
+                "(planner.max_lateral_accel; estimated on this path, whose own curvature "
+                "changes with the speed)")
+    elif full <= latest:
+        need = (f"with no lateral limit it enters at {shared:.2f} s, at the full steering "
+                f"rate {opts.max_steer_rate:g} rad/s at {full:.2f} s: missing capability, "
+                f"steering faster than {STEER_SHARE:g} of the limit (the feedback's reserve)")
+    else:
         need = (f"even at the full steering rate {opts.max_steer_rate:g} rad/s (CommonRoad's "
                 f"KS bound) and no lateral limit it enters at {full:.2f} s, held back by "
                 f"its sharpest bend (curvature {abs(frame.kappa[k_peak]):.3f} 1/m, "
                 f"{frame.s[k_peak] - s0:.0f} m ahead): missing capability, a path outside "
                 "the ego lanelet's bounds (ohmdrive keeps the ego box inside them)")
-    else:
-        lo_a, hi_a = opts.max_lateral_accel, 1e3
-        for _ in range(40):
-            mid = math.sqrt(lo_a * hi_a)
-            lo_a, hi_a = (lo_a, mid) if fastest_entry(mid, 1.0 / STEER_SHARE) <= latest \
-                else (mid, hi_a)
-        need = (f"it needs a lateral-acceleration limit of {hi_a:.2f} m/s^2 "
-                "(planner.max_lateral_accel) with the full steering rate")
     raise NoPathError(
         f"{WINDOW_MISSED} {window}: the minimum-time profile ({corridor.reference}, "
         f"{corridor.reference_shift:.2f} m off the centre line at most; lateral "

@@ -42,6 +42,7 @@ EXTEND = 60.0  # m of road beyond the goal (or beyond the distance of a time-onl
 #: minimum-curvature line [relative, per h^2]: keeps the line on the centre where the
 #: curvature does not care (straights)
 SHIFT_WEIGHT = 1e-6
+PIN_FUNNEL = 0.01  # 1/m, the funnel d_start +- PIN_FUNNEL (s - s_start)^2 of the line
 CENTRE_LINE = "centre line"
 MIN_CURVATURE = "in-lane minimum-curvature line"
 
@@ -433,7 +434,7 @@ def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | N
         None: the reference is the smoothed centre line. Otherwise the in-lane
         minimum-curvature line, kept this far [m] inside the spine lanelet's bounds (the
         ego's half width and margin) and through the initial state (pinned from the
-        frame's start to it).
+        frame's start to it, then within a parabolic funnel ``PIN_FUNNEL``).
 
     Raises
     ------
@@ -464,8 +465,11 @@ def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | N
     right, left = spine_bounds(task, frame, spine)
     lo, hi = right + inset, left - inset
     s_start, d_start = frame.to_frenet(st.x, st.y)
-    pin = frame.s <= float(s_start)
-    lo[pin] = hi[pin] = float(d_start)
+    # pinned up to the start, then a parabolic funnel: the line leaves the ego's offset
+    # with a curvature of at most about 2 PIN_FUNNEL (no kink right after the pin)
+    past = np.maximum(frame.s - float(s_start), 0.0)
+    lo = np.maximum(lo, float(d_start) - PIN_FUNNEL * past**2)
+    hi = np.minimum(hi, float(d_start) + PIN_FUNNEL * past**2)
     line, shift = min_curvature_line(frame, lo, hi)
     return dataclasses.replace(_layout(task, line, route, spine, goal_lanelets, oncoming),
                                reference=MIN_CURVATURE,
