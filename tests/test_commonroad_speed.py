@@ -365,3 +365,30 @@ def test_min_time_refusal_names_the_lateral_limit_it_would_need(tmp_path: Path) 
     assert found is not None and float(found.group(1)) > 4.6 - 0.3
     need = re.search(r"needs a lateral-acceleration limit of about ([\d.]+) m/s\^2", msg)
     assert need is not None and float(need.group(1)) > 3.0
+
+
+def test_min_time_profile_meets_a_window_the_comfort_one_misses(tmp_path: Path) -> None:
+    # window [4.6, 5.0] s: the comfort profile (0.75 x 3 m/s^2 on the centre line's
+    # curvature, -3 m/s^2) reaches the goal too late; the minimum-time profile on the
+    # in-lane minimum-curvature line (3 m/s^2, -6 m/s^2) meets it, and the driven run
+    # passes CommonRoad's checks
+    from ohmdrive.interop.commonroad.planner import COMFORT, _goal_window, _speed_plan
+    from ohmdrive.interop.commonroad.route import MIN_CURVATURE, build_corridor
+    from ohmdrive.interop.commonroad.run import simulate_scenario
+
+    xml = _tight_curve(tmp_path / "tight.xml", (46, 50))
+    s = xml_scenario(xml)
+    task, plan = plan_scenario(s)
+    assert plan.longitudinal == MIN_TIME.name
+    assert plan.corridor.reference == MIN_CURVATURE and plan.corridor.reference_shift > 0.3
+    assert plan.peak_lateral_accel <= 3.0 * 1.02
+    corridor = build_corridor(task, 0.0, {2}, False)
+    window = _goal_window(task, task.goals[0], corridor)
+    s0, d0 = corridor.frame.to_frenet(task.start.x, task.start.y)
+    with pytest.raises(NoPathError, match="curve-limited cruise speed"):
+        _speed_plan(task, corridor, window, float(s0), float(d0), PlanOptions(), math.inf,
+                    COMFORT)
+    run = simulate_scenario(s, task, plan)
+    assert run.refusal() is None
+    assert run.checks["goal_reached"] and run.checks["feasible"]
+    assert not run.checks["collision"] and not run.checks["road_departure"]

@@ -749,6 +749,10 @@ def _plan_on(task: Task, goal: Goal, lanelets: set[int] | None, oncoming: bool,
         steer = _steer_speed(plan.s, plan.kappa, opts)
         over = (plan.v**2 * np.abs(plan.kappa) > a_lat * (1.0 + CURVATURE_TOL)) | (
             plan.v > steer * (1.0 + CURVATURE_TOL))
+        # where the profile already brakes as hard as it may from the initial speed, no cap
+        # can slow it further: that excess comes with the initial state (plan.json's peak)
+        braking = np.sqrt(np.maximum(st.v**2 - 2.0 * limits.decel * (plan.s - s0), 0.0))
+        over &= plan.v > braking + 1e-6
         if v_top == 0.0 or not over.any():
             return plan
         # forward-backward pass again under the curve speed of the path's total curvature
