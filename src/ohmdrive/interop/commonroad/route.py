@@ -3,7 +3,11 @@
 The route is a shortest path (Dijkstra, by length) over successor links and same-direction
 adjacency. The *spine* is the chain of lanelets, linked by successors, that ends in the goal
 lanelet and runs parallel to the route; the reference path is the spine's centre line,
-smoothed (a cubic smoothing spline, about 5 cm rms) and resampled every ``REF_STEP`` m.
+smoothed (a cubic smoothing spline, about 5 cm rms) and resampled every ``REF_STEP`` m; or,
+for the minimum-time speed profile, the *in-lane minimum-curvature line*
+(:func:`min_curvature_line`): the smoothed centre line shifted along its normals by
+``a(s)``, the shifts minimising the squared second differences of the points (the squared
+curvature) within the spine lanelet's bounds less the ego's half width and margin.
 The lanes beside the spine are its same-direction neighbours; lane widths come from the
 lanelet bounds. A lane that does not exist along a stretch (a lane that ends or begins) is
 closed there by a blocking box, so the planner sees one multi-lane road of constant width.
@@ -13,14 +17,18 @@ CommonRoad's route planner would need commonroad-clcs, which pins ``osqp~=0.6.5`
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import math
+import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 from scipy.interpolate import splev, splprep
+from scipy.sparse import diags, identity
 
 from ohmdrive.errors import NoPathError
 from ohmdrive.interop.commonroad.frame import Frame
@@ -30,6 +38,13 @@ FloatArray = NDArray[np.float64]
 REF_STEP = 0.5  # m, vertex spacing of the reference path
 LANE_CHANGE_COST = 10.0  # m, cost of one lateral step in the route search
 EXTEND = 60.0  # m of road beyond the goal (or beyond the distance of a time-only goal)
+#: Weight of the squared shift against the squared second differences of the
+#: minimum-curvature line [relative, per h^2]: keeps the line on the centre where the
+#: curvature does not care (straights)
+SHIFT_WEIGHT = 1e-6
+PIN_FUNNEL = 0.01  # 1/m, the funnel d_start +- PIN_FUNNEL (s - s_start)^2 of the line
+CENTRE_LINE = "centre line"
+MIN_CURVATURE = "in-lane minimum-curvature line"
 
 
 @dataclass(frozen=True, eq=False)
@@ -49,7 +64,9 @@ class Corridor:
     spine_lane : int
         Index of the spine's lane (0 = rightmost).
     lane_width : float
-        Narrowest lane width along the route [m] (from the lanelet bounds).
+        The planner's lane width [m]: the median of the route's lanelet widths (each the
+        median distance between its bounds). Where the real road is narrower, the planner
+        gets edge boxes (``edge_right``, ``edge_left``).
     lane_offsets : tuple of float
         Measured median offset [m] of each lane's centre line from the reference.
     closed : tuple of (int, float, float)
@@ -58,6 +75,20 @@ class Corridor:
         Lane of the goal lanelet (None for a goal in time only).
     oncoming : tuple of int
         Opposite-direction lanelets made part of the road (to overtake through them).
+    edge_s : ndarray
+        Stations [m] (1 m apart, from 0) of ``edge_right`` and ``edge_left``.
+    edge_right, edge_left : ndarray
+        The real road edges [m] in planner coordinates ``y`` (``y_of_d`` of the outer
+        bounds of the outermost lanes' lanelets; the outermost where lanelets overlap;
+        NaN where that lane is absent).
+    width_range : tuple of float
+        Narrowest and widest width of the spine lane along the reference [m] (its bounds'
+        ``d`` at each vertex).
+    reference : str
+        What the reference path is: ``"centre line"`` (the spine's, smoothed) or
+        ``"in-lane minimum-curvature line"``.
+    reference_shift : float
+        Largest distance of the reference from the spine's smoothed centre line [m].
     """
 
     frame: Frame
@@ -70,6 +101,12 @@ class Corridor:
     closed: tuple[tuple[int, float, float], ...]
     goal_lane: int | None
     oncoming: tuple[int, ...] = ()
+    edge_s: FloatArray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    edge_right: FloatArray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    edge_left: FloatArray = dataclasses.field(default_factory=lambda: np.zeros(0))
+    width_range: tuple[float, float] = (math.nan, math.nan)
+    reference: str = CENTRE_LINE
+    reference_shift: float = 0.0
 
     def y_of_d(self, d: FloatArray | float) -> FloatArray:
         """Planner lateral position (from the right road edge) of frame offset ``d`` [m].
@@ -258,6 +295,119 @@ def _smooth_centre(task: Task, spine: list[int]) -> Frame:
     return Frame.from_points(np.asarray(fx), np.asarray(fy))
 
 
+def _densify(poly: FloatArray, step: float) -> FloatArray:
+    """The polyline with vertices at most ``step`` [m] apart."""
+    seg = np.hypot(*np.diff(poly, axis=0).T)
+    out = [poly[:1]]
+    for a, b, length in zip(poly[:-1], poly[1:], seg, strict=True):
+        n = max(1, math.ceil(length / step))
+        out.append(a + (b - a) * (np.arange(1, n + 1) / n)[:, None])
+    return np.concatenate(out)
+
+
+def spine_bounds(task: Task, frame: Frame, spine: tuple[int, ...] | list[int]
+                 ) -> tuple[FloatArray, FloatArray]:
+    """Offsets ``d`` [m] of the spine lanelets' right and left bounds at the frame's vertices.
+
+    Parameters
+    ----------
+    task
+        The CommonRoad task.
+    frame
+        The frame to measure in.
+    spine
+        The lanelets whose bounds to take.
+    """
+    out = []
+    for side in ("right", "left"):
+        pts = np.concatenate([_densify(getattr(task.lanelets[lid], side), REF_STEP)
+                              for lid in spine])
+        s, d = frame.to_frenet(pts[:, 0], pts[:, 1])
+        order = np.argsort(s)
+        out.append(np.interp(frame.s, s[order], d[order]).astype(np.float64))
+    return out[0], out[1]
+
+
+def min_curvature_line(frame: Frame, lo: FloatArray, hi: FloatArray) -> tuple[Frame, FloatArray]:
+    """The minimum-curvature line within ``lo <= a <= hi`` of ``frame`` (at its vertices).
+
+    The points ``Q_i = P_i + a_i n_i`` (``P_i``, ``n_i``: the frame's vertices and unit
+    normals) minimise ``sum |Q_{i-1} - 2 Q_i + Q_{i+1}|^2 + SHIFT_WEIGHT h^2 sum a_i^2``
+    (``h``: the vertex spacing), a bounded linear least-squares problem. The second
+    difference is ``h^2`` times the curvature vector of the points, so this is the discrete
+    minimum of the integral of the squared curvature: the line that cuts the bends within
+    the bounds. Solved exactly by :func:`_bounded_least_squares` (the normal equations
+    are banded: a sparse solve per active-set step).
+
+    Parameters
+    ----------
+    frame
+        The centre line (vertices about evenly spaced).
+    lo, hi
+        Bounds of the shift ``a`` [m] at the vertices (``lo <= hi``; equal to pin it).
+
+    Returns
+    -------
+    tuple of (Frame, ndarray)
+        The line and the shifts ``a`` [m].
+    """
+    n = frame.s.size
+    if n < 3:
+        return frame, np.zeros(n)
+    h = float(np.median(np.diff(frame.s)))
+    d2 = diags([np.ones(n - 2), -2.0 * np.ones(n - 2), np.ones(n - 2)], [0, 1, 2],
+               shape=(n - 2, n))
+    ax, ay = d2 @ diags(frame.nx), d2 @ diags(frame.ny)
+    hess = (ax.T @ ax + ay.T @ ay + SHIFT_WEIGHT * h**2 * identity(n)).tocsc()
+    grad0 = ax.T @ (d2 @ frame.x) + ay.T @ (d2 @ frame.y)
+    mid = 0.5 * (lo + hi)
+    shift = _bounded_least_squares(hess, np.asarray(grad0, dtype=np.float64),
+                                   np.minimum(lo, mid), np.maximum(hi, mid))
+    line = Frame.from_points(frame.x + shift * frame.nx, frame.y + shift * frame.ny)
+    return line, shift
+
+
+def _bounded_least_squares(hess: Any, grad0: FloatArray, lo: FloatArray, hi: FloatArray,
+                           iterations: int = 5000) -> FloatArray:
+    """``argmin 1/2 a^T H a + g^T a`` over ``lo <= a <= hi`` (``H`` sparse positive
+    definite): the primal active-set method (Nocedal and Wright, Numerical Optimization,
+    2nd ed., Algorithm 16.3). From a feasible point, step towards the minimum over the
+    free variables (the others held at their bounds), stopping at the first bound in the
+    way, which joins the active set; at a free minimum, release the bound whose multiplier
+    has the wrong sign by the most, or stop (the KKT conditions hold)."""
+    from scipy.sparse.linalg import spsolve
+
+    n = grad0.size
+    a = np.clip(np.zeros(n), lo, hi)
+    free = lo < hi
+    scale = max(1.0, float(np.abs(grad0).max()))
+    for _ in range(iterations):
+        idx = np.flatnonzero(free)
+        fixed = ~free
+        if idx.size:
+            rhs = -(grad0[idx] + hess[idx][:, fixed] @ a[fixed])
+            target = np.atleast_1d(spsolve(hess[idx][:, idx].tocsc(), rhs))
+            step = target - a[idx]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                room = np.where(step > 0.0, (hi[idx] - a[idx]) / step,
+                                np.where(step < 0.0, (lo[idx] - a[idx]) / step, np.inf))
+            k = int(np.argmin(room))
+            if room[k] < 1.0:  # a bound in the way: stop there, it becomes active
+                a[idx] += max(room[k], 0.0) * step
+                a[idx[k]] = hi[idx[k]] if step[k] > 0.0 else lo[idx[k]]
+                free[idx[k]] = False
+                continue
+            a[idx] = target
+        g = hess @ a + grad0  # the multipliers of the active bounds
+        movable = fixed & (lo < hi)
+        wrong = np.where(movable & (a <= lo), -g, 0.0) + np.where(movable & (a >= hi), g, 0.0)
+        j = int(np.argmax(wrong))
+        if wrong[j] <= 1e-12 * scale:
+            break
+        free[j] = True
+    return a
+
+
 def _width(ll: Lanelet) -> float:
     n = min(ll.left.shape[0], ll.right.shape[0])
     if ll.left.shape[0] == ll.right.shape[0]:
@@ -266,7 +416,7 @@ def _width(ll: Lanelet) -> float:
 
 
 def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | None,
-                   oncoming: bool = False) -> Corridor:
+                   oncoming: bool = False, inset: float | None = None) -> Corridor:
     """Route, reference path and lane layout from the start to the goal.
 
     Parameters
@@ -280,6 +430,11 @@ def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | N
     oncoming
         Add the opposite-direction lane beside the leftmost lane to the road (to overtake
         through it); the route itself uses same-direction links only.
+    inset
+        None: the reference is the smoothed centre line. Otherwise the in-lane
+        minimum-curvature line, kept this far [m] inside the spine lanelet's bounds (the
+        ego's half width and margin) and through the initial state (pinned from the
+        frame's start to it, then within a parabolic funnel ``PIN_FUNNEL``).
 
     Raises
     ------
@@ -304,7 +459,21 @@ def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | N
     spine = _spine(task, route)
     _extend(task, spine, ahead)
     frame = _smooth_centre(task, spine)
-    return _layout(task, frame, route, spine, goal_lanelets, oncoming)
+    corridor = _layout(task, frame, route, spine, goal_lanelets, oncoming)
+    if inset is None:
+        return corridor
+    right, left = spine_bounds(task, frame, spine)
+    lo, hi = right + inset, left - inset
+    s_start, d_start = frame.to_frenet(st.x, st.y)
+    # pinned up to the start, then a parabolic funnel: the line leaves the ego's offset
+    # with a curvature of at most about 2 PIN_FUNNEL (no kink right after the pin)
+    past = np.maximum(frame.s - float(s_start), 0.0)
+    lo = np.maximum(lo, float(d_start) - PIN_FUNNEL * past**2)
+    hi = np.minimum(hi, float(d_start) + PIN_FUNNEL * past**2)
+    line, shift = min_curvature_line(frame, lo, hi)
+    return dataclasses.replace(_layout(task, line, route, spine, goal_lanelets, oncoming),
+                               reference=MIN_CURVATURE,
+                               reference_shift=float(np.max(np.abs(shift))))
 
 
 def _layout(task: Task, frame: Frame, route: list[int], spine: list[int],
@@ -318,6 +487,8 @@ def _layout(task: Task, frame: Frame, route: list[int], spine: list[int],
     offsets: list[list[float]] = [[] for _ in range(lanes)]
     widths = []
     lane_of: dict[int, int] = {}
+    right: list[FloatArray] = []  # (s, d) points of the right road edge, per lanelet
+    left: list[FloatArray] = []
     for g, lid in zip(groups, spine, strict=True):
         base = n_right - g.index(lid)
         for j, member in enumerate(g):
@@ -329,6 +500,16 @@ def _layout(task: Task, frame: Frame, route: list[int], spine: list[int],
             offsets[lane].extend(d.tolist())
             if member in route or member in spine:
                 widths.append(_width(ll))
+            if lane == 0:
+                right.append(_bound_sd(frame, ll.right))
+            if lane == lanes - 1:  # an oncoming lanelet's own right bound is our left
+                same = j == 0 or _same_direction(task, g[j - 1], member)
+                left.append(_bound_sd(frame, ll.left if same else ll.right))
+    w = float(np.median(widths))
+    shift = (n_right + 0.5) * w
+    edge_right = _edge(grid, right, np.nanmin) + shift
+    edge_left = _edge(grid, left, np.nanmax) + shift
+    b_right, b_left = spine_bounds(task, frame, spine)
     closed = []
     for lane in range(lanes):
         gaps = ~covered[lane]
@@ -340,12 +521,36 @@ def _layout(task: Task, frame: Frame, route: list[int], spine: list[int],
         lanes_of_goal = [lane_of[g] for g in goal_lanelets if g in lane_of]
         goal_lane = lanes_of_goal[0] if lanes_of_goal else n_right
     return Corridor(frame=frame, route=tuple(route), spine=tuple(spine), lanes=lanes,
-                    spine_lane=n_right, lane_width=float(min(widths)),
+                    spine_lane=n_right, lane_width=w,
                     lane_offsets=tuple(float(np.median(o)) if o else math.nan
                                        for o in offsets),
                     closed=tuple(closed), goal_lane=goal_lane,
                     oncoming=tuple(sorted({g[-1] for g in groups if oncoming and len(g) > 1
-                                           and not _same_direction(task, g[-2], g[-1])})))
+                                           and not _same_direction(task, g[-2], g[-1])})),
+                    edge_s=grid, edge_right=edge_right, edge_left=edge_left,
+                    width_range=(float(np.min(b_left - b_right)),
+                                 float(np.max(b_left - b_right))))
+
+
+def _bound_sd(frame: Frame, bound: FloatArray) -> FloatArray:
+    """``(s, d)`` rows of a lanelet bound, densified to ``REF_STEP``, sorted by ``s``."""
+    pts = _densify(bound, REF_STEP)
+    s, d = frame.to_frenet(pts[:, 0], pts[:, 1])
+    order = np.argsort(s)
+    return np.stack([s[order], d[order]], axis=1)
+
+
+def _edge(grid: FloatArray, bounds: list[FloatArray], pick: Any) -> FloatArray:
+    """The edge ``d`` on ``grid`` from several lanelets' bounds: each interpolated over its
+    own ``s`` extent, the outermost (``pick``) where they overlap, NaN where none is."""
+    rows = np.full((max(len(bounds), 1), grid.size), np.nan)
+    for i, sd in enumerate(bounds):
+        inside = (grid >= sd[0, 0]) & (grid <= sd[-1, 0])
+        rows[i, inside] = np.interp(grid[inside], sd[:, 0], sd[:, 1])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns stay NaN
+        out: FloatArray = pick(rows, axis=0)
+    return out
 
 
 def _same_direction(task: Task, a: int, b: int) -> bool:
