@@ -260,20 +260,6 @@ def default_threads() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def warm_up(scenario: Scenario) -> None:
-    """Compile (once per process) the kernel of ``scenario``'s structure, running 1 step.
-
-    Parameters
-    ----------
-    scenario
-        A batchable scenario.
-    """
-    import dataclasses
-
-    one = dataclasses.replace(scenario, duration=scenario.dt)
-    simulate_batch([one], threads=1)
-
-
 def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | None = None,
                    traces: Sequence[int] = (), trace_every: int = 1,
                    threads: int | None = None, after_fault: float | None = None
@@ -358,29 +344,3 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
     metrics = {name: out[:, j] for j, name in enumerate(BATCH_METRICS)}
     return BatchResult(metrics=metrics, status=status, fail_time=out[:, L.O_FAIL_T],
                        traces=result_traces)
-
-
-def closed_loop_state_names(scenario: Scenario) -> tuple[str, ...]:
-    """Names of the augmented state of ``scenario`` in the batch runner's traces.
-
-    Parameters
-    ----------
-    scenario
-        The scenario.
-    """
-    return _pack(scenario).state_names
-
-
-def describe_structure(scenario: Scenario) -> dict[str, Any]:
-    """The structure of a scenario (what must match to share a kernel call).
-
-    Parameters
-    ----------
-    scenario
-        The scenario.
-    """
-    pk = _pack(scenario)
-    st = pk.structure
-    return {"model": scenario.model, "controller": scenario.controller,
-            "limits": st.n_actuator > 0, "controller_states": st.n_controller,
-            "sensing": st.sensing, "steps": pk.steps, "dt": pk.dt}
