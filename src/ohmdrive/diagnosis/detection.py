@@ -56,19 +56,79 @@ def cusum_statistic(x: FloatArray, nu: float) -> FloatArray:
     return out
 
 
+class CusumStream:
+    """Two-sided CUSUM with restart, one sample at a time (the online monitor's detector).
+
+    Parameters
+    ----------
+    nu
+        Design change [standard deviations].
+    threshold
+        Alarm threshold.
+    """
+
+    def __init__(self, nu: float, threshold: float) -> None:
+        self.nu, self.threshold, self._half = nu, threshold, 0.5 * nu * nu
+        self.g_pos = self.g_neg = 0.0
+
+    def update(self, xk: float) -> tuple[float, bool]:
+        """The statistic after sample ``xk`` and whether it alarms (then it restarts)."""
+        self.g_pos = max(0.0, self.g_pos + self.nu * xk - self._half)
+        self.g_neg = max(0.0, self.g_neg - self.nu * xk - self._half)
+        g = max(self.g_pos, self.g_neg)
+        if g > self.threshold:
+            self.g_pos = self.g_neg = 0.0
+            return g, True
+        return g, False
+
+
+class GlrStream:
+    """Windowed GLR with restart, one sample at a time: the statistic over the samples since
+    the last restart, at most ``window`` of them (the offline :func:`glr` computes it from
+    cumulative sums over the whole run; the tests check that both agree).
+
+    Parameters
+    ----------
+    window
+        Window [samples].
+    threshold
+        Alarm threshold.
+    """
+
+    def __init__(self, window: int, threshold: float) -> None:
+        self.window, self.threshold = window, threshold
+        self._buf: list[float] = []
+
+    def update(self, xk: float) -> tuple[float, bool]:
+        """The statistic after sample ``xk`` and whether it alarms (then it restarts)."""
+        self._buf.append(xk)
+        if len(self._buf) > self.window:
+            del self._buf[0]
+        tail = np.cumsum(self._buf[::-1])  # sums of the last 1, 2, ... samples
+        g = float(np.max(tail * tail / (2.0 * np.arange(1, len(tail) + 1))))
+        if g > self.threshold:
+            self._buf.clear()
+            return g, True
+        return g, False
+
+
+def stream(method: Method, threshold: float, nu: float, window: int
+           ) -> CusumStream | GlrStream:
+    """The online detector of ``method``."""
+    if method == "cusum":
+        return CusumStream(nu, threshold)
+    return GlrStream(window, threshold)
+
+
 def cusum(x: FloatArray, nu: float, threshold: float) -> Detection:
     """Two-sided CUSUM with restart after each alarm."""
-    g_pos = g_neg = 0.0
+    det = CusumStream(nu, threshold)
     out = np.empty(len(x))
     alarms: list[int] = []
-    half = 0.5 * nu * nu
     for k, xk in enumerate(x.tolist()):
-        g_pos = max(0.0, g_pos + nu * xk - half)
-        g_neg = max(0.0, g_neg - nu * xk - half)
-        out[k] = max(g_pos, g_neg)
-        if out[k] > threshold:
+        out[k], hit = det.update(xk)
+        if hit:
             alarms.append(k)
-            g_pos = g_neg = 0.0
     return Detection(out, np.array(alarms, dtype=np.int64))
 
 

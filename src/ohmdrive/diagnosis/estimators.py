@@ -142,11 +142,38 @@ class LateralFilter(ABC):
         self.r_cov = noise.measurement_cov(signals)
         self.q_cov = noise.process_cov(self.states, td)
         self._cols = [SIGNALS.index(s) for s in signals]
+        self.x = np.zeros(len(self.states))  # a priori before correct, a posteriori after
+        self._started = False
+
+    def start(self, z0: FloatArray) -> None:
+        """Start a run at the first measurement ``z0`` (3,) in :data:`SIGNALS` order."""
+        self.x = self.initial_state(z0)
+        self._started = False
 
     @abstractmethod
+    def correct(self, z: FloatArray, vx: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Measurement update with ``z`` (3,) in :data:`SIGNALS` order (only this filter's
+        columns are read) at speed ``vx`` [m/s]: ``(innovation, sqrt(diag S), x^+)``."""
+
+    @abstractmethod
+    def predict(self, u: float, vx: float) -> None:
+        """Time update over one sample with the input ``u`` [rad] held, at speed ``vx``."""
+
     def run(self, u: FloatArray, z: FloatArray, vx: FloatArray) -> FilterOutput:
         """Filter a run: inputs ``u`` [rad] (n,), measurements ``z`` (n, 3) in
-        :data:`SIGNALS` order (only this filter's columns are read), speeds ``vx`` (n,)."""
+        :data:`SIGNALS` order (only this filter's columns are read), speeds ``vx`` (n,).
+
+        The same :meth:`correct` and :meth:`predict` steps the online monitor calls one
+        sample at a time.
+        """
+        n, m = len(u), len(self.signals)
+        innov, std = np.empty((n, m)), np.empty((n, m))
+        est = np.empty((n, len(self.states)))
+        self.start(z[0])
+        for k in range(n):
+            innov[k], std[k], est[k] = self.correct(z[k], float(vx[k]))
+            self.predict(float(u[k]), float(vx[k]))
+        return FilterOutput(innov, std, est)
 
     def initial_state(self, z0: FloatArray) -> FloatArray:
         """The first measurement where measured, zero elsewhere."""
@@ -181,30 +208,30 @@ def _steady_state(params: VehicleParams, signals: tuple[str, ...], noise: NoiseM
 class LinearKalman(LateralFilter):
     """Steady-state Kalman filter on the linear bicycle (gain scheduled on the speed)."""
 
+    def __init__(self, params: VehicleParams, signals: tuple[str, ...], noise: NoiseModel,
+                 td: float) -> None:
+        super().__init__(params, signals, noise, td)
+        empty = np.empty(0)
+        self._ad = self._bd = self._gain = self._s_std = empty
+        self._grid = math.nan
+
     def matrices(self, vx: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """``(Ad, Bd, P, K)`` at speed ``vx`` [m/s] (rounded to :data:`SPEED_GRID`)."""
         vx_grid = max(SPEED_GRID, round(vx / SPEED_GRID) * SPEED_GRID)
         return _steady_state(self.params, self.signals, self.noise, self.td, vx_grid)
 
-    def run(self, u: FloatArray, z: FloatArray, vx: FloatArray) -> FilterOutput:
-        n, m = len(u), len(self.signals)
-        zs = z[:, self._cols]
-        innov, std = np.empty((n, m)), np.empty((n, m))
-        est = np.empty((n, len(self.states)))
-        x = self.initial_state(z[0])
-        grid = np.maximum(SPEED_GRID, np.round(vx / SPEED_GRID) * SPEED_GRID)
-        ad = bd = p = gain = np.empty(0)
-        for k in range(n):
-            if k == 0 or grid[k] != grid[k - 1]:
-                ad, bd, p, gain = self.matrices(float(vx[k]))
-                s_std = np.sqrt(np.diag(self.h @ p @ self.h.T) + np.diag(self.r_cov))
-            e = zs[k] - self.h @ x
-            innov[k] = e
-            std[k] = s_std
-            x = x + gain @ e
-            est[k] = x
-            x = ad @ x + bd[:, 0] * u[k]
-        return FilterOutput(innov, std, est)
+    def correct(self, z: FloatArray, vx: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        grid = max(SPEED_GRID, round(vx / SPEED_GRID) * SPEED_GRID)
+        if not self._started or grid != self._grid:
+            self._ad, self._bd, p, self._gain = self.matrices(vx)
+            self._s_std = np.sqrt(np.diag(self.h @ p @ self.h.T) + np.diag(self.r_cov))
+            self._grid, self._started = grid, True
+        e = z[self._cols] - self.h @ self.x
+        self.x = self.x + self._gain @ e
+        return e, self._s_std, self.x
+
+    def predict(self, u: float, vx: float) -> None:
+        self.x = self._ad @ self.x + self._bd[:, 0] * u
 
 
 @dataclass(frozen=True)
@@ -246,6 +273,7 @@ class ExtendedKalman(LateralFilter):
         super().__init__(params, signals, noise, td)
         self.rhs = _Rhs(params, tyres)
         self._full = "Y" in self.states
+        self.p = np.empty((0, 0))
 
     def step(self, x: FloatArray, u: float, vx: float) -> FloatArray:
         """One RK4 step of ``Td`` from the filter state ``x`` with input ``u`` held."""
@@ -269,29 +297,23 @@ class ExtendedKalman(LateralFilter):
             jac[:, i] = (self.step(x + dx, u, vx) - self.step(x - dx, u, vx)) / (2 * eps)
         return jac
 
-    def run(self, u: FloatArray, z: FloatArray, vx: FloatArray) -> FilterOutput:
-        n, m = len(u), len(self.signals)
-        zs = z[:, self._cols]
-        innov, std = np.empty((n, m)), np.empty((n, m))
-        est = np.empty((n, len(self.states)))
-        x = self.initial_state(z[0])
-        # start from the linear filter's steady-state covariance at the first speed
-        p = _steady_state(self.params, self.signals, self.noise, self.td,
-                          max(SPEED_GRID, round(float(vx[0]) / SPEED_GRID) * SPEED_GRID))[2]
-        eye = np.eye(len(x))
-        for k in range(n):
-            s = self.h @ p @ self.h.T + self.r_cov
-            e = zs[k] - self.h @ x
-            innov[k] = e
-            std[k] = np.sqrt(np.diag(s))
-            gain = p @ self.h.T @ np.linalg.inv(s)
-            x = x + gain @ e
-            p = (eye - gain @ self.h) @ p
-            est[k] = x
-            f = self.jacobian(x, float(u[k]), float(vx[k]))
-            x = self.step(x, float(u[k]), float(vx[k]))
-            p = f @ p @ f.T + self.q_cov
-        return FilterOutput(innov, std, est)
+    def correct(self, z: FloatArray, vx: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        if not self._started:
+            # start from the linear filter's steady-state covariance at the first speed
+            self.p = _steady_state(self.params, self.signals, self.noise, self.td,
+                                   max(SPEED_GRID, round(vx / SPEED_GRID) * SPEED_GRID))[2]
+            self._started = True
+        s = self.h @ self.p @ self.h.T + self.r_cov
+        e = z[self._cols] - self.h @ self.x
+        gain = self.p @ self.h.T @ np.linalg.inv(s)
+        self.x = self.x + gain @ e
+        self.p = (np.eye(len(self.x)) - gain @ self.h) @ self.p
+        return e, np.sqrt(np.diag(s)), self.x
+
+    def predict(self, u: float, vx: float) -> None:
+        f = self.jacobian(self.x, u, vx)
+        self.x = self.step(self.x, u, vx)
+        self.p = f @ self.p @ f.T + self.q_cov
 
 
 def block_std(std: float, block: int, floor: float) -> float:

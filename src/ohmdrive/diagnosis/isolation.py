@@ -17,10 +17,11 @@ sensor ``r``    1         1           0
 ==============  ========  ==========  ========
 
 The columns are distinct, so the four fault classes are isolable under single faults.
-What a sensor fault's kind is (bias, drift or stuck value) the signature does not say: a
-sensor whose measured value is exactly constant over the isolation window is labelled
-``sensor-stuck``, any other additive fault ``sensor-bias``. Every actuator fault kind is
-``actuator``.
+What a sensor fault's kind is (bias, drift or stuck value) the signature does not say.
+Besides the bank, each noisy sensor has a stuck test (a noisy sensor that stops varying is
+stuck: :func:`~ohmdrive.diagnosis.monitor.stuck_statistic`); it reads that sensor alone, so
+its alarm isolates by itself (``sensor-stuck:S``). Any other sensor fault is labelled
+``sensor-bias:S`` by the signature; every actuator fault kind is ``actuator``.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from types import MappingProxyType
 from ohmdrive.diagnosis.estimators import SIGNALS
 
 DETECTION_GROUP = "all"
+STUCK_PREFIX = "stuck-"  # the stuck test of signal S raises alarm_stuck-S
 ISOLATION_GROUPS = ("no-y", "no-psi", "no-r")
 GROUPS: MappingProxyType[str, tuple[str, ...]] = MappingProxyType({
     DETECTION_GROUP: SIGNALS,
@@ -52,9 +54,14 @@ def isolate(fired: tuple[int, int, int]) -> str | None:
     return None
 
 
-def label(fault_class: str | None, stuck: bool) -> str | None:
-    """The reported label: ``actuator``, ``sensor-bias:S`` or ``sensor-stuck:S``."""
+def classify(fired: tuple[int, int, int], stuck: tuple[str, ...] = ()) -> str | None:
+    """The reported label from the isolation signature ``fired`` and the signals whose
+    stuck test fired: ``sensor-stuck:S`` when exactly one stuck test fired (that test reads
+    sensor ``S`` alone, so it isolates by itself), else ``actuator``, ``sensor-bias:S`` by
+    the signature, or None."""
+    if len(stuck) == 1:
+        return f"sensor-stuck:{stuck[0]}"
+    fault_class = isolate(fired)
     if fault_class is None or fault_class == "actuator":
         return fault_class
-    signal = fault_class.split(":")[1]
-    return f"sensor-{'stuck' if stuck else 'bias'}:{signal}"
+    return f"sensor-bias:{fault_class.split(':')[1]}"

@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.stats
 
 from ohmdrive.diagnosis.calibration import threshold
 from ohmdrive.diagnosis.detection import Detection, Method, detect
@@ -37,7 +38,7 @@ from ohmdrive.diagnosis.estimators import (
     NoiseModel,
     block_std,
 )
-from ohmdrive.diagnosis.isolation import GROUPS, ISOLATION_GROUPS, isolate, label
+from ohmdrive.diagnosis.isolation import GROUPS, ISOLATION_GROUPS, STUCK_PREFIX, classify
 from ohmdrive.errors import ScenarioError
 from ohmdrive.faults import SteeringLimits, actuator_rate, actuator_target
 from ohmdrive.params import VehicleParams
@@ -198,16 +199,27 @@ class DiagnosisReport:
         return out
 
 
+def nominal_step(state: float, cmd: float, limits: SteeringLimits | None, dt: float
+                 ) -> float:
+    """The fault-free actuator's angle [rad] one step of ``dt`` [s] after ``state`` under the
+    command ``cmd`` [rad] (the command itself without ``limits``)."""
+    if limits is None:
+        return cmd
+    target = actuator_target(cmd, 1.0, 0.0, limits.steer_max)
+    return state + dt * actuator_rate(target, state, limits.bandwidth, limits.rate_max)
+
+
 def nominal_angle(cmd: FloatArray, limits: SteeringLimits | None, dt: float) -> FloatArray:
-    """Road-wheel angle of the fault-free actuator for the command history ``cmd``."""
+    """Road-wheel angle of the fault-free actuator for the command history ``cmd``: the
+    angle at step ``k`` is the one reached under ``cmd[:k]`` (``cmd`` itself without
+    ``limits``)."""
     if limits is None:
         return cmd.copy()
     out = np.empty(len(cmd))
     state = 0.0
     for k, v in enumerate(cmd.tolist()):
         out[k] = state
-        target = actuator_target(v, 1.0, 0.0, limits.steer_max)
-        state += dt * actuator_rate(target, state, limits.bandwidth, limits.rate_max)
+        state = nominal_step(state, v, limits, dt)
     return out
 
 
@@ -219,7 +231,7 @@ class Blocks:
     z: FloatArray
     vx: FloatArray
     times: FloatArray
-    raw_range: FloatArray  # per block and signal, max - min of the raw measurement
+    raw_var: FloatArray  # per block and signal, sample variance of the raw samples
     block: int
 
 
@@ -246,10 +258,10 @@ def make_blocks(result: SimulationResult, plant: Plant, sample_time: float,
     starts = j * block - half
     idx = starts[:, None] + np.arange(block)[None, :]
     z = z_al[idx].mean(axis=1)
-    rng = z_al[idx].max(axis=1) - z_al[idx].min(axis=1)
+    var = z_al[idx].var(axis=1, ddof=1)
     u = delta[(j * block)[:, None] + np.arange(block)[None, :]].mean(axis=1)
     times = np.asarray((starts + block - 1 + lag) * plant.dt, dtype=np.float64)
-    return Blocks(u=u, z=z, vx=result["vx"][j * block], times=times, raw_range=rng,
+    return Blocks(u=u, z=z, vx=result["vx"][j * block], times=times, raw_var=var,
                   block=block)
 
 
@@ -280,9 +292,90 @@ def monitored(x: FloatArray, times: FloatArray, config: DiagnosisConfig) -> Floa
     return np.where(times < config.warmup, 0.0, x)
 
 
-def n_channels() -> int:
-    """Number of scalar residuals the detectors watch."""
+def n_residual_channels() -> int:
+    """Number of scalar residuals of the bank (the channels of the tail fits)."""
     return sum(len(s) for s in GROUPS.values())
+
+
+def n_channels() -> int:
+    """Number of tests sharing the false-alarm budget: the scalar residuals and one stuck
+    test per measured signal."""
+    return n_residual_channels() + len(SIGNALS)
+
+
+def raw_std(plant: Plant) -> tuple[float, ...]:
+    """Noise standard deviation of each raw measured signal (0: ideal, no stuck test)."""
+    if plant.sensors is None:
+        return (0.0,) * len(SIGNALS)
+    return tuple(getattr(plant.sensors, SENSOR_CHANNEL[s]).std for s in SIGNALS)
+
+
+def stuck_level(config: DiagnosisConfig, plant: Plant, block: int) -> float:
+    """Alarm level ``q`` of the stuck test: the ``alpha`` quantile of chi-square with
+    ``block - 1`` degrees of freedom, ``alpha = Td / (n T)`` per block of ``Td`` [s] (the
+    test's share ``1 / (n T)`` of the false-alarm rate, as the residual channels get)."""
+    alpha = block * plant.dt / (n_channels() * config.false_alarm_interval)
+    return float(scipy.stats.chi2.ppf(alpha, block - 1))
+
+
+def stuck_statistic(var: FloatArray, std: float, block: int) -> FloatArray:
+    """``(n - 1) s^2 / sigma^2`` of the blocks' raw sample variances ``var``: chi-square with
+    ``n - 1 = block - 1`` degrees of freedom for white noise of ``std`` on a constant signal,
+    larger when the signal moves within the block; 0 for a sensor that stopped varying."""
+    return (block - 1) * var / (std * std)
+
+
+def stuck_tested(plant: Plant, block: int) -> tuple[bool, ...]:
+    """Which signals get a stuck test: a noisy sensor and at least two samples per block."""
+    return tuple(std > 0.0 and block >= 2 for std in raw_std(plant))
+
+
+def bank_alarms(blocks: Blocks, plant: Plant, config: DiagnosisConfig
+                ) -> tuple[dict[str, FloatArray], dict[str, np.ndarray]]:
+    """Offline residuals and alarm flags of every group and stuck test over ``blocks``."""
+    outputs = residual_bank(blocks, plant, config)
+    h = threshold(config.method, config.false_alarm_interval, n_channels())
+    residuals: dict[str, FloatArray] = {}
+    alarms: dict[str, np.ndarray] = {}
+    for group, out in outputs.items():
+        flags = np.zeros(len(blocks.times), dtype=bool)
+        for i, sig in enumerate(GROUPS[group]):
+            x = monitored(out.normalised[:, i], blocks.times, config)
+            residuals[f"res_{group}_{sig}"] = x
+            found: Detection = detect(x, config.method, h, config.nu, config.window)
+            flags[found.alarms] = True
+        alarms[f"alarm_{group}"] = flags
+    q = stuck_level(config, plant, blocks.block)
+    for col, (sig, std) in enumerate(zip(SIGNALS, raw_std(plant), strict=True)):
+        if not stuck_tested(plant, blocks.block)[col]:
+            continue
+        stat = stuck_statistic(blocks.raw_var[:, col], std, blocks.block)
+        residuals[f"res_stuck_{sig}"] = stat
+        alarms[f"alarm_{STUCK_PREFIX}{sig}"] = (stat < q) & (blocks.times >= config.warmup)
+    return residuals, alarms
+
+
+def conclude(times: FloatArray, residuals: dict[str, FloatArray],
+             alarms: dict[str, np.ndarray], config: DiagnosisConfig,
+             onset: float | None = None) -> DiagnosisReport:
+    """Detection, false alarms and isolation from the alarm flags (offline and online)."""
+    any_alarm = np.logical_or.reduce(list(alarms.values()))
+    alarm_times = times[any_alarm]
+    start = -math.inf if onset is None else onset
+    false_alarms = int(np.count_nonzero(alarm_times < start - 1e-12))
+    after = alarm_times[alarm_times >= start - 1e-12]
+    if after.size == 0:
+        return DiagnosisReport(times, residuals, alarms, alarm_times, None, None, None,
+                               false_alarms)
+    t_det = float(after[0])
+    window = (times >= t_det - 1e-12) & (times <= t_det + config.isolation_window + 1e-12)
+    fired = tuple(int(alarms[f"alarm_{g}"][window].any()) for g in ISOLATION_GROUPS)
+    stuck = tuple(s for s in SIGNALS if alarms.get(f"alarm_{STUCK_PREFIX}{s}",
+                                                    np.zeros(0, dtype=bool))[window].any())
+    return DiagnosisReport(times, residuals, alarms, alarm_times, t_det,
+                           None if onset is None else t_det - onset,
+                           classify(fired, stuck),  # type: ignore[arg-type]
+                           false_alarms, fired)  # type: ignore[arg-type]
 
 
 def diagnose(result: SimulationResult, plant: Plant, config: DiagnosisConfig,
@@ -305,36 +398,5 @@ def diagnose(result: SimulationResult, plant: Plant, config: DiagnosisConfig,
         sensors, to test the monitor alone.
     """
     blocks = make_blocks(result, plant, config.sample_time, measured)
-    outputs = residual_bank(blocks, plant, config)
-    h = threshold(config.method, config.false_alarm_interval, n_channels())
-    residuals: dict[str, FloatArray] = {}
-    alarms: dict[str, np.ndarray] = {}
-    for group, out in outputs.items():
-        flags = np.zeros(len(blocks.times), dtype=bool)
-        for i, sig in enumerate(GROUPS[group]):
-            x = monitored(out.normalised[:, i], blocks.times, config)
-            residuals[f"res_{group}_{sig}"] = x
-            found: Detection = detect(x, config.method, h, config.nu, config.window)
-            flags[found.alarms] = True
-        alarms[f"alarm_{group}"] = flags
-    any_alarm = np.logical_or.reduce(list(alarms.values()))
-    alarm_times = blocks.times[any_alarm]
-    start = -math.inf if onset is None else onset
-    false_alarms = int(np.count_nonzero(alarm_times < start - 1e-12))
-    after = alarm_times[alarm_times >= start - 1e-12]
-    if after.size == 0:
-        return DiagnosisReport(blocks.times, residuals, alarms, alarm_times, None, None, None,
-                               false_alarms)
-    t_det = float(after[0])
-    window = (blocks.times >= t_det - 1e-12) & (blocks.times <= t_det
-                                                 + config.isolation_window + 1e-12)
-    fired = tuple(int(alarms[f"alarm_{g}"][window].any()) for g in ISOLATION_GROUPS)
-    fault_class = isolate(fired)  # type: ignore[arg-type]
-    stuck = False
-    if fault_class is not None and fault_class.startswith("sensor:"):
-        col = SIGNALS.index(fault_class.split(":")[1])
-        stuck = bool(np.all(blocks.raw_range[window, col] == 0.0))
-    return DiagnosisReport(blocks.times, residuals, alarms, alarm_times, t_det,
-                           None if onset is None else t_det - onset,
-                           label(fault_class, stuck), false_alarms,
-                           fired)  # type: ignore[arg-type]
+    residuals, alarms = bank_alarms(blocks, plant, config)
+    return conclude(blocks.times, residuals, alarms, config, onset)
