@@ -19,6 +19,7 @@ from ohmdrive.control import Controller, OpenLoopController
 from ohmdrive.control.context import ControllerContext
 from ohmdrive.control.registry import CONTROLLERS, gain_keys
 from ohmdrive.diagnosis.monitor import DiagnosisConfig
+from ohmdrive.diagnosis.run import with_monitor
 from ohmdrive.diagnosis.table import parse_diagnosis
 from ohmdrive.errors import OhmdriveError, ScenarioError
 from ohmdrive.faults import Actuator, ActuatorFault, ActuatorFaultKind, SteeringLimits
@@ -660,5 +661,5 @@ def build_closed_loop(s: Scenario) -> ClosedLoop:
                       reference=reference, speed=s.speed, start=s.start, sensors=s.sensors,
                       sensor_faults=tuple(f for f in s.faults if isinstance(f, SensorFaultKind)))
     loop.initial_state()  # an unreachable initial state is an input error: raise it now
-    return loop
+    return with_monitor(s, loop)  # [diagnosis] reconfigure: the online monitor
 

@@ -27,6 +27,8 @@ def test_defaults(tmp_path: Path) -> None:
     off = load_scenario(_write(tmp_path, BASE + "\n[diagnosis]\nenabled = false\n"))
     assert off.diagnosis is None
     assert load_scenario(_write(tmp_path, BASE)).diagnosis is None
+    on = load_scenario(_write(tmp_path, BASE + "\n[diagnosis]\nreconfigure = true\n"))
+    assert on.diagnosis == DiagnosisConfig(reconfigure=True)
 
 
 ERRORS = {
@@ -37,8 +39,6 @@ ERRORS = {
     "negative-interval": (BASE + "\n[diagnosis]\nfalse_alarm_interval = -5.0\n",
                           "diagnosis.false_alarm_interval", "> 0"),
     "paper-plant": (PAPER + "\n[diagnosis]\n", "vehicle.model", "not support 'paper'"),
-    "reconfigure": (BASE + "\n[diagnosis]\nreconfigure = true\n", "diagnosis.reconfigure",
-                    "not available yet"),
     "unknown-key": (BASE + "\n[diagnosis]\nthreshold = 3.0\n", "diagnosis.threshold",
                     "unknown key"),
 }

@@ -87,6 +87,10 @@ class DiagnosisConfig:
         the first rate-limited steering of the manoeuvre; their cause is not pinned down).
     q_vy, q_r : float
         Process-noise densities of the estimators (:class:`NoiseModel`).
+    reconfigure : bool
+        Run the monitor online in the closed loop and, once a sensor fault is isolated,
+        feed the controller the estimator's value of that signal
+        (:class:`~ohmdrive.diagnosis.online.OnlineMonitor`).
     """
 
     method: Method = "cusum"
@@ -99,6 +103,7 @@ class DiagnosisConfig:
     warmup: float = 0.5
     q_vy: float = 0.01
     q_r: float = 5e-5
+    reconfigure: bool = False
 
     def __post_init__(self) -> None:
         if self.method not in ("cusum", "glr"):
@@ -235,6 +240,27 @@ class Blocks:
     block: int
 
 
+def block_layout(plant: Plant, sample_time: float) -> tuple[int, int, int]:
+    """``(block, half, lag)``: steps per block, the block's shift back (half a block) and
+    the sensor delay [steps]. Block ``j >= 1`` averages the measurements of the states at
+    steps ``j block - half ... j block - half + block - 1`` (read ``lag`` steps later) and
+    the nominal angles at steps ``j block ... j block + block - 1``."""
+    lag = 0 if plant.sensors is None else round(plant.sensors.delay / plant.dt)
+    block = max(1, round(sample_time / plant.dt))
+    return block, block // 2, lag
+
+
+def block_count(n_ok: int, plant: Plant, sample_time: float) -> int:
+    """Number of whole blocks in a run whose first ``n_ok`` steps are finite (raises if
+    fewer than 2)."""
+    block, _, lag = block_layout(plant, sample_time)
+    n_blocks = (n_ok - lag - block) // block
+    if n_blocks < 2:
+        raise ScenarioError(f"the run is too short for diagnosis blocks of {sample_time} s",
+                            key="diagnosis")
+    return n_blocks
+
+
 def make_blocks(result: SimulationResult, plant: Plant, sample_time: float,
                 measured: FloatArray | None = None) -> Blocks:
     """Average the trace into blocks of ``sample_time``; ``measured`` replaces the
@@ -244,16 +270,10 @@ def make_blocks(result: SimulationResult, plant: Plant, sample_time: float,
         [result[c] for c in MEASURED])
     finite = np.isfinite(z_raw).all(axis=1) & np.isfinite(result["delta_cmd"])
     n_ok = int(np.argmin(finite)) if not finite.all() else n_all
-    lag = 0 if plant.sensors is None else round(plant.sensors.delay / plant.dt)
-    block = max(1, round(sample_time / plant.dt))
-    half = block // 2
+    block, half, lag = block_layout(plant, sample_time)
     delta = nominal_angle(result["delta_cmd"][:n_ok], plant.limits, plant.dt)
     z_al = z_raw[lag:n_ok]  # z_al[k]: the state at sample k
-    n_state = len(z_al)
-    n_blocks = (n_state - block) // block
-    if n_blocks < 2:
-        raise ScenarioError(f"the run is too short for diagnosis blocks of {sample_time} s",
-                            key="diagnosis")
+    n_blocks = block_count(n_ok, plant, sample_time)
     j = np.arange(1, n_blocks + 1)
     starts = j * block - half
     idx = starts[:, None] + np.arange(block)[None, :]

@@ -1,34 +1,82 @@
-"""The monitor on a simulated scenario: its metrics entry and trace columns."""
+"""The monitor on a simulated scenario: its metrics entry and trace columns, and the online
+monitor of a scenario that reconfigures."""
 
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import TYPE_CHECKING
 
 from ohmdrive.diagnosis.monitor import DiagnosisConfig, DiagnosisReport, Plant, diagnose
-from ohmdrive.scenario import Scenario
+from ohmdrive.diagnosis.online import OnlineMonitor
 from ohmdrive.sim.result import SimulationResult
+from ohmdrive.sim.simulate import ClosedLoop
+
+if TYPE_CHECKING:
+    from ohmdrive.scenario import Scenario
 
 
 def plant_of(s: Scenario) -> Plant:
-    """What the monitor knows of the scenario's car: its nominal models."""
+    """What the monitor knows of the scenario's car: its nominal models.
+
+    Parameters
+    ----------
+    s
+        The scenario.
+    """
     return Plant(s.model, s.params, s.tyres, s.limits, s.sensors, s.dt)
+
+
+def with_monitor(s: Scenario, loop: ClosedLoop) -> ClosedLoop:
+    """``loop`` with an :class:`OnlineMonitor` if ``s`` reconfigures (``[diagnosis]
+    reconfigure = true``), else unchanged.
+
+    Parameters
+    ----------
+    s
+        The scenario.
+    loop
+        Its closed loop.
+    """
+    if s.diagnosis is None or not s.diagnosis.reconfigure:
+        return loop
+    return replace(loop, monitor=OnlineMonitor(plant_of(s), s.diagnosis))
 
 
 def diagnose_scenario(s: Scenario, result: SimulationResult,
                       config: DiagnosisConfig | None = None) -> DiagnosisReport:
     """Run the monitor (``config``, default the scenario's) over a simulation of ``s``.
 
-    The onset is the injected fault's instant (``[fault] t``), None without a fault.
+    The onset is the first injected fault's instant (``[fault]`` or ``[[faults]]``), None
+    without a fault. On a reconfigured run this is the online monitor's report: the monitor
+    reads the raw sensed signals, which the trace records.
+
+    Parameters
+    ----------
+    s
+        The scenario.
+    result
+        Its simulation.
+    config
+        Monitor options (default: the scenario's).
     """
     cfg = config if config is not None else (s.diagnosis or DiagnosisConfig())
-    onset = None if result.fault is None else result.fault.t
-    return diagnose(result, plant_of(s), cfg, onset=onset)
+    return diagnose(result, plant_of(s), cfg, onset=result.fault_onset)
 
 
 def with_diagnosis(s: Scenario, result: SimulationResult, metrics: dict[str, object]
                    ) -> SimulationResult:
     """If ``s`` enables diagnosis: add ``metrics["diagnosis"]`` and return ``result`` with
-    the residuals and alarm flags as extra signals; else return ``result`` unchanged."""
+    the residuals and alarm flags as extra signals; else return ``result`` unchanged.
+
+    Parameters
+    ----------
+    s
+        The scenario.
+    result
+        Its simulation.
+    metrics
+        Its metrics, completed in place.
+    """
     if s.diagnosis is None:
         return result
     report = diagnose_scenario(s, result)

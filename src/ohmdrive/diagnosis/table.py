@@ -2,15 +2,15 @@
 
 Keys: ``enabled`` (bool, default true), ``method`` (``"cusum"`` or ``"glr"``, default
 ``"cusum"``), ``false_alarm_interval`` (s, > 0, default 3600: the target mean time between
-false alarms) and ``reconfigure`` (bool, default false). Reconfiguration (the virtual
-sensor) is not available yet: ``reconfigure = true`` is an error, not an ignored key.
+false alarms) and ``reconfigure`` (bool, default false: with true the monitor runs online
+in the closed loop and the controller switches to the estimator's value of an isolated
+faulty sensor, :mod:`ohmdrive.diagnosis.online`).
 """
 
 from __future__ import annotations
 
 from ohmdrive.diagnosis.detection import METHODS
 from ohmdrive.diagnosis.monitor import DiagnosisConfig, check_supported
-from ohmdrive.errors import ScenarioError
 from ohmdrive.schema import Table, build
 
 
@@ -21,11 +21,8 @@ def parse_diagnosis(table: Table, model: str) -> DiagnosisConfig | None:
     interval = table.number("false_alarm_interval", 3600.0)
     reconfigure = table.boolean("reconfigure", False)
     table.done()
-    if reconfigure:
-        raise ScenarioError("reconfiguration (switching to the estimator's virtual sensor) is "
-                            "not available yet: set it to false", key=table.key("reconfigure"))
     if not enabled:
         return None
     check_supported(model)
     return build(DiagnosisConfig, table.prefix, method=method,
-                 false_alarm_interval=interval)
+                 false_alarm_interval=interval, reconfigure=reconfigure)

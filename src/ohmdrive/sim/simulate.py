@@ -55,6 +55,9 @@ class ClosedLoop:
     sensor_faults : tuple of SensorFaultKind
         Sensor faults (``[[faults]]`` of the ``sensor-*`` kinds), applied to what the
         controller reads.
+    monitor : callable or None
+        Called once per step at the first stage as ``monitor(t, sensed, previous command)``;
+        returns what the controller reads over the step (``[diagnosis] reconfigure``).
     """
 
     model: VehicleModel
@@ -65,6 +68,7 @@ class ClosedLoop:
     start: Literal["rest", "on-reference"] = "rest"
     sensors: Sensors | None = None
     sensor_faults: tuple[SensorFaultKind, ...] = ()
+    monitor: Callable[[float, Measurement, float], Measurement] | None = None
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -115,6 +119,8 @@ class _Dynamics:
         self.n_act = len(loop.actuator.state_names)
         self.speed_constant = loop.speed.is_constant
         self.vx0 = loop.speed.speeds[0]
+        self.command = math.nan  # the last step's command, for the monitor
+        self.read: Measurement | None = None  # what the monitor returned at this step
 
     def _speed(self, t: float) -> tuple[float, float, float]:
         if self.speed_constant:
@@ -138,9 +144,13 @@ class _Dynamics:
         m = loop.model.measure(xp, vx, ax, station)
         ref = loop.reference.sample(t, m) if loop.reference is not None else None
         sensed = m if self.sampler is None else self.sampler.sense(m, t, first)
+        if loop.monitor is not None and first:
+            self.read = loop.monitor(t, sensed, self.command)
+        read = sensed if self.read is None else self.read
         if first:
-            loop.controller.sample(t, sensed, ref)
-        v, dxc = loop.controller.evaluate(t, xc, sensed, ref)
+            loop.controller.sample(t, read, ref)
+        v, dxc = loop.controller.evaluate(t, xc, read, ref)
+        self.command = v if first else self.command
         target, hold = loop.actuator.command(t, v)
         parts = [dxc]
         if self.n_act:
