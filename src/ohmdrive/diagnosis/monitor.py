@@ -350,29 +350,50 @@ def stuck_tested(plant: Plant, block: int) -> tuple[bool, ...]:
     return tuple(std > 0.0 and block >= 2 for std in raw_std(plant))
 
 
+def bank_residuals(blocks: Blocks, plant: Plant, config: DiagnosisConfig
+                   ) -> dict[str, FloatArray]:
+    """The tested signals over ``blocks``: each group's normalised residuals
+    ``res_GROUP_SIGNAL`` (zero in the warm-up) and each stuck test's statistic
+    ``res_stuck_SIGNAL`` (:func:`stuck_statistic`)."""
+    residuals: dict[str, FloatArray] = {}
+    for group, out in residual_bank(blocks, plant, config).items():
+        for i, sig in enumerate(GROUPS[group]):
+            residuals[f"res_{group}_{sig}"] = monitored(out.normalised[:, i], blocks.times,
+                                                        config)
+    tested = stuck_tested(plant, blocks.block)
+    for col, (sig, std) in enumerate(zip(SIGNALS, raw_std(plant), strict=True)):
+        if tested[col]:
+            residuals[f"res_stuck_{sig}"] = stuck_statistic(blocks.raw_var[:, col], std,
+                                                            blocks.block)
+    return residuals
+
+
+def bank_detect(residuals: dict[str, FloatArray], times: FloatArray, plant: Plant,
+                config: DiagnosisConfig, block: int) -> dict[str, np.ndarray]:
+    """Alarm flags ``alarm_GROUP`` (any of the group's channels) and ``alarm_stuck-SIGNAL``
+    of :func:`bank_residuals` at the thresholds of ``config``."""
+    h = threshold(config.method, config.false_alarm_interval, n_channels())
+    alarms: dict[str, np.ndarray] = {}
+    for group, signals in GROUPS.items():
+        flags = np.zeros(len(times), dtype=bool)
+        for sig in signals:
+            found: Detection = detect(residuals[f"res_{group}_{sig}"], config.method, h,
+                                      config.nu, config.window)
+            flags[found.alarms] = True
+        alarms[f"alarm_{group}"] = flags
+    q = stuck_level(config, plant, block)
+    for sig in SIGNALS:
+        if f"res_stuck_{sig}" in residuals:
+            alarms[f"alarm_{STUCK_PREFIX}{sig}"] = ((residuals[f"res_stuck_{sig}"] < q)
+                                                   & (times >= config.warmup))
+    return alarms
+
+
 def bank_alarms(blocks: Blocks, plant: Plant, config: DiagnosisConfig
                 ) -> tuple[dict[str, FloatArray], dict[str, np.ndarray]]:
     """Offline residuals and alarm flags of every group and stuck test over ``blocks``."""
-    outputs = residual_bank(blocks, plant, config)
-    h = threshold(config.method, config.false_alarm_interval, n_channels())
-    residuals: dict[str, FloatArray] = {}
-    alarms: dict[str, np.ndarray] = {}
-    for group, out in outputs.items():
-        flags = np.zeros(len(blocks.times), dtype=bool)
-        for i, sig in enumerate(GROUPS[group]):
-            x = monitored(out.normalised[:, i], blocks.times, config)
-            residuals[f"res_{group}_{sig}"] = x
-            found: Detection = detect(x, config.method, h, config.nu, config.window)
-            flags[found.alarms] = True
-        alarms[f"alarm_{group}"] = flags
-    q = stuck_level(config, plant, blocks.block)
-    for col, (sig, std) in enumerate(zip(SIGNALS, raw_std(plant), strict=True)):
-        if not stuck_tested(plant, blocks.block)[col]:
-            continue
-        stat = stuck_statistic(blocks.raw_var[:, col], std, blocks.block)
-        residuals[f"res_stuck_{sig}"] = stat
-        alarms[f"alarm_{STUCK_PREFIX}{sig}"] = (stat < q) & (blocks.times >= config.warmup)
-    return residuals, alarms
+    residuals = bank_residuals(blocks, plant, config)
+    return residuals, bank_detect(residuals, blocks.times, plant, config, blocks.block)
 
 
 def conclude(times: FloatArray, residuals: dict[str, FloatArray],
