@@ -156,6 +156,43 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_diagnose(args: argparse.Namespace) -> int:
+    from ohmdrive.diagnosis.campaign import markdown, run_campaign, summarise
+    from ohmdrive.diagnosis.detection import METHODS
+    from ohmdrive.diagnosis.monitor import check_supported
+    from ohmdrive.outputs import write_bytes_atomic
+    from ohmdrive.plots.diagnosis import delay_figure, roc_figure
+    from ohmdrive.plots.tracking import png_bytes
+    from ohmdrive.sweep.spec import load_sweep
+
+    if args.workers < 1:
+        raise ScenarioError(f"must be >= 1, got {args.workers}", key="--workers")
+    spec = load_sweep(args.sweep)
+    first = spec.build(spec.axis_values(0), spec.controllers[0])
+    try:
+        check_supported(first.model)
+    except ScenarioError as exc:
+        raise exc.in_file(str(args.sweep)) from None
+    interval = first.diagnosis.false_alarm_interval if first.diagnosis else 3600.0
+    check_output_target(args.out)
+    total = spec.n_scenarios * len(spec.controllers)
+    with ProgressBars(spec.name, unit="run", quiet=args.quiet) as bars:
+        tick = bars(total)
+        rows = run_campaign(spec, workers=args.workers, seed_offset=args.seed_offset,
+                            interval=interval, progress=lambda done, n: tick(1))
+    summary = summarise(rows, interval)
+    out = ensure_writable_dir(args.out)
+    write_text_atomic(out / "diagnosis.json", json.dumps({"summary": summary, "runs": rows},
+                                                         indent=1) + "\n")
+    text = markdown(summary)
+    write_text_atomic(out / "diagnosis.md", text + "\n")
+    write_bytes_atomic(out / "roc.png", png_bytes(roc_figure(summary, METHODS)))
+    write_bytes_atomic(out / "delays.png", png_bytes(delay_figure(summary, METHODS)))
+    print(text)
+    print(f"wrote diagnosis.json, diagnosis.md, roc.png and delays.png to {out}")
+    return 0
+
+
 def _planning_problem_option(p: argparse.ArgumentParser) -> None:
     p.add_argument("--planning-problem", type=int, metavar="ID",
                    help="CommonRoad: the planning problem to solve (default: the first; in a "
@@ -217,6 +254,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_reproduce)
     add_sweep_parser(sub)
+
+    p = sub.add_parser("diagnose", help="fault-monitor statistics over a campaign",
+                       description="Simulate every run of a sweep file and run the fault "
+                                   "monitor over it; write DIR/diagnosis.json, "
+                                   "DIR/diagnosis.md (delays, misses, false alarms per "
+                                   "hour, confusion), DIR/roc.png and DIR/delays.png "
+                                   "(docs/diagnosis.md).")
+    p.add_argument("sweep", type=Path, help="sweep TOML file (docs/sweep.md)")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
+    p.add_argument("--seed-offset", type=int, default=0, metavar="N",
+                   help="run i gets the sensor-noise seed N + i (default: 0)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_diagnose)
     add_animate_parser(sub)
     return parser
 

@@ -1,0 +1,207 @@
+"""False alarms per hour of fault-free driving on the realistic setup (issue 13 target:
+at most 1 per hour at the default threshold, measured over at least 10 hours).
+
+Setup: ``scenarios/diagnosis-realistic.toml`` (nonlinear tyres, 50 ms steering lag with rate
+and angle limits, sensor noise as in ``compare`` and a 10 ms delay, rbf-ftc), 10 s per run,
+no fault; run ``i`` drives the planned lane change (even ``i``) or the winding road of
+``sweeps/diagnosis-realistic.toml`` (odd ``i``), at a speed drawn uniformly in [10, 25] m/s.
+Two disjoint seed sets: ``calib`` (sensor seeds 100000 + i) fits the thresholds' tail model
+(``ohmdrive.diagnosis.calibration``), ``eval`` (200000 + i) counts the false alarms.
+
+Phases (each run's monitor input, its 10 ms blocks, is cached in .bench-cache/diagnosis-hours)::
+
+    python benchmarks/bench_diagnosis_hours.py simulate --set calib --runs 150 --workers 2
+    python benchmarks/bench_diagnosis_hours.py calibrate      # prints the tail fits
+    python benchmarks/bench_diagnosis_hours.py simulate --set eval --runs 3600 --workers 2
+    python benchmarks/bench_diagnosis_hours.py evaluate       # false alarms per hour
+
+``simulate`` can be stopped and rerun: finished runs are kept.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ohmdrive.diagnosis.calibration import CALIBRATION, threshold
+from ohmdrive.diagnosis.detection import METHODS, detect
+from ohmdrive.diagnosis.monitor import (
+    Blocks,
+    DiagnosisConfig,
+    bank_detect,
+    bank_residuals,
+    conclude,
+    make_blocks,
+    n_channels,
+    n_residual_channels,
+)
+from ohmdrive.diagnosis.run import plant_of
+from ohmdrive.scenario import (
+    Scenario,
+    apply_overrides,
+    build_closed_loop,
+    parse_scenario,
+    read_toml,
+)
+from ohmdrive.sim import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+BASE = ROOT / "scenarios" / "diagnosis-realistic.toml"
+CACHE = Path(".bench-cache/diagnosis-hours")
+SEEDS = {"calib": 100_000, "eval": 200_000}
+CURVES = {"kind": "sine", "amplitude": 3.5, "omega": 0.756}  # as the campaign's
+
+
+def scenario(kind: str, i: int) -> Scenario:
+    """Fault-free run ``i`` of seed set ``kind``."""
+    seed = SEEDS[kind] + i
+    vx = float(np.random.default_rng(seed).uniform(10.0, 25.0))
+    over: dict[str, Any] = {"vehicle.vx": vx, "sensors.seed": seed}
+    if i % 2:
+        over["reference"] = dict(CURVES)
+    data = apply_overrides(read_toml(BASE), over)
+    data.pop("diagnosis", None)
+    return parse_scenario(data, source=str(BASE))
+
+
+def run_one(job: tuple[str, int]) -> float:
+    """Simulate one run and cache its blocks; return the wall time [s]."""
+    kind, i = job
+    path = CACHE / f"{kind}-{i}.npz"
+    if path.exists():
+        return 0.0
+    t0 = time.perf_counter()
+    s = scenario(kind, i)
+    res = simulate(build_closed_loop(s), s.duration, s.dt)
+    b = make_blocks(res, plant_of(s), DiagnosisConfig().sample_time)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, u=b.u, z=b.z, vx=b.vx, times=b.times, raw_var=b.raw_var, block=b.block,
+             max_error=np.nanmax(np.abs(res["error"])), diverged=res.diverged_at is not None,
+             theta_hat=res["theta_hat"][:: b.block], h_hat=res["h_hat"][:: b.block])
+    os.replace(tmp, path)
+    return time.perf_counter() - t0
+
+
+def done(kind: str) -> list[int]:
+    return sorted(int(p.stem.rsplit("-", 1)[1]) for p in CACHE.glob(f"{kind}-*.npz")
+                  if not p.stem.endswith(".tmp"))
+
+
+def load(kind: str, i: int) -> tuple[Blocks, Scenario]:
+    d = np.load(CACHE / f"{kind}-{i}.npz")
+    blocks = Blocks(u=d["u"], z=d["z"], vx=d["vx"], times=d["times"], raw_var=d["raw_var"],
+                    block=int(d["block"]))
+    return blocks, scenario(kind, i)
+
+
+def cmd_simulate(args: argparse.Namespace) -> None:
+    CACHE.mkdir(parents=True, exist_ok=True)
+    jobs = [(args.set, i) for i in range(args.runs)]
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        for k, _ in enumerate(pool.map(run_one, jobs, chunksize=1)):
+            if (k + 1) % 20 == 0:
+                print(f"{k + 1}/{len(jobs)} runs, {time.perf_counter() - t0:.0f} s, load "
+                      f"{os.getloadavg()[0]:.1f}", flush=True)
+    print(f"{len(jobs)} runs in {time.perf_counter() - t0:.0f} s wall, load average "
+          f"{os.getloadavg()[0]:.1f}")
+
+
+def residual_matrix(kind: str, i: int, config: DiagnosisConfig) -> np.ndarray:
+    """The bank's normalised residual channels (n, 9) of a cached run."""
+    blocks, s = load(kind, i)
+    res = bank_residuals(blocks, plant_of(s), config)
+    return np.column_stack([v for k, v in res.items() if not k.startswith("res_stuck_")])
+
+
+def cmd_calibrate(args: argparse.Namespace) -> None:
+    config = DiagnosisConfig()
+    seeds = done("calib")
+    chans = [residual_matrix("calib", i, config) for i in seeds]
+    seconds = sum(float(np.count_nonzero(np.any(c != 0.0, axis=1))) for c in chans) \
+        * config.sample_time
+    out: dict[str, Any] = {"runs": len(seeds), "hours": seconds / 3600.0}
+    for method in METHODS:
+        grid = np.arange(2.0, 30.0, 1.0)
+        counts = []
+        for h in grid:
+            n = sum(detect(c[:, j], method, float(h), config.nu, config.window).alarms.size
+                    for c in chans for j in range(c.shape[1]))
+            counts.append(n)
+            if n == 0:
+                break
+        counts_a = np.array(counts, dtype=float)
+        g = grid[: len(counts_a)]
+        rate = counts_a / (seconds * n_residual_channels())
+        ok = counts_a >= 5
+        use = ok & (g >= np.median(g[ok]))  # the tail: upper half of the levels with >= 5
+        b, a = np.polyfit(g[use], np.log(rate[use]), 1)
+        out[method] = {"a": float(a), "b": float(-b), "levels": g.tolist(),
+                       "alarms": counts_a.tolist(), "fitted_levels": g[use].tolist()}
+        print(f"{method}: rate(h) = exp({a:.3f} - {-b:.3f} h) per channel-second; alarms by "
+              f"level {dict(zip(g.tolist(), counts, strict=True))}")
+    print(json.dumps(out))
+
+
+def evaluate_one(job: tuple[int, str, float]) -> dict[str, Any]:
+    """One cached eval run at the thresholds of ``interval`` (the library's tail fits)."""
+    i, method, interval = job
+    blocks, s = load("eval", i)
+    plant = plant_of(s)
+    cfg = DiagnosisConfig(method=method, false_alarm_interval=interval)  # type: ignore[arg-type]
+    res = bank_residuals(blocks, plant, cfg)
+    alarms = bank_detect(res, blocks.times, plant, cfg, blocks.block)
+    rep = conclude(blocks.times, res, alarms, cfg)
+    tested = float(np.count_nonzero(blocks.times >= cfg.warmup)) * cfg.sample_time
+    by_group = {k: int(np.count_nonzero(v)) for k, v in alarms.items() if v.any()}
+    return {"run": i, "alarms": rep.false_alarms, "seconds": tested, "by_group": by_group,
+            "road": "curves" if i % 2 else "lane-change"}
+
+
+def cmd_evaluate(args: argparse.Namespace) -> None:
+    seeds = done("eval")
+    out: dict[str, Any] = {"runs": len(seeds), "interval": args.interval}
+    for method in METHODS:
+        jobs = [(i, method, args.interval) for i in seeds]
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            got = list(pool.map(evaluate_one, jobs, chunksize=8))
+        alarms = sum(g["alarms"] for g in got)
+        hours = sum(g["seconds"] for g in got) / 3600.0
+        out[method] = {"threshold": threshold(method, args.interval, n_channels()),
+                       "false_alarms": alarms, "hours": hours, "per_hour": alarms / hours,
+                       "runs_with_alarms": [g for g in got if g["alarms"]],
+                       "fit": CALIBRATION[method].__dict__}
+        print(f"{method}: {alarms} false alarms in {hours:.2f} h = {alarms / hours:.2f} per "
+              f"hour (threshold {out[method]['threshold']:.2f}, {len(seeds)} runs)")
+    out["load_average"] = os.getloadavg()[0]
+    text = json.dumps(out, indent=1)
+    if args.out:
+        Path(args.out).write_text(text + "\n")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    s = sub.add_parser("simulate")
+    s.add_argument("--set", choices=tuple(SEEDS), required=True)
+    s.add_argument("--runs", type=int, required=True)
+    s.add_argument("--workers", type=int, default=2)
+    sub.add_parser("calibrate")
+    e = sub.add_parser("evaluate")
+    e.add_argument("--interval", type=float, default=3600.0)
+    e.add_argument("--workers", type=int, default=2)
+    e.add_argument("--out", default="")
+    args = ap.parse_args()
+    {"simulate": cmd_simulate, "calibrate": cmd_calibrate, "evaluate": cmd_evaluate}[args.cmd](
+        args)
+
+
+if __name__ == "__main__":
+    main()
