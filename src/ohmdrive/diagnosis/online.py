@@ -9,9 +9,13 @@ arrived (block ``j`` at step ``j block + block - half - 1 + lag``), runs the sam
 steps and the streaming detectors on them, and returns what the controller reads:
 
 - before a sensor fault is isolated, or with ``reconfigure`` off, the sensed measurement;
-- once the isolation window after the first alarm has closed with the label
-  ``sensor-*:S`` and ``reconfigure`` is on: the sensed measurement with ``S`` replaced by the
-  estimator's value (the virtual sensor), held until the next block:
+- with ``reconfigure`` on, as soon as the signature collected since the first alarm is a
+  complete sensor signature (``sensor-*:S``: the stuck test of ``S``, or the two residual
+  groups that read ``S`` and not the one that leaves it out), the sensed measurement with
+  ``S`` replaced by the estimator's value (the virtual sensor), held until the next block.
+  The choice is tentative while the isolation window is open (a later alarm can complete a
+  different signature, e.g. the actuator's: then the controller goes back to the sensor)
+  and final when it closes, with the offline monitor's label:
 
   - ``psi`` or ``r``: the a posteriori estimate of the filter that leaves ``S`` out
     (``no-psi`` estimates ``psi`` from ``y`` and ``r`` through ``Y' = vx psi + vy``;
@@ -36,7 +40,7 @@ import numpy as np
 from ohmdrive.diagnosis.calibration import threshold
 from ohmdrive.diagnosis.detection import CusumStream, GlrStream, stream
 from ohmdrive.diagnosis.estimators import SIGNALS, FloatArray
-from ohmdrive.diagnosis.isolation import GROUPS, STUCK_PREFIX
+from ohmdrive.diagnosis.isolation import GROUPS, ISOLATION_GROUPS, STUCK_PREFIX, classify
 from ohmdrive.diagnosis.monitor import (
     DiagnosisConfig,
     DiagnosisReport,
@@ -101,6 +105,8 @@ class OnlineMonitor:
         self.y_all: list[float] = []  # the all filter's Y per block [m]
         self._prev_no_y = (0.0, 0.0)  # the no-y filter's (vy, psi) at the previous block
         self._anchor = 0  # the block the dead-reckoned y starts from
+        self._fired = [0, 0, 0]  # the isolation signature since the detection
+        self._stuck: set[str] = set()  # the signals whose stuck test fired since then
 
     def __call__(self, t: float, sensed: Measurement, command: float) -> Measurement:
         """One step: take the sensed measurement at time ``t`` [s] and the previous step's
@@ -168,9 +174,13 @@ class OnlineMonitor:
         self._dead_reckon(j, vx_prev)
         if hit and self.t_det is None:
             self.t_det = t
-        if (not self.decided and self.t_det is not None
-                and t > self.t_det + self.config.isolation_window + 1e-12):
-            self._decide()
+        if not self.decided and self.t_det is not None:
+            if t > self.t_det + self.config.isolation_window + 1e-12:
+                self._decide(self._conclude(None).isolated, final=True)
+            else:
+                self._collect()
+                self._decide(classify(tuple(self._fired), tuple(  # type: ignore[arg-type]
+                    s for s in SIGNALS if s in self._stuck)), final=False)
         if self.virtual is not None:
             self.value = self._virtual_value()
 
@@ -186,14 +196,29 @@ class OnlineMonitor:
                            float(no_y.x[no_y.states.index("psi")]))
         self.y_all.append(float(full.x[full.states.index("Y")]))
 
-    def _decide(self) -> None:
-        """Isolate over the closed window; switch to the virtual sensor if asked."""
-        self.decided = True
-        self.label = self._conclude(None).isolated
-        if self.config.reconfigure and self.label is not None and self.label.startswith(
-                "sensor-"):
-            self.virtual = self.label.split(":")[1]
-            self.switched_at = self.times[-1]
+    def _collect(self) -> None:
+        """Add the latest block's alarms to the signature collected since the detection."""
+        for n, g in enumerate(ISOLATION_GROUPS):
+            self._fired[n] |= int(self.alarms[f"alarm_{g}"][-1])
+        for s in SIGNALS:
+            flags = self.alarms.get(f"alarm_{STUCK_PREFIX}{s}")
+            if flags and flags[-1]:
+                self._stuck.add(s)
+
+    def _decide(self, label: str | None, final: bool) -> None:
+        """Switch to (or back from) the virtual sensor on ``label``: tentatively while the
+        isolation window is open (a complete sensor signature so far), for good once it
+        has closed (``final``: the offline monitor's label)."""
+        if final:
+            self.decided, self.label = True, label
+        if not self.config.reconfigure:
+            return
+        signal = label.split(":")[1] if label and label.startswith("sensor-") else None
+        if signal is None and not final:
+            return  # an incomplete or actuator signature so far: keep the current choice
+        if signal != self.virtual:
+            self.virtual = signal
+            self.switched_at = self.times[-1] if signal is not None else None
             det = self.times.index(self.t_det)  # type: ignore[arg-type]
             self._anchor = max(0, det - round(ANCHOR_LOOKBACK / self.filters["all"].td))
 
