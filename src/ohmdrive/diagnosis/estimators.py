@@ -176,9 +176,21 @@ class LateralFilter(ABC):
         return FilterOutput(innov, std, est)
 
     def initial_state(self, z0: FloatArray) -> FloatArray:
-        """The first measurement where measured, zero elsewhere."""
+        """The first measurement ``z0`` of every measured state the filter has, also of the
+        signals it leaves out (``vy`` zero).
+
+        A filter that leaves out ``psi`` would otherwise start from ``psi = 0``: on a car
+        that starts on a winding road at 0.2 rad of heading, its ``Y`` prediction is off by
+        ``vx psi`` and its steady-state gain (small, since only ``vy'`` and ``r'`` have
+        process noise) takes seconds to correct it (measured: ``res_no-psi_y`` RMS 17 over
+        10 s on the ``sweeps/diagnosis-realistic.toml`` curves). So the left-out signal is
+        decoupled from the residual for faults after the start, not for one present at it.
+        """
         x0 = np.zeros(len(self.states))
-        x0 += self.h.T @ z0[self._cols]
+        for signal, value in zip(SIGNALS, z0.tolist(), strict=True):
+            state = _MEASURED_STATE[signal]
+            if state in self.states:
+                x0[self.states.index(state)] = value
         return x0
 
 

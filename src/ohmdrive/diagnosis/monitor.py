@@ -402,9 +402,11 @@ def conclude(times: FloatArray, residuals: dict[str, FloatArray],
     """Detection, false alarms and isolation from the alarm flags (offline and online)."""
     any_alarm = np.logical_or.reduce(list(alarms.values()))
     alarm_times = times[any_alarm]
-    start = -math.inf if onset is None else onset
-    false_alarms = int(np.count_nonzero(alarm_times < start - 1e-12))
-    after = alarm_times[alarm_times >= start - 1e-12]
+    if onset is None:  # fault-free: every alarm is false; the first is still reported
+        false_alarms, after = int(alarm_times.size), alarm_times
+    else:
+        false_alarms = int(np.count_nonzero(alarm_times < onset - 1e-12))
+        after = alarm_times[alarm_times >= onset - 1e-12]
     if after.size == 0:
         return DiagnosisReport(times, residuals, alarms, alarm_times, None, None, None,
                                false_alarms)
