@@ -1,4 +1,9 @@
-"""Fault-monitor statistics on the realistic setup (issue 13; numbers in docs/diagnosis.md).
+"""Fault-monitor statistics on the straight-road setup of the first diagnosis session (issue 13).
+
+Superseded for the targets by ``ohmdrive diagnose sweeps/diagnosis-realistic.toml``
+(lane changes and curves, closed-loop sensor faults), ``bench_diagnosis_hours.py`` (the
+calibration and the false alarms per hour) and ``bench_diagnosis_reconfig.py``; kept for
+its open-loop sensor-fault injection into recorded measurements (docs/diagnosis.md).
 
 Setup: ``lane-change-nonlinear`` (nonlinear tyres, 50 ms steering lag, rate and angle limits,
 sensor noise and a 10 ms delay as in ``compare``), rbf-ftc in its recommended tuning, the
@@ -40,6 +45,7 @@ from ohmdrive.diagnosis.monitor import (
     make_blocks,
     monitored,
     n_channels,
+    n_residual_channels,
     residual_bank,
 )
 from ohmdrive.report import scenario_path
@@ -158,7 +164,7 @@ def cmd_calibrate(args: argparse.Namespace) -> None:
                 break
         counts_a = np.array(counts, dtype=float)
         g = grid[: len(counts_a)]
-        rate = counts_a / (hours * 3600.0 * n_channels())
+        rate = counts_a / (hours * 3600.0 * n_residual_channels())
         ok = counts_a >= 5
         # the tail: the upper half of the levels with >= 5 alarms
         use = ok & (g >= np.median(g[ok]))

@@ -66,7 +66,7 @@ def test_a_campaign_writes_its_statistics(tmp_path: Path,
     summary, runs = data["summary"], data["runs"]
     assert summary["runs"] == 2 and len(runs) == 2
     assert [r["case"] for r in runs] == ["fault-free", "sensor-stuck signal=r"]
-    assert [r["vx"] for r in runs][0] == runs[1]["vx"]  # one draw, both cases
+    assert runs[0]["vx"] == runs[1]["vx"]  # one draw, both cases
     assert runs[0]["onset"] is None and runs[1]["onset"] == 1.5
     for method in ("cusum", "glr"):
         m = summary[method]

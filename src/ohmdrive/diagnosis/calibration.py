@@ -7,7 +7,8 @@ that for the two-sided test, ``tests/diagnosis/test_detection.py``), and so does
 Real residuals are coloured and heavier-tailed (model mismatch), so the rate of alarms of one
 residual channel is modelled as ``rate(h) = exp(a - b h)`` per second, with ``a`` and
 ``b`` fitted on fault-free runs of the realistic setup (nonlinear tyres, 50 ms actuator lag,
-sensor noise and delay, lane changes at 10-25 m/s) by ``benchmarks/bench_diagnosis.py calibrate``.
+sensor noise and delay, lane changes and winding roads at 10-25 m/s) by
+``benchmarks/bench_diagnosis_hours.py calibrate``.
 The monitor watches ``n`` channels and alarms on any, so each channel gets the rate
 ``1 / (n T)`` for a target ``T`` of the whole monitor:
 ``h = (a + ln(n T)) / b``.
@@ -39,10 +40,11 @@ class TailFit:
     source: str
 
 
-# fitted by `python benchmarks/bench_diagnosis.py calibrate` (docs/diagnosis.md)
+# fitted by `python benchmarks/bench_diagnosis_hours.py calibrate` on its `calib` seed set
+# (docs/diagnosis.md): 150 fault-free runs, lane changes and winding roads at 10-25 m/s
 CALIBRATION: MappingProxyType[str, TailFit] = MappingProxyType({
-    "cusum": TailFit(a=-0.789, b=0.550, source="180 fault-free runs, 0.50 h, even seeds"),
-    "glr": TailFit(a=1.678, b=0.713, source="180 fault-free runs, 0.50 h, even seeds"),
+    "cusum": TailFit(a=-2.859, b=0.210, source="150 fault-free runs, 0.40 h, calib seeds"),
+    "glr": TailFit(a=0.708, b=0.492, source="150 fault-free runs, 0.40 h, calib seeds"),
 })
 
 
