@@ -198,3 +198,12 @@ def test_inline_scenarios_get_the_same_defaults() -> None:
                         "simulation": {"duration": 0.5, "dt": 1e-3}})
     assert (s.model, s.controller, s.settle_time, s.start) == ("bicycle", "open-loop", 0.0,
                                                                "on-reference")
+
+
+def test_overrides_never_edit_the_values_they_are_given() -> None:
+    from ohmdrive.scenario import apply_overrides
+
+    faults = [{"kind": "actuator", "t": 1.0, "p": 0.5}]
+    out = apply_overrides({}, {"faults": faults, "faults[0].t": 2.0})
+    assert out["faults"][0]["t"] == 2.0
+    assert faults == [{"kind": "actuator", "t": 1.0, "p": 0.5}]

@@ -214,7 +214,7 @@ def apply_overrides(data: Mapping[str, Any], overrides: Mapping[str, Any]) -> di
             if not isinstance(child, dict):
                 raise ScenarioError("is not a table", key=part)
             node = child
-        node[last] = value
+        node[last] = copy.deepcopy(value)  # a later "faults[0].t" must not edit the caller's
     return out
 
 

@@ -186,6 +186,15 @@ def test_no_fault_gives_no_after_fault_metric() -> None:
     assert math.isnan(res.metrics["rms_error_after_fault"][0])
 
 
+def test_a_scenario_with_the_fault_monitor_is_refused() -> None:
+    s = load_scenario(scenario_path("lane-change-nonlinear"),
+                      {"diagnosis": {"enabled": True, "reconfigure": True}})
+    with pytest.raises(ScenarioError) as err:
+        simulate_batch([s])
+    assert err.value.key == "diagnosis"
+    assert "ohmdrive diagnose" in str(err.value)
+
+
 def test_unsupported_scenarios_are_refused() -> None:
     mpc = load_scenario(scenario_path("lane-change-nonlinear"), {"controller": {"kind": "mpc"}})
     with pytest.raises(ScenarioError) as err:

@@ -173,6 +173,9 @@ def _pack(s: Scenario, after_fault: float | None = None) -> _Packed:
     """Kernel structure and per-scenario arrays of one scenario (refusing what it cannot
     run); ``after_fault``: start of the after-fault metrics (default: the first fault's
     onset)."""
+    if s.diagnosis is not None:
+        raise _refuse(s, "diagnosis", "the fault monitor is not compiled for the batch "
+                      "runner: run campaigns with it through `ohmdrive diagnose`")
     loop = build_closed_loop(s)
     ctrl = loop.controller
     law = type(ctrl).law
