@@ -51,6 +51,19 @@ CALIBRATION: MappingProxyType[str, TailFit] = MappingProxyType({
 def threshold(method: str, false_alarm_interval: float, channels: int,
               fit: TailFit | None = None) -> float:
     """Threshold of each channel's detector for a monitor-wide mean time between false
-    alarms of ``false_alarm_interval`` [s] over ``channels`` channels."""
+    alarms of ``false_alarm_interval`` [s] over ``channels`` channels:
+    ``h = (a + ln(n T)) / b``, at least 0.
+
+    Parameters
+    ----------
+    method
+        ``"cusum"`` or ``"glr"``: which fit of :data:`CALIBRATION` to use.
+    false_alarm_interval
+        Target mean time ``T`` [s] between false alarms of the whole monitor, > 0.
+    channels
+        Number ``n`` of channels sharing the false-alarm budget, >= 1.
+    fit
+        A tail fit to use instead of the calibrated one of ``method``.
+    """
     f = fit if fit is not None else CALIBRATION[method]
     return max(0.0, (f.a + math.log(channels * false_alarm_interval)) / f.b)

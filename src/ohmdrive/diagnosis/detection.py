@@ -45,7 +45,15 @@ class Detection:
 
 
 def cusum_statistic(x: FloatArray, nu: float) -> FloatArray:
-    """Two-sided CUSUM statistic of ``x`` without restarts (the recursion)."""
+    """Two-sided CUSUM statistic of ``x`` without restarts (the recursion).
+
+    Parameters
+    ----------
+    x
+        Normalised residual: N(0, 1) and white before a change.
+    nu
+        CUSUM design change [standard deviations], > 0.
+    """
     g_pos = g_neg = 0.0
     out = np.empty(len(x))
     half = 0.5 * nu * nu
@@ -72,7 +80,13 @@ class CusumStream:
         self.g_pos = self.g_neg = 0.0
 
     def update(self, xk: float) -> tuple[float, bool]:
-        """The statistic after sample ``xk`` and whether it alarms (then it restarts)."""
+        """The statistic after sample ``xk`` and whether it alarms (then it restarts).
+
+        Parameters
+        ----------
+        xk
+            The next sample of the normalised residual.
+        """
         self.g_pos = max(0.0, self.g_pos + self.nu * xk - self._half)
         self.g_neg = max(0.0, self.g_neg - self.nu * xk - self._half)
         g = max(self.g_pos, self.g_neg)
@@ -100,7 +114,13 @@ class GlrStream:
         self._buf: list[float] = []
 
     def update(self, xk: float) -> tuple[float, bool]:
-        """The statistic after sample ``xk`` and whether it alarms (then it restarts)."""
+        """The statistic after sample ``xk`` and whether it alarms (then it restarts).
+
+        Parameters
+        ----------
+        xk
+            The next sample of the normalised residual.
+        """
         self._buf.append(xk)
         if len(self._buf) > self.window:
             del self._buf[0]
@@ -114,14 +134,36 @@ class GlrStream:
 
 def stream(method: Method, threshold: float, nu: float, window: int
            ) -> CusumStream | GlrStream:
-    """The online detector of ``method``."""
+    """The online detector of ``method``.
+
+    Parameters
+    ----------
+    method
+        ``"cusum"`` (:class:`CusumStream`) or ``"glr"`` (:class:`GlrStream`).
+    threshold
+        Alarm threshold on the statistic.
+    nu
+        CUSUM design change [standard deviations] (unused by the GLR).
+    window
+        GLR window [samples] (unused by the CUSUM).
+    """
     if method == "cusum":
         return CusumStream(nu, threshold)
     return GlrStream(window, threshold)
 
 
 def cusum(x: FloatArray, nu: float, threshold: float) -> Detection:
-    """Two-sided CUSUM with restart after each alarm."""
+    """Two-sided CUSUM with restart after each alarm.
+
+    Parameters
+    ----------
+    x
+        Normalised residual: N(0, 1) and white before a change.
+    nu
+        CUSUM design change [standard deviations], > 0.
+    threshold
+        Alarm threshold on the statistic.
+    """
     det = CusumStream(nu, threshold)
     out = np.empty(len(x))
     alarms: list[int] = []
@@ -133,7 +175,15 @@ def cusum(x: FloatArray, nu: float, threshold: float) -> Detection:
 
 
 def glr_statistic(x: FloatArray, window: int) -> FloatArray:
-    """Windowed GLR statistic of ``x`` without restarts (vectorised over the lags)."""
+    """Windowed GLR statistic of ``x`` without restarts (vectorised over the lags).
+
+    Parameters
+    ----------
+    x
+        Normalised residual: N(0, 1) and white before a change.
+    window
+        GLR window [samples], >= 1.
+    """
     n = len(x)
     c = np.concatenate(([0.0], np.cumsum(x)))
     g = np.zeros(n)
@@ -147,7 +197,17 @@ def glr_statistic(x: FloatArray, window: int) -> FloatArray:
 
 
 def glr(x: FloatArray, window: int, threshold: float) -> Detection:
-    """Windowed GLR with restart after each alarm."""
+    """Windowed GLR with restart after each alarm.
+
+    Parameters
+    ----------
+    x
+        Normalised residual: N(0, 1) and white before a change.
+    window
+        GLR window [samples], >= 1.
+    threshold
+        Alarm threshold on the statistic.
+    """
     out = np.empty(len(x))
     alarms: list[int] = []
     begin = 0
@@ -166,7 +226,21 @@ def glr(x: FloatArray, window: int, threshold: float) -> Detection:
 
 def detect(x: FloatArray, method: Method, threshold: float, nu: float, window: int
            ) -> Detection:
-    """Run the ``method`` detector on the normalised residual ``x``."""
+    """Run the ``method`` detector on the normalised residual ``x``.
+
+    Parameters
+    ----------
+    x
+        Normalised residual: N(0, 1) and white before a change.
+    method
+        ``"cusum"`` (:func:`cusum`) or ``"glr"`` (:func:`glr`).
+    threshold
+        Alarm threshold on the statistic.
+    nu
+        CUSUM design change [standard deviations] (unused by the GLR).
+    window
+        GLR window [samples] (unused by the CUSUM).
+    """
     if method == "cusum":
         return cusum(x, nu, threshold)
     return glr(x, window, threshold)

@@ -67,11 +67,25 @@ class NoiseModel:
     q_r: float = 5e-5
 
     def measurement_cov(self, signals: tuple[str, ...]) -> FloatArray:
-        """``R`` of the measured ``signals``."""
+        """``R`` of the measured ``signals``.
+
+        Parameters
+        ----------
+        signals
+            The measured signals, a subset of :data:`SIGNALS`.
+        """
         return np.diag([self.meas_std[SIGNALS.index(s)] ** 2 for s in signals])
 
     def process_cov(self, states: tuple[str, ...], td: float) -> FloatArray:
-        """Discrete ``Q = Qc Td`` on ``vy`` and ``r`` (first-order in ``Td``)."""
+        """Discrete ``Q = Qc Td`` on ``vy`` and ``r`` (first-order in ``Td``).
+
+        Parameters
+        ----------
+        states
+            The filter's states (:func:`filter_states`); they include ``vy`` and ``r``.
+        td
+            Sample time ``Td`` [s].
+        """
         q = np.zeros((len(states), len(states)))
         q[states.index("vy"), states.index("vy")] = self.q_vy * td
         q[states.index("r"), states.index("r")] = self.q_r * td
@@ -79,12 +93,24 @@ class NoiseModel:
 
 
 def filter_states(signals: tuple[str, ...]) -> tuple[str, ...]:
-    """The states a filter measuring ``signals`` estimates (``Y`` only if ``y`` is measured)."""
+    """The states a filter measuring ``signals`` estimates (``Y`` only if ``y`` is measured).
+
+    Parameters
+    ----------
+    signals
+        The measured signals, a subset of :data:`SIGNALS`.
+    """
     return STATE_NAMES if "y" in signals else STATE_NAMES[1:]
 
 
 def output_matrix(signals: tuple[str, ...]) -> FloatArray:
-    """``H``: which state each measured signal reads."""
+    """``H``: which state each measured signal reads.
+
+    Parameters
+    ----------
+    signals
+        The measured signals, a subset of :data:`SIGNALS`.
+    """
     states = filter_states(signals)
     h = np.zeros((len(signals), len(states)))
     for i, s in enumerate(signals):
@@ -146,18 +172,40 @@ class LateralFilter(ABC):
         self._started = False
 
     def start(self, z0: FloatArray) -> None:
-        """Start a run at the first measurement ``z0`` (3,) in :data:`SIGNALS` order."""
+        """Start a run at the first measurement ``z0`` (3,) in :data:`SIGNALS` order.
+
+        Parameters
+        ----------
+        z0
+            First measurement: ``y`` [m], ``psi`` [rad], ``r`` [rad/s].
+        """
         self.x = self.initial_state(z0)
         self._started = False
 
     @abstractmethod
     def correct(self, z: FloatArray, vx: float) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Measurement update with ``z`` (3,) in :data:`SIGNALS` order (only this filter's
-        columns are read) at speed ``vx`` [m/s]: ``(innovation, sqrt(diag S), x^+)``."""
+        columns are read) at speed ``vx`` [m/s]: ``(innovation, sqrt(diag S), x^+)``.
+
+        Parameters
+        ----------
+        z
+            Measurement (3,): ``y`` [m], ``psi`` [rad], ``r`` [rad/s].
+        vx
+            Longitudinal speed [m/s].
+        """
 
     @abstractmethod
     def predict(self, u: float, vx: float) -> None:
-        """Time update over one sample with the input ``u`` [rad] held, at speed ``vx``."""
+        """Time update over one sample with the input ``u`` [rad] held, at speed ``vx``.
+
+        Parameters
+        ----------
+        u
+            Nominal road-wheel angle [rad], held over the sample.
+        vx
+            Longitudinal speed [m/s].
+        """
 
     def run(self, u: FloatArray, z: FloatArray, vx: FloatArray) -> FilterOutput:
         """Filter a run: inputs ``u`` [rad] (n,), measurements ``z`` (n, 3) in
@@ -165,6 +213,15 @@ class LateralFilter(ABC):
 
         The same :meth:`correct` and :meth:`predict` steps the online monitor calls one
         sample at a time.
+
+        Parameters
+        ----------
+        u
+            Nominal road-wheel angle [rad] of each sample, shape (n,), held until the next.
+        z
+            Measurements, shape (n, 3): ``y`` [m], ``psi`` [rad], ``r`` [rad/s].
+        vx
+            Longitudinal speed [m/s] of each sample, shape (n,).
         """
         n, m = len(u), len(self.signals)
         innov, std = np.empty((n, m)), np.empty((n, m))
@@ -185,6 +242,11 @@ class LateralFilter(ABC):
         process noise) takes seconds to correct it (measured: ``res_no-psi_y`` RMS 17 over
         10 s on the ``sweeps/diagnosis-realistic.toml`` curves). So the left-out signal is
         decoupled from the residual for faults after the start, not for one present at it.
+
+        Parameters
+        ----------
+        z0
+            First measurement (3,): ``y`` [m], ``psi`` [rad], ``r`` [rad/s].
         """
         x0 = np.zeros(len(self.states))
         for signal, value in zip(SIGNALS, z0.tolist(), strict=True):
@@ -228,11 +290,29 @@ class LinearKalman(LateralFilter):
         self._grid = math.nan
 
     def matrices(self, vx: float) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """``(Ad, Bd, P, K)`` at speed ``vx`` [m/s] (rounded to :data:`SPEED_GRID`)."""
+        """``(Ad, Bd, P, K)`` at speed ``vx`` [m/s] (rounded to :data:`SPEED_GRID`).
+
+        Parameters
+        ----------
+        vx
+            Longitudinal speed [m/s]; the gain is that of the nearest grid speed, at least
+            :data:`SPEED_GRID`.
+        """
         vx_grid = max(SPEED_GRID, round(vx / SPEED_GRID) * SPEED_GRID)
         return _steady_state(self.params, self.signals, self.noise, self.td, vx_grid)
 
     def correct(self, z: FloatArray, vx: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Measurement update with the steady-state gain at the grid speed of ``vx``:
+        ``(innovation, sqrt(diag S), x^+)``.
+
+        Parameters
+        ----------
+        z
+            Measurement (3,): ``y`` [m], ``psi`` [rad], ``r`` [rad/s]; only this filter's
+            columns are read.
+        vx
+            Longitudinal speed [m/s].
+        """
         grid = max(SPEED_GRID, round(vx / SPEED_GRID) * SPEED_GRID)
         if not self._started or grid != self._grid:
             self._ad, self._bd, p, self._gain = self.matrices(vx)
@@ -243,6 +323,15 @@ class LinearKalman(LateralFilter):
         return e, self._s_std, self.x
 
     def predict(self, u: float, vx: float) -> None:
+        """Time update with the ZOH model of the last :meth:`correct`'s grid speed.
+
+        Parameters
+        ----------
+        u
+            Nominal road-wheel angle [rad], held over the sample.
+        vx
+            Longitudinal speed [m/s] (the model is that of the last correction's speed).
+        """
         self.x = self._ad @ self.x + self._bd[:, 0] * u
 
 
@@ -288,7 +377,18 @@ class ExtendedKalman(LateralFilter):
         self.p = np.empty((0, 0))
 
     def step(self, x: FloatArray, u: float, vx: float) -> FloatArray:
-        """One RK4 step of ``Td`` from the filter state ``x`` with input ``u`` held."""
+        """One RK4 step of ``Td`` from the filter state ``x`` with input ``u`` held.
+
+        Parameters
+        ----------
+        x
+            Filter state: ``Y`` [m] (if ``y`` is measured), ``vy`` [m/s], ``psi`` [rad],
+            ``r`` [rad/s].
+        u
+            Road-wheel angle [rad], held over the step.
+        vx
+            Longitudinal speed [m/s].
+        """
         x4 = x if self._full else np.concatenate(([0.0], x))
         h = self.td
         k1 = self.rhs(x4, u, vx)
@@ -299,7 +399,18 @@ class ExtendedKalman(LateralFilter):
         return out if self._full else out[1:]
 
     def jacobian(self, x: FloatArray, u: float, vx: float) -> FloatArray:
-        """``d step / dx`` by central differences."""
+        """``d step / dx`` by central differences.
+
+        Parameters
+        ----------
+        x
+            Filter state at which to differentiate: ``Y`` [m] (if ``y`` is measured),
+            ``vy`` [m/s], ``psi`` [rad], ``r`` [rad/s].
+        u
+            Road-wheel angle [rad], held over the step.
+        vx
+            Longitudinal speed [m/s].
+        """
         n = len(x)
         jac = np.empty((n, n))
         for i in range(n):
@@ -310,6 +421,18 @@ class ExtendedKalman(LateralFilter):
         return jac
 
     def correct(self, z: FloatArray, vx: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Measurement update with the propagated covariance (the first one starts from the
+        linear filter's steady-state covariance at ``vx``): ``(innovation, sqrt(diag S),
+        x^+)``.
+
+        Parameters
+        ----------
+        z
+            Measurement (3,): ``y`` [m], ``psi`` [rad], ``r`` [rad/s]; only this filter's
+            columns are read.
+        vx
+            Longitudinal speed [m/s].
+        """
         if not self._started:
             # start from the linear filter's steady-state covariance at the first speed
             self.p = _steady_state(self.params, self.signals, self.noise, self.td,
@@ -323,11 +446,30 @@ class ExtendedKalman(LateralFilter):
         return e, np.sqrt(np.diag(s)), self.x
 
     def predict(self, u: float, vx: float) -> None:
+        """Time update: :meth:`step` for the state, its :meth:`jacobian` for the covariance.
+
+        Parameters
+        ----------
+        u
+            Nominal road-wheel angle [rad], held over the sample.
+        vx
+            Longitudinal speed [m/s].
+        """
         f = self.jacobian(self.x, u, vx)
         self.x = self.step(self.x, u, vx)
         self.p = f @ self.p @ f.T + self.q_cov
 
 
 def block_std(std: float, block: int, floor: float) -> float:
-    """Standard deviation of the mean of ``block`` white samples of ``std`` (at least ``floor``)."""
+    """Standard deviation of the mean of ``block`` white samples of ``std`` (at least ``floor``).
+
+    Parameters
+    ----------
+    std
+        Standard deviation of one sample, in the signal's unit (m, rad or rad/s).
+    block
+        Number of samples averaged, >= 1.
+    floor
+        Lower bound, in the same unit.
+    """
     return max(std / math.sqrt(block), floor)

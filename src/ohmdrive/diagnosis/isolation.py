@@ -47,7 +47,14 @@ SIGNATURES: MappingProxyType[str, tuple[int, int, int]] = MappingProxyType({
 
 
 def isolate(fired: tuple[int, int, int]) -> str | None:
-    """The fault class whose signature is ``fired`` exactly, else None (not isolated)."""
+    """The fault class whose signature is ``fired`` exactly, else None (not isolated).
+
+    Parameters
+    ----------
+    fired
+        Whether each isolation residual fired (1) or not (0), in the order of
+        :data:`ISOLATION_GROUPS` (``no-y``, ``no-psi``, ``no-r``).
+    """
     for label, signature in SIGNATURES.items():
         if signature == fired:
             return label
@@ -58,7 +65,16 @@ def classify(fired: tuple[int, int, int], stuck: tuple[str, ...] = ()) -> str | 
     """The reported label from the isolation signature ``fired`` and the signals whose
     stuck test fired: ``sensor-stuck:S`` when exactly one stuck test fired (that test reads
     sensor ``S`` alone, so it isolates by itself), else ``actuator``, ``sensor-bias:S`` by
-    the signature, or None."""
+    the signature, or None.
+
+    Parameters
+    ----------
+    fired
+        Whether each isolation residual fired (1) or not (0), in the order of
+        :data:`ISOLATION_GROUPS` (``no-y``, ``no-psi``, ``no-r``).
+    stuck
+        The signals (``"y"``, ``"psi"``, ``"r"``) whose stuck test fired.
+    """
     if len(stuck) == 1:
         return f"sensor-stuck:{stuck[0]}"
     fault_class = isolate(fired)

@@ -53,7 +53,14 @@ SUPPORTED_MODELS = ("bicycle", "nonlinear")
 
 
 def check_supported(model: str) -> None:
-    """Refuse a plant model the estimators do not support (key ``vehicle.model``)."""
+    """Refuse a plant model the estimators do not support (key ``vehicle.model``).
+
+    Parameters
+    ----------
+    model
+        Vehicle model kind of the scenario; anything but ``"bicycle"`` or ``"nonlinear"``
+        raises :class:`~ohmdrive.errors.ScenarioError`.
+    """
     if model not in SUPPORTED_MODELS:
         raise ScenarioError(f"diagnosis needs a plant with a global pose "
                             f"({' or '.join(SUPPORTED_MODELS)}); the estimators do not support "
@@ -188,7 +195,14 @@ class DiagnosisReport:
                 "false_alarms": self.false_alarms, "detection_delay": self.detection_delay}
 
     def trace_columns(self, t: FloatArray) -> dict[str, FloatArray]:
-        """Residuals and alarm flags on the trace's grid ``t`` (latest available value)."""
+        """Residuals and alarm flags on the trace's grid ``t`` (latest available value).
+
+        Parameters
+        ----------
+        t
+            Time grid [s] of the trace, increasing. An alarm flag is 1 at the first grid
+            point at or after the alarm's availability time.
+        """
         idx = np.searchsorted(self.times, t + 1e-12, side="right") - 1
         ok = idx >= 0
         out: dict[str, FloatArray] = {}
@@ -207,7 +221,20 @@ class DiagnosisReport:
 def nominal_step(state: float, cmd: float, limits: SteeringLimits | None, dt: float
                  ) -> float:
     """The fault-free actuator's angle [rad] one step of ``dt`` [s] after ``state`` under the
-    command ``cmd`` [rad] (the command itself without ``limits``)."""
+    command ``cmd`` [rad] (the command itself without ``limits``).
+
+    Parameters
+    ----------
+    state
+        Road-wheel angle [rad] at the start of the step.
+    cmd
+        Steering command [rad], held over the step.
+    limits
+        Steering actuator limits (saturation, rate limit, servo bandwidth); None: an ideal
+        actuator, whose angle is the command.
+    dt
+        Step [s].
+    """
     if limits is None:
         return cmd
     target = actuator_target(cmd, 1.0, 0.0, limits.steer_max)
@@ -217,7 +244,19 @@ def nominal_step(state: float, cmd: float, limits: SteeringLimits | None, dt: fl
 def nominal_angle(cmd: FloatArray, limits: SteeringLimits | None, dt: float) -> FloatArray:
     """Road-wheel angle of the fault-free actuator for the command history ``cmd``: the
     angle at step ``k`` is the one reached under ``cmd[:k]`` (``cmd`` itself without
-    ``limits``)."""
+    ``limits``).
+
+    Parameters
+    ----------
+    cmd
+        Steering command [rad] at each simulation step, shape (n,); the actuator starts at
+        0 rad.
+    limits
+        Steering actuator limits (saturation, rate limit, servo bandwidth); None: an ideal
+        actuator.
+    dt
+        Simulation step [s].
+    """
     if limits is None:
         return cmd.copy()
     out = np.empty(len(cmd))
@@ -230,7 +269,25 @@ def nominal_angle(cmd: FloatArray, limits: SteeringLimits | None, dt: float) -> 
 
 @dataclass(frozen=True)
 class Blocks:
-    """The monitor's input: block-averaged and delay-aligned samples."""
+    """The monitor's input: block-averaged and delay-aligned samples.
+
+    Attributes
+    ----------
+    u : ndarray, shape (n_blocks,)
+        Nominal road-wheel angle [rad] averaged over each block.
+    z : ndarray, shape (n_blocks, 3)
+        Measured ``y`` [m], ``psi`` [rad], ``r`` [rad/s] (:data:`SIGNALS` order), realigned
+        by the sensor delay and averaged over each block.
+    vx : ndarray, shape (n_blocks,)
+        Longitudinal speed [m/s] of the trace at step ``j block`` of block ``j``.
+    times : ndarray, shape (n_blocks,)
+        Availability time [s] of each block: its last sample's time plus the sensor delay.
+    raw_var : ndarray, shape (n_blocks, 3)
+        Sample variance (``ddof=1``) of the raw measured samples of each block, per signal
+        [m^2, rad^2, rad^2/s^2].
+    block : int
+        Simulation steps per block.
+    """
 
     u: FloatArray
     z: FloatArray
@@ -244,7 +301,15 @@ def block_layout(plant: Plant, sample_time: float) -> tuple[int, int, int]:
     """``(block, half, lag)``: steps per block, the block's shift back (half a block) and
     the sensor delay [steps]. Block ``j >= 1`` averages the measurements of the states at
     steps ``j block - half ... j block - half + block - 1`` (read ``lag`` steps later) and
-    the nominal angles at steps ``j block ... j block + block - 1``."""
+    the nominal angles at steps ``j block ... j block + block - 1``.
+
+    Parameters
+    ----------
+    plant
+        The nominal models (simulation step ``dt`` and sensor delay).
+    sample_time
+        Block length [s], rounded to a whole number of simulation steps (at least one).
+    """
     lag = 0 if plant.sensors is None else round(plant.sensors.delay / plant.dt)
     block = max(1, round(sample_time / plant.dt))
     return block, block // 2, lag
@@ -252,7 +317,17 @@ def block_layout(plant: Plant, sample_time: float) -> tuple[int, int, int]:
 
 def block_count(n_ok: int, plant: Plant, sample_time: float) -> int:
     """Number of whole blocks in a run whose first ``n_ok`` steps are finite (raises if
-    fewer than 2)."""
+    fewer than 2).
+
+    Parameters
+    ----------
+    n_ok
+        Number of leading simulation steps whose measurements and command are finite.
+    plant
+        The nominal models (simulation step ``dt`` and sensor delay).
+    sample_time
+        Block length [s].
+    """
     block, _, lag = block_layout(plant, sample_time)
     n_blocks = (n_ok - lag - block) // block
     if n_blocks < 2:
@@ -264,7 +339,22 @@ def block_count(n_ok: int, plant: Plant, sample_time: float) -> int:
 def make_blocks(result: SimulationResult, plant: Plant, sample_time: float,
                 measured: FloatArray | None = None) -> Blocks:
     """Average the trace into blocks of ``sample_time``; ``measured`` replaces the
-    measured signals (n, 3) of the trace, for tests of the detector alone."""
+    measured signals (n, 3) of the trace, for tests of the detector alone.
+
+    Parameters
+    ----------
+    result
+        A simulation with ``delta_cmd``, ``vx`` and the measured ``y_meas``, ``psi_meas``,
+        ``r_meas`` in its trace; only its steps before the first non-finite measurement
+        or command are used.
+    plant
+        The nominal models (actuator limits, sensor delay, simulation step).
+    sample_time
+        Block length [s].
+    measured
+        Replacement measured signals (n, 3), ``y`` [m], ``psi`` [rad], ``r`` [rad/s], on
+        the trace's grid; None: the trace's own.
+    """
     n_all = len(result.t)
     z_raw = measured if measured is not None else np.column_stack(
         [result[c] for c in MEASURED])
@@ -287,7 +377,20 @@ def make_blocks(result: SimulationResult, plant: Plant, sample_time: float,
 
 def make_filter(plant: Plant, config: DiagnosisConfig, signals: tuple[str, ...], block: int
                 ) -> LateralFilter:
-    """The estimator of the residual group measuring ``signals``."""
+    """The estimator of the residual group measuring ``signals``.
+
+    Parameters
+    ----------
+    plant
+        The nominal models (vehicle parameters, tyres, sensor noise, simulation step).
+    config
+        Monitor options (``estimator``, ``q_vy``, ``q_r``).
+    signals
+        The measured signals of the group, a subset of :data:`SIGNALS` in that order.
+    block
+        Simulation steps per block: the filter's sample time is ``block dt`` [s] and its
+        measurement noise that of the mean of ``block`` samples.
+    """
     std = [0.0, 0.0, 0.0]
     if plant.sensors is not None:
         std = [getattr(plant.sensors, SENSOR_CHANNEL[s]).std for s in SIGNALS]
@@ -302,13 +405,33 @@ def make_filter(plant: Plant, config: DiagnosisConfig, signals: tuple[str, ...],
 
 def residual_bank(blocks: Blocks, plant: Plant, config: DiagnosisConfig
                   ) -> dict[str, FilterOutput]:
-    """Every residual group's filter output."""
+    """Every residual group's filter output.
+
+    Parameters
+    ----------
+    blocks
+        The block-averaged input and measurements.
+    plant
+        The nominal models.
+    config
+        Monitor options.
+    """
     return {g: make_filter(plant, config, sig, blocks.block).run(blocks.u, blocks.z, blocks.vx)
             for g, sig in GROUPS.items()}
 
 
 def monitored(x: FloatArray, times: FloatArray, config: DiagnosisConfig) -> FloatArray:
-    """The residual the detectors test: zero during the warm-up."""
+    """The residual the detectors test: zero during the warm-up.
+
+    Parameters
+    ----------
+    x
+        Normalised residual, one value per block.
+    times
+        Availability time [s] of each block.
+    config
+        Monitor options (``warmup`` [s]).
+    """
     return np.where(times < config.warmup, 0.0, x)
 
 
@@ -324,7 +447,14 @@ def n_channels() -> int:
 
 
 def raw_std(plant: Plant) -> tuple[float, ...]:
-    """Noise standard deviation of each raw measured signal (0: ideal, no stuck test)."""
+    """Noise standard deviation of each raw measured signal (0: ideal, no stuck test).
+
+    Parameters
+    ----------
+    plant
+        The nominal models; its sensors give ``y`` [m], ``psi`` [rad], ``r`` [rad/s] (all
+        0 without sensors).
+    """
     if plant.sensors is None:
         return (0.0,) * len(SIGNALS)
     return tuple(getattr(plant.sensors, SENSOR_CHANNEL[s]).std for s in SIGNALS)
@@ -333,7 +463,17 @@ def raw_std(plant: Plant) -> tuple[float, ...]:
 def stuck_level(config: DiagnosisConfig, plant: Plant, block: int) -> float:
     """Alarm level ``q`` of the stuck test: the ``alpha`` quantile of chi-square with
     ``block - 1`` degrees of freedom, ``alpha = Td / (n T)`` per block of ``Td`` [s] (the
-    test's share ``1 / (n T)`` of the false-alarm rate, as the residual channels get)."""
+    test's share ``1 / (n T)`` of the false-alarm rate, as the residual channels get).
+
+    Parameters
+    ----------
+    config
+        Monitor options (``false_alarm_interval`` ``T`` [s]).
+    plant
+        The nominal models (simulation step ``dt`` [s]; ``Td = block dt``).
+    block
+        Raw samples per block, at least 2.
+    """
     alpha = block * plant.dt / (n_channels() * config.false_alarm_interval)
     return float(scipy.stats.chi2.ppf(alpha, block - 1))
 
@@ -341,12 +481,31 @@ def stuck_level(config: DiagnosisConfig, plant: Plant, block: int) -> float:
 def stuck_statistic(var: FloatArray, std: float, block: int) -> FloatArray:
     """``(n - 1) s^2 / sigma^2`` of the blocks' raw sample variances ``var``: chi-square with
     ``n - 1 = block - 1`` degrees of freedom for white noise of ``std`` on a constant signal,
-    larger when the signal moves within the block; 0 for a sensor that stopped varying."""
+    larger when the signal moves within the block; 0 for a sensor that stopped varying.
+
+    Parameters
+    ----------
+    var
+        Sample variance (``ddof=1``) of the raw samples of each block, in the signal's
+        unit squared.
+    std
+        Noise standard deviation of the raw signal, in its unit (m, rad or rad/s), > 0.
+    block
+        Raw samples per block.
+    """
     return (block - 1) * var / (std * std)
 
 
 def stuck_tested(plant: Plant, block: int) -> tuple[bool, ...]:
-    """Which signals get a stuck test: a noisy sensor and at least two samples per block."""
+    """Which signals get a stuck test: a noisy sensor and at least two samples per block.
+
+    Parameters
+    ----------
+    plant
+        The nominal models (sensor noise).
+    block
+        Raw samples per block.
+    """
     return tuple(std > 0.0 and block >= 2 for std in raw_std(plant))
 
 
@@ -354,7 +513,17 @@ def bank_residuals(blocks: Blocks, plant: Plant, config: DiagnosisConfig
                    ) -> dict[str, FloatArray]:
     """The tested signals over ``blocks``: each group's normalised residuals
     ``res_GROUP_SIGNAL`` (zero in the warm-up) and each stuck test's statistic
-    ``res_stuck_SIGNAL`` (:func:`stuck_statistic`)."""
+    ``res_stuck_SIGNAL`` (:func:`stuck_statistic`).
+
+    Parameters
+    ----------
+    blocks
+        The block-averaged input and measurements.
+    plant
+        The nominal models.
+    config
+        Monitor options.
+    """
     residuals: dict[str, FloatArray] = {}
     for group, out in residual_bank(blocks, plant, config).items():
         for i, sig in enumerate(GROUPS[group]):
@@ -371,7 +540,22 @@ def bank_residuals(blocks: Blocks, plant: Plant, config: DiagnosisConfig
 def bank_detect(residuals: dict[str, FloatArray], times: FloatArray, plant: Plant,
                 config: DiagnosisConfig, block: int) -> dict[str, np.ndarray]:
     """Alarm flags ``alarm_GROUP`` (any of the group's channels) and ``alarm_stuck-SIGNAL``
-    of :func:`bank_residuals` at the thresholds of ``config``."""
+    of :func:`bank_residuals` at the thresholds of ``config``.
+
+    Parameters
+    ----------
+    residuals
+        The tested signals of :func:`bank_residuals`.
+    times
+        Availability time [s] of each sample.
+    plant
+        The nominal models (for the stuck test's level).
+    config
+        Monitor options (``method``, ``false_alarm_interval``, ``nu``, ``window``,
+        ``warmup``).
+    block
+        Raw samples per block.
+    """
     h = threshold(config.method, config.false_alarm_interval, n_channels())
     alarms: dict[str, np.ndarray] = {}
     for group, signals in GROUPS.items():
@@ -391,7 +575,17 @@ def bank_detect(residuals: dict[str, FloatArray], times: FloatArray, plant: Plan
 
 def bank_alarms(blocks: Blocks, plant: Plant, config: DiagnosisConfig
                 ) -> tuple[dict[str, FloatArray], dict[str, np.ndarray]]:
-    """Offline residuals and alarm flags of every group and stuck test over ``blocks``."""
+    """Offline residuals and alarm flags of every group and stuck test over ``blocks``.
+
+    Parameters
+    ----------
+    blocks
+        The block-averaged input and measurements.
+    plant
+        The nominal models.
+    config
+        Monitor options.
+    """
     residuals = bank_residuals(blocks, plant, config)
     return residuals, bank_detect(residuals, blocks.times, plant, config, blocks.block)
 
@@ -399,7 +593,21 @@ def bank_alarms(blocks: Blocks, plant: Plant, config: DiagnosisConfig
 def conclude(times: FloatArray, residuals: dict[str, FloatArray],
              alarms: dict[str, np.ndarray], config: DiagnosisConfig,
              onset: float | None = None) -> DiagnosisReport:
-    """Detection, false alarms and isolation from the alarm flags (offline and online)."""
+    """Detection, false alarms and isolation from the alarm flags (offline and online).
+
+    Parameters
+    ----------
+    times
+        Availability time [s] of each sample.
+    residuals
+        The tested signals, stored in the report.
+    alarms
+        Alarm flags of every group and stuck test, on ``times``.
+    config
+        Monitor options (``isolation_window`` [s]).
+    onset
+        Onset [s] of the first fault, if known; None: every alarm is false.
+    """
     any_alarm = np.logical_or.reduce(list(alarms.values()))
     alarm_times = times[any_alarm]
     if onset is None:  # fault-free: every alarm is false; the first is still reported

@@ -15,7 +15,16 @@ from ohmdrive.schema import Table, build
 
 
 def parse_diagnosis(table: Table, model: str) -> DiagnosisConfig | None:
-    """The monitor options of a ``[diagnosis]`` table on plant ``model`` (None: disabled)."""
+    """The monitor options of a ``[diagnosis]`` table on plant ``model`` (None: disabled).
+
+    Parameters
+    ----------
+    table
+        The ``[diagnosis]`` table of the scenario file.
+    model
+        Vehicle model kind of the scenario (``vehicle.model``); an enabled monitor needs
+        ``"bicycle"`` or ``"nonlinear"``.
+    """
     enabled = table.boolean("enabled", True)
     method = table.choice("method", METHODS, "cusum")
     interval = table.number("false_alarm_interval", 3600.0)
