@@ -2,8 +2,9 @@
 
 It runs offline over what a real monitor would have had online: the controller's steering
 command ``delta_cmd`` and the measured ``y_meas``, ``psi_meas``, ``r_meas`` of the trace,
-with the vehicle, actuator and sensor models of the scenario (never the true state or the
-true fault). Steps:
+with the vehicle, actuator and sensor models of the scenario (never the true lateral state
+or the true fault). The longitudinal speed ``vx`` is taken as known, as the controllers take
+it (there is no speed sensor model). Steps:
 
 1. The nominal actuator (saturation, rate limit, lag of :mod:`ohmdrive.faults`, fault-free)
    turns the command into the nominal road-wheel angle.
