@@ -21,13 +21,13 @@ import numba
 _NATIVE = ("numpy", "numba", "math")  # functions Numba compiles itself
 
 
-def _callees(fn: types.FunctionType) -> dict[str, Any]:
-    """The plain Python functions ``fn`` calls by global name, compiled."""
-    out: dict[str, Any] = {}
-    for name in fn.__code__.co_names:
+def _plain_callees(fn: types.FunctionType) -> dict[str, types.FunctionType]:
+    """The plain Python functions ``fn`` calls by global name (those Numba needs compiled)."""
+    out: dict[str, types.FunctionType] = {}
+    for name in sorted(fn.__code__.co_names):
         obj = fn.__globals__.get(name)
         if isinstance(obj, types.FunctionType) and not str(obj.__module__).startswith(_NATIVE):
-            out[name] = compiled(obj)
+            out[name] = obj
     return out
 
 
@@ -42,7 +42,7 @@ def compiled(fn: Callable[..., Any]) -> Any:
     """
     if not isinstance(fn, types.FunctionType):
         raise TypeError(f"not a plain function: {fn!r}")
-    callees = _callees(fn)
+    callees = {name: compiled(f) for name, f in _plain_callees(fn).items()}
     target = fn
     if callees:
         target = types.FunctionType(fn.__code__, {**fn.__globals__, **callees}, fn.__name__,
@@ -65,8 +65,6 @@ def source_digest(fn: Callable[..., Any]) -> str:
     if not isinstance(fn, types.FunctionType):
         raise TypeError(f"not a plain function: {fn!r}")
     h = hashlib.sha256(inspect.getsource(fn).encode())
-    for name in sorted(fn.__code__.co_names):
-        obj = fn.__globals__.get(name)
-        if isinstance(obj, types.FunctionType) and not str(obj.__module__).startswith(_NATIVE):
-            h.update(name.encode() + source_digest(obj).encode())
+    for name, callee in _plain_callees(fn).items():
+        h.update(name.encode() + source_digest(callee).encode())
     return h.hexdigest()

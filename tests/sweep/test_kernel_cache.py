@@ -38,7 +38,7 @@ def test_structures_get_their_own_files_and_numba_caches_them(
     bs = load_scenario(scenario_path("paper-sine-fault"),
                        {**short, "controller": {"kind": "backstepping"}})
     st, st_bs = _pack(s).structure, _pack(bs).structure
-    d, d_bs = (compose._digest(x, compose._bindings(x)) for x in (st, st_bs))
+    d, d_bs = compose._digest(st), compose._digest(st_bs)
     assert d != d_bs
     compose._load.cache_clear()
     try:

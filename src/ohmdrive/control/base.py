@@ -88,6 +88,10 @@ class Controller(ABC):
     def _packed_path(self) -> FloatArray:
         return self._memo("_packed_path_memo", self.packed_path)
 
+    def repack(self) -> None:
+        """Forget the packed parameters (a controller whose :meth:`packed` changed)."""
+        self.__dict__.pop("_packed_params_memo", None)
+
     def _memo(self, key: str, make: Callable[[], FloatArray]) -> FloatArray:
         value: FloatArray | None = self.__dict__.get(key)
         if value is None:

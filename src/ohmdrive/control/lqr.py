@@ -357,7 +357,7 @@ class LQRController(Controller):
             lo, hi = self.tenths
             if not lo <= k <= hi:  # widen the table to the speed met (python-control)
                 self.tenths = (max(min(lo, k - 1), 1), max(hi, k + 1))
-                self.__dict__.pop("_packed_params_memo", None)
+                self.repack()
         if getattr(self.path, "packed", None) is None:
             return evaluate_path_law(self, self.path, path_station, type(self).command, t, z,
                                      m, ref)

@@ -123,7 +123,7 @@ def kernel(structure: Structure) -> Callable[..., None]:
 def _load(st: Structure) -> Callable[..., None]:
     """Bind ``st`` into a copy of :mod:`ohmdrive.sim._kernel` named by its digest, import it."""
     bindings = _bindings(st)
-    digest = _digest(st, bindings)
+    digest = _digest(st)
     name = f"ohmdrive_kernel_{digest}"
     path = cache_dir() / f"{name}.py"
     if not path.exists():
@@ -142,27 +142,30 @@ def _load(st: Structure) -> Callable[..., None]:
 
 
 _TEMPLATE = Path(__file__).with_name("_kernel.py")
-_SHARED = {"speed_at": speed_values, "sense": sensed_channels, "affine": actuator_affine,
-           "target": actuator_target, "rate": actuator_rate, "hold_at": held_angle}
+
+
+def _leaves(st: Structure) -> dict[str, Callable[..., Any]]:
+    """The plain leaves the template calls, by its global names."""
+    return {"measure": st.model.measure, "rhs": st.model.rhs, "nominal": st.model.nominal,
+            "law": st.law, "reference": st.reference, "speed_at": speed_values,
+            "sense": sensed_channels, "affine": actuator_affine, "target": actuator_target,
+            "rate": actuator_rate, "hold_at": held_angle}
 
 
 def _bindings(st: Structure) -> dict[str, Any]:
     """The template's globals for ``st``: compiled leaves and the block sizes."""
-    leaves = {"measure": st.model.measure, "rhs": st.model.rhs, "nominal": st.model.nominal,
-              "law": st.law, "reference": st.reference, **_SHARED}
     ic = st.n_plant + st.n_actuator
-    return {**{k: compiled(f) for k, f in leaves.items()}, "n_plant": st.n_plant,
+    return {**{k: compiled(f) for k, f in _leaves(st).items()}, "n_plant": st.n_plant,
             "n_act": st.n_actuator, "ic": ic, "nz": ic + st.n_controller,
             "sensing": st.sensing, "estimates": np.array(st.estimates, dtype=np.int64),
-            "i_theta": st.theta, "i_h": st.h, "work_size": st.work,
-            "_leaves": leaves}
+            "i_theta": st.theta, "i_h": st.h, "work_size": st.work}
 
 
-def _digest(st: Structure, bindings: dict[str, Any]) -> str:
+def _digest(st: Structure) -> str:
     """SHA-256 (20 hex digits) of the template, every leaf's source (with its callees')
     and the structure's sizes: a change of any gives another kernel file."""
     h = hashlib.sha256(_TEMPLATE.read_bytes())
-    for key, fn in sorted(bindings["_leaves"].items()):
+    for key, fn in sorted(_leaves(st).items()):
         h.update(key.encode() + source_digest(fn).encode())
     h.update(repr((st.n_plant, st.n_actuator, st.n_controller, st.sensing, st.estimates,
                    st.theta, st.h, st.work, numba.__version__, sys.version_info[:2])).encode())
