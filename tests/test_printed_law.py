@@ -48,7 +48,8 @@ def test_with_faster_theta_adaptation_the_printed_laws_diverge() -> None:
     # estimates reach 7.7e5 (reference ~1e6); theta^ crosses zero (no projection). The
     # instant of the blow-up is not a property of the laws but of rounding: the same RBF
     # layer evaluated three ways that agree to 1e-15 gives 11.2, 12.8 and 15.5 s
-    # (docs/paper-errata.md), so the test asserts only that it blows up after the fault.
+    # (benchmarks/printed_law_rounding.py, docs/paper-errata.md), so the test asserts only
+    # that it blows up after the fault.
     assert printed.metrics["diverged"] is True
     assert 3.0 < printed.metrics["diverged_at"] < 20.0
     assert printed.metrics["rms_error_after_fault"] > 20.0
