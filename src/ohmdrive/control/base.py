@@ -240,43 +240,8 @@ def preview(m: Measurement, ref: ReferenceSample, preview_time: float
     preview_time
         Preview time ``t_p`` [s] (0: the CG itself).
     """
-    if preview_time == 0.0:
-        return m, ref
-    d = preview_time * m.vx
-    sin_psi, cos_psi = math.sin(m.yaw), math.cos(m.yaw)
-    pos = m.pos + d * sin_psi
-    vel = m.vel + d * m.yaw_rate * cos_psi + preview_time * m.ax * sin_psi
-    ref_p = ReferenceSample(ref.pos + preview_time * ref.vel, ref.vel + preview_time * ref.acc,
-                            ref.acc + preview_time * ref.jerk, ref.jerk)
-    return m.with_lateral(pos, vel, m.yaw, m.yaw_rate), ref_p
-
-
-def preview_drift(f1: float, g1: float, f2: float, g2: float, m: Measurement,
-                  preview_time: float) -> tuple[float, float]:
-    """Nominal ``(f, g)`` of ``p'' = f + g delta`` for the preview point.
-
-    ``f1, g1`` are the CG's (``Y'' = f1 + g1 delta``), ``f2, g2`` the yaw acceleration's
-    (``r' = f2 + g2 delta``); constant speed assumed for the ``d`` terms.
-
-    Parameters
-    ----------
-    f1
-        Drift of the CG's lateral acceleration [m/s^2].
-    g1
-        Its input gain [m/s^2/rad].
-    f2
-        Drift of the yaw acceleration [rad/s^2].
-    g2
-        Its input gain [1/s^2].
-    m
-        Measurement of the vehicle.
-    preview_time
-        Preview time ``t_p`` [s].
-    """
-    d = preview_time * m.vx
-    sin_psi, cos_psi = math.sin(m.yaw), math.cos(m.yaw)
-    f = f1 + d * (cos_psi * f2 - m.yaw_rate**2 * sin_psi)
-    return f, g1 + d * cos_psi * g2
+    m_p, ref_p, _f, _g = _tracked(m, ref, np.zeros(N_NOMINAL), preview_time)
+    return m_p, ref_p
 
 
 NominalDrift = Callable[[Measurement], tuple[float, float]]
@@ -301,10 +266,11 @@ def tracked_gain(m: Measurement, nominal: NominalDrift, yaw_nominal: NominalDrif
     preview_time
         Preview time [s] (0: the CG).
     """
-    g = nominal(m)[1]
+    nom = np.zeros(N_NOMINAL)
+    nom[NOM_G1] = nominal(m)[1]
     if preview_time > 0:
-        g = preview_drift(0.0, g, 0.0, yaw_nominal(m)[1], m, preview_time)[1]
-    return g
+        nom[NOM_G2] = yaw_nominal(m)[1]
+    return _tracked(m, ReferenceSample(0.0, 0.0, 0.0), nom, preview_time)[3]
 
 
 def tracked_output(m: Measurement, ref: ReferenceSample, nominal: NominalDrift,
@@ -327,12 +293,21 @@ def tracked_output(m: Measurement, ref: ReferenceSample, nominal: NominalDrift,
     preview_time
         Preview time [s] (0: the CG).
     """
-    f1, g1 = nominal(m)
+    nom = np.zeros(N_NOMINAL)
+    nom[NOM_F1], nom[NOM_G1] = nominal(m)
     if preview_time > 0:
-        f2, g2 = yaw_nominal(m)
-        f1, g1 = preview_drift(f1, g1, f2, g2, m, preview_time)
-        m, ref = preview(m, ref, preview_time)
-    return m, ref, f1, g1
+        nom[NOM_F2], nom[NOM_G2] = yaw_nominal(m)
+    return _tracked(m, ref, nom, preview_time)
+
+
+def _tracked(m: Measurement, ref: ReferenceSample, nom: FloatArray, preview_time: float
+             ) -> tuple[Measurement, ReferenceSample, float, float]:
+    """:func:`tracked_values` on objects: the tracked output's measurement and reference
+    (the jerk kept) and its nominal ``(f, g)``."""
+    pos, vel, rp, rv, ra, f, g = tracked_values(measurement_array(m), reference_array(ref),
+                                                nom, preview_time)
+    return (m.with_lateral(float(pos), float(vel), m.yaw, m.yaw_rate),
+            ReferenceSample(float(rp), float(rv), float(ra), ref.jerk), float(f), float(g))
 
 
 def tracking_errors(m: Measurement, ref: ReferenceSample, k1: float, k2: float
