@@ -219,6 +219,26 @@ class DiagnosisReport:
         return out
 
 
+def nominal_angle_step(state: float, cmd: float, steer_max: float, bandwidth: float,
+                       rate_max: float, dt: float) -> float:
+    """The fault-free actuator's angle [rad] one step of ``dt`` [s] after ``state`` under
+    the command ``cmd`` [rad]: saturation, servo and rate limit of :mod:`ohmdrive.faults`.
+
+    Parameters
+    ----------
+    state
+        Road-wheel angle [rad] at the start of the step.
+    cmd
+        Steering command [rad], held over the step.
+    steer_max, bandwidth, rate_max
+        Limits [rad], servo bandwidth [rad/s], rate limit [rad/s].
+    dt
+        Step [s].
+    """
+    target = actuator_target(cmd, 1.0, 0.0, steer_max)
+    return state + dt * actuator_rate(target, state, bandwidth, rate_max)
+
+
 def nominal_step(state: float, cmd: float, limits: SteeringLimits | None, dt: float
                  ) -> float:
     """The fault-free actuator's angle [rad] one step of ``dt`` [s] after ``state`` under the
@@ -238,8 +258,8 @@ def nominal_step(state: float, cmd: float, limits: SteeringLimits | None, dt: fl
     """
     if limits is None:
         return cmd
-    target = actuator_target(cmd, 1.0, 0.0, limits.steer_max)
-    return state + dt * actuator_rate(target, state, limits.bandwidth, limits.rate_max)
+    return nominal_angle_step(state, cmd, limits.steer_max, limits.bandwidth,
+                              limits.rate_max, dt)
 
 
 def nominal_angle(cmd: FloatArray, limits: SteeringLimits | None, dt: float) -> FloatArray:

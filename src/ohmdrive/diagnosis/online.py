@@ -3,10 +3,12 @@ sensor of the reconfiguration (issue 13).
 
 :class:`OnlineMonitor` is called by the simulation once per step, at the first RK4 stage,
 after the sensors (:attr:`ohmdrive.sim.simulate.ClosedLoop.monitor`), with the measurement
-the sensors gave and the steering command of the previous step. It builds the same blocks as
-the offline :func:`~ohmdrive.diagnosis.monitor.make_blocks` as soon as their data has
-arrived (block ``j`` at step ``j block + block - half - 1 + lag``), runs the same filter
-steps and the streaming detectors on them, and returns what the controller reads:
+the sensors gave and the steering command of the previous step. Its per-step computation is
+the compiled leaf :func:`~ohmdrive.diagnosis.leaves.monitor_step`, the one the batch kernel
+composes: it builds the same blocks as the offline
+:func:`~ohmdrive.diagnosis.monitor.make_blocks` as soon as their data has arrived (block
+``j`` at step ``j block + block - half - 1 + lag``), runs the steady-state Kalman filters
+and the streaming detectors on them, and returns what the controller reads:
 
 - before a sensor fault is isolated, or with ``reconfigure`` off, the sensed measurement;
 - with ``reconfigure`` on, as soon as the signature collected since the first alarm is a
@@ -37,27 +39,42 @@ import math
 
 import numpy as np
 
-from ohmdrive.diagnosis.calibration import threshold
-from ohmdrive.diagnosis.detection import CusumStream, GlrStream, stream
-from ohmdrive.diagnosis.estimators import SIGNALS, FloatArray
-from ohmdrive.diagnosis.isolation import GROUPS, ISOLATION_GROUPS, STUCK_PREFIX, classify
+from ohmdrive.compiled import compiled
+from ohmdrive.diagnosis.estimators import FloatArray
+from ohmdrive.diagnosis.leaves import monitor_step, read_virtual
 from ohmdrive.diagnosis.monitor import (
     DiagnosisConfig,
     DiagnosisReport,
     Plant,
     block_count,
-    block_layout,
     conclude,
-    make_filter,
-    n_channels,
-    nominal_step,
-    raw_std,
-    stuck_level,
     stuck_tested,
 )
-from ohmdrive.vehicle.base import Measurement
-
-ANCHOR_LOOKBACK = 0.5  # s: the dead-reckoned virtual y starts this long before the alarm
+from ohmdrive.diagnosis.packing import (
+    H_BLOCK,
+    H_GMIN,
+    H_NGRID,
+    H_SBLK,
+    LABELS,
+    N_GROUPS,
+    N_RESIDUALS,
+    O_BITS,
+    O_RES,
+    O_STAT,
+    O_TIME,
+    S_LABEL,
+    S_DECIDED,
+    S_NOK,
+    S_STEP,
+    S_STOPPED,
+    S_VIRTUAL,
+    grid_index,
+    initial_state,
+    pack_monitor,
+    residual_names,
+)
+from ohmdrive.diagnosis.estimators import SIGNALS
+from ohmdrive.vehicle.base import Measurement, measurement_array, measurement_of
 
 
 class OnlineMonitor:
@@ -68,179 +85,87 @@ class OnlineMonitor:
     plant
         The nominal models of the car.
     config
-        Monitor options; ``config.reconfigure`` switches the virtual sensor on.
+        Monitor options; ``config.reconfigure`` switches the virtual sensor on (only the
+        steady-state ``kf`` estimator is compiled).
+    speed_range
+        Lowest and highest speed [m/s] of the run, for the grid of filter gains (None:
+        grown as the speeds arrive).
     """
 
-    def __init__(self, plant: Plant, config: DiagnosisConfig) -> None:
+    def __init__(self, plant: Plant, config: DiagnosisConfig,
+                 speed_range: tuple[float, float] | None = None) -> None:
         self.plant, self.config = plant, config
-        self.block, self.half, self.lag = block_layout(plant, config.sample_time)
-        self._due = self.block - self.half - 1 + self.lag  # block j is due at j block + _due
-        self.filters = {g: make_filter(plant, config, sig, self.block)
-                        for g, sig in GROUPS.items()}
-        h = threshold(config.method, config.false_alarm_interval, n_channels())
-        self.detectors: dict[str, CusumStream | GlrStream] = {
-            f"{g}_{s}": stream(config.method, h, config.nu, config.window)
-            for g, sig in GROUPS.items() for s in sig}
-        self.stuck_q = stuck_level(config, plant, self.block)
-        self.std = raw_std(plant)
-        self.tested = stuck_tested(plant, self.block)
-        self.z: list[tuple[float, float, float]] = []  # raw measurements, per step
-        self.vx: list[float] = []
-        self.delta: list[float] = []  # nominal road-wheel angle, per step, as far as known
-        self.n_ok: int | None = None  # first step with non-finite data
+        self._range = speed_range
+        self.p = pack_monitor(plant, config, speed_range or (10.0, 10.0))
+        self.s = initial_state(self.p)
+        self._step = compiled(monitor_step)
+        self._read_virtual = compiled(read_virtual)
+        tested = stuck_tested(plant, int(self.p[H_BLOCK]))
+        self._res_names, self._alarm_names = residual_names(tested)
+        self._stat_cols = [c for c, on in enumerate(tested) if on]
         self.times: list[float] = []  # per block
-        self.residuals: dict[str, list[float]] = {f"res_{k}": [] for k in self.detectors}
-        self.alarms: dict[str, list[bool]] = {f"alarm_{g}": [] for g in GROUPS}
-        for s, on in zip(SIGNALS, self.tested, strict=True):
-            if on:
-                self.residuals[f"res_stuck_{s}"] = []
-                self.alarms[f"alarm_{STUCK_PREFIX}{s}"] = []
-        self.t_det: float | None = None
-        self.decided = False
-        self.label: str | None = None  # the online isolation (at the window's close)
-        self.virtual: str | None = None  # the signal the controller reads from the estimator
-        self.switched_at: float | None = None  # when it started to [s]
-        self.value = math.nan  # the virtual sensor's value
-        self.y_dr: list[float] = []  # dead-reckoned Y per block (no-y filter) [m]
-        self.y_all: list[float] = []  # the all filter's Y per block [m]
-        self._prev_no_y = (0.0, 0.0)  # the no-y filter's (vy, psi) at the previous block
-        self._anchor = 0  # the block the dead-reckoned y starts from
-        self._fired = [0, 0, 0]  # the isolation signature since the detection
-        self._stuck: set[str] = set()  # the signals whose stuck test fired since then
+        self.residuals: dict[str, list[float]] = {name: [] for name in self._res_names}
+        self.alarms: dict[str, list[bool]] = {name: [] for name in self._alarm_names}
+
+    def _cover(self, vx: float) -> None:
+        """Grow the packed grid of gains to the speed ``vx`` [m/s] if it is outside."""
+        lo, n = int(self.p[H_GMIN]), int(self.p[H_NGRID])
+        gi = grid_index(vx)
+        if lo <= gi < lo + n:
+            return
+        grid = (min(lo, gi) * 0.1, max(lo + n - 1, gi) * 0.1)
+        self.p = pack_monitor(self.plant, self.config, grid)
 
     def __call__(self, t: float, sensed: Measurement, command: float) -> Measurement:
         """One step: take the sensed measurement at time ``t`` [s] and the previous step's
         steering command ``command`` [rad] (NaN at the first step); return what the
-        controller reads."""
-        k = len(self.z)
-        z = (sensed.pos, sensed.yaw, sensed.yaw_rate)
-        if self.n_ok is None:
-            if k > 0 and not math.isfinite(command):
-                self.n_ok = k - 1
-            elif not all(math.isfinite(v) for v in z):
-                self.n_ok = k
-        self.z.append(z)
-        self.vx.append(sensed.vx)
-        if self.n_ok is None:
-            self._actuator(k, command)
-            j, rest = divmod(k - self._due, self.block)
-            if rest == 0 and j >= 1:
-                self._block(j, k * self.plant.dt)
-        return self._read(sensed)
+        controller reads.
 
-    def _actuator(self, k: int, command: float) -> None:
-        """Extend the nominal angles with the command of step ``k - 1``."""
-        limits = self.plant.limits
-        if limits is None:  # the angle of a step is its own command
-            if k > 0:
-                self.delta.append(command)
-            return
-        self.delta.append(0.0 if k == 0 else nominal_step(self.delta[-1], command, limits,
-                                                          self.plant.dt))
-
-    def _block(self, j: int, t: float) -> None:
-        """Filter, test and decide on block ``j``, available at ``t`` [s]."""
-        b = self.block
-        lo = self.lag + j * b - self.half
-        zb = np.array(self.z[lo: lo + b])
-        z = zb.mean(axis=0)
-        vx = self.vx[j * b]
-        u_prev = float(np.mean(np.array(self.delta[(j - 1) * b: j * b])))
-        vx_prev = self.vx[(j - 1) * b]
-        warm = t < self.config.warmup
-        hit = False
-        for g, f in self.filters.items():
-            if j == 1:
-                f.start(z)
-            else:
-                f.predict(u_prev, vx_prev)
-            e, std, _ = f.correct(z, vx)
-            fired = False
-            for i, s in enumerate(GROUPS[g]):
-                x = 0.0 if warm else float(e[i] / std[i])
-                self.residuals[f"res_{g}_{s}"].append(x)
-                fired |= self.detectors[f"{g}_{s}"].update(x)[1]
-            self.alarms[f"alarm_{g}"].append(fired)
-            hit |= fired
-        var = zb.var(axis=0, ddof=1) if b >= 2 else np.zeros(len(SIGNALS))
-        for c, s in enumerate(SIGNALS):
-            if self.tested[c]:
-                stat = (b - 1) * float(var[c]) / (self.std[c] * self.std[c])
-                self.residuals[f"res_stuck_{s}"].append(stat)
-                stuck = stat < self.stuck_q and not warm
-                self.alarms[f"alarm_{STUCK_PREFIX}{s}"].append(stuck)
-                hit |= stuck
-        self.times.append(t)
-        self._dead_reckon(j, vx_prev)
-        if hit and self.t_det is None:
-            self.t_det = t
-        if not self.decided and self.t_det is not None:
-            if t > self.t_det + self.config.isolation_window + 1e-12:
-                self._decide(self._conclude(None).isolated, final=True)
-            else:
-                self._collect()
-                self._decide(classify(tuple(self._fired), tuple(  # type: ignore[arg-type]
-                    s for s in SIGNALS if s in self._stuck)), final=False)
-        if self.virtual is not None:
-            self.value = self._virtual_value()
-
-    def _dead_reckon(self, j: int, vx_prev: float) -> None:
-        """Advance the dead-reckoned ``Y`` over the last block (``Y' = vx psi + vy``)."""
-        no_y, full = self.filters["no-y"], self.filters["all"]
-        if j == 1:
-            self.y_dr.append(0.0)
-        else:
-            vy, psi = self._prev_no_y
-            self.y_dr.append(self.y_dr[-1] + no_y.td * (vx_prev * psi + vy))
-        self._prev_no_y = (float(no_y.x[no_y.states.index("vy")]),
-                           float(no_y.x[no_y.states.index("psi")]))
-        self.y_all.append(float(full.x[full.states.index("Y")]))
-
-    def _collect(self) -> None:
-        """Add the latest block's alarms to the signature collected since the detection."""
-        for n, g in enumerate(ISOLATION_GROUPS):
-            self._fired[n] |= int(self.alarms[f"alarm_{g}"][-1])
-        for s in SIGNALS:
-            flags = self.alarms.get(f"alarm_{STUCK_PREFIX}{s}")
-            if flags and flags[-1]:
-                self._stuck.add(s)
-
-    def _decide(self, label: str | None, final: bool) -> None:
-        """Switch to (or back from) the virtual sensor on ``label``: tentatively while the
-        isolation window is open (a complete sensor signature so far), for good once it
-        has closed (``final``: the offline monitor's label)."""
-        if final:
-            self.decided, self.label = True, label
-        if not self.config.reconfigure:
-            return
-        signal = label.split(":")[1] if label and label.startswith("sensor-") else None
-        if signal is None and not final:
-            return  # an incomplete or actuator signature so far: keep the current choice
-        if signal != self.virtual:
-            self.virtual = signal
-            self.switched_at = self.times[-1] if signal is not None else None
-            det = self.times.index(self.t_det)  # type: ignore[arg-type]
-            self._anchor = max(0, det - round(ANCHOR_LOOKBACK / self.filters["all"].td))
-
-    def _virtual_value(self) -> float:
-        """The estimator's value of the isolated signal at the latest block."""
-        if self.virtual == "y":
-            a = self._anchor
-            return self.y_all[a] + self.y_dr[-1] - self.y_dr[a]
-        f = self.filters[f"no-{self.virtual}"]
-        return float(f.x[f.states.index(self.virtual)])
-
-    def _read(self, sensed: Measurement) -> Measurement:
-        if self.virtual is None:
+        Parameters
+        ----------
+        t
+            Time [s].
+        sensed
+            The sensors' measurement.
+        command
+            The previous step's steering command [rad].
+        """
+        if self._range is None and int(self.s[S_STEP]) % int(self.p[H_BLOCK]) == 0 \
+                and math.isfinite(sensed.vx):
+            self._cover(sensed.vx)
+        ms = measurement_array(sensed)
+        if self._step(ms, float(command), self.p, self.s):
+            self._record()
+        if int(self.s[S_VIRTUAL]) < 0:
             return sensed
-        pos, yaw, rate = sensed.pos, sensed.yaw, sensed.yaw_rate
-        if self.virtual == "y":
-            pos = self.value
-        elif self.virtual == "psi":
-            yaw = self.value
-        else:
-            rate = self.value
-        return sensed.with_lateral(pos, sensed.vel, yaw, rate)
+        self._read_virtual(ms, self.p, self.s)
+        return measurement_of(ms)
+
+    def _record(self) -> None:
+        """Append the block just processed: its time, residuals and configuration 0's
+        alarm flags."""
+        out = int(self.p[H_SBLK])
+        self.times.append(float(self.s[out + O_TIME]))
+        values = [*self.s[out + O_RES: out + O_RES + N_RESIDUALS].tolist(),
+                  *(float(self.s[out + O_STAT + c]) for c in self._stat_cols)]
+        for name, v in zip(self._res_names, values, strict=True):
+            self.residuals[name].append(v)
+        bits = int(self.s[out + O_BITS])
+        flags = [bool(bits >> g & 1) for g in range(N_GROUPS)]
+        flags += [bool(bits >> (N_GROUPS + c) & 1) for c in self._stat_cols]
+        for name, flag in zip(self._alarm_names, flags, strict=True):
+            self.alarms[name].append(flag)
+
+    @property
+    def label(self) -> str | None:
+        """The online isolation, once the isolation window has closed (else None)."""
+        return LABELS[int(self.s[S_LABEL])] if self.s[S_DECIDED] else None
+
+    @property
+    def virtual(self) -> str | None:
+        """The signal the controller reads from the estimator (None: the sensors')."""
+        v = int(self.s[S_VIRTUAL])
+        return None if v < 0 else SIGNALS[v]
 
     def _conclude(self, onset: float | None, n: int | None = None) -> DiagnosisReport:
         arrays: dict[str, FloatArray] = {k: np.array(v[:n], dtype=np.float64)
@@ -257,5 +182,5 @@ class OnlineMonitor:
         onset
             Onset [s] of the first fault, if known.
         """
-        n_ok = self.n_ok if self.n_ok is not None else len(self.z)
+        n_ok = int(self.s[S_NOK]) if self.s[S_STOPPED] else int(self.s[S_STEP])
         return self._conclude(onset, block_count(n_ok, self.plant, self.config.sample_time))

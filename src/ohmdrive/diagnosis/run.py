@@ -26,6 +26,17 @@ def plant_of(s: Scenario) -> Plant:
     return Plant(s.model, s.params, s.tyres, s.limits, s.sensors, s.dt)
 
 
+def speed_range(s: Scenario) -> tuple[float, float]:
+    """Lowest and highest longitudinal speed [m/s] of the scenario's speed profile.
+
+    Parameters
+    ----------
+    s
+        The scenario.
+    """
+    return min(s.speed.speeds), max(s.speed.speeds)
+
+
 def with_monitor(s: Scenario, loop: ClosedLoop) -> ClosedLoop:
     """``loop`` with an :class:`OnlineMonitor` if ``s`` reconfigures (``[diagnosis]
     reconfigure = true``), else unchanged.
@@ -39,7 +50,7 @@ def with_monitor(s: Scenario, loop: ClosedLoop) -> ClosedLoop:
     """
     if s.diagnosis is None or not s.diagnosis.reconfigure:
         return loop
-    return replace(loop, monitor=OnlineMonitor(plant_of(s), s.diagnosis))
+    return replace(loop, monitor=OnlineMonitor(plant_of(s), s.diagnosis, speed_range(s)))
 
 
 def diagnose_scenario(s: Scenario, result: SimulationResult,

@@ -1,0 +1,783 @@
+"""The fault monitor's per-sample computation as compiled leaves (issue 13, issue 11).
+
+One definition, run compiled by both runners: the object
+:class:`~ohmdrive.diagnosis.online.OnlineMonitor` of :func:`ohmdrive.sim.simulate` calls
+:func:`monitor_step` once per step, and the batch kernel composes :func:`monitor_stage`
+into its RK4 stage (:mod:`ohmdrive.sim.compose`). The functions are plain scalar Python on
+the packed parameters ``p`` and state ``s`` of :mod:`ohmdrive.diagnosis.packing`:
+
+1. the nominal actuator turns the previous step's command into the nominal angle;
+2. each block of ``sample_time`` (due ``lag`` steps after its last state) is averaged;
+3. the steady-state Kalman filters of the residual bank correct and predict, their
+   innovations normalised by ``sqrt(diag S)`` (zero in the warm-up);
+4. each channel's CUSUM (B&N 1993 eq. 2.2.11) or windowed GLR (eq. 2.4.40) is updated for
+   every detector configuration, with the stuck test's chi-square statistic;
+5. configuration 0 decides online (detection, isolation signature, the virtual sensor of
+   the reconfiguration); every configuration's report (false alarms before the onset, the
+   first alarm at or after it, the isolation signature of the window after it) counts the
+   blocks of the run's whole blocks (:func:`~ohmdrive.diagnosis.monitor.block_count`).
+
+The results equal the offline :func:`~ohmdrive.diagnosis.monitor.diagnose` on the trace
+(``tests/diagnosis/test_online.py``, ``tests/diagnosis/test_batch_diagnosis.py``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from ohmdrive.diagnosis.packing import (
+    B_STUCK,
+    C_H,
+    C_METHOD,
+    C_Q,
+    C_STRIDE,
+    G_CHAN,
+    G_COLS,
+    G_HIDX,
+    G_M,
+    G_NS,
+    G_STATES,
+    G_STRIDE,
+    H_ANCHOR,
+    H_BLOCK,
+    H_BW,
+    H_DT,
+    H_GMIN,
+    H_HALF,
+    H_HIST,
+    H_ISO,
+    H_LAG,
+    H_LIMITS,
+    H_NCFG,
+    H_NGRID,
+    H_NRING,
+    H_NU,
+    H_OCFG,
+    H_OGRP,
+    H_OKF,
+    H_OLAB,
+    H_ONSET,
+    H_RECONF,
+    H_RMAX,
+    H_SANG,
+    H_SBLK,
+    H_SDET,
+    H_SGRID,
+    H_SHELD,
+    H_SHIST,
+    H_SMAX,
+    H_SPEND,
+    H_SRAW,
+    H_SREP,
+    H_STD,
+    H_SVX,
+    H_SX,
+    H_TD,
+    H_TESTED,
+    H_WARMUP,
+    H_WINDOW,
+    K_AD,
+    K_BD,
+    K_GAIN,
+    K_SSTD,
+    K_STRIDE,
+    N_GROUPS,
+    N_RESIDUALS,
+    N_SIGNALS,
+    O_BITS,
+    O_RES,
+    O_STAT,
+    O_TIME,
+    PENDING,
+    R_FALSE,
+    R_FIRED,
+    R_STRIDE,
+    R_STUCK,
+    R_TDET,
+    S_ANCDR,
+    S_ANCY,
+    S_ANGLE,
+    S_BLOCKS,
+    S_COMMITTED,
+    S_DECIDED,
+    S_DETB,
+    S_FIRED,
+    S_LABEL,
+    S_NOK,
+    S_NPEND,
+    S_PPSI,
+    S_PVY,
+    S_STEP,
+    S_STOPPED,
+    S_STUCK,
+    S_TDET,
+    S_VALUE,
+    S_VIRTUAL,
+    S_YDR,
+)
+from ohmdrive.diagnosis.estimators import SPEED_GRID
+from ohmdrive.diagnosis.monitor import nominal_angle_step
+from ohmdrive.vehicle.base import M_POS, M_R, M_VX, M_YAW, N_MEASUREMENT
+
+_Y, _VY, _PSI, _R = 0, 1, 2, 3  # STATE_NAMES positions in a group's state table
+_TOL = 1e-12  # s: the time comparisons of the offline monitor
+
+
+def pairwise_sum(a: Any, start: int, n: int) -> float:
+    """``sum(a[start:start + n])`` in NumPy's order for a short contiguous vector (eight
+    partial sums when ``n >= 8``), so the block means are NumPy's to the last bit.
+
+    Parameters
+    ----------
+    a
+        Float array.
+    start, n
+        First index and number of values (``n < 128``).
+    """
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[start + i]
+        return res
+    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
+    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
+    i = 8
+    while i < n - n % 8:
+        r0 += a[start + i]
+        r1 += a[start + i + 1]
+        r2 += a[start + i + 2]
+        r3 += a[start + i + 3]
+        r4 += a[start + i + 4]
+        r5 += a[start + i + 5]
+        r6 += a[start + i + 6]
+        r7 += a[start + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[start + i]
+        i += 1
+    return res
+
+
+def cusum_update(d: Any, x: float, nu: float, h: float) -> bool:
+    """Two-sided CUSUM with restart (B&N 1993 eq. 2.2.11, ``s = nu x - nu^2 / 2``) on the
+    detector state ``d = [g+, g-]``: whether sample ``x`` alarms.
+
+    Parameters
+    ----------
+    d
+        Detector state (updated in place).
+    x
+        Normalised residual.
+    nu, h
+        Design change and threshold.
+    """
+    half = 0.5 * nu * nu
+    d[0] = max(0.0, d[0] + nu * x - half)
+    d[1] = max(0.0, d[1] - nu * x - half)
+    if max(d[0], d[1]) > h:
+        d[0] = 0.0
+        d[1] = 0.0
+        return True
+    return False
+
+
+def glr_update(d: Any, x: float, window: int, h: float) -> bool:
+    """Windowed GLR with restart (B&N 1993 eq. 2.4.40): ``max_j (sum_{i=j}^k x_i)^2 /
+    (2 (k - j + 1))`` over the last ``window`` samples since the restart, on the detector
+    state ``d = [count, head, ring of window samples]``: whether sample ``x`` alarms.
+
+    Parameters
+    ----------
+    d
+        Detector state (updated in place).
+    x
+        Normalised residual.
+    window, h
+        Window [samples] and threshold.
+    """
+    head = int(d[1])
+    d[2 + head] = x
+    head = (head + 1) % window
+    d[1] = head
+    n = min(int(d[0]) + 1, window)
+    d[0] = n
+    total = 0.0
+    g = 0.0
+    for length in range(1, n + 1):
+        total += d[2 + (head - length) % window]
+        g = max(g, total * total / (2.0 * length))
+    if g > h:
+        d[0] = 0.0
+        return True
+    return False
+
+
+def kf_start(p: Any, s: Any, g: int, z: Any) -> None:
+    """Start group ``g``'s filter at the first block mean ``z`` (``y, psi, r``): every
+    measured state it has from ``z``, ``vy`` zero
+    (:meth:`~ohmdrive.diagnosis.estimators.LateralFilter.initial_state`).
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    g
+        Group index.
+    z
+        Block mean (3,).
+    """
+    row = int(p[H_OGRP]) + g * G_STRIDE
+    x = int(p[H_SX]) + 4 * g
+    for i in range(4):
+        s[x + i] = 0.0
+    for c, state in ((0, _Y), (1, _PSI), (2, _R)):
+        at = int(p[row + G_STATES + state])
+        if at >= 0:
+            s[x + at] = z[c]
+    s[int(p[H_SGRID]) + g] = -1.0
+
+
+def kf_table(p: Any, g: int, gi: int) -> int:
+    """Offset in ``p`` of group ``g``'s steady-state matrices at grid index ``gi`` (-1
+    outside the packed grid).
+
+    Parameters
+    ----------
+    p
+        Packed parameters.
+    g, gi
+        Group and absolute speed-grid index.
+    """
+    i = gi - int(p[H_GMIN])
+    if i < 0 or i >= int(p[H_NGRID]):
+        return -1
+    return int(p[H_OKF]) + (i * N_GROUPS + g) * K_STRIDE
+
+
+def kf_predict(p: Any, s: Any, g: int, u: float) -> None:
+    """Time update ``x = Ad x + Bd u`` with the matrices of the last correction's speed.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    g
+        Group index.
+    u
+        Block-mean nominal angle [rad].
+    """
+    ns = int(p[int(p[H_OGRP]) + g * G_STRIDE + G_NS])
+    x = int(p[H_SX]) + 4 * g
+    k = kf_table(p, g, int(s[int(p[H_SGRID]) + g]))
+    x0, x1, x2, x3 = s[x], s[x + 1], s[x + 2], s[x + 3]
+    old = (x0, x1, x2, x3)
+    for r in range(ns):
+        acc = 0.0
+        for c in range(ns):
+            acc += p[k + K_AD + 4 * r + c] * old[c]
+        s[x + r] = acc + p[k + K_BD + r] * u
+
+
+def kf_correct(p: Any, s: Any, g: int, z: Any, vx: float, warm: bool, out: int) -> bool:
+    """Measurement update of group ``g`` with the steady-state gain at the grid speed of
+    ``vx``; writes its normalised innovations (zero in the warm-up) at ``s[out + channel]``.
+    False when ``vx`` is outside the packed grid.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    g
+        Group index.
+    z
+        Block mean (3,): ``y`` [m], ``psi`` [rad], ``r`` [rad/s].
+    vx
+        Speed [m/s] at the block's first step.
+    warm
+        Whether the block is in the warm-up.
+    out
+        Offset of the residual outputs in ``s``.
+    """
+    row = int(p[H_OGRP]) + g * G_STRIDE
+    ns, m = int(p[row + G_NS]), int(p[row + G_M])
+    gi = max(1, round(vx / SPEED_GRID))
+    s[int(p[H_SGRID]) + g] = gi
+    k = kf_table(p, g, gi)
+    if k < 0:
+        return False
+    x = int(p[H_SX]) + 4 * g
+    e0 = z[int(p[row + G_COLS])] - s[x + int(p[row + G_HIDX])]
+    e1 = z[int(p[row + G_COLS + 1])] - s[x + int(p[row + G_HIDX + 1])]
+    e2 = 0.0
+    if m == 3:
+        e2 = z[int(p[row + G_COLS + 2])] - s[x + int(p[row + G_HIDX + 2])]
+    e = (e0, e1, e2)
+    for r in range(ns):
+        acc = 0.0
+        for c in range(m):
+            acc += p[k + K_GAIN + 3 * r + c] * e[c]
+        s[x + r] = s[x + r] + acc
+    chan = int(p[row + G_CHAN])
+    for i in range(m):
+        s[out + chan + i] = 0.0 if warm else e[i] / p[k + K_SSTD + i]
+    return True
+
+
+def detect_all(p: Any, s: Any, chan: int, x: float, bits: Any, bit: int) -> None:
+    """Update channel ``chan``'s detector of every configuration with ``x``; set ``bit``
+    of ``bits[c]`` where configuration ``c`` alarms.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    chan
+        Residual channel.
+    x
+        Its normalised residual.
+    bits
+        Alarm bits of the block, per configuration (updated).
+    bit
+        The channel's group bit.
+    """
+    window = int(p[H_WINDOW])
+    stride = 2 + window
+    for c in range(int(p[H_NCFG])):
+        cfg = int(p[H_OCFG]) + c * C_STRIDE
+        at = int(p[H_SDET]) + (c * N_RESIDUALS + chan) * stride
+        d = s[at: at + stride]
+        if p[cfg + C_METHOD] == 0.0:
+            hit = cusum_update(d, x, p[H_NU], p[cfg + C_H])
+        else:
+            hit = glr_update(d, x, window, p[cfg + C_H])
+        if hit:
+            bits[c] = float(int(bits[c]) | (1 << bit))
+
+
+def label_code(p: Any, fired: int, stuck: int) -> int:
+    """The isolation code (:data:`~ohmdrive.diagnosis.packing.LABELS`) of a signature:
+    :func:`~ohmdrive.diagnosis.isolation.classify`'s table, packed.
+
+    Parameters
+    ----------
+    p
+        Packed parameters.
+    fired, stuck
+        Bits of the isolation groups that fired and of the stuck tests that fired.
+    """
+    return int(p[int(p[H_OLAB]) + fired * (1 << N_SIGNALS) + stuck])
+
+
+def label_signal(p: Any, code: int) -> int:
+    """The sensor signal (0 ``y``, 1 ``psi``, 2 ``r``) an isolation code names, else -1.
+
+    Parameters
+    ----------
+    p
+        Packed parameters.
+    code
+        Isolation code.
+    """
+    return int(p[int(p[H_OLAB]) + (1 << (3 + N_SIGNALS)) + code])
+
+
+def decide(p: Any, s: Any, code: int, final: bool) -> None:
+    """Switch to (or back from) the virtual sensor on the isolation ``code``: tentatively
+    while the window is open (a complete sensor signature so far), for good when it has
+    closed (:meth:`~ohmdrive.diagnosis.online.OnlineMonitor` docs).
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    code
+        Isolation code of the signature so far.
+    final
+        Whether the isolation window has closed.
+    """
+    if final:
+        s[S_DECIDED] = 1.0
+        s[S_LABEL] = code
+    if p[H_RECONF] == 0.0:
+        return
+    signal = label_signal(p, code)
+    if signal < 0 and not final:
+        return
+    if signal != int(s[S_VIRTUAL]):
+        s[S_VIRTUAL] = signal
+
+
+def virtual_value(p: Any, s: Any) -> float:
+    """The estimator's value of the isolated signal: ``psi`` or ``r`` from the filter that
+    leaves it out, ``y`` dead-reckoned from the anchor block.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    """
+    v = int(s[S_VIRTUAL])
+    if v == 0:
+        return s[S_ANCY] + s[S_YDR] - s[S_ANCDR]
+    g = 1 + v  # the group no-psi (2) or no-r (3)
+    row = int(p[H_OGRP]) + g * G_STRIDE
+    state = _PSI if v == 1 else _R
+    return s[int(p[H_SX]) + 4 * g + int(p[row + G_STATES + state])]
+
+
+def count_block(p: Any, s: Any, entry: int) -> None:
+    """Count a pending block in every configuration's report: a false alarm before the
+    onset, the detection at or after it, the isolation signature in the window after it.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    entry
+        Offset of the pending block ``[j, t, bits per configuration]`` in ``s``.
+    """
+    t = s[entry + 1]
+    onset = p[H_ONSET]
+    for c in range(int(p[H_NCFG])):
+        rep = int(p[H_SREP]) + c * R_STRIDE
+        bits = int(s[entry + 2 + c])
+        if bits != 0:
+            if math.isnan(onset) or t < onset - _TOL:
+                s[rep + R_FALSE] += 1.0
+                if math.isnan(onset) and math.isnan(s[rep + R_TDET]):
+                    s[rep + R_TDET] = t
+            elif math.isnan(s[rep + R_TDET]):
+                s[rep + R_TDET] = t
+        t_det = s[rep + R_TDET]
+        if not math.isnan(t_det) and t_det - _TOL <= t <= t_det + p[H_ISO] + _TOL:
+            s[rep + R_FIRED] = float(int(s[rep + R_FIRED]) | ((bits >> 1) & 7))
+            s[rep + R_STUCK] = float(int(s[rep + R_STUCK]) | ((bits >> B_STUCK) & 7))
+    s[S_COMMITTED] += 1.0
+
+
+def count_ready(p: Any, s: Any, n_ok: int) -> None:
+    """Count the pending blocks that are whole blocks of a run of ``n_ok`` finite steps.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    n_ok
+        Steps known finite.
+    """
+    size = 2 + int(p[H_NCFG])
+    base = int(p[H_SPEND])
+    b, lag = int(p[H_BLOCK]), int(p[H_LAG])
+    while s[S_NPEND] > 0:
+        j = int(s[base])
+        if (j + 1) * b + lag > n_ok:
+            return
+        count_block(p, s, base)
+        for i in range(size * (PENDING - 1)):  # shift the queue
+            s[base + i] = s[base + size + i]
+        s[S_NPEND] -= 1.0
+
+
+def monitor_block(p: Any, s: Any, j: int, k: int) -> None:
+    """Filter, test and decide on block ``j``, due at step ``k``.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    j
+        Block index (from 1).
+    k
+        Step.
+    """
+    b, nring = int(p[H_BLOCK]), int(p[H_NRING])
+    t = k * p[H_DT]
+    warm = t < p[H_WARMUP]
+    raw = int(p[H_SRAW])
+    lo = k - b + 1
+    z = [0.0, 0.0, 0.0]
+    for i in range(b):
+        row = raw + ((lo + i) % b) * N_SIGNALS
+        for c in range(N_SIGNALS):
+            z[c] += s[row + c]
+    for c in range(N_SIGNALS):
+        z[c] = z[c] / b
+    var = [0.0, 0.0, 0.0]
+    for i in range(b):
+        row = raw + ((lo + i) % b) * N_SIGNALS
+        for c in range(N_SIGNALS):
+            dev = s[row + c] - z[c]
+            var[c] += dev * dev
+    vx = s[int(p[H_SVX]) + j % nring]
+    vx_prev = s[int(p[H_SVX]) + (j - 1) % nring]
+    u_prev = pairwise_sum(s, int(p[H_SANG]) + ((j - 1) % nring) * b, b) / b
+    n_cfg = int(p[H_NCFG])
+    size = 2 + n_cfg
+    entry = int(p[H_SPEND]) + int(s[S_NPEND]) * size
+    bits = s[entry + 2: entry + 2 + n_cfg]
+    for c in range(n_cfg):
+        bits[c] = 0.0
+    out = int(p[H_SBLK])
+    s[out + O_TIME] = t
+    for g in range(N_GROUPS):
+        if j == 1:
+            kf_start(p, s, g, z)
+        else:
+            kf_predict(p, s, g, u_prev)
+        if not kf_correct(p, s, g, z, vx, warm, out + O_RES):
+            s[S_STOPPED] = 1.0  # outside the packed speed grid: stop the monitor
+            s[S_NOK] = -1.0
+            return
+        row = int(p[H_OGRP]) + g * G_STRIDE
+        chan = int(p[row + G_CHAN])
+        for i in range(int(p[row + G_M])):
+            detect_all(p, s, chan + i, s[out + O_RES + chan + i], bits, g)
+    for c in range(N_SIGNALS):
+        if p[H_TESTED + c] != 0.0:
+            std = p[H_STD + c]
+            stat = (b - 1) * (var[c] / (b - 1)) / (std * std)
+            s[out + O_STAT + c] = stat
+            for n in range(n_cfg):
+                if stat < p[int(p[H_OCFG]) + n * C_STRIDE + C_Q] and not warm:
+                    bits[n] = float(int(bits[n]) | (1 << (B_STUCK + c)))
+    s[out + O_BITS] = bits[0]
+    s[entry] = j
+    s[entry + 1] = t
+    s[S_NPEND] += 1.0
+    s[S_BLOCKS] = j
+    dead_reckon(p, s, j, vx_prev)
+    online_decision(p, s, j, t, int(bits[0]))
+
+
+def dead_reckon(p: Any, s: Any, j: int, vx_prev: float) -> None:
+    """Advance the dead-reckoned ``Y`` over the last block (``Y' = vx psi + vy`` with the
+    ``no-y`` filter's previous estimates) and keep the ``all`` filter's ``Y``.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    j
+        Block index (from 1).
+    vx_prev
+        Speed [m/s] at the previous block's first step.
+    """
+    if j == 1:
+        s[S_YDR] = 0.0
+    else:
+        s[S_YDR] = s[S_YDR] + p[H_TD] * (vx_prev * s[S_PPSI] + s[S_PVY])
+    row = int(p[H_OGRP]) + 1 * G_STRIDE  # no-y
+    x = int(p[H_SX]) + 4
+    s[S_PVY] = s[x + int(p[row + G_STATES + _VY])]
+    s[S_PPSI] = s[x + int(p[row + G_STATES + _PSI])]
+    hist = int(p[H_SHIST]) + 2 * ((j - 1) % int(p[H_HIST]))
+    s[hist] = s[int(p[H_SX]) + int(p[int(p[H_OGRP]) + G_STATES + _Y])]  # the all filter's Y
+    s[hist + 1] = s[S_YDR]
+
+
+def online_decision(p: Any, s: Any, j: int, t: float, bits: int) -> None:
+    """Configuration 0's online detection, isolation signature and virtual sensor.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    j
+        Block index (from 1).
+    t
+        Block time [s].
+    bits
+        Configuration 0's alarm bits of the block.
+    """
+    if bits != 0 and math.isnan(s[S_TDET]):
+        s[S_TDET] = t
+        s[S_DETB] = j - 1
+        anchor = max(0, j - 1 - int(p[H_ANCHOR]))
+        hist = int(p[H_SHIST]) + 2 * (anchor % int(p[H_HIST]))
+        s[S_ANCY], s[S_ANCDR] = s[hist], s[hist + 1]
+    if s[S_DECIDED] == 0.0 and not math.isnan(s[S_TDET]):
+        if t > s[S_TDET] + p[H_ISO] + _TOL:
+            decide(p, s, label_code(p, int(s[S_FIRED]), int(s[S_STUCK])), True)
+        else:
+            s[S_FIRED] = float(int(s[S_FIRED]) | ((bits >> 1) & 7))
+            s[S_STUCK] = float(int(s[S_STUCK]) | ((bits >> B_STUCK) & 7))
+            decide(p, s, label_code(p, int(s[S_FIRED]), int(s[S_STUCK])), False)
+    if int(s[S_VIRTUAL]) >= 0:
+        s[S_VALUE] = virtual_value(p, s)
+
+
+def monitor_step(ms: Any, cmd: float, p: Any, s: Any) -> int:
+    """One step of the monitor: the sensed measurement ``ms`` (a measurement array) and the
+    previous step's command ``cmd`` [rad] (NaN at the first step). Returns 1 when a block
+    was processed (its outputs are in the state's block outputs).
+
+    Parameters
+    ----------
+    ms
+        Sensed measurement (:data:`~ohmdrive.vehicle.base.MEASUREMENT_LAYOUT`).
+    cmd
+        Previous step's steering command [rad].
+    p, s
+        Packed parameters and state.
+    """
+    k = int(s[S_STEP])
+    s[S_STEP] = k + 1
+    z0, z1, z2 = ms[M_POS], ms[M_YAW], ms[M_R]
+    if s[S_STOPPED] == 0.0:
+        if k > 0 and not math.isfinite(cmd):
+            s[S_STOPPED], s[S_NOK] = 1.0, k - 1
+        elif not (math.isfinite(z0) and math.isfinite(z1) and math.isfinite(z2)):
+            s[S_STOPPED], s[S_NOK] = 1.0, k
+    if s[S_STOPPED] != 0.0:
+        return 0
+    b, nring = int(p[H_BLOCK]), int(p[H_NRING])
+    raw = int(p[H_SRAW]) + (k % b) * N_SIGNALS
+    s[raw], s[raw + 1], s[raw + 2] = z0, z1, z2
+    if k % b == 0:
+        s[int(p[H_SVX]) + (k // b) % nring] = ms[M_VX]
+    if p[H_LIMITS] == 0.0:  # the angle of a step is its own command
+        i, angle = k - 1, cmd
+    else:
+        i = k
+        angle = 0.0 if k == 0 else nominal_angle_step(s[S_ANGLE], cmd, p[H_SMAX], p[H_BW],
+                                                      p[H_RMAX], p[H_DT])
+        s[S_ANGLE] = angle
+    if i >= 0:
+        s[int(p[H_SANG]) + ((i // b) % nring) * b + i % b] = angle
+    due = b - int(p[H_HALF]) - 1 + int(p[H_LAG])
+    j, rest = (k - due) // b, (k - due) % b
+    done = 0
+    if rest == 0 and j >= 1:
+        monitor_block(p, s, j, k)
+        done = 1
+    if s[S_STOPPED] == 0.0:
+        count_ready(p, s, k)
+    return done
+
+
+def read_virtual(ms: Any, p: Any, s: Any) -> None:
+    """Replace the isolated signal in the measurement ``ms`` by the virtual sensor's value
+    (nothing before a sensor fault is isolated).
+
+    Parameters
+    ----------
+    ms
+        Measurement array (updated).
+    p, s
+        Packed parameters and state.
+    """
+    v = int(s[S_VIRTUAL])
+    if v == 0:
+        ms[M_POS] = s[S_VALUE]
+    elif v == 1:
+        ms[M_YAW] = s[S_VALUE]
+    elif v == 2:
+        ms[M_R] = s[S_VALUE]
+
+
+def monitor_stage(t: float, ms: Any, cmd: float, first: bool, p: Any, s: Any) -> None:
+    """The monitor in an RK4 stage of the batch kernel: at the step's first stage one
+    :func:`monitor_step` and, with ``reconfigure``, the controller's reading with the
+    virtual sensor, held over the step's stages (as ``simulate`` holds the monitor's
+    output).
+
+    Parameters
+    ----------
+    t
+        Stage time [s] (unused: the monitor counts steps).
+    ms
+        Sensed measurement (updated with ``reconfigure``).
+    cmd
+        Previous step's steering command [rad].
+    first
+        Whether this is the step's first stage.
+    p, s
+        Packed parameters and state.
+    """
+    held = int(p[H_SHELD])
+    if first:
+        monitor_step(ms, cmd, p, s)
+        if p[H_RECONF] != 0.0:
+            read_virtual(ms, p, s)
+            for i in range(N_MEASUREMENT):
+                s[held + i] = ms[i]
+    elif p[H_RECONF] != 0.0:
+        for i in range(N_MEASUREMENT):
+            ms[i] = s[held + i]
+
+
+def monitor_finish(p: Any, s: Any) -> None:
+    """Count the blocks still pending at the end of the run (its finite steps known).
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    """
+    n_ok = int(s[S_NOK]) if s[S_STOPPED] != 0.0 else int(s[S_STEP])
+    if n_ok >= 0:
+        count_ready(p, s, n_ok)
+
+
+def monitor_report(p: Any, s: Any, c: int, out: Any) -> None:
+    """Configuration ``c``'s report after :func:`monitor_finish`: ``out = [detected_at,
+    isolation code, false_alarms, detection_delay]`` (NaN where none; all NaN for a run
+    shorter than two blocks or outside the packed speed grid).
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    c
+        Configuration.
+    out
+        Output (4,).
+    """
+    if s[S_COMMITTED] < 2 or (s[S_STOPPED] != 0.0 and s[S_NOK] < 0):
+        for i in range(4):
+            out[i] = math.nan
+        return
+    rep = int(p[H_SREP]) + c * R_STRIDE
+    t_det = s[rep + R_TDET]
+    out[0] = t_det
+    out[1] = 0.0 if math.isnan(t_det) else label_code(p, int(s[rep + R_FIRED]),
+                                                       int(s[rep + R_STUCK]))
+    out[2] = s[rep + R_FALSE]
+    out[3] = t_det - p[H_ONSET]  # NaN without an onset or a detection
+
+
+def no_monitor(t: float, ms: Any, cmd: float, first: bool, p: Any, s: Any) -> None:
+    """The monitor leaf of a structure without diagnosis: nothing.
+
+    Parameters
+    ----------
+    t, ms, cmd, first, p, s
+        As :func:`monitor_stage` (unused).
+    """
+
+
+def no_monitor_end(p: Any, s: Any, out: Any) -> None:
+    """The end-of-run leaf of a structure without diagnosis: nothing (the metrics stay NaN).
+
+    Parameters
+    ----------
+    p, s, out
+        Unused.
+    """
+
+
+def monitor_end(p: Any, s: Any, out: Any) -> None:
+    """At the end of the run: :func:`monitor_finish`, then configuration 0's
+    :func:`monitor_report` into ``out``.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    out
+        The four diagnosis metrics (updated).
+    """
+    monitor_finish(p, s)
+    monitor_report(p, s, 0, out)
