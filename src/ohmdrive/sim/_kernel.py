@@ -30,6 +30,8 @@ from ohmdrive.sim.layout import (
     O_FAIL_T,
     O_H,
     O_MAX,
+    O_DIAG,
+    O_DIAG_END,
     O_MAXF,
     O_PS,
     O_PSC,
@@ -59,6 +61,8 @@ if TYPE_CHECKING:  # bound by ohmdrive.sim.compose.kernel before the module runs
     target: Any = None
     rate: Any = None
     hold_at: Any = None
+    monitor: Any = None
+    monitor_end: Any = None
     n_plant: int = 0
     n_act: int = 0
     ic: int = 0
@@ -76,7 +80,8 @@ _njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 def stage(t: float, z: Any, dz: Any, run: Any, pm: Any, pc: Any, pr: Any, path: Any,
           speed: Any, act: Any, srows: Any, bias: Any, noise: Any, mem: Any, base: Any,
           delayed: bool, first: bool, held: float, m: Any, ms: Any, ref: Any, nom: Any,
-          read: Any, valid: Any, work: Any) -> tuple[float, float, float]:
+          read: Any, valid: Any, work: Any, pmon: Any, smon: Any,
+          cmd: float) -> tuple[float, float, float]:
     """``_Dynamics.__call__`` of :mod:`ohmdrive.sim.simulate`: ``(v, delta, held)``."""
     vx, ax, station = speed_at(t, speed)
     measure(z, vx, ax, station, pm, m)
@@ -88,6 +93,7 @@ def stage(t: float, z: Any, dz: Any, run: Any, pm: Any, pc: Any, pr: Any, path: 
             base[0], base[1], base[2], base[3] = m[M_POS], m[M_VEL], m[M_YAW], m[M_R]
         sense(base, bias, noise, t, srows, mem, first, read, valid)
         ms[M_POS], ms[M_VEL], ms[M_YAW], ms[M_R] = read[0], read[1], read[2], read[3]
+    monitor(t, ms, cmd, first, pmon, smon)  # the fault monitor: what the controller reads
     nominal(ms, pm, nom)
     v = law(t, z, ic, ms, ref, nom, pc, path, dz, work)
     g, o, hold = affine(t, act)
@@ -103,7 +109,8 @@ def stage(t: float, z: Any, dz: Any, run: Any, pm: Any, pc: Any, pr: Any, path: 
 @_njit
 def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: Any,
             speed: Any, act: Any, srows: Any, bias: Any, noise: Any, z0: Any,
-            bounds: Any, slot: int, every: int, traces: Any, o: Any) -> int:
+            pmon: Any, smon: Any, bounds: Any, slot: int, every: int, traces: Any,
+            o: Any) -> int:
     """One scenario: ``simulate``'s loop with the metrics computed online."""
     z = z0.copy()
     zt = np.empty(nz)
@@ -141,6 +148,7 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
     status = 0
     fail_t = math.nan
     held = math.nan
+    cmd = math.nan  # the previous step's command, for the monitor
     half = 0.5 * dt
     sixth = dt / 6.0
     for step in range(steps + 1):
@@ -155,7 +163,8 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
             base[0], base[1], base[2], base[3] = old[0], old[1], old[2], old[3]
         v, delta, held = stage(t, z, k1, run, pm, pc, pr, path, speed, act, srows, bias,
                                nk, mem, base, lag > 0, True, held, m, ms, ref, nom, read,
-                               valid, work)
+                               valid, work, pmon, smon, cmd)
+        cmd = v
         rp, rv = ref[R_POS], ref[R_VEL]
         pos = m[M_POS]
         e = pos - rp
@@ -206,15 +215,18 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
         for i in range(nz):
             zt[i] = z[i] + half * k1[i]
         stage(t + half, zt, k2, run, pm, pc, pr, path, speed, act, srows, bias, nk, mem,
-              base, lag > 0, False, held, m, ms, ref, nom, read, valid, work)
+              base, lag > 0, False, held, m, ms, ref, nom, read, valid, work, pmon,
+              smon, cmd)
         for i in range(nz):
             zt[i] = z[i] + half * k2[i]
         stage(t + half, zt, k3, run, pm, pc, pr, path, speed, act, srows, bias, nk, mem,
-              base, lag > 0, False, held, m, ms, ref, nom, read, valid, work)
+              base, lag > 0, False, held, m, ms, ref, nom, read, valid, work, pmon,
+              smon, cmd)
         for i in range(nz):
             zt[i] = z[i] + dt * k3[i]
         stage(t + dt, zt, k4, run, pm, pc, pr, path, speed, act, srows, bias, nk, mem,
-              base, lag > 0, False, held, m, ms, ref, nom, read, valid, work)
+              base, lag > 0, False, held, m, ms, ref, nom, read, valid, work, pmon,
+              smon, cmd)
         for i in range(nz):
             z[i] = z[i] + sixth * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
     tracking = math.isfinite(se2)  # an open-loop manoeuvre has no reference: NaN errors
@@ -230,15 +242,16 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
         o[O_TH] = z[i_theta] if i_theta >= 0 else math.nan
         o[O_H] = z[i_h] if i_h >= 0 else math.nan
     o[O_FAIL_T] = fail_t
+    monitor_end(pmon, smon, o[O_DIAG:O_DIAG_END])
     return status
 
 @_njit
 def run_group(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: Any,
               speed: Any, act: Any, srows: Any, bias: Any, noise: Any, z0: Any,
-              bounds: Any, slots: Any, every: int, traces: Any, out: Any,
-              status: Any) -> None:
+              pmon: Any, smon: Any, bounds: Any, slots: Any, every: int, traces: Any,
+              out: Any, status: Any) -> None:
     for i in range(run.shape[0]):
         status[i] = run_one(steps, dt, run[i], pm[i], pc[i], pr[i], path[i], speed[i],
-                            act[i], srows[i], bias[i], noise[i], z0[i], bounds, slots[i],
-                            every, traces, out[i])
+                            act[i], srows[i], bias[i], noise[i], z0[i], pmon[i], smon[i],
+                            bounds, slots[i], every, traces, out[i])
 

@@ -32,6 +32,10 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ohmdrive.compiled import compiled
+from ohmdrive.diagnosis.leaves import monitor_end, monitor_report, monitor_stage
+from ohmdrive.diagnosis.packing import initial_state, label_of, pack_monitor
+from ohmdrive.diagnosis.run import plant_of, speed_range
 from ohmdrive.errors import ScenarioError
 from ohmdrive.faults.effect import INACTIVE_ACTUATOR_ROW, INACTIVE_SENSOR_ROW, N_SENSOR_COLUMNS
 from ohmdrive.reference import PathReference
@@ -47,10 +51,15 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-BATCH_METRICS: tuple[str, ...] = L.OUT_NAMES[:-1]
+BATCH_METRICS: tuple[str, ...] = L.OUT_NAMES[:L.O_FAIL_T]
 """Per-run metrics: those of :data:`ohmdrive.metrics.METRIC_NAMES`, the largest error after
 the fault, then the final adaptive estimates ``theta_hat_end`` and ``h_hat_end`` (NaN for a
 controller without them)."""
+
+DIAGNOSIS_METRICS: tuple[str, ...] = L.DIAGNOSIS_NAMES
+"""The fault monitor's metrics (``[diagnosis]``, NaN without it): ``detected_at`` [s],
+``isolated`` (a code: :meth:`BatchResult.isolated` gives the labels), ``false_alarms`` and
+``detection_delay`` [s], as ``metrics.json``'s ``diagnosis`` entry (NaN for None)."""
 
 FAILURE_BITS: tuple[tuple[int, str], ...] = (
     (L.FAIL_DIVERGED, "diverged"), (L.FAIL_LEFT_LANE, "left-lane"),
@@ -110,7 +119,9 @@ class BatchResult:
     ----------
     metrics : dict of str to ndarray
         :data:`BATCH_METRICS`, one value per scenario; NaN where the metric does not apply
-        (``rms_error_after_fault`` without a fault) or the run diverged.
+        (``rms_error_after_fault`` without a fault) or the run diverged; then
+        :data:`DIAGNOSIS_METRICS` (NaN without ``[diagnosis]``; a diverged run's report
+        covers its steps up to the divergence).
     status : ndarray of int
         Failure bits (see :func:`failure_reason`).
     fail_time : ndarray
@@ -120,12 +131,20 @@ class BatchResult:
         ``y_ref_dot``, ``y_ref_ddot``, ``y``, ``y_dot``, ``delta_cmd``, ``delta``,
         ``error``, then the augmented state as ``state.<name>`` (the names of
         :attr:`ohmdrive.sim.ClosedLoop.state_names`). Rows after a divergence are NaN.
+    outcomes : ndarray or None
+        With ``detectors``: the report of each extra detector configuration, shape
+        (n, len(detectors), 4), columns as :data:`DIAGNOSIS_METRICS`.
     """
 
     metrics: dict[str, FloatArray]
     status: IntArray
     fail_time: FloatArray
     traces: dict[int, pd.DataFrame] = field(default_factory=dict)
+    outcomes: FloatArray | None = None
+
+    def isolated(self) -> list[str | None]:
+        """The isolation label of each run (None: none, or no ``[diagnosis]``)."""
+        return [label_of(float(c)) for c in self.metrics["isolated"]]
 
     @property
     def failed(self) -> NDArray[np.bool_]:
@@ -147,7 +166,8 @@ class _Packed:
     arrays: dict[str, FloatArray]  # the per-scenario rows, by kernel argument
 
 
-_ARGUMENTS = ("run", "pm", "pc", "pr", "path", "speed", "act", "srows", "bias", "noise", "z0")
+_ARGUMENTS = ("run", "pm", "pc", "pr", "path", "speed", "act", "srows", "bias", "noise", "z0",
+              "pmon", "smon")
 _PADS: dict[str, tuple[float, ...] | float] = {"act": INACTIVE_ACTUATOR_ROW,
                                                "srows": INACTIVE_SENSOR_ROW}
 
@@ -169,13 +189,23 @@ def _path(s: Scenario, loop: ClosedLoop) -> FloatArray:
     return loop.controller.packed_path()
 
 
-def _pack(s: Scenario, after_fault: float | None = None) -> _Packed:
+def _monitor(s: Scenario, onset: float | None, detectors: Sequence[tuple[str, float]]
+             ) -> tuple[FloatArray, FloatArray]:
+    """The fault monitor's packed parameters and initial state (empty without it)."""
+    if s.diagnosis is None:
+        return np.zeros(0), np.zeros(0)
+    try:
+        p = pack_monitor(plant_of(s), s.diagnosis, speed_range(s), onset, detectors)
+    except ScenarioError as err:
+        raise _refuse(s, err.key or "diagnosis", err.message) from None
+    return p, initial_state(p)
+
+
+def _pack(s: Scenario, after_fault: float | None = None,
+          detectors: Sequence[tuple[str, float]] = ()) -> _Packed:
     """Kernel structure and per-scenario arrays of one scenario (refusing what it cannot
     run); ``after_fault``: start of the after-fault metrics (default: the first fault's
-    onset)."""
-    if s.diagnosis is not None:
-        raise _refuse(s, "diagnosis", "the fault monitor is not compiled for the batch "
-                      "runner: run campaigns with it through `ohmdrive diagnose`")
+    onset); ``detectors``: the monitor's extra configurations."""
     loop = build_closed_loop(s)
     ctrl = loop.controller
     law = type(ctrl).law
@@ -199,8 +229,10 @@ def _pack(s: Scenario, after_fault: float | None = None) -> _Packed:
         n_plant=n_plant, n_actuator=n_act, n_controller=len(ctrl.state_names),
         sensing=sensing, estimates=estimates,
         theta=names.index("theta_hat") if "theta_hat" in names else -1,
-        h=names.index("h_hat") if "h_hat" in names else -1, work=ctrl.work_size)
+        h=names.index("h_hat") if "h_hat" in names else -1, work=ctrl.work_size,
+        **({"monitor": monitor_stage, "monitor_end": monitor_end} if s.diagnosis else {}))
     faults = [f for f in (*loop.actuator.faults, *loop.sensor_faults) if not f.is_null]
+    pmon, smon = _monitor(s, min(f.t for f in faults) if faults else None, detectors)
     lim = loop.actuator.limits
     onset = after_fault if after_fault is not None else (min(f.t for f in faults) if faults
                                                          else None)
@@ -219,7 +251,7 @@ def _pack(s: Scenario, after_fault: float | None = None) -> _Packed:
         "srows": sampler.rows if sampler else np.zeros((0, N_SENSOR_COLUMNS)),
         "bias": sampler.bias if sampler else np.zeros(N_CHANNELS),
         "noise": sampler.noise if noisy and sampler else np.zeros((1, N_CHANNELS)),
-        "z0": loop.initial_state()}
+        "z0": loop.initial_state(), "pmon": pmon, "smon": smon}
     return _Packed(structure, steps, s.dt, names, arrays)
 
 
@@ -265,8 +297,8 @@ def default_threads() -> int:
 
 def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | None = None,
                    traces: Sequence[int] = (), trace_every: int = 1,
-                   threads: int | None = None, after_fault: float | None = None
-                   ) -> BatchResult:
+                   threads: int | None = None, after_fault: float | None = None,
+                   detectors: Sequence[tuple[str, float]] = ()) -> BatchResult:
     """Integrate many scenarios together; metrics online, traces only on request.
 
     Parameters
@@ -285,6 +317,10 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
         Start of the window of ``rms_error_after_fault`` and ``max_error_after_fault`` [s]
         for every scenario (default: each scenario's first fault onset; none without a
         fault).
+    detectors
+        Extra ``(method, false_alarm_interval)`` configurations of the fault monitor, run
+        on the same residuals as the scenario's own (``[diagnosis]`` scenarios only); their
+        reports are :attr:`BatchResult.outcomes`.
 
     Returns
     -------
@@ -302,7 +338,8 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
         raise ScenarioError(f"must be >= 1, got {trace_every}", key="trace_every")
     n = len(scenarios)
     bvec = (bounds or FailureBounds()).as_array()
-    packed = [_pack(s, after_fault) for s in scenarios]
+    packed = [_pack(s, after_fault, detectors) for s in scenarios]
+    outcomes = np.full((n, len(detectors), len(DIAGNOSIS_METRICS)), np.nan)
     out = np.full((n, len(L.OUT_NAMES)), np.nan)
     status = np.zeros(n, np.int64)
     wanted = sorted(set(int(i) for i in traces))
@@ -339,11 +376,24 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
                 job.result()
             out[np.array(idx)] = gout
             status[np.array(idx)] = gstat
+            if structure.monitor is monitor_stage and detectors:
+                _outcomes(args["pmon"], args["smon"], outcomes, idx)
             for s_, i in enumerate(mine):
                 names = [*L.TRACE_NAMES, *(f"state.{nm}" for nm in packed[i].state_names)]
                 df = pd.DataFrame(tr[s_], columns=names)
                 df.insert(L.N_TRACE_FIXED, "error", df["y"] - df["y_ref"])
                 result_traces[i] = df
-    metrics = {name: out[:, j] for j, name in enumerate(BATCH_METRICS)}
+    metrics = {name: out[:, L.METRIC_COLUMNS[name]]
+               for name in (*BATCH_METRICS, *DIAGNOSIS_METRICS)}
     return BatchResult(metrics=metrics, status=status, fail_time=out[:, L.O_FAIL_T],
-                       traces=result_traces)
+                       traces=result_traces, outcomes=outcomes if detectors else None)
+
+
+def _outcomes(pmon: FloatArray, smon: FloatArray, outcomes: FloatArray, idx: list[int]
+              ) -> None:
+    """The reports of the extra detector configurations (1, 2, ...) from the monitors'
+    final states (the kernel has counted their last blocks)."""
+    report = compiled(monitor_report)
+    for row, i in enumerate(idx):
+        for c in range(outcomes.shape[1]):
+            report(pmon[row], smon[row], c + 1, outcomes[i, c])

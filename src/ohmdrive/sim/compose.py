@@ -34,6 +34,7 @@ import numba
 import numpy as np
 
 from ohmdrive.compiled import compiled, source_digest
+from ohmdrive.diagnosis.leaves import no_monitor, no_monitor_end
 from ohmdrive.faults import actuator_rate, actuator_target
 from ohmdrive.faults.effect import actuator_affine, held_angle
 from ohmdrive.sensors import sensed_channels
@@ -83,6 +84,11 @@ class Structure:
         Indices of ``theta^`` and ``h^`` (-1: none).
     work
         Scratch floats of the law (:attr:`~ohmdrive.control.base.Controller.work_size`).
+    monitor, monitor_end
+        The fault monitor's stage and end-of-run leaves
+        (:func:`~ohmdrive.diagnosis.leaves.monitor_stage`,
+        :func:`~ohmdrive.diagnosis.leaves.monitor_end`;
+        :func:`~ohmdrive.diagnosis.leaves.no_monitor` without ``[diagnosis]``).
     """
 
     model: ModelLeaves
@@ -96,18 +102,21 @@ class Structure:
     theta: int
     h: int
     work: int
+    monitor: Callable[..., None] = no_monitor
+    monitor_end: Callable[..., None] = no_monitor_end
 
 
 def kernel(structure: Structure) -> Callable[..., None]:
     """The compiled kernel of ``structure`` (loaded from Numba's on-disk cache, or compiled,
     on first use in the process).
 
-    ``kernel(steps, dt, run, pm, pc, pr, path, speed, act, srows, bias, noise, z0, bounds,
-    slots, every, traces, out, status)`` integrates row ``i`` of every per-scenario array:
-    :class:`~ohmdrive.sim.layout.RunParams` ``run``, the packed model, controller and
-    reference parameters, path, speed profile, actuator-fault rows, sensor-fault rows,
-    sensor bias and noise (``noise[i, k]``: step ``k``'s sample; one row when noise-free),
-    initial state ``z0``. It writes :class:`~ohmdrive.sim.layout.RunMetrics` into ``out``,
+    ``kernel(steps, dt, run, pm, pc, pr, path, speed, act, srows, bias, noise, z0, pmon,
+    smon, bounds, slots, every, traces, out, status)`` integrates row ``i`` of every
+    per-scenario array: :class:`~ohmdrive.sim.layout.RunParams` ``run``, the packed model,
+    controller and reference parameters, path, speed profile, actuator-fault rows,
+    sensor-fault rows, sensor bias and noise (``noise[i, k]``: step ``k``'s sample; one row
+    when noise-free), initial state ``z0``, the fault monitor's packed parameters and state
+    (:mod:`ohmdrive.diagnosis.packing`; the state is updated in place). It writes :class:`~ohmdrive.sim.layout.RunMetrics` into ``out``,
     failure bits into ``status`` and the decimated traces of rows with ``slots[i] >= 0``
     into ``traces[slots[i]]``.
 
@@ -149,7 +158,8 @@ def _leaves(st: Structure) -> dict[str, Callable[..., Any]]:
     return {"measure": st.model.measure, "rhs": st.model.rhs, "nominal": st.model.nominal,
             "law": st.law, "reference": st.reference, "speed_at": speed_values,
             "sense": sensed_channels, "affine": actuator_affine, "target": actuator_target,
-            "rate": actuator_rate, "hold_at": held_angle}
+            "rate": actuator_rate, "hold_at": held_angle, "monitor": st.monitor,
+            "monitor_end": st.monitor_end}
 
 
 def _bindings(st: Structure) -> dict[str, Any]:
