@@ -642,8 +642,8 @@ def conclude(times: FloatArray, residuals: dict[str, FloatArray],
     t_det = float(after[0])
     window = (times >= t_det - 1e-12) & (times <= t_det + config.isolation_window + 1e-12)
     fired = tuple(int(alarms[f"alarm_{g}"][window].any()) for g in ISOLATION_GROUPS)
-    stuck = tuple(s for s in SIGNALS if alarms.get(f"alarm_{STUCK_PREFIX}{s}",
-                                                    np.zeros(0, dtype=bool))[window].any())
+    stuck = tuple(s for s in SIGNALS if f"alarm_{STUCK_PREFIX}{s}" in alarms
+                  and alarms[f"alarm_{STUCK_PREFIX}{s}"][window].any())  # tested signals
     return DiagnosisReport(times, residuals, alarms, alarm_times, t_det,
                            None if onset is None else t_det - onset,
                            classify(fired, stuck),  # type: ignore[arg-type]
