@@ -178,9 +178,15 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     total = spec.n_scenarios * len(spec.controllers)
     with ProgressBars(spec.name, unit="run", quiet=args.quiet) as bars:
         tick = bars(total)
-        rows = run_campaign(spec, workers=args.workers, seed_offset=args.seed_offset,
-                            interval=interval, progress=lambda done, n: tick(1))
-    summary = summarise(rows, interval)
+        done = [0]
+
+        def advance(n_done: int, n: int) -> None:
+            tick(n_done - done[0])
+            done[0] = n_done
+
+        rows, timing = run_campaign(spec, workers=args.workers, seed_offset=args.seed_offset,
+                                    interval=interval, progress=advance)
+    summary = summarise(rows, interval, timing)
     out = ensure_writable_dir(args.out)
     write_text_atomic(out / "diagnosis.json", json.dumps({"summary": summary, "runs": rows},
                                                          indent=1) + "\n")
@@ -256,14 +262,16 @@ def build_parser() -> argparse.ArgumentParser:
     add_sweep_parser(sub)
 
     p = sub.add_parser("diagnose", help="fault-monitor statistics over a campaign",
-                       description="Simulate every run of a sweep file and run the fault "
-                                   "monitor over it; write DIR/diagnosis.json, "
+                       description="Simulate every run of a sweep file with the fault "
+                                   "monitor compiled into the batch runner; write "
+                                   "DIR/diagnosis.json, "
                                    "DIR/diagnosis.md (delays, misses, false alarms per "
                                    "hour, confusion), DIR/roc.png and DIR/delays.png "
                                    "(docs/diagnosis.md).")
     p.add_argument("sweep", type=Path, help="sweep TOML file (docs/sweep.md)")
     p.add_argument("--out", type=Path, required=True, help="output folder")
-    p.add_argument("--workers", type=int, default=2, help="processes (default: 2)")
+    p.add_argument("--workers", type=int, default=2,
+                   help="threads of the batch runner (default: 2)")
     p.add_argument("--seed-offset", type=int, default=0, metavar="N",
                    help="run i gets the sensor-noise seed N + i (default: 0)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

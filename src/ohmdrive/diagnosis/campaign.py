@@ -1,11 +1,13 @@
 """Diagnosis campaigns: the monitor's statistics over the runs of a sweep file (issue 13).
 
 A campaign is a sweep file (:mod:`ohmdrive.sweep.spec`, ``docs/sweep.md``): a base scenario
-and axes; each fault case is a value of a ``faults`` axis. Every run is simulated with
-:func:`ohmdrive.sim.simulate` (in a process pool) with its own sensor-noise seed (its
-scenario number plus ``seed_offset``), then the offline monitor runs over its trace once
-per method and per target mean time between false alarms of :data:`INTERVALS` (the
-filters once, the detectors at every threshold). A fault that changes nothing (``p = 1``,
+and axes; each fault case is a value of a ``faults`` axis. Every run is integrated by the
+batch runner (:func:`ohmdrive.sim.batch.simulate_batch`) with its own sensor-noise seed (its
+scenario number plus ``seed_offset``) and the compiled monitor in its kernel
+(:mod:`ohmdrive.diagnosis.leaves`): the filters once, the detectors of every method at
+every target mean time between false alarms of :data:`INTERVALS` (:func:`detectors`), each
+with its own report. They equal the offline monitor over the run's trace
+(``tests/diagnosis/test_batch_diagnosis.py``). A fault that changes nothing (``p = 1``,
 ``value = 0``, ...) makes a fault-free run: no onset, every alarm a false one.
 
 The statistics (:func:`summarise`): per fault case, the detection delay distribution,
@@ -21,26 +23,18 @@ import copy
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import fields, replace
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
 
 from ohmdrive.diagnosis.detection import METHODS
-from ohmdrive.diagnosis.monitor import (
-    DiagnosisConfig,
-    bank_detect,
-    bank_residuals,
-    conclude,
-    diagnose,
-    make_blocks,
-)
-from ohmdrive.diagnosis.run import plant_of
+from ohmdrive.diagnosis.monitor import DiagnosisConfig
+from ohmdrive.diagnosis.packing import label_of
 from ohmdrive.faults import Fault
-from ohmdrive.scenario import apply_overrides, build_closed_loop, parse_scenario
-from ohmdrive.sim import simulate
-from ohmdrive.sweep.spec import SweepSpec, spec_from_payload
+from ohmdrive.scenario import Scenario, apply_overrides, parse_scenario
+from ohmdrive.sim.batch import BatchResult, simulate_batch
+from ohmdrive.sweep.spec import SweepSpec
 
 # s: the targets of the ROC curves (the thresholds follow from the calibration)
 INTERVALS = (3.0, 10.0, 30.0, 100.0, 300.0, 1e3, 3600.0, 1e4, 1e5, 1e6, 1e7)
@@ -83,89 +77,109 @@ def case_name(fault: Fault | None) -> str:
     return " ".join([fault.kind, *keys])
 
 
-def run_one(job: tuple[dict[str, Any], int, str, int, float]) -> Row:
-    """Simulate and diagnose one run of a campaign (a process-pool task).
-
-    Parameters
-    ----------
-    job
-        ``(sweep payload, scenario number, controller, seed offset, default interval)``.
-    """
-    payload, i, controller, seed_offset, interval = job
-    spec = spec_from_payload(payload)
-    draws = spec.random_values() if spec.random_axes else None
+def _scenario(spec: SweepSpec, draws: Any, i: int, controller: str, seed_offset: int,
+              interval: float) -> tuple[Scenario, dict[str, Any]]:
+    """Run ``i`` of the campaign with ``controller``: its own sensor-noise seed and the
+    monitor at configuration 0 (CUSUM at ``interval``, no reconfiguration)."""
     values = copy.deepcopy(spec.axis_values(i, draws))
     data = apply_overrides(spec.scenario_data(values, controller),
                            {"sensors.seed": seed_offset + i})
-    data.pop("diagnosis", None)  # offline here: reconfiguration is measured elsewhere
-    s = parse_scenario(data, source=spec.base_source)
-    t0 = time.perf_counter()
-    result = simulate(build_closed_loop(s), s.duration, s.dt)
-    t1 = time.perf_counter()
-    plant = plant_of(s)
-    fault = min(result.faults, key=lambda f: f.t) if result.faults else None
-    onset = result.fault_onset
-    base = DiagnosisConfig(false_alarm_interval=interval)
-    diagnose(result, plant, base, onset=onset)  # timed: one monitor at the default
-    t2 = time.perf_counter()
-    blocks = make_blocks(result, plant, base.sample_time)
-    residuals = bank_residuals(blocks, plant, base)
-    outcomes: dict[str, dict[str, list[Any]]] = {}
-    for method in METHODS:
-        outcomes[method] = {}
-        for target in sorted({*INTERVALS, interval}):
-            cfg = replace(base, method=method, false_alarm_interval=target)
-            alarms = bank_detect(residuals, blocks.times, plant, cfg, blocks.block)
-            rep = conclude(blocks.times, residuals, alarms, cfg, onset)
-            outcomes[method][repr(target)] = [rep.detected_at, rep.detection_delay,
-                                              rep.isolated, rep.false_alarms]
-    error = np.abs(result["error"])
-    after = result.t >= (onset if onset is not None else 0.0)
+    # the monitor observes: reconfiguration is measured elsewhere (bench_diagnosis_reconfig)
+    data["diagnosis"] = {"method": "cusum", "false_alarm_interval": interval,
+                         "reconfigure": False}
+    return parse_scenario(data, source=spec.base_source), values
+
+
+def detectors(interval: float) -> list[tuple[str, float]]:
+    """The detector configurations of a campaign: every method at every target of
+    :data:`INTERVALS` and at the default ``interval`` [s].
+
+    Parameters
+    ----------
+    interval
+        The default target mean time between false alarms [s].
+    """
+    return [(m, target) for m in METHODS for target in sorted({*INTERVALS, interval})]
+
+
+def _row(s: Scenario, values: dict[str, Any], i: int, controller: str, interval: float,
+         res: BatchResult, k: int, configs: list[tuple[str, float]]) -> Row:
+    """The campaign row of run ``k`` of a batch."""
+    faults = [f for f in s.faults if not f.is_null]
+    fault = min(faults, key=lambda f: f.t) if faults else None
+    onset = fault.t if fault is not None else None
+    outcomes: dict[str, dict[str, list[Any]]] = {m: {} for m in METHODS}
+    assert res.outcomes is not None
+    for c, (method, target) in enumerate(configs):
+        det, code, false_alarms, delay = res.outcomes[k, c].tolist()
+        outcomes[method][repr(target)] = [_opt(det), _opt(delay), label_of(code),
+                                          int(false_alarms)]
+    after = res.metrics["max_error_after_fault" if onset is not None else "max_error"][k]
+    steps = round(s.duration / s.dt)
+    ended = res.fail_time[k] if res.status[k] & 1 else s.duration  # diverged: stopped
     return {"scenario": i, "controller": controller,
             "road": str(values.get("reference", {}).get("kind", "base"))
             if isinstance(values.get("reference"), Mapping) else "base",
             "vx": float(s.speed.speeds[0]), "case": case_name(fault),
             "expected": expected_label(fault), "onset": onset,
-            "duration": float(result.t[-1]), "warmup": base.warmup,
-            "max_error_after_onset": float(np.nanmax(error[after])),
-            "steps": len(result.t) - 1, "simulate_s": t1 - t0, "diagnose_s": t2 - t1,
-            "outcomes": outcomes}
+            "duration": float(ended), "warmup": DiagnosisConfig().warmup,
+            "max_error_after_onset": _opt(float(after)), "failure": res.reasons()[k],
+            "steps": steps, "outcomes": outcomes}
+
+
+def _opt(x: float) -> float | None:
+    return None if math.isnan(x) else x
 
 
 def run_campaign(spec: SweepSpec, *, workers: int = 2, seed_offset: int = 0,
                  interval: float = 3600.0,
-                 progress: Callable[[int, int], None] | None = None) -> list[Row]:
-    """Every run of ``spec`` with every controller, in ``workers`` processes.
+                 progress: Callable[[int, int], None] | None = None,
+                 chunk: int = 64) -> tuple[list[Row], dict[str, float]]:
+    """Every run of ``spec`` with every controller, through the batch runner.
+
+    Each run carries the compiled monitor in its kernel
+    (:func:`~ohmdrive.sim.batch.simulate_batch` with the :func:`detectors` of ``interval``),
+    so one integration gives the residuals and every threshold's report.
 
     Parameters
     ----------
     spec
         The campaign.
     workers
-        Processes (1: in this process).
+        Threads of the batch runner.
     seed_offset
         Added to the scenario number to give each run's sensor-noise seed.
     interval
         The default target mean time between false alarms [s].
     progress
-        Called as ``progress(done, total)`` after each run.
+        Called as ``progress(done, total)`` after each chunk of runs.
+    chunk
+        Runs per call of the batch runner.
+
+    Returns
+    -------
+    rows, timing
+        One row per run; ``timing``: ``steps`` (scenario-steps), ``seconds`` (wall time of
+        the batch runner, packing included) and ``steps_per_second``.
     """
-    payload = spec.payload()
-    jobs = [(payload, i, c, seed_offset, interval) for i in range(spec.n_scenarios)
-            for c in spec.controllers]
+    draws = spec.random_values() if spec.random_axes else None
+    jobs = [(i, c) for i in range(spec.n_scenarios) for c in spec.controllers]
+    configs = detectors(interval)
     rows: list[Row] = []
-    if workers <= 1:
-        for job in jobs:
-            rows.append(run_one(job))
-            if progress is not None:
-                progress(len(rows), len(jobs))
-        return rows
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for row in pool.map(run_one, jobs, chunksize=1):
-            rows.append(row)
-            if progress is not None:
-                progress(len(rows), len(jobs))
-    return rows
+    steps, seconds = 0, 0.0
+    for a in range(0, len(jobs), chunk):
+        part = jobs[a: a + chunk]
+        built = [_scenario(spec, draws, i, c, seed_offset, interval) for i, c in part]
+        t0 = time.perf_counter()
+        res = simulate_batch([s for s, _ in built], threads=workers, detectors=configs)
+        seconds += time.perf_counter() - t0
+        for k, ((i, c), (s, values)) in enumerate(zip(part, built, strict=True)):
+            rows.append(_row(s, values, i, c, interval, res, k, configs))
+            steps += rows[-1]["steps"]
+        if progress is not None:
+            progress(len(rows), len(jobs))
+    return rows, {"steps": float(steps), "seconds": seconds,
+                  "steps_per_second": steps / seconds if seconds else math.nan}
 
 
 def _outcome(row: Row, method: str, target: float) -> tuple[float | None, str | None, int]:
@@ -274,7 +288,8 @@ def roc(rows: Sequence[Row], method: str) -> dict[str, list[float]]:
     return out
 
 
-def summarise(rows: Sequence[Row], interval: float) -> dict[str, Any]:
+def summarise(rows: Sequence[Row], interval: float, timing: Mapping[str, float]
+              ) -> dict[str, Any]:
     """Every statistic of a campaign at the default ``interval`` [s], and the ROC curves.
 
     Parameters
@@ -283,15 +298,11 @@ def summarise(rows: Sequence[Row], interval: float) -> dict[str, Any]:
         The campaign's runs.
     interval
         The default target mean time between false alarms [s].
+    timing
+        :func:`run_campaign`'s timing (scenario-steps, seconds, steps per second).
     """
-    steps = sum(r["steps"] for r in rows)
-    sim = sum(r["simulate_s"] for r in rows)
-    diag = sum(r["diagnose_s"] for r in rows)
-    out: dict[str, Any] = {
-        "runs": len(rows), "interval": interval,
-        "steps_per_second": {"diagnosis_off": steps / sim if sim else math.nan,
-                             "diagnosis_on": steps / (sim + diag) if sim + diag else math.nan},
-    }
+    out: dict[str, Any] = {"runs": len(rows), "interval": interval,
+                           "throughput": dict(timing)}
     for method in METHODS:
         cases = case_stats(rows, method, interval)
         faulted = [r for r in rows if r["expected"] is not None]
@@ -317,9 +328,10 @@ def markdown(summary: Mapping[str, Any]) -> str:
     """
     lines = [f"Runs: {summary['runs']}; default false_alarm_interval = "
              f"{summary['interval']:g} s.", ""]
-    sps = summary["steps_per_second"]
-    lines += [f"Throughput (simulate, one process): {sps['diagnosis_off']:,.0f} scenario-steps/s "
-              f"without the monitor, {sps['diagnosis_on']:,.0f} with one offline monitor.", ""]
+    tp = summary["throughput"]
+    lines += [f"Throughput (batch runner, the monitor with its {2 * len(INTERVALS)}+ detector "
+              f"configurations compiled in): {tp['steps_per_second']:,.0f} scenario-steps/s "
+              f"({tp['steps']:,.0f} steps in {tp['seconds']:.1f} s wall).", ""]
     for method in METHODS:
         m = summary[method]
         fa = m["false_alarms"]

@@ -1,0 +1,134 @@
+"""Batch = simulate with the fault monitor on, as a property.
+
+The batch kernel composes the monitor's compiled leaves (:mod:`ohmdrive.diagnosis.leaves`)
+into its stage; ``simulate`` runs the same leaves through the object
+:class:`~ohmdrive.diagnosis.online.OnlineMonitor` (``reconfigure = true``) and the report is
+the offline :func:`~ohmdrive.diagnosis.monitor.diagnose` of the trace. For random faults,
+speeds, seeds, methods, thresholds and reconfiguration on or off, the batch runner's
+diagnosis metrics equal ``metrics.json``'s ``diagnosis`` entry (times to 1e-9), its tracking
+metrics equal :func:`~ohmdrive.metrics.compute_metrics` to 1e-9 relative, and the extra
+detector configurations (a campaign's ROC) equal the offline monitor at those thresholds.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from ohmdrive.diagnosis.monitor import diagnose
+from ohmdrive.diagnosis.packing import label_of
+from ohmdrive.diagnosis.run import plant_of
+from ohmdrive.errors import ScenarioError
+from ohmdrive.report import run_scenario, scenario_path
+from ohmdrive.scenario import Scenario, apply_overrides, parse_scenario, read_toml
+from ohmdrive.sim.batch import check_batchable, simulate_batch
+
+REL = 1e-9
+METRICS = ("rms_error", "max_error", "rms_error_after_fault", "peak_steer", "peak_steer_rate")
+EXTRA = (("glr", 30.0), ("cusum", 10.0))  # extra detector configurations
+SENSOR_KINDS = ("sensor-bias", "sensor-drift", "sensor-stuck", "sensor-dropout")
+ACTUATOR_KINDS = ("actuator", "actuator-stuck", "actuator-drift")
+# (base, overrides fixing the structure): the realistic setup (nonlinear tyres, lag, noisy
+# delayed sensors, rbf-ftc with preview and anti-windup) and the bicycle with ideal sensors
+STRUCTURES: dict[str, tuple[str, dict[str, Any]]] = {
+    "nonlinear/rbf-ftc/sensors": ("lane-change-nonlinear", {}),
+    "bicycle/backstepping/ideal": ("lane-change-nonlinear", {
+        "vehicle.model": "bicycle", "controller": {"kind": "backstepping"}, "sensors": {},
+        "actuator": {"limits": False}}),
+}
+
+
+@st.composite
+def overrides(draw: st.DrawFn, sensing: bool) -> dict[str, Any]:
+    """A fault (or none), speed, seed and the monitor's options."""
+    vx = draw(st.floats(10.0, 25.0))
+    ov: dict[str, Any] = {"simulation.duration": 4.0, "vehicle.vx": vx,
+                          "road.length": 10.0 * vx,
+                          "obstacles": [{"x": 5.0 * vx, "y": 1.75, "length": 4.5,
+                                         "width": 1.8}]}
+    kind = draw(st.sampled_from((None, *ACTUATOR_KINDS, *(SENSOR_KINDS if sensing else ()))))
+    faults: list[dict[str, Any]] = []
+    if kind is not None:
+        f: dict[str, Any] = {"kind": kind, "t": round(draw(st.floats(1.0, 3.0)), 3)}
+        if kind == "actuator":
+            f["p"] = draw(st.floats(0.5, 1.0))
+            f["d"] = draw(st.floats(-0.02, 0.02))
+        if kind == "actuator-drift":
+            f["rate"] = draw(st.floats(-0.02, 0.02))
+        if kind.startswith("sensor-"):
+            f["signal"] = draw(st.sampled_from(("y", "psi", "r")))
+            if kind == "sensor-bias":
+                f["value"] = draw(st.floats(-0.05, 0.05))
+            if kind == "sensor-drift":
+                f["rate"] = draw(st.floats(-0.05, 0.05))
+        faults.append(f)
+    ov["faults"] = faults
+    if sensing:
+        ov["sensors.seed"] = draw(st.integers(0, 2**31))
+    ov["diagnosis"] = {"method": draw(st.sampled_from(("cusum", "glr"))),
+                       "false_alarm_interval": draw(st.sampled_from((3.0, 100.0, 3600.0))),
+                       "reconfigure": draw(st.booleans())}
+    return ov
+
+
+def _scenario(base: str, fixed: dict[str, Any], ov: dict[str, Any]) -> Scenario:
+    path = scenario_path(base)
+    table = apply_overrides(read_toml(path), {**fixed, **ov})
+    table.pop("fault", None)
+    return parse_scenario(table, source=str(path))
+
+
+def _same(got: float, want: float | int | str | None) -> bool:
+    if want is None:
+        return math.isnan(got)
+    return got == pytest.approx(want, rel=REL, abs=1e-9)
+
+
+def _check(s: Scenario) -> None:
+    run = run_scenario(s)  # simulate (with the object monitor if it reconfigures)
+    res = simulate_batch([s], threads=1, detectors=EXTRA)
+    want = run.metrics["diagnosis"]
+    assert res.isolated()[0] == want["isolated"]
+    for key in ("detected_at", "false_alarms", "detection_delay"):
+        assert _same(float(res.metrics[key][0]), want[key]), key
+    for name in METRICS:
+        assert _same(float(res.metrics[name][0]), run.metrics[name]), name
+    assert s.diagnosis is not None and res.outcomes is not None
+    for c, (method, interval) in enumerate(EXTRA):
+        cfg = replace(s.diagnosis, method=method, false_alarm_interval=interval)
+        other = diagnose(run.result, plant_of(s), cfg, onset=run.result.fault_onset)
+        got = res.outcomes[0, c]
+        assert _same(float(got[0]), other.detected_at), (method, interval)
+        assert label_of(float(got[1])) == other.isolated, (method, interval)
+        assert _same(float(got[2]), other.false_alarms), (method, interval)
+        assert _same(float(got[3]), other.detection_delay), (method, interval)
+
+
+@pytest.mark.parametrize("structure", sorted(STRUCTURES))
+def test_batch_diagnosis_equals_simulate_on_random_scenarios(structure: str) -> None:
+    base, fixed = STRUCTURES[structure]
+    sensing = "sensors" in structure
+
+    @settings(max_examples=4, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow])
+    @given(ov=overrides(sensing))
+    def prop(ov: dict[str, Any]) -> None:
+        _check(_scenario(base, fixed, ov))
+
+    prop()
+
+
+def test_batch_refuses_the_extended_filter() -> None:
+    """Only the steady-state filters are compiled: a monitor on the EKF is refused, naming
+    the key."""
+    base, fixed = STRUCTURES["nonlinear/rbf-ftc/sensors"]
+    s = _scenario(base, fixed, {"diagnosis": {}})
+    assert s.diagnosis is not None
+    ekf = replace(s, diagnosis=replace(s.diagnosis, estimator="ekf"))
+    with pytest.raises(ScenarioError, match="diagnosis.estimator: .*steady-state"):
+        check_batchable(ekf)
