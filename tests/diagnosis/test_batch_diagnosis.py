@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
+import pyarrow.parquet as pq
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -27,6 +29,9 @@ from ohmdrive.errors import ScenarioError
 from ohmdrive.report import run_scenario, scenario_path
 from ohmdrive.scenario import Scenario, apply_overrides, parse_scenario, read_toml
 from ohmdrive.sim.batch import check_batchable, simulate_batch
+from ohmdrive.sweep import load_sweep, run_sweep
+
+ROOT = Path(__file__).resolve().parents[2]
 
 REL = 1e-9
 METRICS = ("rms_error", "max_error", "rms_error_after_fault", "peak_steer", "peak_steer_rate")
@@ -132,3 +137,32 @@ def test_batch_refuses_the_extended_filter() -> None:
     ekf = replace(s, diagnosis=replace(s.diagnosis, estimator="ekf"))
     with pytest.raises(ScenarioError, match="diagnosis.estimator: .*steady-state"):
         check_batchable(ekf)
+
+
+def test_sweep_tables_gain_the_diagnosis_columns(tmp_path: Path) -> None:
+    """A sweep of a ``[diagnosis]`` scenario: the table has the monitor's report per run,
+    the isolation as its label, equal to ``metrics.json``'s entry of the single run."""
+    path = tmp_path / "sweep.toml"
+    path.write_text(f'''
+[sweep]
+name = "diag"
+base = "{ROOT / "scenarios" / "diagnosis-realistic.toml"}"
+[set]
+"simulation.duration" = 3.0
+"vehicle.vx" = 15.0
+[axes]
+"faults" = {{values = [[{{kind = "actuator", t = 1.5, p = 1.0}}],
+                      [{{kind = "sensor-stuck", t = 1.5, signal = "r"}}]]}}
+''')
+    spec = load_sweep(path)
+    table = pq.read_table(run_sweep(spec, tmp_path / "out", threads=1)).to_pandas()
+    assert len(table) == 2
+    for k in range(2):
+        want = run_scenario(spec.build(spec.axis_values(k), spec.controllers[0])
+                            ).metrics["diagnosis"]
+        row = table.iloc[k]
+        assert (row["isolated"] if isinstance(row["isolated"], str) else None) \
+            == want["isolated"]
+        for key in ("detected_at", "false_alarms", "detection_delay"):
+            assert _same(float(row[key]), want[key]), key
+    assert table.iloc[1]["isolated"] == "sensor-stuck:r"

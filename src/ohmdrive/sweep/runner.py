@@ -29,6 +29,7 @@ from ohmdrive.outputs import ensure_writable_dir, write_bytes_atomic, write_text
 from ohmdrive.scenario import Scenario
 from ohmdrive.sim.batch import (
     BATCH_METRICS,
+    DIAGNOSIS_METRICS,
     check_batchable,
     default_threads,
     failure_reason,
@@ -104,6 +105,9 @@ def compute_chunk(payload: dict[str, Any], k: int, threads: int | None = None
     df = pd.DataFrame(rows)
     for name in BATCH_METRICS:
         df[name] = res.metrics[name]
+    if any(s.diagnosis is not None for s in scenarios):  # [diagnosis]: the monitor's report
+        for name in DIAGNOSIS_METRICS:
+            df[name] = res.isolated() if name == "isolated" else res.metrics[name]
     df["failed"] = res.failed
     df["failure"] = res.reasons()
     df["fail_time"] = res.fail_time

@@ -1,0 +1,93 @@
+"""Scenario-steps per second of the diagnosis campaign in the batch runner, with the fault
+monitor on and off (issue 13: "the campaign runs in the batch runner; state its
+scenario-steps per second with diagnosis on and off").
+
+The runs are those of ``ohmdrive diagnose sweeps/diagnosis-realistic.toml`` (240 runs of
+10 s at 1 ms: nonlinear tyres, 50 ms steering lag, noisy delayed sensors, rbf-ftc, lane
+changes and winding roads, eight fault cases), each with its own sensor seed. Three
+timings of the same runs, after one untimed warm-up call per structure (kernel compile or
+cache load):
+
+- ``off``: no ``[diagnosis]`` (the kernel without the monitor leaf);
+- ``on``: the monitor at the scenario's configuration (CUSUM, 3600 s);
+- ``campaign``: the monitor with the campaign's detector configurations (both methods at
+  the 12 ROC targets: :func:`ohmdrive.diagnosis.campaign.detectors`), as
+  ``ohmdrive diagnose`` runs it.
+
+Each figure is the fastest of two calls. Wall time includes packing (planning each lane change, the filter gains). Usage::
+
+    python benchmarks/bench_diagnosis_batch.py --threads 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from ohmdrive.diagnosis.campaign import detectors
+from ohmdrive.scenario import Scenario, apply_overrides, parse_scenario
+from ohmdrive.sim.batch import simulate_batch
+from ohmdrive.sweep.spec import load_sweep
+
+ROOT = Path(__file__).resolve().parents[1]
+SWEEP = ROOT / "sweeps" / "diagnosis-realistic.toml"
+REPEATS = 2  # the fastest of two calls (the machine is shared)
+
+
+def scenarios(diagnosis: bool) -> list[Scenario]:
+    """The campaign's runs (seed = run number), with or without the monitor."""
+    spec = load_sweep(SWEEP)
+    draws = spec.random_values() if spec.random_axes else None
+    out = []
+    for i in range(spec.n_scenarios):
+        for c in spec.controllers:
+            values = copy.deepcopy(spec.axis_values(i, draws))
+            data: dict[str, Any] = apply_overrides(spec.scenario_data(values, c),
+                                                   {"sensors.seed": i})
+            if diagnosis:
+                data["diagnosis"] = {"method": "cusum", "false_alarm_interval": 3600.0}
+            else:
+                data.pop("diagnosis", None)
+            out.append(parse_scenario(data, source=spec.base_source))
+    return out
+
+
+def timed(runs: list[Scenario], threads: int, extra: list[tuple[str, float]]) -> float:
+    """Scenario-steps per second of one batch call (after a warm-up of each structure)."""
+    warm = {}
+    for s in runs:  # one of each reference kind: one per kernel structure
+        warm.setdefault(type(s.reference).__name__ if s.reference else "", s)
+    simulate_batch(list(warm.values()), threads=threads, detectors=extra)
+    steps = sum(round(s.duration / s.dt) for s in runs)
+    walls = []
+    for _ in range(REPEATS):
+        t0 = time.perf_counter()
+        simulate_batch(runs, threads=threads, detectors=extra)
+        walls.append(time.perf_counter() - t0)
+    wall = min(walls)
+    print(f"  {len(runs)} runs, {steps:,} steps in {wall:.1f} s wall, load "
+          f"{os.getloadavg()[0]:.2f}", flush=True)
+    return steps / wall
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--threads", type=int, default=2)
+    args = ap.parse_args()
+    print(f"load average at the start: {os.getloadavg()}")
+    off = timed(scenarios(False), args.threads, [])
+    print(f"off:      {off:,.0f} scenario-steps/s")
+    on = timed(scenarios(True), args.threads, [])
+    print(f"on:       {on:,.0f} scenario-steps/s ({on / off:.2f} of off)")
+    camp = timed(scenarios(True), args.threads, detectors(3600.0))
+    print(f"campaign: {camp:,.0f} scenario-steps/s ({camp / off:.2f} of off; "
+          f"{len(detectors(3600.0))} extra detector configurations)")
+    print(f"load average at the end: {os.getloadavg()}")
+
+
+if __name__ == "__main__":
+    main()
