@@ -16,6 +16,11 @@ Phases (each run's monitor input, its 10 ms blocks, is cached in .bench-cache/di
     python benchmarks/bench_diagnosis_hours.py evaluate       # false alarms per hour
 
 ``simulate`` can be stopped and rerun: finished runs are kept.
+
+The held-out measurement through the batch runner (the compiled monitor in the kernel,
+CUSUM and GLR at the default 3600 s; nothing cached)::
+
+    python benchmarks/bench_diagnosis_hours.py batch --runs 3600 --threads 2 --out fa.json
 """
 
 from __future__ import annotations
@@ -37,6 +42,8 @@ from ohmdrive.diagnosis.monitor import (
     DiagnosisConfig,
     bank_detect,
     bank_residuals,
+    block_count,
+    block_layout,
     conclude,
     make_blocks,
     n_channels,
@@ -51,6 +58,7 @@ from ohmdrive.scenario import (
     read_toml,
 )
 from ohmdrive.sim import simulate
+from ohmdrive.sim.batch import simulate_batch
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "scenarios" / "diagnosis-realistic.toml"
@@ -59,8 +67,8 @@ SEEDS = {"calib": 100_000, "eval": 200_000}
 CURVES = {"kind": "sine", "amplitude": 3.5, "omega": 0.756}  # as the campaign's
 
 
-def scenario(kind: str, i: int) -> Scenario:
-    """Fault-free run ``i`` of seed set ``kind``."""
+def _data(kind: str, i: int) -> dict[str, Any]:
+    """The scenario table of fault-free run ``i`` of seed set ``kind`` (no monitor)."""
     seed = SEEDS[kind] + i
     vx = float(np.random.default_rng(seed).uniform(10.0, 25.0))
     over: dict[str, Any] = {"vehicle.vx": vx, "sensors.seed": seed}
@@ -68,7 +76,12 @@ def scenario(kind: str, i: int) -> Scenario:
         over["reference"] = dict(CURVES)
     data = apply_overrides(read_toml(BASE), over)
     data.pop("diagnosis", None)
-    return parse_scenario(data, source=str(BASE))
+    return data
+
+
+def scenario(kind: str, i: int) -> Scenario:
+    """Fault-free run ``i`` of seed set ``kind``."""
+    return parse_scenario(_data(kind, i), source=str(BASE))
 
 
 def run_one(job: tuple[str, int]) -> float:
@@ -186,6 +199,69 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
         Path(args.out).write_text(text + "\n")
 
 
+def tested_seconds(s: Scenario, config: DiagnosisConfig) -> float:
+    """Seconds of a whole fault-free run the monitor tests: its blocks after the warm-up."""
+    plant = plant_of(s)
+    block, half, lag = block_layout(plant, config.sample_time)
+    n = block_count(round(s.duration / s.dt) + 1, plant, config.sample_time)
+    times = (np.arange(1, n + 1) * block - half + block - 1 + lag) * s.dt
+    return float(np.count_nonzero(times >= config.warmup)) * config.sample_time
+
+
+def cmd_batch(args: argparse.Namespace) -> None:
+    """The eval set through the batch runner: CUSUM (the scenario's monitor) and GLR (an
+    extra detector configuration) at ``--interval``, no onset: every alarm is false."""
+    config = DiagnosisConfig(false_alarm_interval=args.interval)
+    t0 = time.perf_counter()
+    loads = [os.getloadavg()[0]]
+    alarms = {m: 0 for m in METHODS}
+    seconds = 0.0
+    flagged: list[dict[str, Any]] = []
+    diverged = left = 0
+    max_error = 0.0
+    for a in range(0, args.runs, args.chunk):
+        runs = []
+        for i in range(a, min(a + args.chunk, args.runs)):
+            s = scenario("eval", i)
+            runs.append(parse_scenario(apply_overrides(
+                _data("eval", i), {"diagnosis": {"method": "cusum",
+                                                 "false_alarm_interval": args.interval}}),
+                source=str(BASE)))
+            seconds += tested_seconds(s, config)
+        res = simulate_batch(runs, threads=args.threads, detectors=[("glr", args.interval)])
+        assert res.outcomes is not None
+        counts = {"cusum": res.metrics["false_alarms"], "glr": res.outcomes[:, 0, 2]}
+        for m in METHODS:
+            assert np.isfinite(counts[m]).all(), "a run without the monitor's report"
+            alarms[m] += int(counts[m].sum())
+        for k in range(len(runs)):
+            if counts["cusum"][k] or counts["glr"][k]:
+                flagged.append({"run": a + k, "cusum": int(counts["cusum"][k]),
+                                "glr": int(counts["glr"][k]),
+                                "road": "curves" if (a + k) % 2 else "lane-change"})
+        diverged += int(np.count_nonzero(res.status & 1))
+        left += int(np.count_nonzero(res.status & 2))
+        max_error = max(max_error, float(np.nanmax(res.metrics["max_error"])))
+        loads.append(os.getloadavg()[0])
+        print(f"{a + len(runs)}/{args.runs} runs, {seconds / 3600:.2f} h tested, "
+              f"{time.perf_counter() - t0:.0f} s, load {loads[-1]:.1f}, alarms {alarms}",
+              flush=True)
+    wall = time.perf_counter() - t0
+    hours = seconds / 3600.0
+    out: dict[str, Any] = {"runs": args.runs, "interval": args.interval, "hours": hours,
+                           "wall_s": wall, "load_average": loads, "diverged": diverged,
+                           "left_lane": left, "max_error": max_error,
+                           "runs_with_alarms": flagged}
+    for m in METHODS:
+        out[m] = {"threshold": threshold(m, args.interval, n_channels()),
+                  "false_alarms": alarms[m], "per_hour": alarms[m] / hours}
+        print(f"{m}: {alarms[m]} false alarms in {hours:.2f} h = {alarms[m] / hours:.3f} per "
+              f"hour (threshold {out[m]['threshold']:.2f}, {args.runs} runs)")
+    print(f"{wall:.0f} s wall, load average {min(loads):.1f}-{max(loads):.1f}")
+    if args.out:
+        Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -198,9 +274,15 @@ def main() -> None:
     e.add_argument("--interval", type=float, default=3600.0)
     e.add_argument("--workers", type=int, default=2)
     e.add_argument("--out", default="")
+    b = sub.add_parser("batch")
+    b.add_argument("--runs", type=int, default=3600)
+    b.add_argument("--threads", type=int, default=2)
+    b.add_argument("--chunk", type=int, default=200)
+    b.add_argument("--interval", type=float, default=3600.0)
+    b.add_argument("--out", default="")
     args = ap.parse_args()
-    {"simulate": cmd_simulate, "calibrate": cmd_calibrate, "evaluate": cmd_evaluate}[args.cmd](
-        args)
+    {"simulate": cmd_simulate, "calibrate": cmd_calibrate, "evaluate": cmd_evaluate,
+     "batch": cmd_batch}[args.cmd](args)
 
 
 if __name__ == "__main__":
