@@ -14,7 +14,8 @@ cache load):
   the 12 ROC targets: :func:`ohmdrive.diagnosis.campaign.detectors`), as
   ``ohmdrive diagnose`` runs it.
 
-Each figure is the fastest of two calls. Wall time includes packing (planning each lane change, the filter gains). Usage::
+Each figure is the fastest of two calls. Wall time includes packing (planning each lane
+change, the filter gains). Usage::
 
     python benchmarks/bench_diagnosis_batch.py --threads 2
 """

@@ -135,7 +135,7 @@ def test_batch_refuses_the_extended_filter() -> None:
     s = _scenario(base, fixed, {"diagnosis": {}})
     assert s.diagnosis is not None
     ekf = replace(s, diagnosis=replace(s.diagnosis, estimator="ekf"))
-    with pytest.raises(ScenarioError, match="diagnosis.estimator: .*steady-state"):
+    with pytest.raises(ScenarioError, match=r"diagnosis\.estimator: .*steady-state"):
         check_batchable(ekf)
 
 

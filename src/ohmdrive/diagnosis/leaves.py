@@ -26,6 +26,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from ohmdrive.diagnosis.estimators import SPEED_GRID
+from ohmdrive.diagnosis.monitor import nominal_angle_step
 from ohmdrive.diagnosis.packing import (
     B_STUCK,
     C_H,
@@ -116,8 +118,6 @@ from ohmdrive.diagnosis.packing import (
     S_VIRTUAL,
     S_YDR,
 )
-from ohmdrive.diagnosis.estimators import SPEED_GRID
-from ohmdrive.diagnosis.monitor import nominal_angle_step
 from ohmdrive.vehicle.base import M_POS, M_R, M_VX, M_YAW, N_MEASUREMENT
 
 _Y, _VY, _PSI, _R = 0, 1, 2, 3  # STATE_NAMES positions in a group's state table
@@ -157,7 +157,7 @@ def pairwise_sum(a: Any, start: int, n: int) -> float:
     while i < n:
         res += a[start + i]
         i += 1
-    return res
+    return float(res)
 
 
 def cusum_update(d: Any, x: float, nu: float, h: float) -> bool:
@@ -420,11 +420,11 @@ def virtual_value(p: Any, s: Any) -> float:
     """
     v = int(s[S_VIRTUAL])
     if v == 0:
-        return s[S_ANCY] + s[S_YDR] - s[S_ANCDR]
+        return float(s[S_ANCY] + s[S_YDR] - s[S_ANCDR])
     g = 1 + v  # the group no-psi (2) or no-r (3)
     row = int(p[H_OGRP]) + g * G_STRIDE
     state = _PSI if v == 1 else _R
-    return s[int(p[H_SX]) + 4 * g + int(p[row + G_STATES + state])]
+    return float(s[int(p[H_SX]) + 4 * g + int(p[row + G_STATES + state])])
 
 
 def count_block(p: Any, s: Any, entry: int) -> None:

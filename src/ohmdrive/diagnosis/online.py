@@ -40,7 +40,7 @@ import math
 import numpy as np
 
 from ohmdrive.compiled import compiled
-from ohmdrive.diagnosis.estimators import FloatArray
+from ohmdrive.diagnosis.estimators import SIGNALS, FloatArray
 from ohmdrive.diagnosis.leaves import monitor_step, read_virtual
 from ohmdrive.diagnosis.monitor import (
     DiagnosisConfig,
@@ -62,8 +62,8 @@ from ohmdrive.diagnosis.packing import (
     O_RES,
     O_STAT,
     O_TIME,
-    S_LABEL,
     S_DECIDED,
+    S_LABEL,
     S_NOK,
     S_STEP,
     S_STOPPED,
@@ -73,7 +73,6 @@ from ohmdrive.diagnosis.packing import (
     pack_monitor,
     residual_names,
 )
-from ohmdrive.diagnosis.estimators import SIGNALS
 from ohmdrive.vehicle.base import Measurement, measurement_array, measurement_of
 
 

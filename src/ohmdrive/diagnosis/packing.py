@@ -25,8 +25,14 @@ import numpy as np
 
 from ohmdrive.diagnosis.calibration import threshold
 from ohmdrive.diagnosis.detection import METHODS
-from ohmdrive.diagnosis.estimators import SIGNALS, SPEED_GRID, STATE_NAMES, FloatArray
-from ohmdrive.diagnosis.estimators import LinearKalman, filter_states
+from ohmdrive.diagnosis.estimators import (
+    SIGNALS,
+    SPEED_GRID,
+    STATE_NAMES,
+    FloatArray,
+    LinearKalman,
+    filter_states,
+)
 from ohmdrive.diagnosis.isolation import GROUPS, ISOLATION_GROUPS, STUCK_PREFIX, classify
 from ohmdrive.diagnosis.monitor import (
     DiagnosisConfig,

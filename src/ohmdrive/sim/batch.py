@@ -33,7 +33,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ohmdrive.compiled import compiled
-from ohmdrive.diagnosis.leaves import monitor_end, monitor_report, monitor_stage
+from ohmdrive.diagnosis.leaves import (
+    monitor_end,
+    monitor_report,
+    monitor_stage,
+    no_monitor,
+    no_monitor_end,
+)
 from ohmdrive.diagnosis.packing import initial_state, label_of, pack_monitor
 from ohmdrive.diagnosis.run import plant_of, speed_range
 from ohmdrive.errors import ScenarioError
@@ -230,7 +236,8 @@ def _pack(s: Scenario, after_fault: float | None = None,
         sensing=sensing, estimates=estimates,
         theta=names.index("theta_hat") if "theta_hat" in names else -1,
         h=names.index("h_hat") if "h_hat" in names else -1, work=ctrl.work_size,
-        **({"monitor": monitor_stage, "monitor_end": monitor_end} if s.diagnosis else {}))
+        monitor=monitor_stage if s.diagnosis else no_monitor,
+        monitor_end=monitor_end if s.diagnosis else no_monitor_end)
     faults = [f for f in (*loop.actuator.faults, *loop.sensor_faults) if not f.is_null]
     pmon, smon = _monitor(s, min(f.t for f in faults) if faults else None, detectors)
     lim = loop.actuator.limits

@@ -116,9 +116,9 @@ def kernel(structure: Structure) -> Callable[..., None]:
     controller and reference parameters, path, speed profile, actuator-fault rows,
     sensor-fault rows, sensor bias and noise (``noise[i, k]``: step ``k``'s sample; one row
     when noise-free), initial state ``z0``, the fault monitor's packed parameters and state
-    (:mod:`ohmdrive.diagnosis.packing`; the state is updated in place). It writes :class:`~ohmdrive.sim.layout.RunMetrics` into ``out``,
-    failure bits into ``status`` and the decimated traces of rows with ``slots[i] >= 0``
-    into ``traces[slots[i]]``.
+    (:mod:`ohmdrive.diagnosis.packing`; the state is updated in place). It writes
+    :class:`~ohmdrive.sim.layout.RunMetrics` into ``out``, failure bits into ``status`` and
+    the decimated traces of rows with ``slots[i] >= 0`` into ``traces[slots[i]]``.
 
     Parameters
     ----------
