@@ -291,7 +291,13 @@ def _groups() -> list[float]:
 
 
 def grid_index(vx: float) -> int:
-    """The speed-grid index of ``vx`` [m/s] the linear filter's gain is scheduled on."""
+    """The speed-grid index of ``vx`` the linear filter's gain is scheduled on.
+
+    Parameters
+    ----------
+    vx
+        Longitudinal speed [m/s].
+    """
     return max(1, round(vx / SPEED_GRID))
 
 
