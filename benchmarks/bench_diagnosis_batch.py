@@ -14,8 +14,8 @@ cache load):
   the 12 ROC targets: :func:`ohmdrive.diagnosis.campaign.detectors`), as
   ``ohmdrive diagnose`` runs it.
 
-Each figure is the fastest of two calls. Wall time includes packing (planning each lane
-change, the filter gains). Usage::
+The three are timed in interleaved rounds, each figure the fastest of its rounds. Wall time
+includes packing (planning each lane change, the filter gains). Usage::
 
     python benchmarks/bench_diagnosis_batch.py --threads 2
 """
@@ -36,7 +36,7 @@ from ohmdrive.sweep.spec import load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = ROOT / "sweeps" / "diagnosis-realistic.toml"
-REPEATS = 2  # the fastest of two calls (the machine is shared)
+REPEATS = 3  # rounds; each figure is the fastest (the machine is shared)
 
 
 def scenarios(diagnosis: bool) -> list[Scenario]:
@@ -57,36 +57,43 @@ def scenarios(diagnosis: bool) -> list[Scenario]:
     return out
 
 
-def timed(runs: list[Scenario], threads: int, extra: list[tuple[str, float]]) -> float:
-    """Scenario-steps per second of one batch call (after a warm-up of each structure)."""
+def warm_up(runs: list[Scenario], threads: int, extra: list[tuple[str, float]]) -> None:
+    """One untimed call on one run of each reference kind (one per kernel structure)."""
     warm = {}
-    for s in runs:  # one of each reference kind: one per kernel structure
+    for s in runs:
         warm.setdefault(type(s.reference).__name__ if s.reference else "", s)
     simulate_batch(list(warm.values()), threads=threads, detectors=extra)
-    steps = sum(round(s.duration / s.dt) for s in runs)
-    walls = []
-    for _ in range(REPEATS):
-        t0 = time.perf_counter()
-        simulate_batch(runs, threads=threads, detectors=extra)
-        walls.append(time.perf_counter() - t0)
-    wall = min(walls)
-    print(f"  {len(runs)} runs, {steps:,} steps in {wall:.1f} s wall, load "
-          f"{os.getloadavg()[0]:.2f}", flush=True)
-    return steps / wall
+
+
+def timed(runs: list[Scenario], threads: int, extra: list[tuple[str, float]]) -> float:
+    """Wall time [s] of one batch call."""
+    t0 = time.perf_counter()
+    simulate_batch(runs, threads=threads, detectors=extra)
+    return time.perf_counter() - t0
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--rounds", type=int, default=REPEATS)
     args = ap.parse_args()
     print(f"load average at the start: {os.getloadavg()}")
-    off = timed(scenarios(False), args.threads, [])
-    print(f"off:      {off:,.0f} scenario-steps/s")
-    on = timed(scenarios(True), args.threads, [])
-    print(f"on:       {on:,.0f} scenario-steps/s ({on / off:.2f} of off)")
-    camp = timed(scenarios(True), args.threads, detectors(3600.0))
-    print(f"campaign: {camp:,.0f} scenario-steps/s ({camp / off:.2f} of off; "
-          f"{len(detectors(3600.0))} extra detector configurations)")
+    off, on = scenarios(False), scenarios(True)
+    cases = {"off": (off, []), "on": (on, []), "campaign": (on, detectors(3600.0))}
+    for runs, extra in cases.values():
+        warm_up(runs, args.threads, extra)
+    steps = sum(round(s.duration / s.dt) for s in off)
+    walls: dict[str, list[float]] = {k: [] for k in cases}
+    for r in range(args.rounds):  # interleaved rounds: the machine's load hits all alike
+        for name, (runs, extra) in cases.items():
+            walls[name].append(timed(runs, args.threads, extra))
+        print(f"round {r + 1}: " + ", ".join(f"{k} {w[-1]:.1f} s" for k, w in walls.items())
+              + f"; load {os.getloadavg()[0]:.2f}", flush=True)
+    best = {k: steps / min(w) for k, w in walls.items()}
+    for name, sps in best.items():
+        print(f"{name:9s} {sps:,.0f} scenario-steps/s ({sps / best['off']:.2f} of off; "
+              f"{len(off)} runs, {steps:,} steps, fastest of {args.rounds} rounds)")
+    print(f"campaign: {len(detectors(3600.0))} extra detector configurations")
     print(f"load average at the end: {os.getloadavg()}")
 
 

@@ -329,9 +329,10 @@ def markdown(summary: Mapping[str, Any]) -> str:
     lines = [f"Runs: {summary['runs']}; default false_alarm_interval = "
              f"{summary['interval']:g} s.", ""]
     tp = summary["throughput"]
-    lines += [f"Throughput (batch runner, the monitor with its {2 * len(INTERVALS)}+ detector "
-              f"configurations compiled in): {tp['steps_per_second']:,.0f} scenario-steps/s "
-              f"({tp['steps']:,.0f} steps in {tp['seconds']:.1f} s wall).", ""]
+    lines += [f"Throughput (batch runner, the monitor with "
+              f"{len(detectors(summary['interval']))} extra detector configurations compiled "
+              f"in): {tp['steps_per_second']:,.0f} scenario-steps/s ({tp['steps']:,.0f} steps "
+              f"in {tp['seconds']:.1f} s wall).", ""]
     for method in METHODS:
         m = summary[method]
         fa = m["false_alarms"]

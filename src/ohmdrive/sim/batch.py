@@ -12,7 +12,10 @@ leaves (:mod:`ohmdrive.sim.compose`), split over threads (the kernel releases th
 
 Every plant, actuator, sensor set, fault kind, reference and speed profile runs, and every
 controller with a compiled law: all but the MPC baselines, whose QP is solved by OSQP at
-each sample (they stay single-run; :func:`check_batchable` says so).
+each sample (they stay single-run; :func:`check_batchable` says so). A ``[diagnosis]``
+scenario carries the fault monitor's compiled leaves (:mod:`ohmdrive.diagnosis.leaves`,
+the ones ``simulate``'s :class:`~ohmdrive.diagnosis.online.OnlineMonitor` runs) in its
+kernel, reconfiguration included; its report is in the metrics.
 
 No trace is kept unless asked for: the metrics of :func:`ohmdrive.metrics.compute_metrics`
 are accumulated as the integration runs, with the failure checks of :class:`FailureBounds`.
