@@ -17,11 +17,15 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from ohmdrive.compiled import compiled
+from ohmdrive.diagnosis.detection import CusumStream, GlrStream
+from ohmdrive.diagnosis.leaves import cusum_update, glr_update
 from ohmdrive.diagnosis.monitor import diagnose
 from ohmdrive.diagnosis.packing import label_of
 from ohmdrive.diagnosis.run import plant_of
@@ -166,3 +170,20 @@ base = "{ROOT / "scenarios" / "diagnosis-realistic.toml"}"
         for key in ("detected_at", "false_alarms", "detection_delay"):
             assert _same(float(row[key]), want[key]), key
     assert table.iloc[1]["isolated"] == "sensor-stuck:r"
+
+
+@settings(max_examples=30, deadline=None)
+@given(x=st.lists(st.floats(-4.0, 4.0), min_size=1, max_size=200),
+       h=st.floats(0.5, 20.0), nu=st.floats(0.2, 2.0), window=st.integers(1, 60))
+def test_compiled_detectors_equal_the_streaming_classes(x: list[float], h: float, nu: float,
+                                                         window: int) -> None:
+    """The compiled CUSUM and GLR updates alarm at the same samples as
+    :class:`CusumStream` and :class:`GlrStream` (restarts included)."""
+    cus, glr = compiled(cusum_update), compiled(glr_update)
+    d_c, d_g = np.zeros(2), np.zeros(2 + window)
+    ref_c, ref_g = CusumStream(nu, h), GlrStream(window, h)
+    for xk in x:
+        assert cus(d_c, xk, nu, h) == ref_c.update(xk)[1]
+        assert glr(d_g, xk, window, h) == ref_g.update(xk)[1]
+        assert max(d_c[0], d_c[1]) == pytest.approx(max(ref_c.g_pos, ref_c.g_neg),
+                                                     rel=1e-12, abs=1e-12)
