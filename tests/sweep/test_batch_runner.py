@@ -186,13 +186,19 @@ def test_no_fault_gives_no_after_fault_metric() -> None:
     assert math.isnan(res.metrics["rms_error_after_fault"][0])
 
 
-def test_a_scenario_with_the_fault_monitor_is_refused() -> None:
+def test_a_scenario_with_the_fault_monitor_runs() -> None:
+    """The fault monitor is compiled into the kernel (it was refused before): the shipped
+    lane change (4 s, [fault] p = 0.5, d = 0.03 rad at 1.6 s) with [diagnosis] gives
+    docs/diagnosis.md's metrics.json entry (detected at 1.684 s, actuator, no false alarm;
+    ``ohmdrive simulate`` gives the same);
+    tests/diagnosis/test_batch_diagnosis.py checks batch = simulate on random scenarios."""
     s = load_scenario(scenario_path("lane-change-nonlinear"),
-                      {"diagnosis": {"enabled": True, "reconfigure": True}})
-    with pytest.raises(ScenarioError) as err:
-        simulate_batch([s])
-    assert err.value.key == "diagnosis"
-    assert "ohmdrive diagnose" in str(err.value)
+                      {"diagnosis": {"enabled": True}, "simulation.duration": 4.0})
+    res = simulate_batch([s], threads=1)
+    assert res.isolated() == ["actuator"]
+    assert res.metrics["detected_at"][0] == pytest.approx(1.684, abs=1e-9)
+    assert res.metrics["detection_delay"][0] == pytest.approx(0.084, abs=1e-9)
+    assert res.metrics["false_alarms"][0] == 0.0
 
 
 def test_unsupported_scenarios_are_refused() -> None:
