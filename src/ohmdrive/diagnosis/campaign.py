@@ -109,7 +109,8 @@ def _row(s: Scenario, values: dict[str, Any], i: int, controller: str, interval:
     fault = min(faults, key=lambda f: f.t) if faults else None
     onset = fault.t if fault is not None else None
     outcomes: dict[str, dict[str, list[Any]]] = {m: {} for m in METHODS}
-    assert res.outcomes is not None
+    if res.outcomes is None:  # simulate_batch gives them whenever detectors are asked for
+        raise RuntimeError("the batch runner returned no detector outcomes")
     for c, (method, target) in enumerate(configs):
         det, code, false_alarms, delay = res.outcomes[k, c].tolist()
         outcomes[method][repr(target)] = [_opt(det), _opt(delay), label_of(code),

@@ -19,7 +19,7 @@ import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import astuple, dataclass, fields, replace
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -307,8 +307,7 @@ def _kalman(plant: Plant, config: DiagnosisConfig, block: int, g_min: int, n_gri
     (:meth:`~ohmdrive.diagnosis.estimators.LinearKalman.matrices`)."""
     out = np.zeros((n_grid, N_GROUPS, K_STRIDE))
     for g, signals in enumerate(GROUPS.values()):
-        f = make_filter(plant, config, signals, block)
-        assert isinstance(f, LinearKalman)
+        f = cast(LinearKalman, make_filter(plant, config, signals, block))  # "kf": checked
         ns, m = len(f.states), len(signals)
         for i in range(n_grid):
             vx = max(SPEED_GRID, (g_min + i) * SPEED_GRID)

@@ -54,7 +54,9 @@ class RunMetrics:
     fail_time
         Time of the first failure [s] (NaN if none).
     detected_at, isolated, false_alarms, detection_delay
-        The fault monitor's report (``[diagnosis]``; NaN without it): first alarm at or
+        The last fields, in the order of
+        :func:`~ohmdrive.diagnosis.leaves.monitor_report`'s output: the fault monitor's
+        report (``[diagnosis]``; NaN without it): first alarm at or
         after the first fault's onset [s], isolation code
         (:data:`~ohmdrive.diagnosis.packing.LABELS`), alarms before the onset, and the
         delay [s]; NaN where the report has None.
@@ -91,12 +93,10 @@ O_RMS, O_MAX, O_RMSF, O_MAXF = (_O["rms_error"], _O["max_error"],
                                 _O["rms_error_after_fault"], _O["max_error_after_fault"])
 O_PS, O_PSC, O_PSR = _O["peak_steer"], _O["peak_steer_cmd"], _O["peak_steer_rate"]
 O_TH, O_H, O_FAIL_T = _O["theta_hat_end"], _O["h_hat_end"], _O["fail_time"]
-#: the diagnosis metrics: contiguous, from O_DIAG, in the monitor's report order
-DIAGNOSIS_NAMES: tuple[str, ...] = ("detected_at", "isolated", "false_alarms",
-                                    "detection_delay")
-O_DIAG = _O[DIAGNOSIS_NAMES[0]]
-O_DIAG_END = O_DIAG + len(DIAGNOSIS_NAMES)
-assert OUT_NAMES[O_DIAG:O_DIAG_END] == DIAGNOSIS_NAMES
+#: the diagnosis metrics: the last fields, in the order the monitor's report writes them
+O_DIAG = _O["detected_at"]
+O_DIAG_END = len(OUT_NAMES)
+DIAGNOSIS_NAMES: tuple[str, ...] = OUT_NAMES[O_DIAG:]
 
 # Failure bits and the bounds vector.
 FAIL_DIVERGED = 1
