@@ -97,7 +97,9 @@ def test_the_hard_limits_hold_when_they_bind() -> None:
         steps = np.diff(np.concatenate([[v_prev], u]))
         assert np.max(np.abs(u)) <= 0.05 + 1e-5
         assert np.max(np.abs(steps)) <= 0.4 * g.sample_time + 1e-5
-        assert abs(u[0] - v_prev) <= 0.4 * g.sample_time  # the applied move: exactly
+        # the applied move: exactly inside the rate window as the law forms it in floats
+        # (|u0 - v_prev| itself may round one ulp above the step)
+        assert v_prev - 0.4 * g.sample_time <= u[0] <= v_prev + 0.4 * g.sample_time
         v_prev = float(u[0])
     assert v_prev == pytest.approx(0.05, abs=1e-6)  # it saturates, toward the path
 

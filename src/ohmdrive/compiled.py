@@ -9,6 +9,7 @@ execute the same machine code. Compilation is lazy and memoized per process.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import hashlib
 import inspect
@@ -17,6 +18,9 @@ from collections.abc import Callable
 from typing import Any
 
 import numba
+from numba import types as ntypes
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 _NATIVE = ("numpy", "numba", "math")  # functions Numba compiles itself
 
@@ -68,3 +72,68 @@ def source_digest(fn: Callable[..., Any]) -> str:
     for name, callee in _plain_callees(fn).items():
         h.update(name.encode() + source_digest(callee).encode())
     return h.hexdigest()
+
+
+def field_values(obj: Any) -> tuple[Any, ...]:
+    """The fields of a flat parameter dataclass, in declaration order: its packed columns.
+
+    A shallow :func:`dataclasses.astuple` (which deep-copies every value, a cost that
+    dominated packing thousands of scenarios).
+
+    Parameters
+    ----------
+    obj
+        A dataclass instance whose fields are numbers.
+    """
+    return tuple(getattr(obj, f.name) for f in dataclasses.fields(obj))
+
+
+def _borrowed(typingctx: Any, array: Any) -> Any:
+    """A view of ``array`` that holds no reference to its memory (compiled code only).
+
+    Numba counts every reference to an array's memory with an atomic increment and
+    decrement, and a leaf call passes and slices several arrays: in the batch kernel's inner
+    loop those atomic operations, not the arithmetic, took most of the time. A borrowed view
+    (and every slice of it) carries no memory-info pointer, so its counting is a null test.
+    The caller must keep ``array`` itself alive while the view is used (:func:`alive`).
+
+    Parameters
+    ----------
+    typingctx
+        Numba's typing context (supplied by Numba).
+    array
+        The array's type.
+    """
+    if not isinstance(array, ntypes.Array):
+        return None
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        view = cgutils.create_struct_proxy(array)(  # type: ignore[no-untyped-call]
+            context, builder, value=args[0])
+        view.meminfo = cgutils.get_null_value(  # type: ignore[no-untyped-call]
+            view.meminfo.type)
+        return view._getvalue()
+
+    return array(array), codegen
+
+
+def _alive(typingctx: Any, array: Any) -> Any:
+    """Use ``array`` here, so that Numba keeps it alive up to this point (compiled code only).
+
+    Parameters
+    ----------
+    typingctx
+        Numba's typing context (supplied by Numba).
+    array
+        The array's type.
+    """
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return context.get_dummy_value()
+
+    return ntypes.none(array), codegen
+
+
+#: ``borrowed(array)``: a view of ``array`` without a reference to its memory (above).
+borrowed: Any = intrinsic(_borrowed)
+#: ``alive(array)``: keep ``array`` alive up to this point (above).
+alive: Any = intrinsic(_alive)

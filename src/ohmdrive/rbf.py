@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -73,15 +74,27 @@ class RBFNetwork:
         >>> RBFNetwork.grid(-6.0, 6.0, 7, 2.0).size
         49
         """
-        if not (math.isfinite(lower) and math.isfinite(upper)) or upper <= lower:
-            raise ScenarioError(f"need lower < upper, got [{lower}, {upper}]", key="rbf_range")
-        if points < 1:
-            raise ScenarioError(f"must be >= 1, got {points}", key="rbf_points")
-        mid = np.array([0.5 * (lower + upper)])
-        axis = np.linspace(lower, upper, points) if points > 1 else mid
-        mesh = np.meshgrid(*([axis] * dim), indexing="ij")
-        centers = np.stack([m.ravel() for m in mesh], axis=1)
-        return cls(centers, np.full(centers.shape[0], float(width)))
+        centers, widths = _grid(lower, upper, points, width, dim)
+        return cls(centers, widths)
+
+
+@functools.cache
+def _grid(lower: float, upper: float, points: int, width: float, dim: int
+          ) -> tuple[FloatArray, FloatArray]:
+    """Centres and widths of :meth:`RBFNetwork.grid`, built once per argument set (the arrays
+    are read-only, since every network of that grid shares them)."""
+    if not (math.isfinite(lower) and math.isfinite(upper)) or upper <= lower:
+        raise ScenarioError(f"need lower < upper, got [{lower}, {upper}]", key="rbf_range")
+    if points < 1:
+        raise ScenarioError(f"must be >= 1, got {points}", key="rbf_points")
+    mid = np.array([0.5 * (lower + upper)])
+    axis = np.linspace(lower, upper, points) if points > 1 else mid
+    mesh = np.meshgrid(*([axis] * dim), indexing="ij")
+    centers = np.stack([m.ravel() for m in mesh], axis=1)
+    widths = np.full(centers.shape[0], float(width))
+    centers.flags.writeable = False
+    widths.flags.writeable = False
+    return centers, widths
 
 
 #: Below this, the anchor activation of the recurrence would lose digits: evaluate directly.

@@ -8,12 +8,15 @@ public contract (``docs/scenarios.md``); extend it, don't rename it.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any, Literal
+
+import numpy as np
 
 from ohmdrive.control import Controller, OpenLoopController
 from ohmdrive.control.context import ControllerContext
@@ -540,7 +543,20 @@ def plan_problem_checked(pb: PlanningProblem) -> DrivablePlan:
         When no collision-free path exists, or the path breaks a drivability bound and
         ``planner.allow_over_limit`` is not set.
     """
-    return plan_path(pb.road, pb.obstacles, pb.config, pb.ego)
+    return _plan_once(pb)
+
+
+@functools.lru_cache(maxsize=16)
+def _plan_once(pb: PlanningProblem) -> DrivablePlan:
+    """:func:`plan_path` of ``pb``, computed once for equal problems (a campaign's runs
+    share their road: planning dominated packing a batch). The plan's arrays are made
+    read-only, since every caller shares them."""
+    planned = plan_path(pb.road, pb.obstacles, pb.config, pb.ego)
+    for part in (planned.plan, planned.path):
+        for value in vars(part).values():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+    return planned
 
 
 def _controller(ctrl: Table, reference: SineReference | StepSteer | LaneChange

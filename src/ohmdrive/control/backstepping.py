@@ -7,11 +7,12 @@ so that ``e2' = -k2 e2 - e1`` and ``V = e1^2/2 + e2^2/2`` decreases as
 
 from __future__ import annotations
 
-from dataclasses import astuple, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ohmdrive.compiled import field_values
 from ohmdrive.control.base import (
     Controller,
     FloatArray,
@@ -125,4 +126,4 @@ class BacksteppingController(Controller):
 
     def packed(self) -> FloatArray:
         """``k1, k2, preview_time`` (the fields of :class:`BacksteppingGains`)."""
-        return np.array(astuple(self.gains), dtype=np.float64)
+        return np.array(field_values(self.gains), dtype=np.float64)

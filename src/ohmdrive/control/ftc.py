@@ -39,11 +39,12 @@ and the estimates wind up (paper-notes section 3). Two remedies, selectable:
 from __future__ import annotations
 
 import math
-from dataclasses import astuple, dataclass, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
+from ohmdrive.compiled import field_values
 from ohmdrive.control.base import (
     Controller,
     FloatArray,
@@ -462,7 +463,7 @@ class RBFFaultTolerantController(Controller):
         """The :class:`RBFFTCParams` of these gains, bounds and actuator model."""
         g, lim = self.gains, self.actuator
         nan = math.nan
-        return np.array(astuple(RBFFTCParams(
+        return np.array(field_values(RBFFTCParams(
             g.k1, g.k2, g.r1, g.r2, g.r3, self.theta_min, self.theta_max, self.theta0,
             g.rbf_lower, g.rbf_upper, float(g.rbf_points), g.rbf_width,
             g.sigma if g.uses_sigma else 0.0, float(self.aux), g.aux_gain,

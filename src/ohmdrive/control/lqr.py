@@ -17,13 +17,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable
-from dataclasses import astuple, dataclass, fields
+from dataclasses import dataclass, fields
 from functools import lru_cache
 from typing import Any
 
 import control
 import numpy as np
 
+from ohmdrive.compiled import field_values
 from ohmdrive.control.base import Controller, FloatArray, evaluate_law
 from ohmdrive.control.context import evaluate_path_law, packed_path_of
 from ohmdrive.errors import require_positive
@@ -164,7 +165,7 @@ def schedule(params: VehicleParams, gain: Callable[[float], tuple[float, ...]],
     rows = [gain(k / 10.0) for k in range(lo, hi + 1)]
     header = ScheduleHeader(params.wheelbase, params.understeer_gradient, float(lo),
                             float(len(rows)), float(len(rows[0])))
-    return np.array([*astuple(header), *(g for row in rows for g in row)], dtype=np.float64)
+    return np.array([*field_values(header), *(g for row in rows for g in row)], dtype=np.float64)
 
 
 def scheduled_row(vx: float, p: Any) -> int:

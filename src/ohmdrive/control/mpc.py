@@ -81,7 +81,8 @@ class MPCGains:
     slack_weight : float
         L1 penalty on its violation [1/m], and as much on its square [1/m^2] (default 100).
     max_iter : int
-        OSQP iteration limit per solve (default 4000).
+        OSQP iteration limit per solve (default 10000: with 4000, 2 of the 301 solves of
+        `tests/test_mpc.py`'s slack-binding lane change stopped unconverged and fell back).
     """
 
     horizon: float = 1.5
@@ -93,7 +94,7 @@ class MPCGains:
     max_steer: float = 0.05
     max_lateral_error: float = 0.5
     slack_weight: float = 100.0
-    max_iter: int = 4000
+    max_iter: int = 10000
 
     def __post_init__(self) -> None:
         require_positive(self, "horizon", "sample_time", "max_lateral", "max_vy",

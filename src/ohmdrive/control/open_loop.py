@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import astuple
 from typing import Any
 
 import numpy as np
 
+from ohmdrive.compiled import field_values
 from ohmdrive.control.base import Controller, FloatArray, evaluate_law
 from ohmdrive.reference import ReferenceSample, StepSteer
 from ohmdrive.vehicle.base import Measurement
@@ -60,7 +60,7 @@ class OpenLoopController(Controller):
 
     def packed(self) -> FloatArray:
         """``steer, t0`` (the fields of :class:`~ohmdrive.reference.StepSteer`)."""
-        return np.array(astuple(self.manoeuvre), dtype=np.float64)
+        return np.array(field_values(self.manoeuvre), dtype=np.float64)
 
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:

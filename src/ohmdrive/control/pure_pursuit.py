@@ -10,11 +10,12 @@ recommends a speed-proportional lookahead).
 from __future__ import annotations
 
 import math
-from dataclasses import astuple, dataclass, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
+from ohmdrive.compiled import field_values
 from ohmdrive.control.base import Controller, FloatArray, evaluate_law
 from ohmdrive.control.context import evaluate_path_law, packed_path_of
 from ohmdrive.errors import require_positive
@@ -168,7 +169,7 @@ class PurePursuitController(Controller):
     def packed(self) -> FloatArray:
         """``lookahead_time, lookahead_min`` (the fields of :class:`PurePursuitGains`), then
         ``lr`` and the wheelbase [m]."""
-        return np.array([*astuple(self.gains), self.params.lr, self.params.wheelbase],
+        return np.array([*field_values(self.gains), self.params.lr, self.params.wheelbase],
                         dtype=np.float64)
 
     def packed_path(self) -> FloatArray:

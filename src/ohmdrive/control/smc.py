@@ -11,11 +11,12 @@ backstepping.
 
 from __future__ import annotations
 
-from dataclasses import astuple, dataclass, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
+from ohmdrive.compiled import field_values
 from ohmdrive.control.base import (
     Controller,
     FloatArray,
@@ -153,4 +154,4 @@ class SlidingModeController(Controller):
 
     def packed(self) -> FloatArray:
         """``lam, eta, phi, preview_time`` (the fields of :class:`SMCGains`)."""
-        return np.array(astuple(self.gains), dtype=np.float64)
+        return np.array(field_values(self.gains), dtype=np.float64)

@@ -9,11 +9,12 @@ there. Gains as in Hoffmann et al.: ``k = 2.5``, softening ``k_soft = 1 m/s``.
 from __future__ import annotations
 
 import math
-from dataclasses import astuple, dataclass, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
+from ohmdrive.compiled import field_values
 from ohmdrive.control.base import Controller, FloatArray, evaluate_law
 from ohmdrive.control.context import evaluate_path_law, packed_path_of
 from ohmdrive.errors import require_positive
@@ -151,7 +152,7 @@ class StanleyController(Controller):
 
     def packed(self) -> FloatArray:
         """``k, k_soft`` (the fields of :class:`StanleyGains`), then ``lf`` [m]."""
-        return np.array([*astuple(self.gains), self.params.lf], dtype=np.float64)
+        return np.array([*field_values(self.gains), self.params.lf], dtype=np.float64)
 
     def packed_path(self) -> FloatArray:
         """The path's packed array (flat at 0 for a path without one)."""

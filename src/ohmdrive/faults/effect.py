@@ -21,11 +21,13 @@ of the primitives, not from hand-written numbers.
 from __future__ import annotations
 
 import math
-from dataclasses import astuple, dataclass, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from ohmdrive.compiled import field_values
 
 FloatArray = NDArray[np.float64]
 
@@ -72,7 +74,7 @@ class ActuatorEffect:
 
     def row(self) -> tuple[float, ...]:
         """The packed row (columns in field order)."""
-        return tuple(float(v) for v in astuple(self))
+        return tuple(float(v) for v in field_values(self))
 
 
 @dataclass(frozen=True)
@@ -108,7 +110,7 @@ class SensorEffect:
 
     def row(self) -> tuple[float, ...]:
         """The packed row (columns in field order)."""
-        return tuple(float(v) for v in astuple(self))
+        return tuple(float(v) for v in field_values(self))
 
 
 def _columns(cls: type[Any]) -> dict[str, int]:

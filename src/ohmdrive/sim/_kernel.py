@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numba
 import numpy as np
 
+from ohmdrive.compiled import alive, borrowed
 from ohmdrive.reference import N_REFERENCE, R_POS, R_VEL
 from ohmdrive.sensors import N_CHANNELS
 from ohmdrive.sim.layout import (
@@ -72,7 +73,7 @@ if TYPE_CHECKING:  # bound by ohmdrive.sim.compose.kernel before the module runs
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
-@_njit
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def stage(t: float, z: Any, dz: Any, run: Any, pm: Any, pc: Any, pr: Any, path: Any,
           speed: Any, act: Any, srows: Any, bias: Any, noise: Any, mem: Any, base: Any,
           delayed: bool, first: bool, held: float, m: Any, ms: Any, ref: Any, nom: Any,
@@ -105,23 +106,22 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
             speed: Any, act: Any, srows: Any, bias: Any, noise: Any, z0: Any,
             bounds: Any, slot: int, every: int, traces: Any, o: Any) -> int:
     """One scenario: ``simulate``'s loop with the metrics computed online."""
-    z = z0.copy()
-    zt = np.empty(nz)
-    k1 = np.zeros(nz)
-    k2 = np.zeros(nz)
-    k3 = np.zeros(nz)
-    k4 = np.zeros(nz)
-    m = np.empty(N_MEASUREMENT)
-    ms = np.empty(N_MEASUREMENT)
-    ref = np.empty(N_REFERENCE)
-    nom = np.empty(N_NOMINAL)
-    work = np.empty(max(work_size, 1))
-    read = np.empty(N_CHANNELS)
-    valid = np.empty(N_CHANNELS)
-    base = np.zeros(N_CHANNELS)
-    mem = np.full(srows.shape[0], math.nan)
+    own_z, own_zt = z0.copy(), np.empty(nz)
+    own_k1, own_k2, own_k3, own_k4 = np.zeros(nz), np.zeros(nz), np.zeros(nz), np.zeros(nz)
+    own_m, own_ms = np.empty(N_MEASUREMENT), np.empty(N_MEASUREMENT)
+    own_ref, own_nom = np.empty(N_REFERENCE), np.empty(N_NOMINAL)
+    own_work, own_read = np.empty(max(work_size, 1)), np.empty(N_CHANNELS)
+    own_valid, own_base = np.empty(N_CHANNELS), np.zeros(N_CHANNELS)
+    own_mem = np.full(srows.shape[0], math.nan)
     lag = int(run[P_LAG])
-    ring = np.zeros((lag + 1, N_CHANNELS))  # the true channels of the last lag+1 steps
+    own_ring = np.zeros((lag + 1, N_CHANNELS))  # the true channels of the last lag+1 steps
+    # The loop works on borrowed views (no atomic reference counts at each leaf call); the
+    # arrays themselves stay alive to the end (``alive`` below).
+    z, zt, k1, k2, k3, k4 = (borrowed(own_z), borrowed(own_zt), borrowed(own_k1),
+                             borrowed(own_k2), borrowed(own_k3), borrowed(own_k4))
+    m, ms, ref, nom = borrowed(own_m), borrowed(own_ms), borrowed(own_ref), borrowed(own_nom)
+    work, read, valid = borrowed(own_work), borrowed(own_read), borrowed(own_valid)
+    base, mem, ring = borrowed(own_base), borrowed(own_mem), borrowed(own_ring)
     noisy = noise.shape[0] > 1
     settle = run[P_SETTLE] - 1e-12
     t_fault = run[P_FAULT_T] - 1e-12
@@ -230,6 +230,10 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
         o[O_TH] = z[i_theta] if i_theta >= 0 else math.nan
         o[O_H] = z[i_h] if i_h >= 0 else math.nan
     o[O_FAIL_T] = fail_t
+    for a in (own_z, own_zt, own_k1, own_k2, own_k3, own_k4, own_m, own_ms, own_ref, own_nom,
+              own_work, own_read, own_valid, own_base, own_mem):
+        alive(a)
+    alive(own_ring)
     return status
 
 @_njit
@@ -237,6 +241,13 @@ def run_group(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: 
               speed: Any, act: Any, srows: Any, bias: Any, noise: Any, z0: Any,
               bounds: Any, slots: Any, every: int, traces: Any, out: Any,
               status: Any) -> None:
+    # The caller holds every array for the call: borrowed views need no reference counts.
+    run, pm, pc, pr, path = borrowed(run), borrowed(pm), borrowed(pc), borrowed(pr), \
+        borrowed(path)
+    speed, act, srows, bias = borrowed(speed), borrowed(act), borrowed(srows), borrowed(bias)
+    noise, z0, bounds, traces = borrowed(noise), borrowed(z0), borrowed(bounds), \
+        borrowed(traces)
+    out = borrowed(out)
     for i in range(run.shape[0]):
         status[i] = run_one(steps, dt, run[i], pm[i], pc[i], pr[i], path[i], speed[i],
                             act[i], srows[i], bias[i], noise[i], z0[i], bounds, slots[i],

@@ -21,17 +21,19 @@ are accumulated as the integration runs, with the failure checks of :class:`Fail
 from __future__ import annotations
 
 import fnmatch
+import functools
 import itertools
 import math
 import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import astuple, dataclass, field
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from ohmdrive.compiled import field_values
 from ohmdrive.errors import ScenarioError
 from ohmdrive.faults.effect import INACTIVE_ACTUATOR_ROW, INACTIVE_SENSOR_ROW, N_SENSOR_COLUMNS
 from ohmdrive.reference import PathReference
@@ -191,8 +193,7 @@ def _pack(s: Scenario, after_fault: float | None = None) -> _Packed:
     if sensing:
         sampler = SensorSampler(sensors, steps, s.dt, loop.sensor_faults)
     ic = n_plant + n_act
-    estimates = tuple(i for i, nm in enumerate(names[ic:], ic)
-                      if any(fnmatch.fnmatchcase(nm, pat) for pat in ctrl.estimate_states))
+    estimates = _matching(tuple(names), ic, tuple(ctrl.estimate_states))
     structure = C.Structure(
         model=loop.model.leaves, law=law,
         reference=C.no_reference if loop.reference is None else _reference_leaf(s, loop),
@@ -212,7 +213,7 @@ def _pack(s: Scenario, after_fault: float | None = None) -> _Packed:
                       lag=float(sampler.lag if sampler else 0))
     noisy = sampler is not None and bool(np.any(sampler.noise))
     arrays = {
-        "run": np.array(astuple(run)), "pm": loop.model.packed(), "pc": ctrl.packed(),
+        "run": np.array(field_values(run)), "pm": loop.model.packed(), "pc": ctrl.packed(),
         "pr": np.zeros(0) if loop.reference is None else loop.reference.packed(),
         "path": _path(s, loop), "speed": loop.speed.packed,
         "act": loop.actuator.rows,
@@ -221,6 +222,14 @@ def _pack(s: Scenario, after_fault: float | None = None) -> _Packed:
         "noise": sampler.noise if noisy and sampler else np.zeros((1, N_CHANNELS)),
         "z0": loop.initial_state()}
     return _Packed(structure, steps, s.dt, names, arrays)
+
+
+@functools.cache
+def _matching(names: tuple[str, ...], start: int, patterns: tuple[str, ...]
+              ) -> tuple[int, ...]:
+    """Indices from ``start`` on of the ``names`` that match one of the glob ``patterns``."""
+    return tuple(i for i, nm in enumerate(names[start:], start)
+                 if any(fnmatch.fnmatchcase(nm, pat) for pat in patterns))
 
 
 def _reference_leaf(s: Scenario, loop: ClosedLoop) -> Any:
