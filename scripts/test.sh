@@ -6,4 +6,5 @@ venv="${OHMDRIVE_VENV:-.venv}"
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 "$venv/bin/python" -m pip install --quiet --upgrade pip
 "$venv/bin/python" -m pip install --quiet -e ".[test]"
-exec "$venv/bin/python" -m pytest -q "$@"
+# One worker per CPU (pytest-xdist); OHMDRIVE_TEST_WORKERS=0 runs in this process.
+exec "$venv/bin/python" -m pytest -q -n "${OHMDRIVE_TEST_WORKERS:-auto}" "$@"
