@@ -308,7 +308,83 @@ def test_flensburg_needs_more_than_the_ks_steering_rate_allows() -> None:
     found = re.search(r"even at the full steering rate 0.4 rad/s \(CommonRoad's KS bound\) "
                       r"and no lateral limit it enters at ([\d.]+) s", msg)
     assert found is not None and float(found.group(1)) > 10.0 - 0.3
-    assert "missing capability, a path outside the ego lanelet's bounds" in msg
+    # what holds it back: the steering rate where the line's curvature changes fastest
+    # (not its sharpest curvature, and not the lanelet's bounds), and the longitudinal
+    # limits it would take on top of the full steering rate
+    bend = re.search(r"held back by the steering rate where the reference's curvature "
+                     r"changes fastest \((\d+) m ahead: curvature ([\d.]+) 1/m changing "
+                     r"at up to ([\d.]+) 1/m per m, so the full rate allows ([\d.]+) m/s "
+                     r"there", msg)
+    assert bend is not None
+    kappa, rate, v = (float(bend.group(i)) for i in (2, 3, 4))
+    wheelbase = 1.156 + 1.423  # the BMW 320i (commonroad2)
+    # the kinematic steering rate L kappa' v / (1 + (L kappa)^2) at that speed is 0.4 rad/s
+    # (to the message's rounding; kappa' is the larger of the two sides' slopes there)
+    assert wheelbase * rate * v / (1.0 + (wheelbase * kappa) ** 2) == pytest.approx(
+        0.4, rel=0.15)
+    need = re.search(r"it would take about \+([\d.]+)/-([\d.]+) m/s\^2 along the road", msg)
+    assert need is not None
+    assert float(need.group(1)) > MIN_TIME.accel and float(need.group(2)) > MIN_TIME.decel
+    assert "a path outside the ego lanelet's bounds" not in msg
+
+
+def _three_point_curvature(xy: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
+    """Curvature of the circle through the points ``spacing`` [m] before and after each
+    point (every 0.25 m of arc length) of the polyline ``xy``, and the points."""
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    q = np.arange(spacing, arc[-1] - spacing, 0.25)
+
+    def at(u: np.ndarray) -> np.ndarray:
+        return np.stack([np.interp(u, arc, xy[:, 0]), np.interp(u, arc, xy[:, 1])], axis=1)
+
+    a, b, c = at(q - spacing), at(q), at(q + spacing)
+    cross = (b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0]
+    sides = (np.linalg.norm(b - c, axis=1) * np.linalg.norm(a - c, axis=1)
+             * np.linalg.norm(a - b, axis=1))
+    return 2.0 * cross / sides, b
+
+
+@needs_shared
+def test_flensburg_line_is_less_curved_than_the_lanelet_centre_lines() -> None:
+    # the data README's 0.136 1/m is a circle through centre-line points 10 m apart (a 20 m
+    # chord) and averages the S-bend's right turn; at finer spacings the lanelet centre
+    # lines (read with commonroad-io itself) are much sharper. The in-lane minimum-curvature
+    # line is less curved than them at every spacing, and its vertex curvature (the one the
+    # refusal names) agrees with the three-point estimate at 1 m
+    from commonroad.common.file_reader import CommonRoadFileReader
+
+    from ohmdrive.interop.commonroad.planner import _goal_lanelets
+    from ohmdrive.interop.commonroad.reader import read_task
+    from ohmdrive.interop.commonroad.route import build_corridor
+
+    xml = SHARED / "DEU_Flensburg-15_1_T-1.xml"
+    scenario, _ = CommonRoadFileReader(str(xml)).open()
+    network = scenario.lanelet_network
+    route = (442, 1625, 476, 1656)  # the data README's route
+    centre = np.concatenate([network.find_lanelet_by_id(route[0]).center_vertices]
+                            + [network.find_lanelet_by_id(i).center_vertices[1:]
+                               for i in route[1:]])
+    task = read_task(xml)
+    corridor = build_corridor(task, 0.0, _goal_lanelets(task, task.goals[0]), False,
+                              0.5 * 1.610 + 0.3)  # the BMW 320i's half width and the margin
+    line = corridor.frame
+    assert corridor.route == route
+    s0 = float(line.to_frenet(task.start.x, task.start.y)[0])
+    goal = np.concatenate(task.goals[0].polygons)
+    s_goal = float(line.to_frenet(goal[:, 0], goal[:, 1])[0].min())
+
+    def peak(xy: np.ndarray, spacing: float) -> float:
+        k, at = _three_point_curvature(xy, spacing)
+        s = line.to_frenet(at[:, 0], at[:, 1])[0]
+        return float(np.max(np.abs(k[(s > s0) & (s < s_goal)])))
+
+    assert peak(centre, 10.0) == pytest.approx(0.136, abs=0.001)  # the README's number
+    for spacing in (10.0, 5.0, 2.5, 1.0):
+        assert peak(np.stack([line.x, line.y], axis=1), spacing) < peak(centre, spacing)
+    assert peak(centre, 2.5) > 0.25  # the bend is sharp: R < 4 m at a 5 m chord
+    vertex = float(np.max(np.abs(line.kappa[(line.s > s0) & (line.s < s_goal)])))
+    assert vertex == pytest.approx(0.253, abs=0.001)  # the refusal's "sharpest curvature"
+    assert vertex == pytest.approx(peak(np.stack([line.x, line.y], axis=1), 1.0), rel=0.05)
 
 
 def test_profile_is_run_again_over_the_planned_paths_curvature(

@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import re
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,6 +64,8 @@ EDGE_TOL = 0.05  # m, a real road edge this little inside the planner's gets no 
 STEER_SHARE = 0.5  # part of the steering-rate limit the path's curvature rate may use
 CURVATURE_TOL = 0.02  # relative excess of v^2 |kappa| over the limit that triggers a re-plan
 CURVATURE_PASSES = 4  # speed-profile passes over the planned path's total curvature
+#: Largest scale of the minimum-time profile's longitudinal limits a refusal looks at
+MAX_LON_SCALE = 10.0
 
 
 @dataclass(frozen=True)
@@ -394,14 +397,15 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
             "is a curve-limited cruise speed (no speed planning beyond it)", key="goal",
             file=task.source)
 
-    def fastest_entry(a_lat: float, steer_scale: float = 1.0) -> float:
-        p = profile(np.minimum(caps(a_lat, steer_scale), v_fast))
+    def fastest_entry(a_lat: float, steer_scale: float = 1.0, lon_scale: float = 1.0
+                      ) -> float:
+        p = _profile(s, sigma, v0, np.minimum(caps(a_lat, steer_scale), v_fast),
+                     lon_scale * limits.accel, lon_scale * limits.decel)
         return float(np.interp(max(goal.s_lo, s0) + 1.0, p.s, p.t))
 
     latest = goal.t_hi - TIME_MARGIN
     shared = fastest_entry(1e3)  # no lateral limit, the profile's share of the steer rate
     full = fastest_entry(1e3, 1.0 / STEER_SHARE)  # no lateral limit, the whole steer rate
-    k_peak = int(np.argmax(np.abs(frame.kappa) * (frame.s >= s0)))
     velocity = " and the goal velocity" if goal.velocity is not None else ""
     if shared <= latest:
         lo_a, hi_a = opts.max_lateral_accel, 1e3
@@ -417,10 +421,9 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
                 f"steering faster than {STEER_SHARE:g} of the limit (the feedback's reserve)")
     else:
         need = (f"even at the full steering rate {opts.max_steer_rate:g} rad/s (CommonRoad's "
-                f"KS bound) and no lateral limit it enters at {full:.2f} s, held back by "
-                f"its sharpest bend (curvature {abs(frame.kappa[k_peak]):.3f} 1/m, "
-                f"{frame.s[k_peak] - s0:.0f} m ahead): missing capability, a path outside "
-                "the ego lanelet's bounds (ohmdrive keeps the ego box inside them)")
+                f"KS bound) and no lateral limit it enters at {full:.2f} s, "
+                f"{_steer_bottleneck(frame, s, steer, s0, goal.s_hi, opts)}; "
+                f"{_longitudinal_need(fastest_entry, latest, limits)}")
     raise NoPathError(
         f"{WINDOW_MISSED} {window}: the minimum-time profile ({corridor.reference}, "
         f"{corridor.reference_shift:.2f} m off the centre line at most; lateral "
@@ -429,6 +432,45 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
         f"+{limits.accel:g}/-{limits.decel:g} m/s^2) enters it at {entry:.2f} s at the "
         f"earliest ({TIME_MARGIN:g} s inside the window needed); {need}", key="goal",
         file=task.source)
+
+
+def _steer_bottleneck(frame: Frame, s: FloatArray, steer: FloatArray, s0: float,
+                      s_hi: float, opts: PlanOptions) -> str:
+    """Where the steering-rate cap (``steer``: at ``STEER_SHARE`` of the rate, at the
+    stations ``s``) is lowest before the end ``s_hi`` of the goal region, and why: the
+    reference's curvature and curvature rate there, and the speed the full rate allows."""
+    ahead = (s >= s0) & (s <= s_hi)
+    if not ahead.any():
+        ahead = s >= s0
+    k = int(np.flatnonzero(ahead)[np.argmin(steer[ahead])])
+    kappa = float(np.interp(s[k], frame.s, frame.kappa))
+    slope = np.abs(np.diff(frame.kappa) / np.maximum(np.diff(frame.s), 1e-9))
+    rate = float(np.interp(s[k], 0.5 * (frame.s[1:] + frame.s[:-1]), slope))
+    return (f"held back by the steering rate where the reference's curvature changes "
+            f"fastest ({s[k] - s0:.0f} m ahead: curvature {abs(kappa):.3f} 1/m changing at "
+            f"up to {rate:.3f} 1/m per m, so the full rate allows "
+            f"{steer[k] / STEER_SHARE:.2f} m/s there; the line's sharpest curvature is "
+            f"{float(np.max(np.abs(frame.kappa[frame.s >= s0]))):.3f} 1/m)")
+
+
+def _longitudinal_need(entry: Callable[[float, float, float], float], latest: float,
+                       limits: Longitudinal) -> str:
+    """The longitudinal limits (``limits``' scaled together) with which the fastest
+    profile at the full steering rate and no lateral limit enters the goal by ``latest``
+    [s], up to ``MAX_LON_SCALE`` times them."""
+    full = 1.0 / STEER_SHARE
+    if entry(1e3, full, MAX_LON_SCALE) > latest:
+        return (f"not even at {MAX_LON_SCALE:g} times its longitudinal limits: no "
+                "profile through this line reaches the goal in its window")
+    lo_c, hi_c = 1.0, MAX_LON_SCALE
+    for _ in range(30):
+        mid = 0.5 * (lo_c + hi_c)
+        lo_c, hi_c = (lo_c, mid) if entry(1e3, full, mid) <= latest else (mid, hi_c)
+    return (f"it would take about +{hi_c * limits.accel:.1f}/-{hi_c * limits.decel:.1f} "
+            f"m/s^2 along the road as well (its +{limits.accel:g}/-{limits.decel:g} "
+            f"scaled together), with no steering reserve for the feedback and no lateral "
+            f"limit: beyond what ohmdrive plans (CommonRoad's KS model of the BMW 320i "
+            f"bounds the longitudinal acceleration by 11.5 m/s^2)")
 
 
 def _station_min(s: FloatArray, at: FloatArray, value: FloatArray) -> FloatArray:
