@@ -332,7 +332,41 @@ def test_b471_refused_with_the_missing_capability(tmp_path: Path,
     assert "no speed planning around traffic" in err
     assert "obstacle 0 blocks the road between x=20.5 m and x=31.5 m" in err
     assert "braking at 3 m/s^2: 48 m to stop" in err
+    # 17^2 / (2 x 20.5) = 7.05 m/s^2: more than the minimum-time profile's 6 m/s^2 too
+    assert "stopping within the 20.5 m before the blocked stretch takes 7.0 m/s^2" in err
     assert "keeping the lane, the ego's gap closes" in err
+
+
+@needs_shared
+def test_b471_needs_braking_beyond_the_planners_profiles() -> None:
+    # benchmarks/b471_feasibility.py: for a given speed profile the lateral path is a
+    # linear program (small-angle model, the ego box kept 0.3 m off the stopped obstacle
+    # and the overtaking car at their predicted extents, ohmdrive's lateral limits). With
+    # braking at 6 m/s^2 (the minimum-time profile's) no profile of the family has a path
+    # at all; at the KS model's 11.5 m/s^2 one does, within 3 m/s^2, reaching the goal
+    # station just before the window closes at 5 s
+    import importlib.util
+    import sys
+
+    spec = importlib.util.spec_from_file_location(
+        "b471_feasibility", _ROOT / "benchmarks" / "b471_feasibility.py")
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault("b471_feasibility", bench)  # its dataclasses look it up
+    spec.loader.exec_module(bench)
+    from ohmdrive.interop.commonroad.reader import read_task
+
+    g = bench.geometry(read_task(SHARED / "C-DEU_B471-1_3_T-1.xml"))
+    limits = bench.SETTINGS[0]
+    assert (limits.margin, limits.rate, limits.jerk, limits.a_lat) == (0.3, 0.2, 5.0, 3.0)
+    assert bench.best_at(g, 6.0, limits) is None
+    v, t = bench.profile(g.s, 17.0, 11.5, 6.0, 0.0, 24.0, limits.a_acc)
+    need = bench.min_lateral_accel(g, v, t, limits)
+    assert need is not None and need <= 3.0
+    # the same profile braking at 8 m/s^2 is infeasible or over the lateral limit
+    v, t = bench.profile(g.s, 17.0, 8.0, 6.0, 0.0, 24.0, limits.a_acc)
+    slower = bench.min_lateral_accel(g, v, t, limits)
+    assert slower is None or slower > 3.0
 
 
 def test_speed_profile_starts_at_the_initial_speed() -> None:

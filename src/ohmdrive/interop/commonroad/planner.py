@@ -731,9 +731,22 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
         v0 = task.start.v
         raise NoPathError(f"{first.message}; nor at cruise speeds capped down to "
                           f"{low:.3g} m/s (each reached from {v0:g} m/s braking at "
-                          f"{DECEL:g} m/s^2: {v0 * v0 / (2.0 * DECEL):.0f} m to stop); nor "
-                          f"{gap.message}", key=first.key, file=task.source)
+                          f"{DECEL:g} m/s^2: {v0 * v0 / (2.0 * DECEL):.0f} m to stop"
+                          f"{_stopping_need(first.message, v0)}); nor {gap.message}",
+                          key=first.key, file=task.source)
     raise first
+
+
+def _stopping_need(message: str, v0: float) -> str:
+    """``", stopping before the first blocked stretch takes X m/s^2"`` for a planner
+    message that names where the road is blocked (``x``: the ego's travel to the blocking
+    box, its half length and the margin included), else nothing."""
+    found = re.search(r"blocks? the road between x=([\d.]+) m", message)
+    if found is None or float(found.group(1)) <= 0.0:
+        return ""
+    x = float(found.group(1))
+    return (f"; stopping within the {x:g} m before the blocked stretch takes "
+            f"{v0 * v0 / (2.0 * x):.1f} m/s^2")
 
 
 def _plan_min_time(task: Task, goal: Goal, lanelets: set[int] | None, ego_length: float,
