@@ -131,7 +131,7 @@ def geometry(task: Task) -> Geometry:
     s = np.arange(0.0, LENGTH + 1e-9, STEP)
     right, _ = spine_bounds(task, frame, corridor.spine)
     far, _ = spine_bounds(task, frame, corridor.oncoming)  # the oncoming lane's own right
-    steps = int(round(T_GOAL / task.dt)) + 1
+    steps = round(T_GOAL / task.dt) + 1
     ext = np.full((len(task.obstacles), steps, 4), np.nan)
     for i, tr in enumerate(task.obstacles):
         for k in range(steps):
@@ -246,8 +246,9 @@ def min_lateral_accel(g: Geometry, v: FloatArray, t: FloatArray, setting: Settin
                           & (s <= g.goal_s[1] - 1.0))
     if goal.size == 0:
         return None
-    bounds: list[tuple[float | None, float | None]] = (
-        [(None, None)] * n + [(0.0, None)] * (n - 1) + [(0.0, None)])
+    free: tuple[float | None, float | None] = (None, None)
+    positive: tuple[float | None, float | None] = (0.0, None)
+    bounds = [free] * n + [positive] * n
     i = int(goal[-1])
     bounds[i] = (-GOAL_HALF_WIDTH, GOAL_HALF_WIDTH)
     bounds[n + min(i, n - 2)] = (0.0, GOAL_HEADING)
