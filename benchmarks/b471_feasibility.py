@@ -38,7 +38,10 @@ model, not a proof over every speed profile. The extent model is conservative (`
 over-estimates the box's lateral reach, the ``s`` extent adds ``0.35 HW``); the steering
 rate drops a factor that helps at large curvature.
 
-Usage: ``python benchmarks/b471_feasibility.py [--shared DIR]`` (about 5 minutes idle).
+The path found at the KS model's 11.5 m/s^2 is then written as a KS trajectory (its rear
+axle on the path) and judged by CommonRoad's drivability checker (``check.check``).
+
+Usage: ``python benchmarks/b471_feasibility.py [--shared DIR]`` (about 4 minutes at load 4).
 """
 
 from __future__ import annotations
@@ -58,6 +61,7 @@ from scipy.sparse import csr_matrix, diags, hstack, identity, vstack
 from ohmdrive.interop.commonroad.planner import _goal_lanelets
 from ohmdrive.interop.commonroad.reader import Task, read_task
 from ohmdrive.interop.commonroad.route import build_corridor, spine_bounds
+from ohmdrive.interop.commonroad.solution import EgoTrajectory
 
 FloatArray = NDArray[np.float64]
 ROOT = Path(__file__).resolve().parents[1]
@@ -187,6 +191,24 @@ def min_lateral_accel(g: Geometry, v: FloatArray, t: FloatArray, setting: Settin
     setting
         Margin, steering rate, jerk limit.
     """
+    found = lateral_path(g, v, t, setting)
+    return None if found is None else found[0]
+
+
+def lateral_path(g: Geometry, v: FloatArray, t: FloatArray, setting: Setting
+                 ) -> tuple[float, FloatArray] | None:
+    """The linear program's solution for the profile ``(v, t)``: the smallest lateral
+    limit [m/s^2] and the path's ``d`` [m] at the stations; None if no path exists.
+
+    Parameters
+    ----------
+    g
+        The geometry.
+    v, t
+        Speed [m/s] and time [s] at the stations.
+    setting
+        Margin, steering rate, jerk limit.
+    """
     s, n, h = g.s, g.s.size, STEP
     d1 = diags([-np.ones(n - 1), np.ones(n - 1)], [0, 1], shape=(n - 1, n)) / h
     d2 = diags([np.ones(n - 2), -2.0 * np.ones(n - 2), np.ones(n - 2)], [0, 1, 2],
@@ -258,7 +280,41 @@ def min_lateral_accel(g: Geometry, v: FloatArray, t: FloatArray, setting: Settin
     cost[-1] = 1.0
     res = linprog(cost, A_ub=vstack(rows).tocsr(), b_ub=np.concatenate(rhs), A_eq=a_eq,
                   b_eq=np.array([g.d0, 0.0, 0.0]), bounds=bounds, method="highs")
-    return float(res.x[-1]) if res.status == 0 else None
+    if res.status != 0:
+        return None
+    return float(res.x[-1]), np.asarray(res.x[:n], dtype=np.float64)
+
+
+def trajectory(g: Geometry, v: FloatArray, t: FloatArray, d: FloatArray) -> EgoTrajectory:
+    """The KS trajectory of the BMW 320i at the task's steps (0 to 5 s) whose rear axle
+    follows ``d(s)`` with the station speed ``v`` at the times ``t``: heading along the
+    rear axle's path, steering ``atan(L kappa)`` of its curvature, the box centre (the
+    CG, CommonRoad's position) ``b = 1.423 m`` ahead of the axle.
+
+    Parameters
+    ----------
+    g
+        The geometry.
+    v, t, d
+        Station speed [m/s], time [s] and path offset [m] at the stations.
+    """
+    corridor = build_corridor(g.task, 200.0, _goal_lanelets(g.task, g.task.goals[0]), True)
+    frame = corridor.frame
+    s0 = float(frame.to_frenet(g.task.start.x, g.task.start.y)[0])
+    x, y = frame.to_global(s0 + g.s, d)
+    psi = np.unwrap(np.arctan2(np.gradient(y), np.gradient(x)))
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(x), np.diff(y)))])
+    kappa = np.gradient(psi, arc)
+    steps = np.arange(round(T_GOAL / g.task.dt) + 1, dtype=np.int64)
+    at = np.interp(steps * g.task.dt, t, g.s)
+    heading = np.interp(at, g.s, psi)
+    speed = np.interp(at, g.s, v * np.gradient(arc, g.s))  # along the axle's path
+    rear = 1.423  # m, CG to rear axle of the BMW 320i
+    return EgoTrajectory(
+        steps=steps, x=np.interp(at, g.s, x) + rear * np.cos(heading),
+        y=np.interp(at, g.s, y) + rear * np.sin(heading), psi=heading, v=speed,
+        steer=np.arctan(WHEELBASE * np.interp(at, g.s, kappa)), length=2.0 * HL,
+        width=2.0 * HW, wheelbase=WHEELBASE)
 
 
 def best_at(g: Geometry, decel: float, setting: Setting
@@ -321,6 +377,18 @@ def main() -> None:
                 break
         need = f"{needed:g}" if math.isfinite(needed) else f"none up to {DECELS[-1]:g}"
         print(f"| {setting.label} | {'; '.join(cells)} | {need} |", flush=True)
+    limits = SETTINGS[0]
+    v, t = profile(g.s, g.task.start.v, DECELS[-1], 6.0, 0.0, 24.0, limits.a_acc)
+    path = lateral_path(g, v, t, limits)
+    if path is not None:
+        from ohmdrive.interop.commonroad.check import check
+
+        verdict = check(g.task, trajectory(g, v, t, path[1]))
+        print(f"\nthe path at b = {DECELS[-1]:g} m/s^2 (slowest 6 m/s, accelerating from "
+              f"24 m, lateral {path[0]:.2f} m/s^2), checked by the drivability checker: "
+              + ", ".join(f"{k} {verdict[k]}" for k in (
+                  "collision", "road_departure", "goal_reached", "feasible",
+                  "min_clearance_m")))
     print(f"\nwall-clock {time.perf_counter() - began:.0f} s")
 
 

@@ -344,7 +344,7 @@ def test_b471_needs_braking_beyond_the_planners_profiles() -> None:
     # and the overtaking car at their predicted extents, ohmdrive's lateral limits). With
     # braking at 6 m/s^2 (the minimum-time profile's) no profile of the family has a path
     # at all; at the KS model's 11.5 m/s^2 one does, within 3 m/s^2, reaching the goal
-    # station just before the window closes at 5 s
+    # station just before the window closes at 5 s (the benchmark's first row)
     import importlib.util
     import sys
 
@@ -364,9 +364,20 @@ def test_b471_needs_braking_beyond_the_planners_profiles() -> None:
     need = bench.min_lateral_accel(g, v, t, limits)
     assert need is not None and need <= 3.0
     # the same profile braking at 8 m/s^2 is infeasible or over the lateral limit
-    v, t = bench.profile(g.s, 17.0, 8.0, 6.0, 0.0, 24.0, limits.a_acc)
-    slower = bench.min_lateral_accel(g, v, t, limits)
+    v8, t8 = bench.profile(g.s, 17.0, 8.0, 6.0, 0.0, 24.0, limits.a_acc)
+    slower = bench.min_lateral_accel(g, v8, t8, limits)
     assert slower is None or slower > 3.0
+    # independent oracle: the program's path at 11.5 m/s^2, written as a KS trajectory,
+    # passes CommonRoad's own checks (the drivability checker): a solution exists within
+    # the KS bounds, only with braking beyond the planner's profiles
+    from ohmdrive.interop.commonroad.check import check
+
+    found = bench.lateral_path(g, v, t, limits)
+    assert found is not None
+    verdict = check(g.task, bench.trajectory(g, v, t, found[1]))
+    assert not verdict["collision"] and not verdict["road_departure"]
+    assert verdict["goal_reached"] and verdict["feasible"]
+    assert verdict["min_clearance_m"] >= 0.3  # the program's margin (its model: conservative)
 
 
 def test_speed_profile_starts_at_the_initial_speed() -> None:
