@@ -422,7 +422,7 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
     else:
         need = (f"even at the full steering rate {opts.max_steer_rate:g} rad/s (CommonRoad's "
                 f"KS bound) and no lateral limit it enters at {full:.2f} s, "
-                f"{_steer_bottleneck(frame, s, steer, s0, goal.s_hi, opts)}; "
+                f"{_steer_bottleneck(frame, s, steer, s0, goal.s_hi)}; "
                 f"{_longitudinal_need(fastest_entry, latest, limits)}")
     raise NoPathError(
         f"{WINDOW_MISSED} {window}: the minimum-time profile ({corridor.reference}, "
@@ -435,7 +435,7 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
 
 
 def _steer_bottleneck(frame: Frame, s: FloatArray, steer: FloatArray, s0: float,
-                      s_hi: float, opts: PlanOptions) -> str:
+                      s_hi: float) -> str:
     """Where the steering-rate cap (``steer``: at ``STEER_SHARE`` of the rate, at the
     stations ``s``) is lowest before the end ``s_hi`` of the goal region, and why: the
     reference's curvature and curvature rate there, and the speed the full rate allows."""
@@ -469,8 +469,8 @@ def _longitudinal_need(entry: Callable[[float, float, float], float], latest: fl
     return (f"it would take about +{hi_c * limits.accel:.1f}/-{hi_c * limits.decel:.1f} "
             f"m/s^2 along the road as well (its +{limits.accel:g}/-{limits.decel:g} "
             f"scaled together), with no steering reserve for the feedback and no lateral "
-            f"limit: beyond what ohmdrive plans (CommonRoad's KS model of the BMW 320i "
-            f"bounds the longitudinal acceleration by 11.5 m/s^2)")
+            f"limit: beyond what ohmdrive plans (the KS models of CommonRoad's three cars "
+            f"bound the braking by 11.5 m/s^2)")
 
 
 def _station_min(s: FloatArray, at: FloatArray, value: FloatArray) -> FloatArray:
@@ -738,9 +738,9 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
 
 
 def _stopping_need(message: str, v0: float) -> str:
-    """``", stopping before the first blocked stretch takes X m/s^2"`` for a planner
-    message that names where the road is blocked (``x``: the ego's travel to the blocking
-    box, its half length and the margin included), else nothing."""
+    """``"; stopping within the X m before the blocked stretch takes A m/s^2"`` for a
+    planner message that names where the road is blocked (``x = X``: the ego's travel
+    until its box plus margin reaches the blocking box), else nothing."""
     found = re.search(r"blocks? the road between x=([\d.]+) m", message)
     if found is None or float(found.group(1)) <= 0.0:
         return ""
