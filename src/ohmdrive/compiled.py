@@ -137,3 +137,14 @@ def _alive(typingctx: Any, array: Any) -> Any:
 borrowed: Any = intrinsic(_borrowed)
 #: ``alive(array)``: keep ``array`` alive up to this point (above).
 alive: Any = intrinsic(_alive)
+
+
+def field_columns(cls: type[Any]) -> dict[str, int]:
+    """Column of each field of a flat parameter dataclass in its packed array (field order).
+
+    Parameters
+    ----------
+    cls
+        The dataclass.
+    """
+    return {f.name: i for i, f in enumerate(dataclasses.fields(cls))}

@@ -16,6 +16,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ohmdrive.compiled import field_columns
 from ohmdrive.errors import ScenarioError
 from ohmdrive.planning.path import path_at
 from ohmdrive.vehicle.base import M_AX, M_STATION, M_STATION_RATE, Measurement
@@ -36,7 +37,7 @@ class ReferenceSample:
     jerk: float = 0.0
 
 
-REFERENCE_LAYOUT = {f.name: i for i, f in enumerate(fields(ReferenceSample))}
+REFERENCE_LAYOUT = field_columns(ReferenceSample)
 """Positions of the :class:`ReferenceSample` fields in a reference array."""
 R_POS, R_VEL, R_ACC, R_JERK = (REFERENCE_LAYOUT[f.name] for f in fields(ReferenceSample))
 N_REFERENCE = len(REFERENCE_LAYOUT)

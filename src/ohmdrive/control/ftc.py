@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from ohmdrive.compiled import field_values
+from ohmdrive.compiled import field_columns, field_values
 from ohmdrive.control.base import (
     Controller,
     FloatArray,
@@ -286,7 +286,7 @@ class RBFFTCParams:
     printed: float
 
 
-_C = {f.name: i for i, f in enumerate(fields(RBFFTCParams))}
+_C = field_columns(RBFFTCParams)
 (C_K1, C_K2, C_R1, C_R2, C_R3, C_THMIN, C_THMAX, C_TH0, C_LO, C_HI, C_PTS, C_WIDTH, C_SIGMA,
  C_AUX, C_AUXGAIN, C_SMAX, C_RMAX, C_BW, C_NOMINAL, C_PREVIEW, C_PRINTED) = (
     _C[f.name] for f in fields(RBFFTCParams))

@@ -24,7 +24,7 @@ from typing import Any
 import control
 import numpy as np
 
-from ohmdrive.compiled import field_values
+from ohmdrive.compiled import field_columns, field_values
 from ohmdrive.control.base import Controller, FloatArray, evaluate_law
 from ohmdrive.control.context import evaluate_path_law, packed_path_of
 from ohmdrive.errors import require_positive
@@ -128,7 +128,7 @@ class ScheduleHeader:
     width: float
 
 
-_H = {f.name: i for i, f in enumerate(fields(ScheduleHeader))}
+_H = field_columns(ScheduleHeader)
 C_WHEELBASE, C_KUS, C_FIRST, C_ROWS, C_WIDTH = (_H[f.name] for f in fields(ScheduleHeader))
 N_HEADER = len(_H)
 

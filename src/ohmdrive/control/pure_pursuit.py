@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ohmdrive.compiled import field_values
+from ohmdrive.compiled import field_columns, field_values
 from ohmdrive.control.base import Controller, FloatArray, evaluate_law
 from ohmdrive.control.context import evaluate_path_law, packed_path_of
 from ohmdrive.errors import require_positive
@@ -44,7 +44,7 @@ class PurePursuitGains:
         require_positive(self, "lookahead_time", "lookahead_min")
 
 
-_G = {f.name: i for i, f in enumerate(fields(PurePursuitGains))}
+_G = field_columns(PurePursuitGains)
 C_TIME, C_MIN = (_G[f.name] for f in fields(PurePursuitGains))
 C_LR, C_WHEELBASE = len(_G), len(_G) + 1  # then lr and the wheelbase [m]
 

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ohmdrive.compiled import field_values
+from ohmdrive.compiled import field_columns, field_values
 from ohmdrive.control.base import (
     Controller,
     FloatArray,
@@ -57,7 +57,7 @@ class SMCGains:
         check_preview_time(self.preview_time)
 
 
-_G = {f.name: i for i, f in enumerate(fields(SMCGains))}
+_G = field_columns(SMCGains)
 C_LAM, C_ETA, C_PHI, C_PREVIEW = (_G[f.name] for f in fields(SMCGains))
 
 

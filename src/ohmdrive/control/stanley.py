@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from ohmdrive.compiled import field_values
+from ohmdrive.compiled import field_columns, field_values
 from ohmdrive.control.base import Controller, FloatArray, evaluate_law
 from ohmdrive.control.context import evaluate_path_law, packed_path_of
 from ohmdrive.errors import require_positive
@@ -43,7 +43,7 @@ class StanleyGains:
         require_positive(self, "k", "k_soft")
 
 
-_G = {f.name: i for i, f in enumerate(fields(StanleyGains))}
+_G = field_columns(StanleyGains)
 C_K, C_SOFT = (_G[f.name] for f in fields(StanleyGains))
 C_LF = len(_G)  # then the front axle's distance from the CG
 

@@ -18,11 +18,12 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import astuple, dataclass, fields, replace
-from typing import Any, cast
+from dataclasses import astuple, dataclass, replace
+from typing import cast
 
 import numpy as np
 
+from ohmdrive.compiled import field_columns
 from ohmdrive.diagnosis.calibration import threshold
 from ohmdrive.diagnosis.detection import METHODS
 from ohmdrive.diagnosis.estimators import (
@@ -188,12 +189,9 @@ class MonitorScalars:
     n_pending: float
 
 
-def _columns(cls: type[Any]) -> dict[str, int]:
-    return {f.name: i for i, f in enumerate(fields(cls))}
 
-
-_H = _columns(MonitorParams)
-_S = _columns(MonitorScalars)
+_H = field_columns(MonitorParams)
+_S = field_columns(MonitorScalars)
 H_BLOCK, H_HALF, H_LAG, H_DT, H_TD = (_H[k] for k in ("block", "half", "lag", "dt", "td"))
 H_WARMUP, H_ISO, H_NU, H_WINDOW = (_H[k] for k in ("warmup", "isolation_window", "nu",
                                                    "window"))

@@ -21,13 +21,13 @@ of the primitives, not from hand-written numbers.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ohmdrive.compiled import field_values
+from ohmdrive.compiled import field_columns, field_values
 
 FloatArray = NDArray[np.float64]
 
@@ -113,15 +113,12 @@ class SensorEffect:
         return tuple(float(v) for v in field_values(self))
 
 
-def _columns(cls: type[Any]) -> dict[str, int]:
-    return {f.name: i for i, f in enumerate(fields(cls))}
 
-
-_A = _columns(ActuatorEffect)
+_A = field_columns(ActuatorEffect)
 N_ACTUATOR_COLUMNS = len(_A)
 A_T_ON, A_T_END, A_P, A_D = _A["t_on"], _A["t_end"], _A["p"], _A["d"]
 A_RATE, A_PERIOD, A_DUTY, A_HOLD = _A["rate"], _A["period"], _A["duty"], _A["hold"]
-_S = _columns(SensorEffect)
+_S = field_columns(SensorEffect)
 N_SENSOR_COLUMNS = len(_S)
 S_CH, S_T_ON, S_T_END, S_VALUE = _S["channel"], _S["t_on"], _S["t_end"], _S["value"]
 S_RATE, S_HOLD, S_SIGNALLED = _S["rate"], _S["hold"], _S["signalled"]

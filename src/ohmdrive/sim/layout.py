@@ -6,8 +6,9 @@ derived, not numbered by hand.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
-from typing import Any
+from dataclasses import dataclass
+
+from ohmdrive.compiled import field_columns
 
 
 @dataclass(frozen=True)
@@ -78,12 +79,9 @@ class RunMetrics:
     detection_delay: float
 
 
-def _columns(cls: type[Any]) -> dict[str, int]:
-    return {f.name: i for i, f in enumerate(fields(cls))}
 
-
-RUN_COLUMNS = _columns(RunParams)
-METRIC_COLUMNS = _columns(RunMetrics)
+RUN_COLUMNS = field_columns(RunParams)
+METRIC_COLUMNS = field_columns(RunMetrics)
 OUT_NAMES: tuple[str, ...] = tuple(METRIC_COLUMNS)
 _P = RUN_COLUMNS
 _O = METRIC_COLUMNS

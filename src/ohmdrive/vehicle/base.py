@@ -12,6 +12,7 @@ import control
 import numpy as np
 from numpy.typing import NDArray
 
+from ohmdrive.compiled import field_columns
 from ohmdrive.params import VehicleParams
 
 FloatArray = NDArray[np.float64]
@@ -140,13 +141,10 @@ class Measurement:
                            self.vx, self.ax)
 
 
-def _layout(cls: type[Any]) -> dict[str, int]:
-    return {f.name: i for i, f in enumerate(fields(cls))}
-
 
 #: Positions of the :class:`Measurement` fields in a measurement array (the compiled
 #: components exchange measurements as float arrays in field order).
-MEASUREMENT_LAYOUT = _layout(Measurement)
+MEASUREMENT_LAYOUT = field_columns(Measurement)
 N_MEASUREMENT = len(MEASUREMENT_LAYOUT)
 M_POS, M_VEL, M_YAW, M_R, M_VY, M_STATION, M_STATION_RATE, M_VX, M_AX = (
     MEASUREMENT_LAYOUT[f.name] for f in fields(Measurement))
