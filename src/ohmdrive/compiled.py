@@ -18,6 +18,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numba
+import numpy as np
 from numba import types as ntypes
 from numba.core import cgutils
 from numba.extending import intrinsic
@@ -71,6 +72,29 @@ def source_digest(fn: Callable[..., Any]) -> str:
     h = hashlib.sha256(inspect.getsource(fn).encode())
     for name, callee in _plain_callees(fn).items():
         h.update(name.encode() + source_digest(callee).encode())
+    h.update(constants_digest(fn.__code__.co_names, fn.__globals__).encode())
+    return h.hexdigest()
+
+
+def constants_digest(names: Any, namespace: dict[str, Any]) -> str:
+    """SHA-256 of the values of the constants among ``names`` in ``namespace``: numbers,
+    strings, tuples and arrays (Numba freezes them into the compiled code, so a changed
+    column index must change a cache key too).
+
+    Parameters
+    ----------
+    names
+        Global names a function or module reads.
+    namespace
+        Where they are bound.
+    """
+    h = hashlib.sha256()
+    for name in sorted(set(names)):
+        value = namespace.get(name)
+        if isinstance(value, np.ndarray):
+            h.update(f"{name}={value.dtype}{value.shape}".encode() + value.tobytes())
+        elif isinstance(value, (bool, int, float, str, tuple, frozenset)):
+            h.update(f"{name}={value!r}".encode())
     return h.hexdigest()
 
 

@@ -145,12 +145,14 @@ def test_batch_refuses_the_extended_filter() -> None:
 
 def test_sweep_tables_gain_the_diagnosis_columns(tmp_path: Path) -> None:
     """A sweep of a ``[diagnosis]`` scenario: the table has the monitor's report per run,
-    the isolation as its label, equal to ``metrics.json``'s entry of the single run."""
+    the isolation as its label, equal to ``metrics.json``'s entry of the single run. One
+    run per chunk: a chunk that isolates nothing merges with one that does."""
     path = tmp_path / "sweep.toml"
     path.write_text(f'''
 [sweep]
 name = "diag"
 base = "{ROOT / "scenarios" / "diagnosis-realistic.toml"}"
+chunk_size = 1
 [set]
 "simulation.duration" = 3.0
 "vehicle.vx" = 15.0

@@ -30,6 +30,29 @@ def test_a_changed_callee_changes_the_digest_of_the_same_source() -> None:
     assert source_digest(mutant) != source_digest(law)
 
 
+def test_a_changed_column_constant_changes_the_digest_of_the_same_source() -> None:
+    """Numba freezes the column indices a leaf reads (``C_K1`` ...) into its code: a layout
+    change with the leaf's text unchanged must give another kernel file."""
+    law = rbf_ftc_law
+    moved = types.FunctionType(law.__code__, {**law.__globals__,
+                                              "C_K1": law.__globals__["C_K1"] + 1},
+                               law.__name__)
+    assert source_digest(moved) != source_digest(law)
+
+
+def test_the_template_digest_covers_the_layout_it_imports(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    from ohmdrive.sim import layout
+
+    before = compose._template_constants()
+    compose._template_constants.cache_clear()
+    monkeypatch.setattr(layout, "O_RMS", layout.O_RMS + 100)
+    try:
+        assert compose._template_constants() != before
+    finally:
+        compose._template_constants.cache_clear()
+
+
 def test_structures_get_their_own_files_and_numba_caches_them(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setenv("OHMDRIVE_CACHE_DIR", str(tmp_path))

@@ -18,8 +18,10 @@ by the fields of those dataclasses; their columns are derived, not numbered by h
 
 from __future__ import annotations
 
+import ast
 import functools
 import hashlib
+import importlib
 import importlib.util
 import math
 import os
@@ -33,7 +35,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from ohmdrive.compiled import compiled, source_digest
+from ohmdrive.compiled import compiled, constants_digest, source_digest
 from ohmdrive.diagnosis.leaves import no_monitor, no_monitor_end
 from ohmdrive.faults import actuator_rate, actuator_target
 from ohmdrive.faults.effect import actuator_affine, held_angle
@@ -175,11 +177,26 @@ def _digest(st: Structure) -> str:
     """SHA-256 (20 hex digits) of the template, every leaf's source (with its callees')
     and the structure's sizes: a change of any gives another kernel file."""
     h = hashlib.sha256(_TEMPLATE.read_bytes())
+    h.update(_template_constants().encode())
     for key, fn in sorted(_leaves(st).items()):
         h.update(key.encode() + source_digest(fn).encode())
     h.update(repr((st.n_plant, st.n_actuator, st.n_controller, st.sensing, st.estimates,
                    st.theta, st.h, st.work, numba.__version__, sys.version_info[:2])).encode())
     return h.hexdigest()[:20]
+
+
+@functools.cache
+def _template_constants() -> str:
+    """:func:`~ohmdrive.compiled.constants_digest` of the constants the template imports
+    (the layout's column indices: the template's text names them, their values change)."""
+    tree = ast.parse(_TEMPLATE.read_text(encoding="utf-8"))
+    values: dict[str, Any] = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith(
+                "ohmdrive"):
+            module = importlib.import_module(node.module)
+            values.update({a.name: getattr(module, a.name) for a in node.names})
+    return constants_digest(values, values)
 
 
 def cache_dir() -> Path:

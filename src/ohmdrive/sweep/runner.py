@@ -107,7 +107,10 @@ def compute_chunk(payload: dict[str, Any], k: int, threads: int | None = None
         df[name] = res.metrics[name]
     if any(s.diagnosis is not None for s in scenarios):  # [diagnosis]: the monitor's report
         for name in DIAGNOSIS_METRICS:
-            df[name] = res.isolated() if name == "isolated" else res.metrics[name]
+            # a label or null: typed as text even in a chunk that isolates nothing, so
+            # that the chunks' tables merge
+            df[name] = (pd.Series(res.isolated(), dtype="string") if name == "isolated"
+                        else res.metrics[name])
     df["failed"] = res.failed
     df["failure"] = res.reasons()
     df["fail_time"] = res.fail_time
