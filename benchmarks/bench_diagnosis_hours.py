@@ -34,6 +34,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.stats import chi2
 
 from ohmdrive.diagnosis.calibration import CALIBRATION, threshold
 from ohmdrive.diagnosis.detection import METHODS, detect
@@ -253,10 +254,14 @@ def cmd_batch(args: argparse.Namespace) -> None:
                            "left_lane": left, "max_error": max_error,
                            "runs_with_alarms": flagged}
     for m in METHODS:
+        # one-sided 95 % upper confidence bound of a Poisson rate from k events (chi-square)
+        upper = float(chi2.ppf(0.95, 2 * (alarms[m] + 1))) / 2.0 / hours
         out[m] = {"threshold": threshold(m, args.interval, n_channels()),
-                  "false_alarms": alarms[m], "per_hour": alarms[m] / hours}
+                  "false_alarms": alarms[m], "per_hour": alarms[m] / hours,
+                  "per_hour_upper_95": upper}
         print(f"{m}: {alarms[m]} false alarms in {hours:.2f} h = {alarms[m] / hours:.3f} per "
-              f"hour (threshold {out[m]['threshold']:.2f}, {args.runs} runs)")
+              f"hour, one-sided 95 % upper bound {upper:.2f} per hour (threshold "
+              f"{out[m]['threshold']:.2f}, {args.runs} runs)")
     print(f"{wall:.0f} s wall, load average {min(loads):.1f}-{max(loads):.1f}")
     if args.out:
         Path(args.out).write_text(json.dumps(out, indent=1) + "\n")

@@ -163,6 +163,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     from ohmdrive.outputs import write_bytes_atomic
     from ohmdrive.plots.diagnosis import delay_figure, roc_figure
     from ohmdrive.plots.tracking import png_bytes
+    from ohmdrive.sweep.runner import validate_runs
     from ohmdrive.sweep.spec import load_sweep
 
     if args.workers < 1:
@@ -174,6 +175,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     except ScenarioError as exc:
         raise exc.in_file(str(args.sweep)) from None
     interval = first.diagnosis.false_alarm_interval if first.diagnosis else 3600.0
+    validate_runs(spec)  # every run, before anything is written (the batch runner runs them)
     check_output_target(args.out)
     total = spec.n_scenarios * len(spec.controllers)
     with ProgressBars(spec.name, unit="run", quiet=args.quiet) as bars:

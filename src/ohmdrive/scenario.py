@@ -552,11 +552,23 @@ def _plan_once(pb: PlanningProblem) -> DrivablePlan:
     share their road: planning dominated packing a batch). The plan's arrays are made
     read-only, since every caller shares them."""
     planned = plan_path(pb.road, pb.obstacles, pb.config, pb.ego)
-    for part in (planned.plan, planned.path):
-        for value in vars(part).values():
-            if isinstance(value, np.ndarray):
-                value.flags.writeable = False
+    path = planned.path
+    path.packed, path.check_derivatives()  # the cached views every user shares, built now
+    for part in (planned.plan, path):
+        _freeze(vars(part))
     return planned
+
+
+def _freeze(value: Any) -> None:
+    """Make every array in ``value`` (a mapping, sequence or array, nested) read-only."""
+    if isinstance(value, np.ndarray):
+        value.flags.writeable = False
+    elif isinstance(value, Mapping):
+        for item in value.values():
+            _freeze(item)
+    elif isinstance(value, (tuple, list)):
+        for item in value:
+            _freeze(item)
 
 
 def _controller(ctrl: Table, reference: SineReference | StepSteer | LaneChange

@@ -86,6 +86,8 @@ ERRORS = {
     "zero-interval": (BASE, '"diagnosis.false_alarm_interval" = 0.0',
                       "diagnosis.false_alarm_interval", "> 0"),
     "paper-plant": (PAPER, '"fault.t" = 1.0', "vehicle.model", "not support 'paper'"),
+    # the campaign runs in the batch runner: an MPC is refused before anything is written
+    "mpc": (BASE, '"controller.kind" = "mpc"', "controller.kind", "no compiled law"),
 }
 
 
