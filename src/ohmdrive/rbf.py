@@ -78,7 +78,7 @@ class RBFNetwork:
         return cls(centers, widths)
 
 
-@functools.cache
+@functools.lru_cache(maxsize=64)
 def _grid(lower: float, upper: float, points: int, width: float, dim: int
           ) -> tuple[FloatArray, FloatArray]:
     """Centres and widths of :meth:`RBFNetwork.grid`, built once per argument set (the arrays

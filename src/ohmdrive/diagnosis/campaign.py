@@ -34,6 +34,7 @@ from ohmdrive.diagnosis.packing import label_of
 from ohmdrive.faults import Fault
 from ohmdrive.scenario import Scenario, apply_overrides, parse_scenario
 from ohmdrive.sim.batch import BatchResult, simulate_batch
+from ohmdrive.sim.layout import FAIL_DIVERGED
 from ohmdrive.sweep.spec import SweepSpec
 
 # s: the targets of the ROC curves (the thresholds follow from the calibration)
@@ -117,7 +118,7 @@ def _row(s: Scenario, values: dict[str, Any], i: int, controller: str, interval:
                                           int(false_alarms)]
     after = res.metrics["max_error_after_fault" if onset is not None else "max_error"][k]
     steps = round(s.duration / s.dt)
-    ended = res.fail_time[k] if res.status[k] & 1 else s.duration  # diverged: stopped
+    ended = res.fail_time[k] if res.status[k] & FAIL_DIVERGED else s.duration  # stopped
     return {"scenario": i, "controller": controller,
             "road": str(values.get("reference", {}).get("kind", "base"))
             if isinstance(values.get("reference"), Mapping) else "base",

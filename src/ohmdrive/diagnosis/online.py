@@ -40,7 +40,7 @@ import math
 import numpy as np
 
 from ohmdrive.compiled import compiled
-from ohmdrive.diagnosis.estimators import SIGNALS, FloatArray
+from ohmdrive.diagnosis.estimators import SIGNALS, SPEED_GRID, FloatArray
 from ohmdrive.diagnosis.leaves import monitor_step, read_virtual
 from ohmdrive.diagnosis.monitor import (
     DiagnosisConfig,
@@ -112,7 +112,7 @@ class OnlineMonitor:
         gi = grid_index(vx)
         if lo <= gi < lo + n:
             return
-        grid = (min(lo, gi) * 0.1, max(lo + n - 1, gi) * 0.1)
+        grid = (min(lo, gi) * SPEED_GRID, max(lo + n - 1, gi) * SPEED_GRID)
         self.p = pack_monitor(self.plant, self.config, grid)
 
     def __call__(self, t: float, sensed: Measurement, command: float) -> Measurement:

@@ -235,7 +235,7 @@ B_STUCK = N_GROUPS
 #: the per-block outputs in the state: time, residuals, stuck statistics, config-0 bits
 O_TIME, O_RES, O_STAT, O_BITS = 0, 1, 1 + N_RESIDUALS, 1 + N_RESIDUALS + N_SIGNALS
 N_BLOCK_OUT = O_BITS + 1
-PENDING = 2  # blocks waiting to be counted by the report (at most one in practice)
+PENDING = 2  # blocks waiting to be counted by the report (two at once when block <= 2)
 
 #: isolation codes: 0 none, then the labels :func:`classify` can give
 LABELS: tuple[str | None, ...] = (None, "actuator",

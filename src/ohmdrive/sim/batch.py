@@ -265,7 +265,7 @@ def _pack(s: Scenario, after_fault: float | None = None,
     return _Packed(structure, steps, s.dt, names, arrays)
 
 
-@functools.cache
+@functools.lru_cache(maxsize=64)
 def _matching(names: tuple[str, ...], start: int, patterns: tuple[str, ...]
               ) -> tuple[int, ...]:
     """Indices from ``start`` on of the ``names`` that match one of the glob ``patterns``."""
