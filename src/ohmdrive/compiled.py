@@ -117,8 +117,9 @@ def _borrowed(typingctx: Any, array: Any) -> Any:
 
     Numba counts every reference to an array's memory with an atomic increment and
     decrement, and a leaf call passes and slices several arrays: in the batch kernel's inner
-    loop those atomic operations, not the arithmetic, took most of the time. A borrowed view
-    (and every slice of it) carries no memory-info pointer, so its counting is a null test.
+    loop those operations were the hottest instructions (about 10 % of the step once
+    removed). A borrowed view (and every slice of it) carries no memory-info pointer, so its
+    counting is a null test.
     The caller must keep ``array`` itself alive while the view is used (:func:`alive`).
 
     Parameters
