@@ -29,6 +29,7 @@ from ohmdrive.plots.tracking import (
 )
 from ohmdrive.scenario import Scenario, build_closed_loop, load_scenario
 from ohmdrive.sim import ClosedLoop, SimulationResult, simulate
+from ohmdrive.sim.batch import simulate_results
 
 CONTROLLERS = ("backstepping", "rbf-ftc")
 REPRODUCED = ("paper-sine", "paper-sine-fault", "paper-lane-change-fault", "lane-change-fault")
@@ -89,16 +90,32 @@ def run_scenario(scenario: Scenario, progress: Progress | None = None,
             last[0] = step
 
     system = loop if loop is not None else build_closed_loop(scenario)
-    result = simulate(system, scenario.duration, scenario.dt, tick)
+    return finished_run(scenario, simulate(system, scenario.duration, scenario.dt, tick))
+
+
+def finished_run(scenario: Scenario, result: SimulationResult) -> Run:
+    """The :class:`Run` of a simulated scenario: its metrics, and its diagnosis with
+    ``[diagnosis]`` (``docs/diagnosis.md``).
+
+    Parameters
+    ----------
+    scenario
+        The scenario.
+    result
+        Its simulation (:func:`~ohmdrive.sim.simulate`, or
+        :func:`~ohmdrive.sim.batch.simulate_results`).
+    """
     metrics: dict[str, Any] = dict(compute_metrics(result, scenario.settle_time))
-    result = with_diagnosis(scenario, result, metrics)  # [diagnosis]: docs/diagnosis.md
+    result = with_diagnosis(scenario, result, metrics)
     return Run(scenario, result, metrics)
 
 
-def _run_pair(pair: tuple[str, str]) -> Run:
-    """Simulate a shipped scenario with one controller (a process-pool task)."""
-    name, controller = pair
-    return run_scenario(load_scenario(scenario_path(name), {"controller.kind": controller}))
+def _encode(run: Run) -> Encoded:
+    """The animation of a lane change (a process-pool task)."""
+    from ohmdrive.plots.animation import encode
+    from ohmdrive.webreport import drive_animation
+
+    return encode(drive_animation(run))
 
 
 def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | None = None,
@@ -109,8 +126,10 @@ def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | Non
     the animations of the two lane changes (``ANIMATED``), ``metrics.json``
     (``{"scenarios": {scenario: {controller: metrics}}}``), ``report.md`` and the
     self-contained ``report.html`` into ``out``. Every file is written atomically, after
-    all simulations have succeeded. The 8 simulations run on ``workers`` processes; the
-    progress counts finished runs.
+    all simulations have succeeded. The 8 simulations run together in the batch runner
+    (:func:`~ohmdrive.sim.batch.simulate_results`: what :func:`~ohmdrive.sim.simulate`
+    gives, to 1e-9) on ``workers`` threads; the animations and the HTML report are built on
+    ``workers`` processes. The progress counts finished runs.
 
     Parameters
     ----------
@@ -119,7 +138,7 @@ def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | Non
     progress_factory
         Makes the progress callback, given the number of runs.
     workers
-        Processes.
+        Threads of the simulations and processes of the animations and report.
     command
         The command line, stated in the HTML report.
 
@@ -128,26 +147,22 @@ def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | Non
     dict
         The runs, by scenario and controller.
     """
-    from ohmdrive.plots.animation import encode
-    from ohmdrive.webreport import REPORT, drive_animation
+    from ohmdrive.webreport import REPORT
     from ohmdrive.webreport.reports import reproduce_report
 
     folder = ensure_writable_dir(out)
-    order = [*ANIMATED, *(n for n in REPRODUCED if n not in ANIMATED)]
-    pairs = [(n, c) for n in order for c in CONTROLLERS]
-    for name in REPRODUCED:  # validate (and plan, compiling the planner once) up front
-        build_closed_loop(load_scenario(scenario_path(name)))
+    pairs = [(n, c) for n in REPRODUCED for c in CONTROLLERS]
+    scenarios = [load_scenario(scenario_path(n), {"controller.kind": c}) for n, c in pairs]
     progress = progress_factory(len(pairs)) if progress_factory else None
     runs: dict[str, dict[str, Run]] = {n: {} for n in REPRODUCED}
-    animations: dict[str, Encoded] = {}
+    for (name, controller), scenario, result in zip(
+            pairs, scenarios, simulate_results(scenarios, threads=workers), strict=True):
+        runs[name][controller] = finished_run(scenario, result)
+        if progress is not None:
+            progress(1)
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        # the lane changes run first: their animations render while the sines simulate
-        for (name, controller), run in zip(pairs, pool.map(_run_pair, pairs), strict=True):
-            runs[name][controller] = run
-            if progress is not None:
-                progress(1)
-            if name in ANIMATED and len(runs[name]) == len(CONTROLLERS):
-                animations[name] = encode(drive_animation(runs[name]["rbf-ftc"]))
+        encoding = {name: pool.submit(_encode, runs[name]["rbf-ftc"]) for name in ANIMATED}
+        animations = {name: job.result() for name, job in encoding.items()}
         metrics: dict[str, Any] = {"scenarios": {n: {c: r.metrics for c, r in per.items()}
                                                  for n, per in runs.items()}}
         texts = {n: scenario_path(n).read_text(encoding="utf-8") for n in runs}

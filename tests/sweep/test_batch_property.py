@@ -6,7 +6,10 @@ hypothesis draws the data: speed or speed profile, vehicle mass, gains, the actu
 sensor faults of every kind (several at once, with onsets and ends), the sensors' noise
 seed, bias and delay. For every draw the batch runner's metrics equal
 :func:`ohmdrive.metrics.compute_metrics` of :func:`ohmdrive.sim.simulate` to 1e-9
-relative, and its decimated trace equals the single run's samples.
+relative, its decimated trace equals the single run's samples, and the
+:class:`~ohmdrive.sim.SimulationResult` it builds from a trace of every step
+(:func:`~ohmdrive.sim.batch.simulate_results`, what ``reproduce`` runs) equals the single
+run's, signal by signal.
 """
 
 from __future__ import annotations
@@ -29,8 +32,8 @@ from ohmdrive.scenario import (
     parse_scenario,
     read_toml,
 )
-from ohmdrive.sim import simulate
-from ohmdrive.sim.batch import simulate_batch
+from ohmdrive.sim import SimulationResult, simulate
+from ohmdrive.sim.batch import simulate_batch, simulate_results
 
 REL = 1e-9
 METRICS = ("rms_error", "max_error", "rms_error_after_fault", "peak_steer",
@@ -127,8 +130,21 @@ def _scenario(base: str, fixed: dict[str, Any], ov: dict[str, Any]) -> Scenario:
     return parse_scenario(table, source=str(path))
 
 
+def _same_result(single: SimulationResult, batch: SimulationResult) -> None:
+    """Every signal and state of the two results equal to 1e-9 (NaN where NaN)."""
+    assert list(batch.signals) == list(single.signals)
+    assert batch.state_names == single.state_names
+    assert batch.diverged_at == single.diverged_at
+    assert batch.faults == single.faults
+    for name in single:
+        np.testing.assert_allclose(batch[name], single[name], rtol=REL, atol=1e-12,
+                                   err_msg=name)
+    np.testing.assert_allclose(batch.states, single.states, rtol=REL, atol=1e-12)
+
+
 def _check(s: Scenario) -> None:
     single = simulate(build_closed_loop(s), s.duration, s.dt)
+    _same_result(single, simulate_results([s], threads=1)[0])
     expected = compute_metrics(single, s.settle_time)
     res = simulate_batch([s], traces=[0], trace_every=50, threads=1)
     if single.diverged_at is not None:

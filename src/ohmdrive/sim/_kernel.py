@@ -18,7 +18,7 @@ import numba
 import numpy as np
 
 from ohmdrive.compiled import alive, borrowed
-from ohmdrive.reference import N_REFERENCE, R_POS, R_VEL
+from ohmdrive.reference import N_REFERENCE, R_ACC, R_POS, R_VEL
 from ohmdrive.sensors import N_CHANNELS
 from ohmdrive.sim.layout import (
     B_ERROR,
@@ -44,9 +44,25 @@ from ohmdrive.sim.layout import (
     P_FAULT_T,
     P_HAS_FAULT,
     P_LAG,
+    P_PREVIEW,
     P_RMAX,
     P_SETTLE,
     P_SMAX,
+    T_CMD,
+    T_DELTA,
+    T_FAULT,
+    T_GAIN,
+    T_POS,
+    T_POS_MEAS,
+    T_R_MEAS,
+    T_REF,
+    T_REF_DDOT,
+    T_REF_DOT,
+    T_T,
+    T_VALID,
+    T_VEL,
+    T_VX,
+    T_YAW_MEAS,
 )
 from ohmdrive.vehicle.base import M_POS, M_R, M_VEL, M_YAW, N_MEASUREMENT, N_NOMINAL
 
@@ -64,6 +80,7 @@ if TYPE_CHECKING:  # bound by ohmdrive.sim.compose.kernel before the module runs
     hold_at: Any = None
     monitor: Any = None
     monitor_end: Any = None
+    tracked: Any = None
     n_plant: int = 0
     n_act: int = 0
     ic: int = 0
@@ -107,6 +124,28 @@ def stage(t: float, z: Any, dz: Any, run: Any, pm: Any, pc: Any, pr: Any, path: 
     rhs(z, delta, vx, station, pm, dz)
     return v, delta, held
 
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def record(row: Any, t: float, ref: Any, m: Any, v: float, delta: float, vx: float,
+           read: Any, valid: Any, base: Any, bias: Any, nk: Any, z: Any, pm: Any,
+           preview: float, nom: Any) -> None:
+    """One trace row (:data:`~ohmdrive.sim.layout.TRACE_NAMES`, the sensor-fault errors and
+    valid flags, the augmented state) at a step's first stage; ``nom``: scratch."""
+    row[T_T], row[T_REF], row[T_REF_DOT], row[T_REF_DDOT] = t, ref[R_POS], ref[R_VEL], ref[R_ACC]
+    row[T_POS], row[T_VEL], row[T_CMD], row[T_DELTA], row[T_VX] = (m[M_POS], m[M_VEL], v,
+                                                                    delta, vx)
+    nominal(m, pm, nom)  # the true state's nominal model (control.base.tracked_gain)
+    row[T_GAIN] = tracked(m, ref, nom, preview)[6]
+    if sensing:  # what the sensors gave (read before a reconfiguring monitor)
+        row[T_POS_MEAS], row[T_YAW_MEAS], row[T_R_MEAS] = read[0], read[2], read[3]
+        for ch in range(N_CHANNELS):  # SensorSampler.fault_error and .valid
+            row[T_FAULT + ch] = read[ch] - (base[ch] + bias[ch] + nk[ch])
+            row[T_VALID + ch] = valid[ch]
+    else:
+        row[T_POS_MEAS], row[T_YAW_MEAS], row[T_R_MEAS] = m[M_POS], m[M_YAW], m[M_R]
+    for i in range(nz):
+        row[N_TRACE_FIXED + i] = z[i]
+
+
 @_njit
 def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: Any,
             speed: Any, act: Any, srows: Any, bias: Any, noise: Any, z0: Any,
@@ -116,7 +155,8 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
     own_z, own_zt = z0.copy(), np.empty(nz)
     own_k1, own_k2, own_k3, own_k4 = np.zeros(nz), np.zeros(nz), np.zeros(nz), np.zeros(nz)
     own_m, own_ms = np.empty(N_MEASUREMENT), np.empty(N_MEASUREMENT)
-    own_ref, own_nom = np.empty(N_REFERENCE), np.empty(N_NOMINAL)
+    own_ref, own_nom, own_nom_t = (np.empty(N_REFERENCE), np.empty(N_NOMINAL),
+                                   np.empty(N_NOMINAL))
     own_work, own_read = np.empty(max(work_size, 1)), np.empty(N_CHANNELS)
     own_valid, own_base = np.empty(N_CHANNELS), np.zeros(N_CHANNELS)
     own_mem = np.full(srows.shape[0], math.nan)
@@ -127,6 +167,7 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
     z, zt, k1, k2, k3, k4 = (borrowed(own_z), borrowed(own_zt), borrowed(own_k1),
                              borrowed(own_k2), borrowed(own_k3), borrowed(own_k4))
     m, ms, ref, nom = borrowed(own_m), borrowed(own_ms), borrowed(own_ref), borrowed(own_nom)
+    nom_t = borrowed(own_nom_t)
     work, read, valid = borrowed(own_work), borrowed(own_read), borrowed(own_valid)
     base, mem, ring = borrowed(own_base), borrowed(own_mem), borrowed(own_ring)
     noisy = noise.shape[0] > 1
@@ -165,17 +206,12 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
                                nk, mem, base, lag > 0, True, held, m, ms, ref, nom, read,
                                valid, work, pmon, smon, cmd)
         cmd = v
-        rp, rv = ref[R_POS], ref[R_VEL]
+        rp = ref[R_POS]
         pos = m[M_POS]
         e = pos - rp
         if slot >= 0 and step % every == 0:
-            r_ = step // every
-            traces[slot, r_, 0], traces[slot, r_, 1], traces[slot, r_, 2] = t, rp, rv
-            traces[slot, r_, 3], traces[slot, r_, 4] = ref[2], pos
-            traces[slot, r_, 5], traces[slot, r_, 6] = m[M_VEL], v
-            traces[slot, r_, 7] = delta
-            for i in range(nz):
-                traces[slot, r_, N_TRACE_FIXED + i] = z[i]
+            record(traces[slot, step // every], t, ref, m, v, delta, speed_at(t, speed)[0],
+                   read, valid, base, bias, nk, z, pm, run[P_PREVIEW], nom_t)
         finite = math.isfinite(v)
         for i in range(nz):
             if not math.isfinite(z[i]):
@@ -247,6 +283,7 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
               own_work, own_read, own_valid, own_base, own_mem):
         alive(a)
     alive(own_ring)
+    alive(own_nom_t)
     return status
 
 @_njit

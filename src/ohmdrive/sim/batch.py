@@ -53,7 +53,8 @@ from ohmdrive.scenario import Scenario, build_closed_loop
 from ohmdrive.sensors import N_CHANNELS, SensorSampler
 from ohmdrive.sim import compose as C
 from ohmdrive.sim import layout as L
-from ohmdrive.sim.simulate import ClosedLoop, check_grid
+from ohmdrive.sim.result import SimulationResult
+from ohmdrive.sim.simulate import ClosedLoop, SensorRecord, assemble_result, check_grid
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -174,6 +175,8 @@ class _Packed:
     dt: float
     state_names: tuple[str, ...]
     arrays: dict[str, FloatArray]  # the per-scenario rows, by kernel argument
+    loop: ClosedLoop
+    channels: tuple[int, ...] | None  # the sensor-faulted channels (None: ideal sensors)
 
 
 _ARGUMENTS = ("run", "pm", "pc", "pr", "path", "speed", "act", "srows", "bias", "noise", "z0",
@@ -251,7 +254,8 @@ def _pack(s: Scenario, after_fault: float | None = None,
                       steer_max=lim.steer_max if lim else math.inf,
                       rate_max=lim.rate_max if lim else math.inf,
                       bandwidth=lim.bandwidth if lim else 0.0,
-                      lag=float(sampler.lag if sampler else 0))
+                      lag=float(sampler.lag if sampler else 0),
+                      preview_time=ctrl.preview_time)
     noisy = sampler is not None and bool(np.any(sampler.noise))
     arrays = {
         "run": np.array(field_values(run)), "pm": loop.model.packed(), "pc": ctrl.packed(),
@@ -262,7 +266,8 @@ def _pack(s: Scenario, after_fault: float | None = None,
         "bias": sampler.bias if sampler else np.zeros(N_CHANNELS),
         "noise": sampler.noise if noisy and sampler else np.zeros((1, N_CHANNELS)),
         "z0": loop.initial_state(), "pmon": pmon, "smon": smon}
-    return _Packed(structure, steps, s.dt, names, arrays)
+    return _Packed(structure, steps, s.dt, names, arrays, loop,
+                   sampler.channels if sampler else None)
 
 
 @functools.lru_cache(maxsize=64)
@@ -322,7 +327,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
     Parameters
     ----------
     scenarios
-        Validated scenarios (sine reference, constant speed).
+        Validated scenarios.
     bounds
         Failure criteria (default :class:`FailureBounds`).
     traces
@@ -354,9 +359,72 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
 
     if trace_every < 1:
         raise ScenarioError(f"must be >= 1, got {trace_every}", key="trace_every")
-    n = len(scenarios)
-    bvec = (bounds or FailureBounds()).as_array()
     packed = [_pack(s, after_fault, detectors) for s in scenarios]
+    run = _run(packed, bounds, traces, trace_every, threads, detectors)
+    frames: dict[int, pd.DataFrame] = {}
+    for i, tr in run.traces.items():
+        names = [*L.TRACE_NAMES, *(f"state.{nm}" for nm in packed[i].state_names)]
+        cols = [*range(len(L.TRACE_NAMES)), *range(L.N_TRACE_FIXED, tr.shape[1])]
+        df = pd.DataFrame(tr[:, cols], columns=names)
+        df.insert(len(L.TRACE_NAMES), "error", df["y"] - df["y_ref"])
+        frames[i] = df
+    metrics = {name: run.out[:, L.METRIC_COLUMNS[name]]
+               for name in (*BATCH_METRICS, *DIAGNOSIS_METRICS)}
+    return BatchResult(metrics=metrics, status=run.status, fail_time=run.out[:, L.O_FAIL_T],
+                       traces=frames, outcomes=run.outcomes if detectors else None)
+
+
+def simulate_results(scenarios: Sequence[Scenario], threads: int | None = None
+                     ) -> list[SimulationResult]:
+    """Each scenario's :class:`~ohmdrive.sim.SimulationResult`, as
+    :func:`~ohmdrive.sim.simulate` of its closed loop gives it (equal to 1e-9), from one
+    batch with every step traced.
+
+    Parameters
+    ----------
+    scenarios
+        Validated scenarios the batch runner can run (:func:`check_batchable`).
+    threads
+        Worker threads (default: the CPUs available).
+
+    Raises
+    ------
+    ScenarioError
+        For a scenario the batch runner does not support.
+    """
+    packed = [_pack(s) for s in scenarios]
+    run = _run(packed, None, range(len(packed)), 1, threads, ())
+    return [_result(pk, run.traces[i], run.status[i]) for i, pk in enumerate(packed)]
+
+
+def _result(pk: _Packed, tr: FloatArray, status: int) -> SimulationResult:
+    """The :class:`SimulationResult` of one run traced at every step."""
+    states = tr[:, L.N_TRACE_FIXED:]
+    rec = tr[:, :len(L.TRACE_NAMES)]
+    diverged_at = None
+    if status & L.FAIL_DIVERGED:  # the last row written is the divergence's step
+        diverged_at = float(rec[np.flatnonzero(np.isfinite(rec[:, L.T_T]))[-1], L.T_T])
+    sensor = None
+    if pk.channels is not None:
+        sensor = SensorRecord(pk.channels, tr[:, L.T_FAULT:L.T_VALID],
+                              tr[:, L.T_VALID:L.N_TRACE_FIXED])
+    return assemble_result(pk.loop, pk.dt, states, rec, diverged_at, sensor)
+
+
+@dataclass(frozen=True, eq=False)
+class _Run:
+    out: FloatArray  # RunMetrics, one row per scenario
+    status: IntArray
+    outcomes: FloatArray
+    traces: dict[int, FloatArray]  # the kernel's trace rows, by scenario
+
+
+def _run(packed: list[_Packed], bounds: FailureBounds | None, traces: Sequence[int],
+         trace_every: int, threads: int | None, detectors: Sequence[tuple[str, float]]
+         ) -> _Run:
+    """Run the packed scenarios, one kernel per structure and grid, over threads."""
+    n = len(packed)
+    bvec = (bounds or FailureBounds()).as_array()
     outcomes = np.full((n, len(detectors), len(DIAGNOSIS_METRICS)), np.nan)
     out = np.full((n, len(L.OUT_NAMES)), np.nan)
     status = np.zeros(n, np.int64)
@@ -368,12 +436,14 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
     for i, pk in enumerate(packed):
         groups.setdefault((pk.structure, pk.steps, pk.dt), []).append(i)
     n_threads = threads or default_threads()
-    result_traces: dict[int, pd.DataFrame] = {}
+    raw: dict[int, FloatArray] = {}
+    stacked = {key: {name: _stack([packed[i].arrays[name] for i in idx], _PADS.get(name, 0.0))
+                     for name in _ARGUMENTS} for key, idx in groups.items()}
+    C.warm([(key[0], _compile_call(key, stacked[key], bvec)) for key in groups], n_threads)
     with ThreadPoolExecutor(max_workers=n_threads) as pool:
         for (structure, steps, dt), idx in groups.items():
             kernel = C.kernel(structure)
-            args = {name: _stack([packed[i].arrays[name] for i in idx], _PADS.get(name, 0.0))
-                    for name in _ARGUMENTS}
+            args = stacked[structure, steps, dt]
             gout = np.full((len(idx), len(L.OUT_NAMES)), np.nan)
             gstat = np.zeros(len(idx), np.int64)
             slots = np.full(len(idx), -1, np.int64)
@@ -397,14 +467,17 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
             if structure.monitor is monitor_stage and detectors:
                 _outcomes(args["pmon"], args["smon"], outcomes, idx)
             for s_, i in enumerate(mine):
-                names = [*L.TRACE_NAMES, *(f"state.{nm}" for nm in packed[i].state_names)]
-                df = pd.DataFrame(tr[s_], columns=names)
-                df.insert(L.N_TRACE_FIXED, "error", df["y"] - df["y_ref"])
-                result_traces[i] = df
-    metrics = {name: out[:, L.METRIC_COLUMNS[name]]
-               for name in (*BATCH_METRICS, *DIAGNOSIS_METRICS)}
-    return BatchResult(metrics=metrics, status=status, fail_time=out[:, L.O_FAIL_T],
-                       traces=result_traces, outcomes=outcomes if detectors else None)
+                raw[i] = tr[s_]
+    return _Run(out, status, outcomes, raw)
+
+
+def _compile_call(key: tuple[C.Structure, int, float], args: dict[str, FloatArray],
+                  bvec: FloatArray) -> tuple[Any, ...]:
+    """The arguments of a kernel call over no scenario (of the group's types: it compiles)."""
+    _structure, steps, dt = key
+    return (steps, dt, *(args[name][:0] for name in _ARGUMENTS), bvec,
+            np.zeros(0, np.int64), 1, np.zeros((1, 1, 1)), np.zeros((0, len(L.OUT_NAMES))),
+            np.zeros(0, np.int64))
 
 
 def _outcomes(pmon: FloatArray, smon: FloatArray, outcomes: FloatArray, idx: list[int]

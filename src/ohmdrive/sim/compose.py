@@ -27,7 +27,8 @@ import math
 import os
 import sys
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,6 +37,7 @@ import numba
 import numpy as np
 
 from ohmdrive.compiled import compiled, constants_digest, source_digest
+from ohmdrive.control.base import tracked_values
 from ohmdrive.diagnosis.leaves import no_monitor, no_monitor_end
 from ohmdrive.faults import actuator_rate, actuator_target
 from ohmdrive.faults.effect import actuator_affine, held_angle
@@ -130,6 +132,42 @@ def kernel(structure: Structure) -> Callable[..., None]:
     return _load(structure)
 
 
+def warm(calls: Sequence[tuple[Structure, tuple[Any, ...]]], processes: int) -> None:
+    """Make sure the kernels of the ``calls`` are compiled into the on-disk cache.
+
+    Each call is a structure and arguments of its kernel (zero scenarios: the call only
+    compiles). The kernels not compiled yet in this cache folder (no ``.ready`` mark)
+    compile on up to ``processes`` processes when there are several of them (Numba compiles
+    one function at a time, holding the GIL), else here; each is marked once compiled. A
+    mark without Numba's files only costs a compilation at the first use.
+
+    Parameters
+    ----------
+    calls
+        ``(structure, kernel arguments)`` pairs.
+    processes
+        Processes to compile on.
+    """
+    todo = [c for c in calls if not _mark(c[0]).exists()]
+    if processes > 1 and len(todo) > 1:
+        with ProcessPoolExecutor(max_workers=min(processes, len(todo))) as pool:
+            list(pool.map(_compile, todo))
+    else:
+        for call in todo:
+            _compile(call)
+
+
+def _compile(call: tuple[Structure, tuple[Any, ...]]) -> None:
+    """Run one kernel call (compiling the kernel) and mark the kernel compiled."""
+    structure, args = call
+    kernel(structure)(*args)
+    _mark(structure).touch()
+
+
+def _mark(st: Structure) -> Path:
+    return cache_dir() / f"ohmdrive_kernel_{_digest(st)}.ready"
+
+
 @functools.cache
 def _load(st: Structure) -> Callable[..., None]:
     """Bind ``st`` into a copy of :mod:`ohmdrive.sim._kernel` named by its digest, import it."""
@@ -161,7 +199,7 @@ def _leaves(st: Structure) -> dict[str, Callable[..., Any]]:
             "law": st.law, "reference": st.reference, "speed_at": speed_values,
             "sense": sensed_channels, "affine": actuator_affine, "target": actuator_target,
             "rate": actuator_rate, "hold_at": held_angle, "monitor": st.monitor,
-            "monitor_end": st.monitor_end}
+            "monitor_end": st.monitor_end, "tracked": tracked_values}
 
 
 def _bindings(st: Structure) -> dict[str, Any]:

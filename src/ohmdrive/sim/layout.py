@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from ohmdrive.compiled import field_columns
+from ohmdrive.sensors import N_CHANNELS
 
 
 @dataclass(frozen=True)
@@ -27,6 +28,9 @@ class RunParams:
         Actuator limits (unused without limits).
     lag
         Sensor delay in steps.
+    preview_time
+        The controller's preview time [s] (0: it tracks the centre of gravity): for the
+        traced gain of its tracked output.
     """
 
     settle_time: float
@@ -36,6 +40,7 @@ class RunParams:
     rate_max: float
     bandwidth: float
     lag: float
+    preview_time: float
 
 
 @dataclass(frozen=True)
@@ -87,6 +92,7 @@ _P = RUN_COLUMNS
 _O = METRIC_COLUMNS
 P_SETTLE, P_FAULT_T, P_HAS_FAULT = _P["settle_time"], _P["fault_t"], _P["has_fault"]
 P_SMAX, P_RMAX, P_BW, P_LAG = _P["steer_max"], _P["rate_max"], _P["bandwidth"], _P["lag"]
+P_PREVIEW = _P["preview_time"]
 O_RMS, O_MAX, O_RMSF, O_MAXF = (_O["rms_error"], _O["max_error"],
                                 _O["rms_error_after_fault"], _O["max_error_after_fault"])
 O_PS, O_PSC, O_PSR = _O["peak_steer"], _O["peak_steer_cmd"], _O["peak_steer_rate"]
@@ -102,7 +108,22 @@ FAIL_LEFT_LANE = 2
 FAIL_ESTIMATES = 4
 B_ERROR, B_LANE, B_ESTIMATE = range(3)
 
-#: Leading trace columns (then the augmented state).
+#: The signals of a step's first stage that both runners record (``simulate`` every step,
+#: the batch kernel every ``every``-th): names as in :class:`~ohmdrive.sim.SimulationResult`
+#: (``tracked_gain``: the nominal input gain ``g`` of the controller's tracked output, which
+#: ``theta_f = g p`` and ``h_f = g d`` of eq. (12) multiply; ``y_meas`` ...: what the
+#: sensors gave, before a reconfiguring monitor).
 TRACE_NAMES: tuple[str, ...] = ("t", "y_ref", "y_ref_dot", "y_ref_ddot", "y", "y_dot",
-                                "delta_cmd", "delta")
-N_TRACE_FIXED = len(TRACE_NAMES)
+                                "delta_cmd", "delta", "vx", "tracked_gain", "y_meas",
+                                "psi_meas", "r_meas")
+_T = {name: i for i, name in enumerate(TRACE_NAMES)}
+T_T, T_REF, T_REF_DOT, T_REF_DDOT = _T["t"], _T["y_ref"], _T["y_ref_dot"], _T["y_ref_ddot"]
+T_POS, T_VEL, T_CMD, T_DELTA = _T["y"], _T["y_dot"], _T["delta_cmd"], _T["delta"]
+T_VX, T_GAIN = _T["vx"], _T["tracked_gain"]
+T_POS_MEAS, T_YAW_MEAS, T_R_MEAS = _T["y_meas"], _T["psi_meas"], _T["r_meas"]
+#: Then, in the batch kernel's traces, per sensor channel (:data:`ohmdrive.sensors.CHANNELS`)
+#: the error the sensor faults add (faulted minus healthy reading) and the valid flag (NaN
+#: without sensors), then the augmented state.
+T_FAULT = len(TRACE_NAMES)
+T_VALID = T_FAULT + N_CHANNELS
+N_TRACE_FIXED = T_VALID + N_CHANNELS

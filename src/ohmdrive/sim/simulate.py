@@ -20,6 +20,7 @@ from ohmdrive.faults.base import SensorFaultKind
 from ohmdrive.faults.effect import SIGNALS, actuator_affine, held_angle
 from ohmdrive.reference import Reference, ReferenceSample
 from ohmdrive.sensors import CHANNELS, Sensors, SensorSampler
+from ohmdrive.sim.layout import TRACE_NAMES
 from ohmdrive.sim.result import SimulationResult
 from ohmdrive.vehicle.base import Measurement, VehicleModel
 from ohmdrive.vehicle.speed import SpeedProfile
@@ -117,21 +118,24 @@ class _Dynamics:
         self.held = math.nan  # the locked angle of an algebraic actuator (held_angle)
         self.n_plant = len(loop.model.state_names)
         self.n_act = len(loop.actuator.state_names)
-        self.speed_constant = loop.speed.is_constant
-        self.vx0 = loop.speed.speeds[0]
         self.command = math.nan  # the last step's command, for the monitor
         self.read: Measurement | None = None  # what the monitor returned at this step
 
-    def _speed(self, t: float) -> tuple[float, float, float]:
-        if self.speed_constant:
-            return self.vx0, 0.0, self.vx0 * t
-        (vx, ax), station = self.loop.speed.at(t), self.loop.speed.distance(t)
-        return vx, ax, station
+    def tracked_gain(self, stage: _Stage) -> float:
+        """Nominal input gain of the controller's tracked output at ``stage``.
+
+        ``g1`` on the paper model, ``g1 cos psi`` for the CG's ``Y`` on a model with a
+        global pose, plus ``d cos psi g2`` for a preview point: what ``theta_f = g p`` and
+        ``h_f = g d`` of eq. (12) multiply in the traces.
+        """
+        model = self.loop.model
+        return tracked_gain(stage.m, model.nominal_drift, model.nominal_yaw_drift,
+                            self.loop.controller.preview_time)
 
     def begin_step(self, k: int, t: float, z: FloatArray) -> None:
         """Let the sensors sample the true state at the start of step ``k``."""
         if self.sampler is not None:
-            vx, ax, station = self._speed(t)
+            vx, ax, station = speed_at(self.loop.speed, t)
             self.sampler.begin_step(k, self.loop.model.measure(z[: self.n_plant], vx, ax,
                                                                station))
 
@@ -140,7 +144,7 @@ class _Dynamics:
         loop = self.loop
         xp = z[: self.n_plant]
         xc = z[self.n_plant + self.n_act:]
-        vx, ax, station = self._speed(t)
+        vx, ax, station = speed_at(loop.speed, t)
         m = loop.model.measure(xp, vx, ax, station)
         ref = loop.reference.sample(t, m) if loop.reference is not None else None
         sensed = m if self.sampler is None else self.sampler.sense(m, t, first)
@@ -161,17 +165,6 @@ class _Dynamics:
         parts.insert(0, loop.model.derivatives(xp, delta, vx, station))
         return _Stage(np.concatenate(parts), v, delta, ref or _NAN_REF, m.pos, m.vel, vx, m,
                       sensed)
-
-    def tracked_gain(self, stage: _Stage) -> float:
-        """Nominal input gain of the controller's tracked output at ``stage``.
-
-        ``g1`` on the paper model, ``g1 cos psi`` for the CG's ``Y`` on a model with a
-        global pose, plus ``d cos psi g2`` for a preview point: what ``theta_f = g p`` and
-        ``h_f = g d`` of eq. (12) multiply in the traces.
-        """
-        model = self.loop.model
-        return tracked_gain(stage.m, model.nominal_drift, model.nominal_yaw_drift,
-                            self.loop.controller.preview_time)
 
 
 def check_grid(duration: float, dt: float) -> int:
@@ -232,7 +225,7 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
                             "raise dt (a sweep keeps no traces)", key="simulation.duration")
     f = _Dynamics(loop, steps, dt)
     states = np.full((steps + 1, z.size), np.nan)
-    rec = np.full((steps + 1, 12), np.nan)
+    rec = np.full((steps + 1, len(TRACE_NAMES)), np.nan)
     every = max(1, steps // 100)
     diverged_at: float | None = None
     for k in range(steps + 1):
@@ -241,8 +234,9 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
             f.begin_step(k, t, z)
             s1 = f(t, z, first=True)
         states[k] = z
-        rec[k] = (s1.v, s1.delta, s1.ref.pos, s1.ref.vel, s1.ref.acc, s1.pos, s1.vel, s1.vx,
-                  f.tracked_gain(s1), s1.sensed.pos, s1.sensed.yaw, s1.sensed.yaw_rate)
+        rec[k] = (t, s1.ref.pos, s1.ref.vel, s1.ref.acc, s1.pos, s1.vel, s1.v, s1.delta,
+                  s1.vx, f.tracked_gain(s1), s1.sensed.pos, s1.sensed.yaw,
+                  s1.sensed.yaw_rate)  # TRACE_NAMES
         if _diverged(z, s1):
             diverged_at = t
             break
@@ -255,8 +249,10 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
             z = z + (dt / 6.0) * (s1.dz + 2.0 * s2.dz + 2.0 * s3.dz + s4.dz)
         if progress is not None and (k + 1) % every == 0:
             progress(k + 1, steps)
-    times = np.arange(steps + 1, dtype=np.float64) * np.float64(dt)
-    return _result(loop, times, states, rec, diverged_at, f.sampler)
+    sensor = None if f.sampler is None else SensorRecord(f.sampler.channels,
+                                                         f.sampler.fault_error,
+                                                         f.sampler.valid)
+    return assemble_result(loop, dt, states, rec, diverged_at, sensor)
 
 
 def _diverged(z: FloatArray, stage: _Stage) -> bool:
@@ -266,19 +262,79 @@ def _diverged(z: FloatArray, stage: _Stage) -> bool:
     return abs(stage.pos - stage.ref.pos) > DIVERGENCE_BOUND
 
 
-def _result(loop: ClosedLoop, t: FloatArray, states: FloatArray, rec: FloatArray,
-            diverged_at: float | None, sampler: SensorSampler | None) -> SimulationResult:
+def speed_at(speed: SpeedProfile, t: float) -> tuple[float, float, float]:
+    """``(vx, ax, station)`` of the speed profile at ``t`` (the batch kernel's ``speed_at``).
+
+    Parameters
+    ----------
+    speed
+        The speed profile.
+    t
+        Time [s].
+    """
+    if speed.is_constant:
+        vx0 = speed.speeds[0]
+        return vx0, 0.0, vx0 * t
+    (vx, ax), station = speed.at(t), speed.distance(t)
+    return vx, ax, station
+
+
+@dataclass(frozen=True)
+class SensorRecord:
+    """What the sensor faults did at every step (the trace's ``fault_<signal>`` and
+    ``valid_<signal>``).
+
+    Attributes
+    ----------
+    channels : tuple of int
+        The channels (indices into :data:`ohmdrive.sensors.CHANNELS`) with a sensor fault.
+    fault_error : ndarray, shape (steps + 1, 4)
+        Faulted minus healthy reading of each channel at each step's first stage.
+    valid : ndarray, shape (steps + 1, 4)
+        1 where the reading was valid, 0 during a dropout.
+    """
+
+    channels: tuple[int, ...]
+    fault_error: FloatArray
+    valid: FloatArray
+
+
+def assemble_result(loop: ClosedLoop, dt: float, states: FloatArray, rec: FloatArray,
+                    diverged_at: float | None, sensor: SensorRecord | None
+                    ) -> SimulationResult:
+    """The :class:`SimulationResult` of a run from what a runner recorded at every step.
+
+    Both runners end here: :func:`simulate`, and the batch runner with every step traced.
+
+    Parameters
+    ----------
+    loop
+        The closed loop that ran.
+    dt
+        Step [s].
+    states
+        Augmented state at every step (NaN after a divergence).
+    rec
+        The columns :data:`~ohmdrive.sim.layout.TRACE_NAMES` at every step.
+    diverged_at
+        When the run diverged and stopped, or None.
+    sensor
+        What the sensor faults did (None: ideal sensors and no sensor fault).
+    """
+    t = np.arange(states.shape[0], dtype=np.float64) * np.float64(dt)
     names = loop.state_names
-    sig: dict[str, FloatArray] = {"t": t, "y_ref": rec[:, 2], "y_ref_dot": rec[:, 3],
-                                  "y_ref_ddot": rec[:, 4], "y": rec[:, 5], "y_dot": rec[:, 6],
-                                  "error": rec[:, 5] - rec[:, 2]}
+    col = {name: rec[:, i] for i, name in enumerate(TRACE_NAMES)}
+    sig: dict[str, FloatArray] = {"t": t, "y_ref": col["y_ref"], "y_ref_dot": col["y_ref_dot"],
+                                  "y_ref_ddot": col["y_ref_ddot"], "y": col["y"],
+                                  "y_dot": col["y_dot"], "error": col["y"] - col["y_ref"]}
     for name in loop.model.state_names:
         sig[name] = states[:, names.index(name)]
-    sig["vx"] = rec[:, 7]
-    sig["delta_cmd"] = rec[:, 0]
-    sig["delta"] = rec[:, 1]
+    sig["vx"] = col["vx"]
+    sig["delta_cmd"] = col["delta_cmd"]
+    sig["delta"] = col["delta"]
     # what the controller saw (sensor noise, bias, delay): the diagnosis works from these
-    sig["y_meas"], sig["psi_meas"], sig["r_meas"] = rec[:, 9], rec[:, 10], rec[:, 11]
+    sig["y_meas"], sig["psi_meas"], sig["r_meas"] = col["y_meas"], col["psi_meas"], \
+        col["r_meas"]
     ctrl = loop.controller.state_names
     if "theta_hat" in ctrl:
         sig["theta_hat"] = states[:, names.index("theta_hat")]
@@ -287,16 +343,16 @@ def _result(loop: ClosedLoop, t: FloatArray, states: FloatArray, rec: FloatArray
         sig["w_norm"] = np.linalg.norm(states[:, w_cols], axis=1)
     rows = loop.actuator.rows
     pd_ = np.array([actuator_affine(float(tk), rows) for tk in t]).reshape(-1, 3)
-    gain = rec[:, 8]
+    gain = col["tracked_gain"]
     sig["p"], sig["d"] = pd_[:, 0], pd_[:, 1]  # u = p v + d: the composed actuator faults
     sig["theta_f"], sig["h_f"] = gain * pd_[:, 0], gain * pd_[:, 1]  # eq. (12)
     if any(f.effect().hold for f in loop.actuator.faults):
         sig["stuck"] = pd_[:, 2]
-    if sampler is not None:
+    if sensor is not None:
         signal_of = {CHANNELS.index(ch): name for name, ch in SIGNALS.items()}
-        for ch in sampler.channels:
-            sig[f"fault_{signal_of[ch]}"] = sampler.fault_error[:, ch]
-            sig[f"valid_{signal_of[ch]}"] = sampler.valid[:, ch]
+        for ch in sensor.channels:
+            sig[f"fault_{signal_of[ch]}"] = sensor.fault_error[:, ch]
+            sig[f"valid_{signal_of[ch]}"] = sensor.valid[:, ch]
     faults = tuple(f for f in (*loop.actuator.faults, *loop.sensor_faults) if not f.is_null)
     legacy = next((f for f in faults if isinstance(f, ActuatorFault)), None)
     return SimulationResult(signals=sig, model=loop.model.name, controller=loop.controller.kind,
