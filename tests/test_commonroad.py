@@ -38,6 +38,13 @@ def test_preset_values_are_commonroads(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", sorted(VEHICLES))
+def test_the_braking_bound_the_planner_names_is_the_ks_models(name: str) -> None:
+    from ohmdrive.interop.commonroad.planner import KS_MAX_ACCEL
+
+    assert VEHICLES[name]().longitudinal.a_max == KS_MAX_ACCEL
+
+
+@pytest.mark.parametrize("name", sorted(VEHICLES))
 def test_linear_bicycle_agrees_with_commonroad_single_track(name: str) -> None:
     p_cr = VEHICLES[name]()
     delta, vx, t_end = 0.002, 15.0, 2.0

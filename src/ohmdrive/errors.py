@@ -71,6 +71,25 @@ class NoPathError(OhmdriveError):
     """The planner found no collision-free path; ``key`` names the blocking obstacles."""
 
 
+@dataclass(eq=False)
+class BlockedRoadError(NoPathError):
+    """Obstacles block every route of the planner's lattice.
+
+    Parameters
+    ----------
+    message, key, file
+        As :class:`OhmdriveError`.
+    blockers
+        Indices of the obstacle boxes in the way.
+    start, end
+        The stretch of road they block [m along the road, from its start].
+    """
+
+    blockers: tuple[int, ...] = ()
+    start: float = float("nan")
+    end: float = float("nan")
+
+
 class OutputError(OhmdriveError):
     """An output folder or file cannot be written."""
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import ohmdrive.planning.network as network
-from ohmdrive.errors import NoPathError
+from ohmdrive.errors import BlockedRoadError, NoPathError
 from ohmdrive.planning import Ego, Obstacle, Plan, PlannerConfig, Road, plan
 
 EGO = Ego(length=4.5, width=1.8, speed=10.0, margin=0.3)
@@ -85,6 +85,18 @@ def test_compiled_no_path_error_is_the_numpy_one(monkeypatch: pytest.MonkeyPatch
         _numpy_plan(monkeypatch, road, wall, cfg)
     assert str(fast.value) == str(ref.value)
     assert fast.value.key == ref.value.key == "obstacles"
+
+
+def test_a_blocked_road_names_its_blockers_and_stretch() -> None:
+    """The error carries what its message says: which boxes, and where (no parsing)."""
+    road = Road(2, 3.5, 100.0)
+    wall = [Obstacle(50.0, 1.75, 4.5, 1.8), Obstacle(50.0, 5.25, 4.5, 1.8)]
+    with pytest.raises(BlockedRoadError) as err:
+        plan(road, wall, PlannerConfig(1.75, 1), EGO)
+    e = err.value
+    assert e.blockers == (0, 1)
+    assert e.start < 50.0 - 2.25 and e.end > 50.0 + 2.25  # the cars, inflated by the ego
+    assert f"between x={e.start:.3g} m and x={e.end:.3g} m" in e.message
 
 
 def test_wide_lattices_use_the_numpy_path() -> None:

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg.lapack import dpbsv as _pbsv
 
-from ohmdrive.errors import NoPathError, ScenarioError
+from ohmdrive.errors import BlockedRoadError, NoPathError, ScenarioError
 from ohmdrive.planning._bits import ints_to_rows, rows_to_ints
 from ohmdrive.planning.bounds import DriveBounds
 from ohmdrive.planning.road import (
@@ -909,8 +909,8 @@ def _no_path_error(lat: _Lattice, boxes: InflatedBoxes, road: Road) -> NoPathErr
     b = max(s[1] for s in spans)
     noun = "obstacle" if len(blockers) == 1 else "obstacles"
     verb = "blocks" if len(blockers) == 1 else "block"
-    return NoPathError(
+    return BlockedRoadError(
         f"no collision-free path: {noun} {names} {verb} the road "
         f"between x={a:.3g} m and x={b:.3g} m",
-        key="obstacles",
+        key="obstacles", blockers=tuple(blockers), start=float(a), end=float(b),
     )

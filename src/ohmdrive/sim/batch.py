@@ -124,7 +124,7 @@ def failure_reason(bits: int) -> str:
 
 @dataclass(frozen=True, eq=False)
 class BatchResult:
-    """Metrics, failures and the requested traces of a batch, in the input order.
+    r"""Metrics, failures and the requested traces of a batch, in the input order.
 
     Attributes
     ----------
@@ -138,10 +138,13 @@ class BatchResult:
     fail_time : ndarray
         Time of the first failure [s] (NaN if none).
     traces : dict of int to DataFrame
-        Decimated traces of the requested scenarios (by input index): ``t``, ``y_ref``,
-        ``y_ref_dot``, ``y_ref_ddot``, ``y``, ``y_dot``, ``delta_cmd``, ``delta``,
-        ``error``, then the augmented state as ``state.<name>`` (the names of
+        Decimated traces of the requested scenarios (by input index): the columns of
+        :data:`~ohmdrive.sim.layout.TRACE_NAMES` (``t``, ``y_ref``, ``y_ref_dot``,
+        ``y_ref_ddot``, ``y``, ``y_dot``, ``delta_cmd``, ``delta``, ``vx``,
+        ``tracked_gain``, ``y_meas``, ``psi_meas``, ``r_meas``), ``error``, then the
+        augmented state as ``state.<name>`` (the names of
         :attr:`ohmdrive.sim.ClosedLoop.state_names`). Rows after a divergence are NaN.
+        :func:`simulate_results` gives whole :class:`~ohmdrive.sim.SimulationResult`\ s.
     outcomes : ndarray or None
         With ``detectors``: the report of each extra detector configuration, shape
         (n, len(detectors), 4), columns as :data:`DIAGNOSIS_METRICS`.

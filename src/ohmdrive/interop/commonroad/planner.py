@@ -26,7 +26,6 @@ Steps (docs/commonroad.md):
 from __future__ import annotations
 
 import math
-import re
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -35,7 +34,7 @@ import numpy as np
 from matplotlib.path import Path as MplPath
 from numpy.typing import NDArray
 
-from ohmdrive.errors import NoPathError, OhmdriveError
+from ohmdrive.errors import BlockedRoadError, NoPathError, OhmdriveError
 from ohmdrive.interop.commonroad.frame import Frame
 from ohmdrive.interop.commonroad.reader import Goal, Task
 from ohmdrive.interop.commonroad.route import Corridor, build_corridor, lanelets_at
@@ -100,10 +99,13 @@ class Longitudinal:
 #: The comfort profile, tried first: the centre line, 0.75 of the lateral limit for the
 #: road, its curvature averaged over a 10 m chord (as the data README measures it)
 COMFORT = Longitudinal("comfort", ACCEL, DECEL, ROAD_SHARE, CURVE_WINDOW, False)
+#: The largest longitudinal acceleration [m/s^2] the KS models of CommonRoad's three cars
+#: allow (commonroad-vehicle-models' ``longitudinal.a_max``; ``tests/test_commonroad.py``)
+KS_MAX_ACCEL = 11.5
 #: The minimum-time profile, when the comfort one misses the goal's time window: the
 #: in-lane minimum-curvature line, the whole lateral limit on its curvature, firm braking
 #: (6 m/s^2, 0.6 g) and acceleration (3 m/s^2); the KS model of the BMW 320i allows
-#: 11.5 m/s^2 (commonroad-vehicle-models' ``longitudinal.a_max``)
+#: :data:`KS_MAX_ACCEL`
 MIN_TIME = Longitudinal("minimum-time", 3.0, 6.0, 1.0, 0.0, True)
 
 
@@ -470,7 +472,7 @@ def _longitudinal_need(entry: Callable[[float, float, float], float], latest: fl
             f"m/s^2 along the road as well (its +{limits.accel:g}/-{limits.decel:g} "
             f"scaled together), with no steering reserve for the feedback and no lateral "
             f"limit: beyond what ohmdrive plans (the KS models of CommonRoad's three cars "
-            f"bound the braking by 11.5 m/s^2)")
+            f"bound the braking by {KS_MAX_ACCEL:g} m/s^2)")
 
 
 def _station_min(s: FloatArray, at: FloatArray, value: FloatArray) -> FloatArray:
@@ -732,20 +734,19 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
         raise NoPathError(f"{first.message}; nor at cruise speeds capped down to "
                           f"{low:.3g} m/s (each reached from {v0:g} m/s braking at "
                           f"{DECEL:g} m/s^2: {v0 * v0 / (2.0 * DECEL):.0f} m to stop"
-                          f"{_stopping_need(first.message, v0)}); nor {gap.message}",
+                          f"{_stopping_need(first, v0)}); nor {gap.message}",
                           key=first.key, file=task.source)
     raise first
 
 
-def _stopping_need(message: str, v0: float) -> str:
+def _stopping_need(error: NoPathError, v0: float) -> str:
     """``"; stopping within the X m before the blocked stretch takes A m/s^2"`` for a
-    planner message that names where the road is blocked (``x = X``: the ego's travel
-    until its box plus margin reaches the blocking box), else nothing."""
-    found = re.search(r"blocks? the road between x=([\d.]+) m", message)
-    if found is None or float(found.group(1)) <= 0.0:
+    blocked road (``X``: the ego's travel until its box plus margin reaches the blocking
+    box, :attr:`BlockedRoadError.start`), else nothing."""
+    if not isinstance(error, BlockedRoadError) or not error.start > 0.0:
         return ""
-    x = float(found.group(1))
-    return (f"; stopping within the {x:g} m before the blocked stretch takes "
+    x = error.start
+    return (f"; stopping within the {x:.3g} m before the blocked stretch takes "
             f"{v0 * v0 / (2.0 * x):.1f} m/s^2")
 
 
@@ -892,8 +893,11 @@ def _plan_path_at(task: Task, corridor: Corridor, window: GoalWindow, s0: float,
         planned = plan_path(road, boxes, cfg, ego)
         raw, path = planned.plan, planned.path
     except NoPathError as exc:
-        error = NoPathError(_no_path_reason(task, corridor, exc, labels, oncoming),
-                            key=exc.key, file=task.source)
+        reason = _no_path_reason(task, corridor, exc, labels, oncoming)
+        error = (BlockedRoadError(reason, key=exc.key, file=task.source,
+                                  blockers=exc.blockers, start=exc.start, end=exc.end)
+                 if isinstance(exc, BlockedRoadError)
+                 else NoPathError(reason, key=exc.key, file=task.source))
         raise _Blocked(error, _oncoming_beside(task, corridor) is not None) from None
     except OhmdriveError as exc:
         raise exc.in_file(task.source) from None
@@ -988,9 +992,8 @@ def _oncoming_beside(task: Task, corridor: Corridor) -> int | None:
 
 def _no_path_reason(task: Task, corridor: Corridor, exc: NoPathError, labels: list[str],
                     oncoming: bool) -> str:
-    found = re.search(r"obstacles? ([\d, ]+) blocks?", exc.message)
-    ids = re.findall(r"\d+", found.group(1)) if found else []
-    blocking = [labels[int(i)] for i in ids if int(i) < len(labels)]
+    ids = exc.blockers if isinstance(exc, BlockedRoadError) else ()
+    blocking = [labels[i] for i in ids if i < len(labels)]
     where = ("the same-direction lanes and the oncoming lane (lanelets "
              f"{', '.join(map(str, corridor.oncoming))}, its traffic as predicted)"
              if oncoming else "the same-direction lanes")
