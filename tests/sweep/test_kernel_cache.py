@@ -5,6 +5,7 @@ from __future__ import annotations
 import types
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from ohmdrive.compiled import source_digest
@@ -72,3 +73,30 @@ def test_structures_get_their_own_files_and_numba_caches_them(
     assert files == {f"ohmdrive_kernel_{d_bs}.py"}
     assert (tmp_path / f"ohmdrive_kernel_{d_bs}.py").read_text() == compose._TEMPLATE.read_text()
     assert any((tmp_path / "__pycache__").glob(f"ohmdrive_kernel_{d_bs}.run_group-*.nbi"))
+    assert (tmp_path / f"ohmdrive_kernel_{d_bs}.ready").exists()  # compose.warm's mark
+
+
+def test_new_structures_compile_on_processes_and_give_the_same_runs(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two structures new to an empty cache compile on two processes (``compose.warm``);
+    the runs equal those of a warm cache, and a second batch compiles nothing."""
+    short = {"simulation.duration": 0.05, "fault.t": 0.02, "simulation.settle_time": 0.0}
+    runs = [load_scenario(scenario_path("paper-sine-fault"), {**short, **kind})
+            for kind in ({}, {"controller": {"kind": "backstepping"}})]
+    warm = simulate_batch(runs, threads=1)  # the session's cache
+    monkeypatch.setenv("OHMDRIVE_CACHE_DIR", str(tmp_path))
+    digests = {compose._digest(_pack(s).structure) for s in runs}
+    compose._load.cache_clear()
+    try:
+        cold = simulate_batch(runs, threads=2)
+        assert {p.name for p in tmp_path.glob("*.ready")} == {
+            f"ohmdrive_kernel_{d}.ready" for d in digests}
+        for d in digests:
+            assert any((tmp_path / "__pycache__").glob(f"ohmdrive_kernel_{d}.run_group-*.nbi"))
+        monkeypatch.setattr(compose, "ProcessPoolExecutor", None)  # no pool is started now
+        again = simulate_batch(runs, threads=2)
+    finally:
+        compose._load.cache_clear()
+    for res in (cold, again):
+        for name, values in warm.metrics.items():
+            np.testing.assert_array_equal(res.metrics[name], values, err_msg=name)

@@ -24,6 +24,7 @@ import hashlib
 import importlib
 import importlib.util
 import math
+import multiprocessing
 import os
 import sys
 import tempfile
@@ -149,12 +150,12 @@ def warm(calls: Sequence[tuple[Structure, tuple[Any, ...]]], processes: int) -> 
         Processes to compile on.
     """
     todo = [c for c in calls if not _mark(c[0]).exists()]
-    if processes > 1 and len(todo) > 1:
+    # a daemonic process (a pool or Dask worker) may not start processes of its own
+    if processes > 1 and len(todo) > 1 and not multiprocessing.current_process().daemon:
         with ProcessPoolExecutor(max_workers=min(processes, len(todo))) as pool:
             list(pool.map(_compile, todo))
-    else:
-        for call in todo:
-            _compile(call)
+    for call in todo:  # loads what the processes compiled; compiles here without them
+        _compile(call)
 
 
 def _compile(call: tuple[Structure, tuple[Any, ...]]) -> None:
