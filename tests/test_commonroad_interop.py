@@ -18,6 +18,7 @@ import shapely
 import shapely.affinity
 
 from ohmdrive.cli import main
+from ohmdrive.control.registry import CONTROLLERS
 from ohmdrive.errors import NoPathError
 from ohmdrive.interop.commonroad import generate
 from ohmdrive.interop.commonroad.frame import Frame
@@ -170,6 +171,28 @@ def test_missing_extra_names_it(monkeypatch: pytest.MonkeyPatch) -> None:
 
 # --- simulate, write, read back and re-check independently ------------------------------
 
+@pytest.mark.parametrize("missing", ["commonroad", "commonroad_dc"])
+def test_cli_names_the_extra_when_a_part_is_missing(
+        scenarios: dict[str, Path], tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+        capsys: pytest.CaptureFixture[str], missing: str) -> None:
+    import importlib
+
+    real = importlib.import_module
+
+    def without(name: str, package: str | None = None) -> object:
+        if name == missing or name.startswith(missing + "."):
+            raise ImportError(name)
+        return real(name, package)
+
+    monkeypatch.setattr(importlib, "import_module", without)
+    out = tmp_path / "run"
+    assert main(["simulate", str(scenarios["straight-stopped-car"]), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"({missing} is not installed)" in err[0]
+    assert err[0].endswith("pip install 'ohmdrive[commonroad]'")
+    assert not out.exists()
+
+
 def test_simulate_writes_a_solution_commonroad_accepts(
         scenarios: dict[str, Path], tmp_path: Path) -> None:
     from commonroad.common.file_reader import CommonRoadFileReader
@@ -300,8 +323,26 @@ def test_toml_points_at_a_commonroad_file(scenarios: dict[str, Path], tmp_path: 
     trace = pd.read_csv(run_dir / "trace.csv")
     assert np.all(trace["p"][trace["t"] >= 2.0] == 0.7)
     assert np.all(trace["p"][trace["t"] < 2.0] == 1.0)
+    # the fault's offset is the trace's d; the Frenet offset is d_frenet beside it
+    assert np.all(trace["d"][trace["t"] >= 2.0] == 0.01)
+    assert np.all(trace["d"][trace["t"] < 2.0] == 0.0)
+    # the ego starts on the ramp's centre line, one 3.5 m lane right of the main lane's
+    assert trace["d_frenet"].iloc[0] == pytest.approx(-3.5, abs=0.05)
+    assert np.all(np.diff(trace["s_frenet"]) > 0)
     checks = json.loads((run_dir / "check.json").read_text())
     assert checks["goal_reached"] and checks["feasible"] and not checks["collision"]
+
+
+@pytest.mark.parametrize("kind", sorted(k for k in CONTROLLERS if k != "open-loop"))
+def test_every_controller_drives_the_stopped_car_scenario(scenarios: dict[str, Path],
+                                                          kind: str) -> None:
+    """Every closed-loop controller, the MPCs too (their QP is solved at ``sample``, which
+    the local frame forwards), passes CommonRoad's checks around the stopped car."""
+    run = simulate_scenario(xml_scenario(scenarios["straight-stopped-car"],
+                                         overrides={"controller": {"kind": kind}}))
+    assert run.refusal() is None, run.refusal()
+    assert np.nanmax(np.abs(run.result["delta_cmd"])) > 0.01  # it steers round the car
+    assert run.checks["min_clearance_m"] >= 0.3
 
 
 # --- the public scenarios -------------------------------------------------------------

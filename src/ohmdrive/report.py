@@ -128,8 +128,9 @@ def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | Non
     self-contained ``report.html`` into ``out``. Every file is written atomically, after
     all simulations have succeeded. The 8 simulations run together in the batch runner
     (:func:`~ohmdrive.sim.batch.simulate_results`: what :func:`~ohmdrive.sim.simulate`
-    gives, to 1e-9) on ``workers`` threads; the animations and the HTML report are built on
-    ``workers`` processes. The progress counts finished runs.
+    gives, to 1e-9) on ``workers`` threads, their kernels compiled (the first time) in up to
+    ``workers`` interpreters; the animations and the HTML report are built on ``workers``
+    processes. The progress counts finished runs.
 
     Parameters
     ----------
@@ -155,11 +156,10 @@ def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | Non
     scenarios = [load_scenario(scenario_path(n), {"controller.kind": c}) for n, c in pairs]
     progress = progress_factory(len(pairs)) if progress_factory else None
     runs: dict[str, dict[str, Run]] = {n: {} for n in REPRODUCED}
-    for (name, controller), scenario, result in zip(
-            pairs, scenarios, simulate_results(scenarios, threads=workers), strict=True):
+    results = simulate_results(scenarios, threads=workers, compile_processes=workers,
+                               progress=progress)  # counts each group of runs as it ends
+    for (name, controller), scenario, result in zip(pairs, scenarios, results, strict=True):
         runs[name][controller] = finished_run(scenario, result)
-        if progress is not None:
-            progress(1)
     with ProcessPoolExecutor(max_workers=workers) as pool:
         encoding = {name: pool.submit(_encode, runs[name]["rbf-ftc"]) for name in ANIMATED}
         animations = {name: job.result() for name, job in encoding.items()}

@@ -82,6 +82,24 @@ class Sensors:
         return self.delay == 0 and all(getattr(self, c) == Channel() for c in CHANNELS)
 
 
+def healthy_reading(base: Any, bias: Any, noise: Any, ch: int) -> float:
+    """Channel ``ch``'s reading before any sensor fault: ``base + bias + noise`` (scalar
+    kernel, shared with the batch runner).
+
+    Parameters
+    ----------
+    base
+        True (or delayed) value of each channel (:data:`CHANNELS` order).
+    bias
+        Each channel's bias.
+    noise
+        Each channel's noise sample of this step.
+    ch
+        The channel.
+    """
+    return float((base[ch] + bias[ch]) + noise[ch])
+
+
 def sensed_channels(base: Any, bias: Any, noise: Any, t: float, rows: Any, memory: Any,
                     first: bool, out: Any, valid: Any) -> None:
     """What the controller reads on each channel (scalar kernel, shared with the batch
@@ -110,8 +128,8 @@ def sensed_channels(base: Any, bias: Any, noise: Any, t: float, rows: Any, memor
         1.0 where the reading is valid, 0.0 where a dropout is signalled.
     """
     for ch in range(N_CHANNELS):
-        reading, ok = sensor_reading(t, (base[ch] + bias[ch]) + noise[ch], ch, rows, memory,
-                                     first)
+        reading, ok = sensor_reading(t, healthy_reading(base, bias, noise, ch), ch, rows,
+                                     memory, first)
         out[ch] = reading
         valid[ch] = 1.0 if ok else 0.0
 
@@ -188,8 +206,8 @@ class SensorSampler:
                         read, valid)
         if first:
             for ch in self.channels:
-                healthy = base[ch] + self.bias[ch] + self.noise[self.k, ch]
-                self.fault_error[self.k, ch] = read[ch] - healthy
+                self.fault_error[self.k, ch] = read[ch] - healthy_reading(
+                    base, self.bias, self.noise[self.k], ch)
                 self.valid[self.k, ch] = valid[ch]
         pos, vel, yaw, yaw_rate = read
         return true.with_lateral(float(pos), float(vel), float(yaw), float(yaw_rate))

@@ -81,6 +81,7 @@ if TYPE_CHECKING:  # bound by ohmdrive.sim.compose.kernel before the module runs
     monitor: Any = None
     monitor_end: Any = None
     tracked: Any = None
+    healthy: Any = None
     n_plant: int = 0
     n_act: int = 0
     ic: int = 0
@@ -138,7 +139,7 @@ def record(row: Any, t: float, ref: Any, m: Any, v: float, delta: float, vx: flo
     if sensing:  # what the sensors gave (read before a reconfiguring monitor)
         row[T_POS_MEAS], row[T_YAW_MEAS], row[T_R_MEAS] = read[0], read[2], read[3]
         for ch in range(N_CHANNELS):  # SensorSampler.fault_error and .valid
-            row[T_FAULT + ch] = read[ch] - (base[ch] + bias[ch] + nk[ch])
+            row[T_FAULT + ch] = read[ch] - healthy(base, bias, nk, ch)
             row[T_VALID + ch] = valid[ch]
     else:
         row[T_POS_MEAS], row[T_YAW_MEAS], row[T_R_MEAS] = m[M_POS], m[M_YAW], m[M_R]

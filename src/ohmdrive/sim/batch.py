@@ -28,8 +28,8 @@ import functools
 import itertools
 import math
 import os
-from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
+from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -54,7 +54,14 @@ from ohmdrive.sensors import N_CHANNELS, SensorSampler
 from ohmdrive.sim import compose as C
 from ohmdrive.sim import layout as L
 from ohmdrive.sim.result import SimulationResult
-from ohmdrive.sim.simulate import ClosedLoop, SensorRecord, assemble_result, check_grid
+from ohmdrive.sim.simulate import (
+    DIVERGENCE_BOUND,
+    MAX_TRACE_BYTES,
+    ClosedLoop,
+    SensorRecord,
+    assemble_result,
+    check_grid,
+)
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -377,7 +384,9 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
                        traces=frames, outcomes=run.outcomes if detectors else None)
 
 
-def simulate_results(scenarios: Sequence[Scenario], threads: int | None = None
+def simulate_results(scenarios: Sequence[Scenario], *, threads: int | None = None,
+                     compile_processes: int = 1,
+                     progress: Callable[[int], None] | None = None
                      ) -> list[SimulationResult]:
     """Each scenario's :class:`~ohmdrive.sim.SimulationResult`, as
     :func:`~ohmdrive.sim.simulate` of its closed loop gives it (equal to 1e-9), from one
@@ -389,14 +398,32 @@ def simulate_results(scenarios: Sequence[Scenario], threads: int | None = None
         Validated scenarios the batch runner can run (:func:`check_batchable`).
     threads
         Worker threads (default: the CPUs available).
+    compile_processes
+        Interpreters to compile the kernels not compiled yet in (1: in this process;
+        :func:`~ohmdrive.sim.compose.warm`).
+    progress
+        Called with the number of runs each finished group of the batch holds.
+
+    Returns
+    -------
+    list of SimulationResult
+        In the order of ``scenarios``.
 
     Raises
     ------
     ScenarioError
-        For a scenario the batch runner does not support.
+        For a scenario the batch runner does not support, or traces that would not fit in
+        :data:`~ohmdrive.sim.simulate.MAX_TRACE_BYTES`.
     """
     packed = [_pack(s) for s in scenarios]
-    run = _run(packed, None, range(len(packed)), 1, threads, ())
+    need = sum((pk.steps + 1) * (L.N_TRACE_FIXED + len(pk.state_names)) * 8 for pk in packed)
+    if need > MAX_TRACE_BYTES:
+        raise ScenarioError(f"tracing every step of these {len(packed)} runs would need "
+                            f"{need / 2**30:.1f} GiB (limit {MAX_TRACE_BYTES / 2**30:.0f} "
+                            "GiB): run fewer at once, or shorten them", key="traces",
+                            file=scenarios[0].source if scenarios else None)
+    run = _run(packed, FailureBounds(error_bound=DIVERGENCE_BOUND), range(len(packed)), 1,
+               threads, (), compile_processes, progress)
     return [_result(pk, run.traces[i], run.status[i]) for i, pk in enumerate(packed)]
 
 
@@ -419,13 +446,28 @@ class _Run:
     out: FloatArray  # RunMetrics, one row per scenario
     status: IntArray
     outcomes: FloatArray
-    traces: dict[int, FloatArray]  # the kernel's trace rows, by scenario
+    traces: dict[int, FloatArray]  # the kernel's trace rows (one array per run), by scenario
+
+
+@dataclass(eq=False)
+class _Group:
+    """One kernel's share of a batch: its scenarios, arrays, outputs and running jobs."""
+
+    structure: C.Structure
+    idx: list[int]
+    args: dict[str, FloatArray]
+    out: FloatArray
+    status: IntArray
+    traced: list[int]  # the scenarios (indices into the batch) it traces, by slot
+    traces: FloatArray
+    jobs: list[Future[None]] = field(default_factory=list)
 
 
 def _run(packed: list[_Packed], bounds: FailureBounds | None, traces: Sequence[int],
-         trace_every: int, threads: int | None, detectors: Sequence[tuple[str, float]]
-         ) -> _Run:
-    """Run the packed scenarios, one kernel per structure and grid, over threads."""
+         trace_every: int, threads: int | None, detectors: Sequence[tuple[str, float]],
+         compile_processes: int = 1, progress: Callable[[int], None] | None = None) -> _Run:
+    """Run the packed scenarios, one kernel per structure and grid, over threads (every
+    group's blocks queued at once; each scenario's packed arrays released once stacked)."""
     n = len(packed)
     bvec = (bounds or FailureBounds()).as_array()
     outcomes = np.full((n, len(detectors), len(DIAGNOSIS_METRICS)), np.nan)
@@ -435,52 +477,67 @@ def _run(packed: list[_Packed], bounds: FailureBounds | None, traces: Sequence[i
     for i in wanted:
         if not 0 <= i < n:
             raise ScenarioError(f"scenario {i} does not exist (0..{n - 1})", key="traces")
-    groups: dict[tuple[C.Structure, int, float], list[int]] = {}
+    keyed: dict[tuple[C.Structure, int, float], list[int]] = {}
     for i, pk in enumerate(packed):
-        groups.setdefault((pk.structure, pk.steps, pk.dt), []).append(i)
+        keyed.setdefault((pk.structure, pk.steps, pk.dt), []).append(i)
+    C.warm([(key[0], _compile_call(key, packed[idx[0]], bvec)) for key, idx in keyed.items()],
+           compile_processes)
     n_threads = threads or default_threads()
-    raw: dict[int, FloatArray] = {}
-    stacked = {key: {name: _stack([packed[i].arrays[name] for i in idx], _PADS.get(name, 0.0))
-                     for name in _ARGUMENTS} for key, idx in groups.items()}
-    C.warm([(key[0], _compile_call(key, stacked[key], bvec)) for key in groups], n_threads)
     with ThreadPoolExecutor(max_workers=n_threads) as pool:
-        for (structure, steps, dt), idx in groups.items():
-            kernel = C.kernel(structure)
-            args = stacked[structure, steps, dt]
-            gout = np.full((len(idx), len(L.OUT_NAMES)), np.nan)
-            gstat = np.zeros(len(idx), np.int64)
-            slots = np.full(len(idx), -1, np.int64)
-            mine = [i for i in wanted if i in set(idx)]
-            for s_, i in enumerate(mine):
-                slots[idx.index(i)] = s_
-            n_state = len(packed[idx[0]].state_names)
-            n_samples = steps // trace_every + 1
-            tr = np.full((max(len(mine), 1), n_samples if mine else 1,
-                          L.N_TRACE_FIXED + n_state if mine else 1), np.nan)
-            # Interleaved blocks balance the load (diverged runs stop early).
-            n_blocks = min(len(idx), 4 * n_threads)
-            edges = np.linspace(0, len(idx), n_blocks + 1).astype(int)
-            jobs = [pool.submit(kernel, steps, dt, *(args[name][a:b] for name in _ARGUMENTS),
-                                bvec, slots[a:b], trace_every, tr, gout[a:b], gstat[a:b])
-                    for a, b in itertools.pairwise(edges) if b > a]
-            for job in jobs:
+        groups = [_submit(pool, key, idx, packed, wanted, trace_every, bvec, n_threads)
+                  for key, idx in keyed.items()]
+        raw: dict[int, FloatArray] = {}
+        for g in groups:
+            for job in g.jobs:
                 job.result()
-            out[np.array(idx)] = gout
-            status[np.array(idx)] = gstat
-            if structure.monitor is monitor_stage and detectors:
-                _outcomes(args["pmon"], args["smon"], outcomes, idx)
-            for s_, i in enumerate(mine):
-                raw[i] = tr[s_]
+            out[np.array(g.idx)] = g.out
+            status[np.array(g.idx)] = g.status
+            if g.structure.monitor is monitor_stage and detectors:
+                _outcomes(g.args["pmon"], g.args["smon"], outcomes, g.idx)
+            raw.update({i: g.traces[s_] for s_, i in enumerate(g.traced)})
+            if progress is not None:
+                progress(len(g.idx))
     return _Run(out, status, outcomes, raw)
 
 
-def _compile_call(key: tuple[C.Structure, int, float], args: dict[str, FloatArray],
-                  bvec: FloatArray) -> tuple[Any, ...]:
-    """The arguments of a kernel call over no scenario (of the group's types: it compiles)."""
+def _submit(pool: ThreadPoolExecutor, key: tuple[C.Structure, int, float], idx: list[int],
+            packed: list[_Packed], wanted: list[int], trace_every: int, bvec: FloatArray,
+            n_threads: int) -> _Group:
+    """Stack one group's arrays and queue its blocks on the pool."""
+    structure, steps, dt = key
+    args = {name: _stack([packed[i].arrays[name] for i in idx], _PADS.get(name, 0.0))
+            for name in _ARGUMENTS}
+    for i in idx:  # stacked: the per-scenario copies are no longer needed
+        packed[i].arrays.clear()
+    members = set(idx)
+    traced = [i for i in wanted if i in members]
+    slots = np.full(len(idx), -1, np.int64)
+    for s_, i in enumerate(traced):
+        slots[idx.index(i)] = s_
+    n_state = len(packed[idx[0]].state_names)
+    # the group's traced runs share one array (a kept result's arrays are views of it)
+    tr = (np.full((len(traced), steps // trace_every + 1, L.N_TRACE_FIXED + n_state), np.nan)
+          if traced else np.full((1, 1, 1), np.nan))
+    g = _Group(structure, idx, args, np.full((len(idx), len(L.OUT_NAMES)), np.nan),
+               np.zeros(len(idx), np.int64), traced, tr)
+    kernel = C.kernel(structure)
+    # Interleaved blocks balance the load (diverged runs stop early).
+    edges = np.linspace(0, len(idx), min(len(idx), 4 * n_threads) + 1).astype(int)
+    g.jobs = [pool.submit(kernel, steps, dt, *(args[name][a:b] for name in _ARGUMENTS), bvec,
+                          slots[a:b], trace_every, tr, g.out[a:b], g.status[a:b])
+              for a, b in itertools.pairwise(edges) if b > a]
+    return g
+
+
+def _compile_call(key: tuple[C.Structure, int, float], one: _Packed, bvec: FloatArray
+                  ) -> tuple[Any, ...]:
+    """The arguments of a kernel call over no scenario, of the group's types (``one``: a
+    scenario of the group): the call compiles the kernel."""
     _structure, steps, dt = key
-    return (steps, dt, *(args[name][:0] for name in _ARGUMENTS), bvec,
-            np.zeros(0, np.int64), 1, np.zeros((1, 1, 1)), np.zeros((0, len(L.OUT_NAMES))),
-            np.zeros(0, np.int64))
+    return (steps, dt,
+            *(_stack([one.arrays[name]], _PADS.get(name, 0.0))[:0] for name in _ARGUMENTS),
+            bvec, np.zeros(0, np.int64), 1, np.zeros((1, 1, 1)),
+            np.zeros((0, len(L.OUT_NAMES))), np.zeros(0, np.int64))
 
 
 def _outcomes(pmon: FloatArray, smon: FloatArray, outcomes: FloatArray, idx: list[int]

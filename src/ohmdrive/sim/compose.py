@@ -24,12 +24,12 @@ import hashlib
 import importlib
 import importlib.util
 import math
-import multiprocessing
 import os
+import pickle
+import subprocess
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -42,7 +42,7 @@ from ohmdrive.control.base import tracked_values
 from ohmdrive.diagnosis.leaves import no_monitor, no_monitor_end
 from ohmdrive.faults import actuator_rate, actuator_target
 from ohmdrive.faults.effect import actuator_affine, held_angle
-from ohmdrive.sensors import sensed_channels
+from ohmdrive.sensors import healthy_reading, sensed_channels
 from ohmdrive.vehicle.base import ModelLeaves
 from ohmdrive.vehicle.speed import speed_values
 
@@ -133,33 +133,52 @@ def kernel(structure: Structure) -> Callable[..., None]:
     return _load(structure)
 
 
-def warm(calls: Sequence[tuple[Structure, tuple[Any, ...]]], processes: int) -> None:
+def warm(calls: Sequence[tuple[Structure, tuple[Any, ...]]], processes: int = 1) -> None:
     """Make sure the kernels of the ``calls`` are compiled into the on-disk cache.
 
     Each call is a structure and arguments of its kernel (zero scenarios: the call only
-    compiles). The kernels not compiled yet in this cache folder (no ``.ready`` mark)
-    compile on up to ``processes`` processes when there are several of them (Numba compiles
-    one function at a time, holding the GIL), else here; each is marked once compiled. A
-    mark without Numba's files only costs a compilation at the first use.
+    compiles). With ``processes > 1`` the kernels not compiled yet in this cache folder (no
+    ``.ready`` mark) compile first in up to ``processes`` new interpreters
+    (``python -m ohmdrive.sim._warm``: started with ``subprocess``, so nothing of this
+    process is forked, and no ``__main__`` is imported again), since Numba compiles one
+    function at a time; then every call runs here, loading what they compiled (or compiling
+    what they did not: a failed worker only costs time). Each kernel is marked once
+    compiled; a mark without Numba's files only costs a compilation at the first use.
 
     Parameters
     ----------
     calls
         ``(structure, kernel arguments)`` pairs.
     processes
-        Processes to compile on.
+        Interpreters to compile in (1: here, one after the other).
     """
     todo = [c for c in calls if not _mark(c[0]).exists()]
-    # a daemonic process (a pool or Dask worker) may not start processes of its own
-    if processes > 1 and len(todo) > 1 and not multiprocessing.current_process().daemon:
-        with ProcessPoolExecutor(max_workers=min(processes, len(todo))) as pool:
-            list(pool.map(_compile, todo))
-    for call in todo:  # loads what the processes compiled; compiles here without them
-        _compile(call)
+    n = min(processes, len(todo))
+    if n > 1:
+        workers = []
+        for k in range(n):
+            proc = subprocess.Popen([sys.executable, "-m", "ohmdrive.sim._warm"],
+                                    stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL)
+            workers.append((proc, pickle.dumps(todo[k::n])))
+        for proc, payload in workers:
+            try:
+                proc.communicate(payload)
+            except OSError:  # pragma: no cover - the worker died early: compiled below
+                proc.kill()
+                proc.wait()
+    for call in todo:
+        compile_call(call)
 
 
-def _compile(call: tuple[Structure, tuple[Any, ...]]) -> None:
-    """Run one kernel call (compiling the kernel) and mark the kernel compiled."""
+def compile_call(call: tuple[Structure, tuple[Any, ...]]) -> None:
+    """Run one kernel call (compiling or loading the kernel) and mark the kernel compiled.
+
+    Parameters
+    ----------
+    call
+        The structure and the arguments of a kernel call over no scenario.
+    """
     structure, args = call
     kernel(structure)(*args)
     _mark(structure).touch()
@@ -176,10 +195,17 @@ def _load(st: Structure) -> Callable[..., None]:
     digest = _digest(st)
     name = f"ohmdrive_kernel_{digest}"
     path = cache_dir() / f"{name}.py"
-    if not path.exists():
+    if not path.exists():  # published once: Numba's index keys on the file's time and size
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(_TEMPLATE.read_text(encoding="utf-8"), encoding="utf-8")
-        os.replace(tmp, path)
+        try:
+            os.link(tmp, path)
+        except FileExistsError:  # another process published it first
+            pass
+        except OSError:  # pragma: no cover - a file system without hard links
+            os.replace(tmp, path)
+        finally:
+            tmp.unlink(missing_ok=True)
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:  # pragma: no cover - a file we just wrote
         raise OSError(f"cannot import the kernel {path}")
@@ -200,7 +226,8 @@ def _leaves(st: Structure) -> dict[str, Callable[..., Any]]:
             "law": st.law, "reference": st.reference, "speed_at": speed_values,
             "sense": sensed_channels, "affine": actuator_affine, "target": actuator_target,
             "rate": actuator_rate, "hold_at": held_angle, "monitor": st.monitor,
-            "monitor_end": st.monitor_end, "tracked": tracked_values}
+            "monitor_end": st.monitor_end, "tracked": tracked_values,
+            "healthy": healthy_reading}
 
 
 def _bindings(st: Structure) -> dict[str, Any]:

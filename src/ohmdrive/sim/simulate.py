@@ -20,6 +20,7 @@ from ohmdrive.faults.base import SensorFaultKind
 from ohmdrive.faults.effect import SIGNALS, actuator_affine, held_angle
 from ohmdrive.reference import Reference, ReferenceSample
 from ohmdrive.sensors import CHANNELS, Sensors, SensorSampler
+from ohmdrive.sim import layout as L
 from ohmdrive.sim.layout import TRACE_NAMES
 from ohmdrive.sim.result import SimulationResult
 from ohmdrive.vehicle.base import Measurement, VehicleModel
@@ -218,7 +219,7 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
     """
     steps = check_grid(duration, dt)
     z = loop.initial_state()
-    need = (steps + 1) * (z.size + 12) * 8
+    need = (steps + 1) * (z.size + len(TRACE_NAMES)) * 8
     if need > MAX_TRACE_BYTES:
         raise ScenarioError(f"{steps:,} steps would need {need / 2**30:.0f} GiB of traces "
                             f"(limit {MAX_TRACE_BYTES / 2**30:.0f} GiB): shorten the run or "
@@ -234,9 +235,7 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
             f.begin_step(k, t, z)
             s1 = f(t, z, first=True)
         states[k] = z
-        rec[k] = (t, s1.ref.pos, s1.ref.vel, s1.ref.acc, s1.pos, s1.vel, s1.v, s1.delta,
-                  s1.vx, f.tracked_gain(s1), s1.sensed.pos, s1.sensed.yaw,
-                  s1.sensed.yaw_rate)  # TRACE_NAMES
+        _record(rec[k], t, s1, f.tracked_gain(s1))
         if _diverged(z, s1):
             diverged_at = t
             break
@@ -253,6 +252,16 @@ def simulate(loop: ClosedLoop, duration: float, dt: float,
                                                          f.sampler.fault_error,
                                                          f.sampler.valid)
     return assemble_result(loop, dt, states, rec, diverged_at, sensor)
+
+
+def _record(row: FloatArray, t: float, s: _Stage, gain: float) -> None:
+    """One row of :data:`~ohmdrive.sim.layout.TRACE_NAMES` from a step's first stage."""
+    row[L.T_T], row[L.T_REF], row[L.T_REF_DOT], row[L.T_REF_DDOT] = (t, s.ref.pos, s.ref.vel,
+                                                                      s.ref.acc)
+    row[L.T_POS], row[L.T_VEL], row[L.T_CMD], row[L.T_DELTA] = s.pos, s.vel, s.v, s.delta
+    row[L.T_VX], row[L.T_GAIN] = s.vx, gain
+    row[L.T_POS_MEAS], row[L.T_YAW_MEAS], row[L.T_R_MEAS] = (s.sensed.pos, s.sensed.yaw,
+                                                             s.sensed.yaw_rate)
 
 
 def _diverged(z: FloatArray, stage: _Stage) -> bool:

@@ -27,6 +27,9 @@ from ohmdrive.vehicle.base import Measurement
 
 FloatArray = NDArray[np.float64]
 _WINDOW = 60  # samples (0.25 m apart) searched around the previous foot point
+#: Samples of the path seen from the anchored frame, behind and ahead of the foot point
+#: (10 m and 80 m): ahead covers the MPC's prediction horizon (1.5 s at up to 50 m/s)
+_BEHIND, _AHEAD = 40, 320
 
 
 class LocalPath:
@@ -94,11 +97,17 @@ class LocalPath:
         i, fx, fy, heading, _ = self.foot(px, py)
         self.i0 = i
         self.origin = (fx, fy, heading)
-        lo, hi = max(i - _WINDOW, 0), min(i + _WINDOW, self.x.size)
+        lo, hi = max(i - _BEHIND, 0), min(i + _AHEAD, self.x.size)
         c, s = math.cos(heading), math.sin(heading)
         dx, dy = self.x[lo:hi] - fx, self.y[lo:hi] - fy
-        self._lx, self._ly = dx * c + dy * s, -dx * s + dy * c
-        self._lo, self._hi = lo, hi
+        lx, ly = dx * c + dy * s, -dx * s + dy * c
+        # the path is a graph y(x) only while x increases: cut where it turns back
+        back = np.flatnonzero(np.diff(lx) <= 0.0)
+        first = int(back[back < i - lo][-1]) + 1 if np.any(back < i - lo) else 0
+        ahead = back[back >= i - lo]
+        last = max(int(ahead[0]) + 1, min(i - lo + 2, lx.size)) if ahead.size else lx.size
+        self._lx, self._ly = lx[first:last], ly[first:last]
+        self._lo, self._hi = lo + first, lo + last
 
     def evaluate_at(self, x: float) -> tuple[float, float, float]:
         """``y``, ``dy/dx`` and ``d2y/dx2`` of the path at local abscissa ``x`` (anchored frame).
@@ -171,6 +180,31 @@ class LocalFrameController(Controller):
     def initial_state(self) -> FloatArray:
         return self.inner.initial_state()
 
+    def _local(self, t: float, m: Measurement) -> tuple[Measurement, ReferenceSample]:
+        """``m`` and the path's reference in the frame anchored at the car's foot point."""
+        self.path.anchor(m.station, m.pos)
+        local = self.path.to_local(m)
+        return local, self._reference.sample(t, local)
+
+    def sample(self, t: float, m: Measurement, ref: ReferenceSample | None) -> None:
+        """The inner controller's sample (the MPCs solve their QP here), in the frame
+        anchored at the car.
+
+        Parameters
+        ----------
+        t
+            Time of the step [s].
+        m
+            Measurement with the global pose, at the start of the step.
+        ref
+            Reference sample (unused: the inner controller tracks the path).
+        """
+        self.inner.sample(t, *self._local(t, m))
+
+    def diagnostics(self) -> dict[str, float]:
+        """The inner controller's run counters (MPC: solves, slack steps, fallbacks)."""
+        return self.inner.diagnostics()
+
     def evaluate(self, t: float, z: FloatArray, m: Measurement, ref: ReferenceSample | None
                  ) -> tuple[float, FloatArray]:
         """The inner controller's command and state derivative, in the frame anchored at the car.
@@ -186,9 +220,7 @@ class LocalFrameController(Controller):
         ref
             Reference sample (unused: the inner controller tracks the path).
         """
-        self.path.anchor(m.station, m.pos)
-        local = self.path.to_local(m)
-        return self.inner.evaluate(t, z, local, self._reference.sample(t, local))
+        return self.inner.evaluate(t, z, *self._local(t, m))
 
 
 @dataclass(frozen=True)

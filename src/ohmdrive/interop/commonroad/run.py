@@ -21,6 +21,7 @@ import numpy as np
 from ohmdrive.errors import NoPathError, ScenarioError
 from ohmdrive.faults import Actuator, ActuatorFaultKind
 from ohmdrive.faults.base import SensorFaultKind
+from ohmdrive.interop.commonroad import require
 from ohmdrive.interop.commonroad.check import check, steps_in_goal
 from ohmdrive.interop.commonroad.drive import (
     FootPointReference,
@@ -215,8 +216,9 @@ def simulate_scenario(s: Scenario, task: Task | None = None, plan: CRPlan | None
     ------
     ScenarioError, NoPathError
         As :func:`plan_scenario`; a ``simulation.dt`` that does not divide the scenario's
-        time step is a ScenarioError.
+        time step is a ScenarioError, and so is a missing drivability checker (the extra).
     """
+    require("commonroad_dc", s.source)  # the checks need it: say so before any work
     try:
         vehicle_type = vehicle_type_of(s.params)
     except ScenarioError as exc:
@@ -402,8 +404,9 @@ def _cross_track(run: CRRun) -> np.ndarray:
 
 
 def trace_frame(run: CRRun) -> Any:
-    """``trace.csv``: the run's signals with global ``x, y``, frame ``s, d`` and the
-    cross-track error to the plan.
+    """``trace.csv``: the run's signals with global ``x, y``, frame ``s_frenet, d_frenet``
+    (not ``d``: the actuator fault's offset is a signal of the run) and the cross-track
+    error to the plan.
 
     Parameters
     ----------
@@ -414,8 +417,8 @@ def trace_frame(run: CRRun) -> Any:
     s, d = run.plan.corridor.frame.to_frenet(run.result["X"], run.result["Y"])
     df.insert(1, "x", run.result["X"])
     df.insert(2, "y_global", run.result["Y"])
-    df["s"] = s
-    df["d"] = d
+    df["s_frenet"] = s
+    df["d_frenet"] = d
     df["cross_track_error"] = _cross_track(run)
     return df
 
