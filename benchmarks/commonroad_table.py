@@ -39,6 +39,10 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "backstepping (CG)": {"controller": {"kind": "backstepping"}},
     "smc (preview 0.2 s)": {"controller.kind": "smc"},
     "smc (CG)": {"controller": {"kind": "smc"}},
+    "lqi": {"controller": {"kind": "lqi"}},
+    "smc-integral": {"controller": {"kind": "smc-integral"}},
+    "mpc": {"controller": {"kind": "mpc"}},
+    "mpc-offset-free": {"controller": {"kind": "mpc-offset-free"}},
 }
 #: Its closed loop runs at sub-millisecond RK4 steps (0.3 m/s): in the main table only
 SLOW = {"USA_US101-4_1_T-1"}

@@ -376,6 +376,9 @@ def test_b471_refused_with_the_missing_capability(tmp_path: Path,
     # 17^2 / (2 x 20.5) = 7.05 m/s^2: more than the minimum-time profile's 6 m/s^2 too
     assert "stopping within the 20.5 m before the blocked stretch takes 7.0 m/s^2" in err
     assert "keeping the lane, the ego's gap closes" in err
+    assert err.rstrip().endswith("missing capability: a speed plan that brakes harder than "
+                                 "6 m/s^2 (the firmest ohmdrive plans) to wait for the "
+                                 "traffic, then passes the obstacle")
 
 
 @needs_shared
@@ -466,5 +469,7 @@ def test_us101_keeps_the_lane_in_the_gap_and_slows_into_the_goal() -> None:
 @needs_shared
 def test_flensburg_refused_with_the_missing_capability() -> None:
     with pytest.raises(NoPathError, match=re.escape(
-            "no speed profile reaches the goal region in its time window [9.9, 10] s")):
+            "no speed profile reaches the goal region in its time window [9.9, 10] s")) as info:
         simulate_scenario(xml_scenario(SHARED / "DEU_Flensburg-15_1_T-1.xml"))
+    assert "not tried, a missing capability: a minimum-curvature line across the oncoming " \
+           "lane" in str(info.value)

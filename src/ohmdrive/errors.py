@@ -80,9 +80,11 @@ class BlockedRoadError(NoPathError):
     message, key, file
         As :class:`OhmdriveError`.
     blockers
-        Indices of the obstacle boxes in the way.
+        Indices of the obstacle boxes in the way (the planner's boxes: on a CommonRoad
+        road, the message names the CommonRoad obstacles they come from).
     start, end
-        The stretch of road they block [m along the road, from its start].
+        The stretch of road they block [m along the planner's road, from its start: on a
+        CommonRoad road, from the ego's station].
     """
 
     blockers: tuple[int, ...] = ()

@@ -472,7 +472,9 @@ def _longitudinal_need(entry: Callable[[float, float, float], float], latest: fl
             f"m/s^2 along the road as well (its +{limits.accel:g}/-{limits.decel:g} "
             f"scaled together), with no steering reserve for the feedback and no lateral "
             f"limit: beyond what ohmdrive plans (the KS models of CommonRoad's three cars "
-            f"bound the braking by {KS_MAX_ACCEL:g} m/s^2)")
+            f"bound the braking by {KS_MAX_ACCEL:g} m/s^2); not tried, a missing "
+            "capability: a minimum-curvature line across the oncoming lane (ohmdrive's "
+            "stays within the ego lanelet)")
 
 
 def _station_min(s: FloatArray, at: FloatArray, value: FloatArray) -> FloatArray:
@@ -731,11 +733,19 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
             gap = exc
         low = CRUISE_SCALES[-1] * task.start.v
         v0 = task.start.v
-        raise NoPathError(f"{first.message}; nor at cruise speeds capped down to "
-                          f"{low:.3g} m/s (each reached from {v0:g} m/s braking at "
-                          f"{DECEL:g} m/s^2: {v0 * v0 / (2.0 * DECEL):.0f} m to stop"
-                          f"{_stopping_need(first, v0)}); nor {gap.message}",
-                          key=first.key, file=task.source)
+        message = (f"{first.message}; nor at cruise speeds capped down to {low:.3g} m/s "
+                   f"(each reached from {v0:g} m/s braking at {DECEL:g} m/s^2: "
+                   f"{v0 * v0 / (2.0 * DECEL):.0f} m to stop{_stopping_need(first, v0)}); "
+                   f"nor {gap.message}")
+        if isinstance(first, BlockedRoadError) and first.start > 0.0 \
+                and v0 * v0 / (2.0 * first.start) > MIN_TIME.decel:
+            message += (f"; missing capability: a speed plan that brakes harder than "
+                        f"{MIN_TIME.decel:g} m/s^2 (the firmest ohmdrive plans) to wait for "
+                        "the traffic, then passes the obstacle")
+        if isinstance(first, BlockedRoadError):
+            raise BlockedRoadError(message, key=first.key, file=task.source,
+                                   blockers=first.blockers, start=first.start, end=first.end)
+        raise NoPathError(message, key=first.key, file=task.source)
     raise first
 
 
