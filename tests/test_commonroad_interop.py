@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -473,3 +474,36 @@ def test_flensburg_refused_with_the_missing_capability() -> None:
         simulate_scenario(xml_scenario(SHARED / "DEU_Flensburg-15_1_T-1.xml"))
     assert "not tried, a missing capability: a minimum-curvature line across the oncoming " \
            "lane" in str(info.value)
+
+
+@settings(max_examples=50, deadline=None)
+@given(length=st.floats(0.3, 20.0), width=st.floats(0.3, 3.0), angle=st.floats(-3.2, 3.2))
+def test_densified_outline_is_the_same_polygon_sampled_finely(length: float, width: float,
+                                                              angle: float) -> None:
+    from ohmdrive.interop.commonroad.planner import EDGE_STEP, densified
+
+    rect = shapely.affinity.rotate(shapely.box(-length / 2, -width / 2, length / 2, width / 2),
+                                   angle, use_radians=True)
+    corners = np.asarray(rect.exterior.coords)[:-1]
+    dense = densified(corners)
+    ring = np.vstack([dense, dense[:1]])
+    assert np.max(np.hypot(*np.diff(ring, axis=0).T)) <= EDGE_STEP + 1e-12
+    assert all(rect.exterior.distance(shapely.Point(p)) < 1e-9 for p in dense)
+    assert shapely.Polygon(dense).symmetric_difference(rect).area < 1e-9
+    assert dense.shape[0] >= 2.0 * (length + width) / EDGE_STEP
+
+
+def test_the_lane_change_gets_the_turning_limit_the_road_leaves() -> None:
+    from types import SimpleNamespace
+
+    from ohmdrive.interop.commonroad.planner import PlanOptions, _turning_left
+
+    frame = SimpleNamespace(s=np.arange(0.0, 100.0, 1.0), kappa=np.full(100, 0.1))
+    corridor: Any = SimpleNamespace(frame=frame)
+    task: Any = SimpleNamespace(source="x.xml")
+    assert _turning_left(corridor, 0.0, 50.0, PlanOptions(), task) == 0.0  # no car limit
+    # 1/5 - 0.1 = 0.1 1/m left: a 10 m radius for the lane change
+    assert _turning_left(corridor, 0.0, 50.0, PlanOptions(min_turning_radius=5.0),
+                         task) == pytest.approx(10.0)
+    with pytest.raises(NoPathError, match=r"beyond the car.s turning limit \(radius 12.00 m\)"):
+        _turning_left(corridor, 0.0, 50.0, PlanOptions(min_turning_radius=12.0), task)

@@ -130,6 +130,10 @@ class PlanOptions:
         kinematic steering rate of the path within ``STEER_SHARE`` of it (``inf``: no cap).
         CommonRoad's KS feasibility check bounds the same rate (0.4 rad/s for its three
         cars).
+    min_turning_radius
+        The car's minimum turning radius [m] (``wheelbase / tan(steer_max)``; 0: no limit):
+        the planner bounds the lane change's curvature by what the road's own curvature
+        leaves of it.
     """
 
     max_lateral_accel: float = 3.0
@@ -137,6 +141,7 @@ class PlanOptions:
     max_lateral_jerk: float = DEFAULT_LATERAL_JERK
     wheelbase: float = 2.579
     max_steer_rate: float = math.inf
+    min_turning_radius: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -587,6 +592,30 @@ def _gap_profile_at(task: Task, corridor: Corridor, goal: GoalWindow, s0: float,
     return _Profile(s[keep], sigma[keep], vel[keep], times[keep])
 
 
+#: Largest spacing [m] of the points along an obstacle's edges mapped into ``(s, d)``: on a
+#: curve of radius r a straight edge bulges by up to L^2 / (8 r) between two points L apart
+#: (1 mm at 0.25 m and r = 7 m), which the points' ``(s, d)`` extent would miss
+EDGE_STEP = 0.25
+
+
+def densified(polygon: FloatArray, step: float = EDGE_STEP) -> FloatArray:
+    """The polygon's vertices with points inserted along every edge, at most ``step`` apart.
+
+    Parameters
+    ----------
+    polygon
+        Vertices (K, 2), not closed.
+    step
+        Largest spacing [m].
+    """
+    nxt = np.roll(polygon, -1, axis=0)
+    counts = np.maximum(1, np.ceil(np.hypot(*(nxt - polygon).T) / step).astype(np.int64))
+    parts = [polygon[i] + np.outer(np.arange(c) / c, nxt[i] - polygon[i])
+             for i, c in enumerate(counts)]
+    out: FloatArray = np.concatenate(parts)
+    return out
+
+
 def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, length: float,
                     ego: Ego, labels: list[str]) -> list[Obstacle]:
     """Planner boxes; ``labels`` receives what each one stands for."""
@@ -600,13 +629,14 @@ def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, l
     boxes: list[Obstacle] = []
     labels.clear()
     for tr in task.obstacles:
-        polys = [tr.footprint(int(n)) for n in steps]
+        outline = densified(tr.outline)  # edges bulge between vertices on a curve
+        polys = [tr.footprint(int(n), outline) for n in steps]
         have = [k for k, p in enumerate(polys) if p is not None]
         if not have:
             continue
         pts = np.concatenate([polys[k] for k in have])
         ps, pd = frame.to_frenet(pts[:, 0], pts[:, 1])
-        nv = tr.outline.shape[0]
+        nv = outline.shape[0]
         ps, pd = ps.reshape(-1, nv), corridor.y_of_d(pd.reshape(-1, nv))
         s_lo, s_hi = ps.min(1) - s0, ps.max(1) - s0
         y_lo, y_hi = pd.min(1), pd.max(1)
@@ -872,6 +902,23 @@ def _lateral_budgets(corridor: Corridor, prof: _Profile, s0: float, length: floa
             float(np.min(j_left / v**3)) * speed**3)
 
 
+def _turning_left(corridor: Corridor, s0: float, length: float, opts: PlanOptions,
+                  task: Task) -> float:
+    """The turning radius [m] the lane change may use: the car's curvature limit less the
+    road's largest curvature over the planned stretch (0: no limit)."""
+    if opts.min_turning_radius <= 0.0:
+        return 0.0
+    frame = corridor.frame
+    ahead = (frame.s >= s0) & (frame.s <= s0 + length)
+    road = float(np.max(np.abs(frame.kappa[ahead]))) if ahead.any() else 0.0
+    left = 1.0 / opts.min_turning_radius - road
+    if left <= 0.0:
+        raise NoPathError(f"the road's curvature ({road:.3f} 1/m) is beyond the car's "
+                          f"turning limit (radius {opts.min_turning_radius:.2f} m)",
+                          key="vehicle", file=task.source)
+    return 1.0 / left
+
+
 def _plan_path_at(task: Task, corridor: Corridor, window: GoalWindow, s0: float, d0: float,
                   prof: _Profile, constant: bool, ego_length: float, ego_width: float,
                   opts: PlanOptions, oncoming: bool, began: float, v_top: float,
@@ -888,7 +935,8 @@ def _plan_path_at(task: Task, corridor: Corridor, window: GoalWindow, s0: float,
     # the fastest speed of the profile: the planner's curvature and jerk bounds at it hold at
     # every slower speed too
     ego = Ego(length=ego_length, width=ego_width, speed=max(float(prof.v.max()), V_MIN),
-              margin=opts.margin)
+              margin=opts.margin, min_turning_radius=_turning_left(corridor, s0, length, opts,
+                                                                  task))
     labels: list[str] = []
     boxes = _obstacle_boxes(task, corridor, prof, s0, length, ego, labels)
     w = corridor.lane_width

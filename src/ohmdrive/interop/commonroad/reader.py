@@ -86,13 +86,16 @@ class Track:
     y: FloatArray
     psi: FloatArray
 
-    def footprint(self, step: int) -> FloatArray | None:
+    def footprint(self, step: int, outline: FloatArray | None = None) -> FloatArray | None:
         """Global polygon (K, 2) at time step ``step``, None where the obstacle does not exist.
 
         Parameters
         ----------
         step
             Time step.
+        outline
+            Points in the obstacle's frame to place instead of :attr:`outline` (its edges
+            sampled more densely, say).
         """
         if self.static:
             k = 0
@@ -102,7 +105,8 @@ class Track:
                 return None
         c, s = np.cos(self.psi[k]), np.sin(self.psi[k])
         rot = np.array([[c, -s], [s, c]])
-        out: FloatArray = self.outline @ rot.T + np.array([self.x[k], self.y[k]])
+        shape = self.outline if outline is None else outline
+        out: FloatArray = shape @ rot.T + np.array([self.x[k], self.y[k]])
         return out
 
     @property

@@ -118,8 +118,17 @@ def plan_scenario(s: Scenario) -> tuple[Task, CRPlan]:
     task = read_task(src.path, src.planning_problem)
     opts = PlanOptions(max_lateral_accel=src.max_lateral_accel, margin=src.margin,
                        max_lateral_jerk=src.max_lateral_jerk,
-                       wheelbase=s.params.wheelbase, max_steer_rate=s.params.steer_rate_max)
+                       wheelbase=s.params.wheelbase, max_steer_rate=s.params.steer_rate_max,
+                       min_turning_radius=_turning_radius(s))
     return task, plan_task(task, s.params.length, s.params.width, opts)
+
+
+def _turning_radius(s: Scenario) -> float:
+    """The car's minimum turning radius [m] (0 for a steering limit of 90 degrees or none)."""
+    steer = s.params.steer_max
+    if not math.isfinite(steer) or steer >= 0.5 * math.pi:
+        return 0.0
+    return s.params.wheelbase / math.tan(steer)
 
 
 @dataclass(frozen=True, eq=False)
