@@ -507,3 +507,34 @@ def test_the_lane_change_gets_the_turning_limit_the_road_leaves() -> None:
                          task) == pytest.approx(10.0)
     with pytest.raises(NoPathError, match=r"beyond the car.s turning limit \(radius 12.00 m\)"):
         _turning_left(corridor, 0.0, 50.0, PlanOptions(min_turning_radius=12.0), task)
+
+
+def test_a_set_based_prediction_is_refused(scenarios: dict[str, Path], tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    from commonroad.common.file_reader import CommonRoadFileReader
+    from commonroad.common.file_writer import CommonRoadFileWriter, OverwriteExistingFile
+    from commonroad.geometry.shape import Rectangle
+    from commonroad.prediction.prediction import Occupancy, SetBasedPrediction
+
+    scenario, problems = CommonRoadFileReader(str(scenarios["curve-slow-car"])).open()
+    car = scenario.obstacle_by_id(20)
+    car.prediction = SetBasedPrediction(1, [Occupancy(1, Rectangle(4.5, 1.8))])
+    bad = tmp_path / "set-based.xml"
+    CommonRoadFileWriter(scenario, problems).write_to_file(str(bad),
+                                                           OverwriteExistingFile.ALWAYS)
+    err = _refused(bad, tmp_path, capsys)
+    assert err.endswith("obstacle 20: has a set-based prediction (occupancy sets); ohmdrive "
+                        "reads trajectory predictions only")
+
+
+def test_a_shape_group_is_its_convex_hull() -> None:
+    from commonroad.geometry.shape import Rectangle, ShapeGroup
+
+    from ohmdrive.interop.commonroad.reader import _outline
+
+    group = ShapeGroup([Rectangle(2.0, 1.0, np.array([0.0, 0.0])),
+                        Rectangle(1.0, 3.0, np.array([3.0, 0.5]))])
+    outline = _outline(group)
+    hull = shapely.union(*[s.shapely_object for s in group.shapes]).convex_hull
+    poly = shapely.Polygon(outline)
+    assert poly.is_valid and poly.symmetric_difference(hull).area < 1e-9

@@ -218,8 +218,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("simulate", help="simulate one scenario file",
                        description="Simulate a scenario; write DIR/trace.csv, "
                                    "DIR/metrics.json, DIR/scenario.toml, DIR/run.json and "
-                                   "DIR/report.html (a CommonRoad file: DIR/solution.xml "
-                                   "and DIR/check.json instead of the last three).")
+                                   "DIR/report.html (a CommonRoad file: DIR/trace.csv, "
+                                   "DIR/solution.xml, DIR/check.json and DIR/run.png).")
     p.add_argument("scenario", type=Path, help="scenario TOML file or CommonRoad XML file")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     _planning_problem_option(p)

@@ -282,8 +282,14 @@ def _outline(shape: Any) -> FloatArray:
         a = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
         r = shape.radius / np.cos(np.pi / 16)  # the 16-gon that contains the circle
         return np.column_stack([r * np.cos(a), r * np.sin(a)])
-    verts = np.concatenate(_polygon(shape))
-    return np.asarray(verts, dtype=np.float64)
+    parts = _polygon(shape)
+    verts = np.asarray(np.concatenate(parts), dtype=np.float64)
+    if len(parts) > 1:  # a shape group: its convex hull, one valid polygon that holds all
+        import shapely
+
+        hull = shapely.MultiPoint(verts).convex_hull
+        return np.asarray(hull.exterior.coords, dtype=np.float64)[:-1]
+    return verts
 
 
 def _track(obstacle: Any, static: bool) -> Track:
@@ -296,7 +302,12 @@ def _track(obstacle: Any, static: bool) -> Track:
         outline = outline @ np.array([[c, -s], [s, c]]).T + centre
     states = [obstacle.initial_state]
     if not static and obstacle.prediction is not None:
-        states += list(obstacle.prediction.trajectory.state_list)
+        trajectory = getattr(obstacle.prediction, "trajectory", None)
+        if trajectory is None:
+            raise ScenarioError("has a set-based prediction (occupancy sets); ohmdrive reads "
+                                "trajectory predictions only",
+                                key=f"obstacle {obstacle.obstacle_id}")
+        states += list(trajectory.state_list)
     steps = np.array([int(st.time_step) for st in states], dtype=np.int64)
     pos = np.array([np.asarray(st.position, dtype=np.float64) for st in states])
     psi = np.array([float(getattr(st, "orientation", 0.0) or 0.0) for st in states])
@@ -385,8 +396,11 @@ def read_task(path: str | Path, problem_id: int | None = None) -> Task:
                   for i, s in enumerate(pp.goal.state_list))
     net = scenario.lanelet_network
     lanelets = {int(ll.lanelet_id): _lanelet(ll) for ll in net.lanelets}
-    obstacles = tuple([_track(o, True) for o in scenario.static_obstacles]
-                      + [_track(o, False) for o in scenario.dynamic_obstacles])
+    try:
+        obstacles = tuple([_track(o, True) for o in scenario.static_obstacles]
+                          + [_track(o, False) for o in scenario.dynamic_obstacles])
+    except ScenarioError as exc:
+        raise exc.in_file(str(path)) from None
     return Task(source=str(path), scenario_id=str(scenario.scenario_id), dt=float(scenario.dt),
                 lanelets=lanelets, obstacles=obstacles, problem_id=int(problem_id),
                 start=start, goals=goals, cr_scenario=scenario, cr_problem=pp)
