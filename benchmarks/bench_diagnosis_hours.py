@@ -21,6 +21,12 @@ The held-out measurement through the batch runner (the compiled monitor in the k
 CUSUM and GLR at the default 3600 s; nothing cached)::
 
     python benchmarks/bench_diagnosis_hours.py batch --runs 3600 --threads 2 --out fa.json
+
+The adaptive law's residual (rbf-ftc's ``h^ / theta^``): its normalisation and tail fit
+(``ohmdrive.diagnosis.calibration.ADAPTIVE``) on the ``calib`` runs through the batch
+runner, from the traced estimates (nothing cached)::
+
+    python benchmarks/bench_diagnosis_hours.py adaptive --runs 150 --threads 2
 """
 
 from __future__ import annotations
@@ -41,10 +47,13 @@ from ohmdrive.diagnosis.detection import METHODS, detect
 from ohmdrive.diagnosis.monitor import (
     Blocks,
     DiagnosisConfig,
+    adaptive_alarms,
+    adaptive_window_blocks,
     bank_detect,
     bank_residuals,
     block_count,
     block_layout,
+    compensated_offset,
     conclude,
     make_blocks,
     n_channels,
@@ -267,6 +276,69 @@ def cmd_batch(args: argparse.Namespace) -> None:
         Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
 
 
+def adaptive_offsets(runs: list[Scenario], threads: int, config: DiagnosisConfig
+                     ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``(times, h^ / theta^)`` per block of each run, from the batch runner's traces of the
+    estimates at each block's availability step (as the monitor samples them)."""
+    res = simulate_batch(runs, traces=range(len(runs)), threads=threads)
+    assert not (res.status & 1).any(), "a calibration run diverged"
+    out = []
+    for i, s in enumerate(runs):
+        plant = plant_of(s)
+        block, half, lag = block_layout(plant, config.sample_time)
+        n = block_count(round(s.duration / s.dt) + 1, plant, config.sample_time)
+        due = np.arange(1, n + 1) * block - half + block - 1 + lag
+        tr = res.traces[i]
+        out.append((due * s.dt, compensated_offset(tr["state.theta_hat"].to_numpy()[due],
+                                                   tr["state.h_hat"].to_numpy()[due])))
+    return out
+
+
+def cmd_adaptive(args: argparse.Namespace) -> None:
+    """Fit the adaptive residual's scale (fault-free RMS of the change of ``h^ / theta^``
+    over the window) and the tail of its test on the ``calib`` runs."""
+    config = DiagnosisConfig()
+    w = adaptive_window_blocks(config)
+    t0 = time.perf_counter()
+    loads = [os.getloadavg()[0]]
+    data: list[tuple[np.ndarray, np.ndarray]] = []
+    for a in range(0, args.runs, args.chunk):
+        runs = [scenario("calib", i) for i in range(a, min(a + args.chunk, args.runs))]
+        data += adaptive_offsets(runs, args.threads, config)
+        loads.append(os.getloadavg()[0])
+    changes = []
+    seconds = 0.0
+    for times, c in data:
+        ok = times >= config.warmup
+        cc = c[ok]
+        changes.append(cc[w:] - cc[:-w])
+        seconds += float(np.count_nonzero(ok)) * config.sample_time
+    scale = float(np.sqrt(np.mean(np.concatenate(changes) ** 2)))
+    grid = np.arange(1.0, 20.0, 0.5)
+    counts = []
+    for level in grid:
+        n = sum(int(adaptive_alarms(c, times, float(level), w, config.warmup, scale).sum())
+                for times, c in data)
+        counts.append(n)
+        if n == 0:
+            break
+    counts_a = np.array(counts, dtype=float)
+    g = grid[: len(counts_a)]
+    rate = counts_a / seconds
+    ok_ = counts_a >= 5
+    use = ok_ & (g >= np.median(g[ok_]))  # the tail: upper half of the levels with >= 5
+    b, a_ = np.polyfit(g[use], np.log(rate[use]), 1)
+    out = {"runs": len(data), "hours": seconds / 3600.0, "window_blocks": w, "scale": scale,
+           "a": float(a_), "b": float(-b), "levels": g.tolist(), "alarms": counts,
+           "fitted_levels": g[use].tolist(), "wall_s": time.perf_counter() - t0,
+           "load_average": loads}
+    print(f"scale {scale:.6g} rad; rate(h) = exp({a_:.3f} - {-b:.3f} h) per second; alarms by "
+          f"level {dict(zip(g.tolist(), counts, strict=True))}")
+    print(f"{len(data)} runs, {seconds / 3600:.2f} h tested, {out['wall_s']:.0f} s wall, "
+          f"load {min(loads):.1f}-{max(loads):.1f}")
+    print(json.dumps(out))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -285,9 +357,13 @@ def main() -> None:
     b.add_argument("--chunk", type=int, default=200)
     b.add_argument("--interval", type=float, default=3600.0)
     b.add_argument("--out", default="")
+    ad = sub.add_parser("adaptive")
+    ad.add_argument("--runs", type=int, default=150)
+    ad.add_argument("--threads", type=int, default=2)
+    ad.add_argument("--chunk", type=int, default=10)
     args = ap.parse_args()
     {"simulate": cmd_simulate, "calibrate": cmd_calibrate, "evaluate": cmd_evaluate,
-     "batch": cmd_batch}[args.cmd](args)
+     "batch": cmd_batch, "adaptive": cmd_adaptive}[args.cmd](args)
 
 
 if __name__ == "__main__":

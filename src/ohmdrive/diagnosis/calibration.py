@@ -12,6 +12,12 @@ sensor noise and delay, lane changes and winding roads at 10-25 m/s) by
 The monitor watches ``n`` channels and alarms on any, so each channel gets the rate
 ``1 / (n T)`` for a target ``T`` of the whole monitor:
 ``h = (a + ln(n T)) / b``.
+
+The adaptive law's residual (rbf-ftc only, :func:`~ohmdrive.diagnosis.monitor.adaptive_alarms`)
+is not an innovation: it is the change over a window of the steering offset ``h^ / theta^``
+the law compensates, normalised by its fault-free RMS (:data:`ADAPTIVE`'s ``scale``), and its
+own tail fit gives its threshold the same way (``benchmarks/bench_diagnosis_hours.py
+adaptive``, on the ``calib`` runs through the batch runner).
 """
 
 from __future__ import annotations
@@ -48,6 +54,30 @@ CALIBRATION: MappingProxyType[str, TailFit] = MappingProxyType({
 })
 
 
+@dataclass(frozen=True)
+class AdaptiveFit:
+    """Normalisation and tail of the adaptive law's residual.
+
+    Attributes
+    ----------
+    scale : float
+        Fault-free RMS [rad] of the change of ``h^ / theta^`` over the design window
+        (:attr:`~ohmdrive.diagnosis.monitor.DiagnosisConfig.adaptive_window`).
+    tail : TailFit
+        Alarm rate of its windowed test per second against the normalised threshold.
+    """
+
+    scale: float
+    tail: TailFit
+
+
+# fitted by `python benchmarks/bench_diagnosis_hours.py adaptive` (docs/diagnosis.md) on the
+# same 150 fault-free `calib` runs (0.40 h), window 0.5 s: scale 0.000746 rad, alarms at
+# normalised levels 3-4.5 fitted (172, 90, 47, 12 alarms; 2 at 5, none at 5.5)
+ADAPTIVE = AdaptiveFit(scale=7.457e-4, tail=TailFit(
+    a=3.212, b=1.727, source="150 fault-free runs, 0.40 h, calib seeds, window 0.5 s"))
+
+
 def threshold(method: str, false_alarm_interval: float, channels: int,
               fit: TailFit | None = None) -> float:
     """Threshold of each channel's detector for a monitor-wide mean time between false
@@ -66,4 +96,23 @@ def threshold(method: str, false_alarm_interval: float, channels: int,
         A tail fit to use instead of the calibrated one of ``method``.
     """
     f = fit if fit is not None else CALIBRATION[method]
+    return max(0.0, (f.a + math.log(channels * false_alarm_interval)) / f.b)
+
+
+def adaptive_threshold(false_alarm_interval: float, channels: int,
+                       fit: TailFit | None = None) -> float:
+    """Threshold of the adaptive law's residual test (normalised by ``ADAPTIVE.scale``) for
+    a monitor-wide mean time between false alarms of ``false_alarm_interval`` [s] over
+    ``channels`` tests: ``h = (a + ln(n T)) / b`` with :data:`ADAPTIVE`'s tail, at least 0.
+
+    Parameters
+    ----------
+    false_alarm_interval
+        Target mean time ``T`` [s] between false alarms of the whole monitor, > 0.
+    channels
+        Number ``n`` of tests sharing the false-alarm budget, >= 1.
+    fit
+        A tail fit to use instead of the calibrated one.
+    """
+    f = fit if fit is not None else ADAPTIVE.tail
     return max(0.0, (f.a + math.log(channels * false_alarm_interval)) / f.b)

@@ -11,7 +11,9 @@ the packed parameters ``p`` and state ``s`` of :mod:`ohmdrive.diagnosis.packing`
 3. the steady-state Kalman filters of the residual bank correct and predict, their
    innovations normalised by ``sqrt(diag S)`` (zero in the warm-up);
 4. each channel's CUSUM (B&N 1993 eq. 2.2.11) or windowed GLR (eq. 2.4.40) is updated for
-   every detector configuration, with the stuck test's chi-square statistic;
+   every detector configuration, with the stuck test's chi-square statistic and, with the
+   adaptive controller, the windowed test of the steering offset ``h^ / theta^`` its
+   adaptive law compensates (:func:`~ohmdrive.diagnosis.monitor.adaptive_alarms`);
 5. configuration 0 decides online (detection, isolation signature, the virtual sensor of
    the reconfiguration); every configuration's report (false alarms before the onset, the
    first alarm at or after it, the isolation signature of the window after it) counts the
@@ -29,11 +31,14 @@ from typing import Any
 from ohmdrive.diagnosis.estimators import SPEED_GRID
 from ohmdrive.diagnosis.monitor import nominal_angle_step
 from ohmdrive.diagnosis.packing import (
+    B_ADAPT,
     B_STUCK,
     C_H,
+    C_HA,
     C_METHOD,
     C_Q,
     C_STRIDE,
+    F_ADAPT,
     G_CHAN,
     G_COLS,
     G_HIDX,
@@ -41,7 +46,10 @@ from ohmdrive.diagnosis.packing import (
     G_NS,
     G_STATES,
     G_STRIDE,
+    H_ADAPT,
     H_ANCHOR,
+    H_ASCALE,
+    H_AWIN,
     H_BLOCK,
     H_BW,
     H_DT,
@@ -62,6 +70,7 @@ from ohmdrive.diagnosis.packing import (
     H_ONSET,
     H_RECONF,
     H_RMAX,
+    H_SADAPT,
     H_SANG,
     H_SBLK,
     H_SDET,
@@ -85,9 +94,11 @@ from ohmdrive.diagnosis.packing import (
     K_SSTD,
     K_STRIDE,
     N_GROUPS,
+    N_ISOLATION,
     N_RESIDUALS,
     N_SIGNALS,
     O_BITS,
+    O_OFFSET,
     O_RES,
     O_STAT,
     O_TIME,
@@ -356,6 +367,52 @@ def detect_all(p: Any, s: Any, chan: int, x: float, bits: Any, bit: int) -> None
             bits[c] = float(int(bits[c]) | (1 << bit))
 
 
+def fired_bits(bits: int) -> int:
+    """The isolation-signature bits of a block's alarm ``bits``: the isolation groups'
+    (``no-y``, ``no-psi``, ``no-r``), then the adaptive law's residual's at ``F_ADAPT``.
+
+    Parameters
+    ----------
+    bits
+        Alarm bits of a block (one per group, per stuck test, then the adaptive residual).
+    """
+    return ((bits >> 1) & ((1 << N_ISOLATION) - 1)) | (((bits >> B_ADAPT) & 1) << F_ADAPT)
+
+
+def adaptive_test(p: Any, s: Any, j: int, offset: float, warm: bool, bits: Any) -> None:
+    """The adaptive law's residual on block ``j`` for every configuration: keep the
+    compensated ``offset`` [rad] in the ring, alarm where ``|offset - offset[j - n]| / scale``
+    exceeds the configuration's threshold, ``n`` its blocks since its restart (at most the
+    window); :func:`~ohmdrive.diagnosis.monitor.adaptive_alarms` (its NumPy oracle).
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    j
+        Block index (from 1).
+    offset
+        ``h^ / theta^`` at the block's availability step [rad].
+    warm
+        Whether the block is in the warm-up (not tested; the window restarts after it).
+    bits
+        Alarm bits of the block, per configuration (updated).
+    """
+    w = int(p[H_AWIN])
+    ring = int(p[H_SADAPT])
+    s[ring + j % (w + 1)] = offset
+    if warm:
+        return
+    count = ring + w + 1
+    for c in range(int(p[H_NCFG])):
+        n = int(s[count + c])
+        x = (offset - s[ring + (j - n) % (w + 1)]) / p[H_ASCALE] if n > 0 else 0.0
+        if abs(x) > p[int(p[H_OCFG]) + c * C_STRIDE + C_HA]:
+            bits[c] = float(int(bits[c]) | (1 << B_ADAPT))
+            n = 0  # restart: the next block is compared with this one
+        s[count + c] = min(n + 1, w)
+
+
 def label_code(p: Any, fired: int, stuck: int) -> int:
     """The isolation code (:data:`~ohmdrive.diagnosis.packing.LABELS`) of a signature:
     :func:`~ohmdrive.diagnosis.isolation.classify`'s table, packed.
@@ -365,7 +422,7 @@ def label_code(p: Any, fired: int, stuck: int) -> int:
     p
         Packed parameters.
     fired, stuck
-        Bits of the isolation groups that fired and of the stuck tests that fired.
+        Signature bits (:func:`fired_bits`) and bits of the stuck tests that fired.
     """
     return int(p[int(p[H_OLAB]) + fired * (1 << N_SIGNALS) + stuck])
 
@@ -380,7 +437,7 @@ def label_signal(p: Any, code: int) -> int:
     code
         Isolation code.
     """
-    return int(p[int(p[H_OLAB]) + (1 << (3 + N_SIGNALS)) + code])
+    return int(p[int(p[H_OLAB]) + (1 << (N_ISOLATION + 1 + N_SIGNALS)) + code])
 
 
 def decide(p: Any, s: Any, code: int, final: bool) -> None:
@@ -452,7 +509,7 @@ def count_block(p: Any, s: Any, entry: int) -> None:
                 s[rep + R_TDET] = t
         t_det = s[rep + R_TDET]
         if not math.isnan(t_det) and t_det - _TOL <= t <= t_det + p[H_ISO] + _TOL:
-            s[rep + R_FIRED] = float(int(s[rep + R_FIRED]) | ((bits >> 1) & 7))
+            s[rep + R_FIRED] = float(int(s[rep + R_FIRED]) | fired_bits(bits))
             s[rep + R_STUCK] = float(int(s[rep + R_STUCK]) | ((bits >> B_STUCK) & 7))
     s[S_COMMITTED] += 1.0
 
@@ -480,7 +537,7 @@ def count_ready(p: Any, s: Any, n_ok: int) -> None:
         s[S_NPEND] -= 1.0
 
 
-def monitor_block(p: Any, s: Any, j: int, k: int) -> None:
+def monitor_block(p: Any, s: Any, j: int, k: int, offset: float) -> None:
     """Filter, test and decide on block ``j``, due at step ``k``.
 
     Parameters
@@ -491,6 +548,9 @@ def monitor_block(p: Any, s: Any, j: int, k: int) -> None:
         Block index (from 1).
     k
         Step.
+    offset
+        The adaptive law's compensated offset ``h^ / theta^`` at step ``k`` [rad] (NaN
+        without the adaptive estimates).
     """
     b, nring = int(p[H_BLOCK]), int(p[H_NRING])
     t = k * p[H_DT]
@@ -542,6 +602,9 @@ def monitor_block(p: Any, s: Any, j: int, k: int) -> None:
             for n in range(n_cfg):
                 if stat < p[int(p[H_OCFG]) + n * C_STRIDE + C_Q] and not warm:
                     bits[n] = float(int(bits[n]) | (1 << (B_STUCK + c)))
+    if p[H_ADAPT] != 0.0:
+        adaptive_test(p, s, j, offset, warm, bits)
+    s[out + O_OFFSET] = offset
     s[out + O_BITS] = bits[0]
     s[entry] = j
     s[entry + 1] = t
@@ -601,17 +664,18 @@ def online_decision(p: Any, s: Any, j: int, t: float, bits: int) -> None:
         if t > s[S_TDET] + p[H_ISO] + _TOL:
             decide(p, s, label_code(p, int(s[S_FIRED]), int(s[S_STUCK])), True)
         else:
-            s[S_FIRED] = float(int(s[S_FIRED]) | ((bits >> 1) & 7))
+            s[S_FIRED] = float(int(s[S_FIRED]) | fired_bits(bits))
             s[S_STUCK] = float(int(s[S_STUCK]) | ((bits >> B_STUCK) & 7))
             decide(p, s, label_code(p, int(s[S_FIRED]), int(s[S_STUCK])), False)
     if int(s[S_VIRTUAL]) >= 0:
         s[S_VALUE] = virtual_value(p, s)
 
 
-def monitor_step(ms: Any, cmd: float, p: Any, s: Any) -> int:
-    """One step of the monitor: the sensed measurement ``ms`` (a measurement array) and the
-    previous step's command ``cmd`` [rad] (NaN at the first step). Returns 1 when a block
-    was processed (its outputs are in the state's block outputs).
+def monitor_step(ms: Any, cmd: float, theta: float, h: float, p: Any, s: Any) -> int:
+    """One step of the monitor: the sensed measurement ``ms`` (a measurement array), the
+    previous step's command ``cmd`` [rad] (NaN at the first step) and the adaptive
+    estimates at the step's start (NaN without them). Returns 1 when a block was processed
+    (its outputs are in the state's block outputs).
 
     Parameters
     ----------
@@ -619,6 +683,8 @@ def monitor_step(ms: Any, cmd: float, p: Any, s: Any) -> int:
         Sensed measurement (:data:`~ohmdrive.vehicle.base.MEASUREMENT_LAYOUT`).
     cmd
         Previous step's steering command [rad].
+    theta, h
+        The adaptive law's ``theta^`` [m/(s^2 rad)] and ``h^`` [m/s^2] (rbf-ftc; else NaN).
     p, s
         Packed parameters and state.
     """
@@ -650,7 +716,8 @@ def monitor_step(ms: Any, cmd: float, p: Any, s: Any) -> int:
     j, rest = (k - due) // b, (k - due) % b
     done = 0
     if rest == 0 and j >= 1:
-        monitor_block(p, s, j, k)
+        offset = h / theta if p[H_ADAPT] != 0.0 else math.nan  # compensated_offset
+        monitor_block(p, s, j, k, offset)
         done = 1
     if s[S_STOPPED] == 0.0:
         count_ready(p, s, k)
@@ -677,7 +744,8 @@ def read_virtual(ms: Any, p: Any, s: Any) -> None:
         ms[M_R] = s[S_VALUE]
 
 
-def monitor_stage(t: float, ms: Any, cmd: float, first: bool, p: Any, s: Any) -> None:
+def monitor_stage(t: float, ms: Any, cmd: float, theta: float, h: float, first: bool,
+                  p: Any, s: Any) -> None:
     """The monitor in an RK4 stage of the batch kernel: at the step's first stage one
     :func:`monitor_step` and, with ``reconfigure``, the controller's reading with the
     virtual sensor, held over the step's stages (as ``simulate`` holds the monitor's
@@ -691,6 +759,8 @@ def monitor_stage(t: float, ms: Any, cmd: float, first: bool, p: Any, s: Any) ->
         Sensed measurement (updated with ``reconfigure``).
     cmd
         Previous step's steering command [rad].
+    theta, h
+        The adaptive estimates of the stage's state (NaN without them).
     first
         Whether this is the step's first stage.
     p, s
@@ -698,7 +768,7 @@ def monitor_stage(t: float, ms: Any, cmd: float, first: bool, p: Any, s: Any) ->
     """
     held = int(p[H_SHELD])
     if first:
-        monitor_step(ms, cmd, p, s)
+        monitor_step(ms, cmd, theta, h, p, s)
         if p[H_RECONF] != 0.0:
             read_virtual(ms, p, s)
             for i in range(N_MEASUREMENT):
@@ -748,12 +818,13 @@ def monitor_report(p: Any, s: Any, c: int, out: Any) -> None:
     out[3] = t_det - p[H_ONSET]  # NaN without an onset or a detection
 
 
-def no_monitor(t: float, ms: Any, cmd: float, first: bool, p: Any, s: Any) -> None:
+def no_monitor(t: float, ms: Any, cmd: float, theta: float, h: float, first: bool, p: Any,
+               s: Any) -> None:
     """The monitor leaf of a structure without diagnosis: nothing.
 
     Parameters
     ----------
-    t, ms, cmd, first, p, s
+    t, ms, cmd, theta, h, first, p, s
         As :func:`monitor_stage` (unused).
     """
 

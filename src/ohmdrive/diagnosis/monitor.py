@@ -13,7 +13,11 @@ it (there is no speed sensor model). Steps:
 3. The residual bank (:data:`~ohmdrive.diagnosis.isolation.GROUPS`) filters them; each
    normalised innovation channel gets a CUSUM or GLR detector whose threshold is set from
    the target mean time between false alarms (:mod:`~ohmdrive.diagnosis.calibration`).
-4. The first alarm is the detection; the isolation residuals that fire within
+4. With the adaptive controller (rbf-ftc, ``Plant.adaptive``) one more residual: the
+   steering offset ``h^ / theta^`` its adaptive law compensates (eqs. 16 and 18), sampled at
+   each block's availability, tested for a change over ``adaptive_window``
+   (:func:`adaptive_alarms`); an actuator-fault residual (:mod:`~ohmdrive.diagnosis.isolation`).
+5. The first alarm is the detection; the isolation residuals that fire within
    ``isolation_window`` after it give the signature, hence the label.
 
 Alarm times are when the data that raised them was available: block end plus sensor delay.
@@ -27,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.stats
 
-from ohmdrive.diagnosis.calibration import threshold
+from ohmdrive.diagnosis.calibration import ADAPTIVE, adaptive_threshold, threshold
 from ohmdrive.diagnosis.detection import Detection, Method, detect
 from ohmdrive.diagnosis.estimators import (
     SIGNALS,
@@ -39,7 +43,13 @@ from ohmdrive.diagnosis.estimators import (
     NoiseModel,
     block_std,
 )
-from ohmdrive.diagnosis.isolation import GROUPS, ISOLATION_GROUPS, STUCK_PREFIX, classify
+from ohmdrive.diagnosis.isolation import (
+    ADAPTIVE_GROUP,
+    GROUPS,
+    ISOLATION_GROUPS,
+    STUCK_PREFIX,
+    classify,
+)
 from ohmdrive.errors import ScenarioError
 from ohmdrive.faults import SteeringLimits, actuator_rate, actuator_target
 from ohmdrive.params import VehicleParams
@@ -99,6 +109,10 @@ class DiagnosisConfig:
         Run the monitor online in the closed loop and, once a sensor fault is isolated,
         feed the controller the estimator's value of that signal
         (:class:`~ohmdrive.diagnosis.online.OnlineMonitor`).
+    adaptive_window : float
+        Window [s] of the adaptive law's residual test (:func:`adaptive_alarms`; its
+        normalisation and tail, :data:`~ohmdrive.diagnosis.calibration.ADAPTIVE`, are
+        fitted for this value).
     """
 
     method: Method = "cusum"
@@ -112,6 +126,7 @@ class DiagnosisConfig:
     q_vy: float = 0.01
     q_r: float = 5e-5
     reconfigure: bool = False
+    adaptive_window: float = 0.5
 
     def __post_init__(self) -> None:
         if self.method not in ("cusum", "glr"):
@@ -142,6 +157,10 @@ class Plant:
         Sensor noise and delay.
     dt : float
         Simulation step [s] of the traces.
+    adaptive : bool
+        Whether the controller has the adaptive estimates ``theta^``, ``h^`` (rbf-ftc; the
+        trace columns ``theta_hat``, ``h_hat``): the monitor then has the adaptive law's
+        residual.
     """
 
     model: str
@@ -150,6 +169,7 @@ class Plant:
     limits: SteeringLimits | None
     sensors: Sensors | None
     dt: float
+    adaptive: bool = False
 
     def __post_init__(self) -> None:
         check_supported(self.model)
@@ -308,6 +328,9 @@ class Blocks:
         [m^2, rad^2, rad^2/s^2].
     block : int
         Simulation steps per block.
+    offset : ndarray, shape (n_blocks,), or None
+        The adaptive law's compensated steering offset ``h^ / theta^`` [rad] at each
+        block's availability step (:func:`compensated_offset`; None without the estimates).
     """
 
     u: FloatArray
@@ -316,6 +339,7 @@ class Blocks:
     times: FloatArray
     raw_var: FloatArray  # per block and signal, sample variance of the raw samples
     block: int
+    offset: FloatArray | None = None
 
 
 def block_layout(plant: Plant, sample_time: float) -> tuple[int, int, int]:
@@ -391,9 +415,27 @@ def make_blocks(result: SimulationResult, plant: Plant, sample_time: float,
     z = z_al[idx].mean(axis=1)
     var = z_al[idx].var(axis=1, ddof=1)
     u = delta[(j * block)[:, None] + np.arange(block)[None, :]].mean(axis=1)
-    times = np.asarray((starts + block - 1 + lag) * plant.dt, dtype=np.float64)
+    due = starts + block - 1 + lag  # the step each block is available at
+    times = np.asarray(due * plant.dt, dtype=np.float64)
+    offset = None
+    if plant.adaptive:
+        offset = compensated_offset(result["theta_hat"][due], result["h_hat"][due])
     return Blocks(u=u, z=z, vx=result["vx"][j * block], times=times, raw_var=var,
-                  block=block)
+                  block=block, offset=offset)
+
+
+def compensated_offset(theta: FloatArray, h: FloatArray) -> FloatArray:
+    """The steering offset [rad] the adaptive law compensates, ``h^ / theta^``: eq. (18)
+    steers ``v = (... - h^) / theta^``, so ``-h^ / theta^`` is the angle it adds for the
+    lumped fault term ``h_f = g1 d`` of eq. (12) (``theta^``: the unprojected state,
+    which the projection keeps in its bounds).
+
+    Parameters
+    ----------
+    theta, h
+        The estimates ``theta^`` [m/(s^2 rad)] and ``h^`` [m/s^2] (eqs. 15, 16).
+    """
+    return np.asarray(h / theta, dtype=np.float64)
 
 
 def make_filter(plant: Plant, config: DiagnosisConfig, signals: tuple[str, ...], block: int
@@ -461,10 +503,66 @@ def n_residual_channels() -> int:
     return sum(len(s) for s in GROUPS.values())
 
 
-def n_channels() -> int:
-    """Number of tests sharing the false-alarm budget: the scalar residuals and one stuck
-    test per measured signal."""
-    return n_residual_channels() + len(SIGNALS)
+def n_channels(adaptive: bool = False) -> int:
+    """Number of tests sharing the false-alarm budget: the scalar residuals, one stuck
+    test per measured signal and, with ``adaptive``, the adaptive law's residual.
+
+    Parameters
+    ----------
+    adaptive
+        Whether the adaptive law's residual is tested (``Plant.adaptive``).
+    """
+    return n_residual_channels() + len(SIGNALS) + int(adaptive)
+
+
+def adaptive_window_blocks(config: DiagnosisConfig) -> int:
+    """The window of the adaptive law's residual test in blocks (at least 1).
+
+    Parameters
+    ----------
+    config
+        Monitor options (``adaptive_window``, ``sample_time`` [s]).
+    """
+    return max(1, round(config.adaptive_window / config.sample_time))
+
+
+def adaptive_alarms(offset: FloatArray, times: FloatArray, level: float, window: int,
+                    warmup: float, scale: float = ADAPTIVE.scale) -> np.ndarray:
+    """The adaptive law's residual test: at block ``j`` after the warm-up, alarm when
+    ``|offset[j] - offset[j - n]| / scale > level``, ``n = min(window, blocks since the
+    test's restart)``; restarted at the first tested block (the end of the warm-up) and at
+    every alarm (the next block is compared with the alarm's).
+
+    A windowed test for a change of the compensated offset (the adaptive estimates move
+    when the plant's input gain or offset changes: an actuator fault; also, through the
+    closed loop, when a biased sensor makes the controller steer).
+
+    Parameters
+    ----------
+    offset
+        The compensated steering offset per block [rad] (:func:`compensated_offset`).
+    times
+        Availability time [s] of each block.
+    level
+        Threshold on the normalised change.
+    window
+        Window [blocks] (:func:`adaptive_window_blocks`).
+    warmup
+        Blocks before this time [s] are not tested.
+    scale
+        Normalisation [rad] (the fault-free RMS of the change over ``window``).
+    """
+    flags = np.zeros(len(offset), dtype=bool)
+    n = 0
+    for j in range(len(offset)):
+        if times[j] < warmup:
+            continue
+        x = (offset[j] - offset[j - n]) / scale if n > 0 else 0.0
+        if abs(x) > level:
+            flags[j] = True
+            n = 0  # restart: the next block is compared with this one
+        n = min(n + 1, window)
+    return flags
 
 
 def raw_std(plant: Plant) -> tuple[float, ...]:
@@ -495,7 +593,7 @@ def stuck_level(config: DiagnosisConfig, plant: Plant, block: int) -> float:
     block
         Raw samples per block, at least 2.
     """
-    alpha = block * plant.dt / (n_channels() * config.false_alarm_interval)
+    alpha = block * plant.dt / (n_channels(plant.adaptive) * config.false_alarm_interval)
     return float(scipy.stats.chi2.ppf(alpha, block - 1))
 
 
@@ -533,8 +631,9 @@ def stuck_tested(plant: Plant, block: int) -> tuple[bool, ...]:
 def bank_residuals(blocks: Blocks, plant: Plant, config: DiagnosisConfig
                    ) -> dict[str, FloatArray]:
     """The tested signals over ``blocks``: each group's normalised residuals
-    ``res_GROUP_SIGNAL`` (zero in the warm-up) and each stuck test's statistic
-    ``res_stuck_SIGNAL`` (:func:`stuck_statistic`).
+    ``res_GROUP_SIGNAL`` (zero in the warm-up), each stuck test's statistic
+    ``res_stuck_SIGNAL`` (:func:`stuck_statistic`) and, with the adaptive estimates, the
+    compensated offset ``res_adaptive`` [rad] (:func:`compensated_offset`).
 
     Parameters
     ----------
@@ -555,13 +654,16 @@ def bank_residuals(blocks: Blocks, plant: Plant, config: DiagnosisConfig
         if tested[col]:
             residuals[f"res_stuck_{sig}"] = stuck_statistic(blocks.raw_var[:, col], std,
                                                             blocks.block)
+    if blocks.offset is not None:
+        residuals[f"res_{ADAPTIVE_GROUP}"] = blocks.offset
     return residuals
 
 
 def bank_detect(residuals: dict[str, FloatArray], times: FloatArray, plant: Plant,
                 config: DiagnosisConfig, block: int) -> dict[str, np.ndarray]:
-    """Alarm flags ``alarm_GROUP`` (any of the group's channels) and ``alarm_stuck-SIGNAL``
-    of :func:`bank_residuals` at the thresholds of ``config``.
+    """Alarm flags ``alarm_GROUP`` (any of the group's channels), ``alarm_stuck-SIGNAL``
+    and ``alarm_adaptive`` (:func:`adaptive_alarms`) of :func:`bank_residuals` at the
+    thresholds of ``config``.
 
     Parameters
     ----------
@@ -577,7 +679,7 @@ def bank_detect(residuals: dict[str, FloatArray], times: FloatArray, plant: Plan
     block
         Raw samples per block.
     """
-    h = threshold(config.method, config.false_alarm_interval, n_channels())
+    h = threshold(config.method, config.false_alarm_interval, n_channels(plant.adaptive))
     alarms: dict[str, np.ndarray] = {}
     for group, signals in GROUPS.items():
         flags = np.zeros(len(times), dtype=bool)
@@ -591,6 +693,11 @@ def bank_detect(residuals: dict[str, FloatArray], times: FloatArray, plant: Plan
         if f"res_stuck_{sig}" in residuals:
             alarms[f"alarm_{STUCK_PREFIX}{sig}"] = ((residuals[f"res_stuck_{sig}"] < q)
                                                    & (times >= config.warmup))
+    if plant.adaptive:
+        level = adaptive_threshold(config.false_alarm_interval, n_channels(True))
+        alarms[f"alarm_{ADAPTIVE_GROUP}"] = adaptive_alarms(
+            residuals[f"res_{ADAPTIVE_GROUP}"], times, level, adaptive_window_blocks(config),
+            config.warmup)
     return alarms
 
 
@@ -644,9 +751,11 @@ def conclude(times: FloatArray, residuals: dict[str, FloatArray],
     fired = tuple(int(alarms[f"alarm_{g}"][window].any()) for g in ISOLATION_GROUPS)
     stuck = tuple(s for s in SIGNALS if f"alarm_{STUCK_PREFIX}{s}" in alarms
                   and alarms[f"alarm_{STUCK_PREFIX}{s}"][window].any())  # tested signals
+    adaptive = f"alarm_{ADAPTIVE_GROUP}" in alarms and bool(
+        alarms[f"alarm_{ADAPTIVE_GROUP}"][window].any())
     return DiagnosisReport(times, residuals, alarms, alarm_times, t_det,
                            None if onset is None else t_det - onset,
-                           classify(fired, stuck),  # type: ignore[arg-type]
+                           classify(fired, stuck, adaptive),  # type: ignore[arg-type]
                            false_alarms, fired)  # type: ignore[arg-type]
 
 

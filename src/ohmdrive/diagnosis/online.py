@@ -51,6 +51,7 @@ from ohmdrive.diagnosis.monitor import (
     stuck_tested,
 )
 from ohmdrive.diagnosis.packing import (
+    B_ADAPT,
     H_BLOCK,
     H_GMIN,
     H_NGRID,
@@ -59,6 +60,7 @@ from ohmdrive.diagnosis.packing import (
     N_GROUPS,
     N_RESIDUALS,
     O_BITS,
+    O_OFFSET,
     O_RES,
     O_STAT,
     O_TIME,
@@ -100,7 +102,7 @@ class OnlineMonitor:
         self._step = compiled(monitor_step)
         self._read_virtual = compiled(read_virtual)
         tested = stuck_tested(plant, int(self.p[H_BLOCK]))
-        self._res_names, self._alarm_names = residual_names(tested)
+        self._res_names, self._alarm_names = residual_names(tested, plant.adaptive)
         self._stat_cols = [c for c, on in enumerate(tested) if on]
         self.times: list[float] = []  # per block
         self.residuals: dict[str, list[float]] = {name: [] for name in self._res_names}
@@ -115,10 +117,11 @@ class OnlineMonitor:
         grid = (min(lo, gi) * SPEED_GRID, max(lo + n - 1, gi) * SPEED_GRID)
         self.p = pack_monitor(self.plant, self.config, grid)
 
-    def __call__(self, t: float, sensed: Measurement, command: float) -> Measurement:
-        """One step: take the sensed measurement at time ``t`` [s] and the previous step's
-        steering command ``command`` [rad] (NaN at the first step); return what the
-        controller reads.
+    def __call__(self, t: float, sensed: Measurement, command: float,
+                 theta: float = math.nan, h: float = math.nan) -> Measurement:
+        """One step: take the sensed measurement at time ``t`` [s], the previous step's
+        steering command ``command`` [rad] (NaN at the first step) and the adaptive
+        estimates of the step's state; return what the controller reads.
 
         Parameters
         ----------
@@ -128,12 +131,15 @@ class OnlineMonitor:
             The sensors' measurement.
         command
             The previous step's steering command [rad].
+        theta, h
+            The adaptive law's ``theta^`` and ``h^`` (rbf-ftc: needed when
+            ``plant.adaptive``; NaN otherwise).
         """
         if self._range is None and int(self.s[S_STEP]) % int(self.p[H_BLOCK]) == 0 \
                 and math.isfinite(sensed.vx):
             self._cover(sensed.vx)
         ms = measurement_array(sensed)
-        if self._step(ms, float(command), self.p, self.s):
+        if self._step(ms, float(command), float(theta), float(h), self.p, self.s):
             self._record()
         if int(self.s[S_VIRTUAL]) < 0:
             return sensed
@@ -147,11 +153,15 @@ class OnlineMonitor:
         self.times.append(float(self.s[out + O_TIME]))
         values = [*self.s[out + O_RES: out + O_RES + N_RESIDUALS].tolist(),
                   *(float(self.s[out + O_STAT + c]) for c in self._stat_cols)]
+        if self.plant.adaptive:
+            values.append(float(self.s[out + O_OFFSET]))
         for name, v in zip(self._res_names, values, strict=True):
             self.residuals[name].append(v)
         bits = int(self.s[out + O_BITS])
         flags = [bool(bits >> g & 1) for g in range(N_GROUPS)]
         flags += [bool(bits >> (N_GROUPS + c) & 1) for c in self._stat_cols]
+        if self.plant.adaptive:
+            flags.append(bool(bits >> B_ADAPT & 1))
         for name, flag in zip(self._alarm_names, flags, strict=True):
             self.alarms[name].append(flag)
 

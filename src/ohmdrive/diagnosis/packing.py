@@ -24,7 +24,7 @@ from typing import cast
 import numpy as np
 
 from ohmdrive.compiled import field_columns
-from ohmdrive.diagnosis.calibration import threshold
+from ohmdrive.diagnosis.calibration import ADAPTIVE, adaptive_threshold, threshold
 from ohmdrive.diagnosis.detection import METHODS
 from ohmdrive.diagnosis.estimators import (
     SIGNALS,
@@ -34,10 +34,17 @@ from ohmdrive.diagnosis.estimators import (
     LinearKalman,
     filter_states,
 )
-from ohmdrive.diagnosis.isolation import GROUPS, ISOLATION_GROUPS, STUCK_PREFIX, classify
+from ohmdrive.diagnosis.isolation import (
+    ADAPTIVE_GROUP,
+    GROUPS,
+    ISOLATION_GROUPS,
+    STUCK_PREFIX,
+    classify,
+)
 from ohmdrive.diagnosis.monitor import (
     DiagnosisConfig,
     Plant,
+    adaptive_window_blocks,
     block_layout,
     make_filter,
     n_channels,
@@ -86,10 +93,13 @@ class MonitorParams:
         Raw noise standard deviations of the stuck tests.
     tested_y, tested_psi, tested_r
         1 where the signal has a stuck test.
+    adaptive, adaptive_window, adaptive_scale
+        1 with the adaptive law's residual (rbf-ftc), its window [blocks] and
+        normalisation [rad] (:func:`~ohmdrive.diagnosis.monitor.adaptive_alarms`).
     o_configs, o_groups, o_labels, o_kalman
         Offsets in ``p`` of the configurations, groups, isolation table and Kalman tables.
     s_filters, s_grid, s_detectors, s_raw, s_angles, s_speeds, s_hist, s_reports,
-    s_pending, s_block, s_held, n_state
+    s_pending, s_block, s_held, s_adaptive, n_state
         Offsets in ``s`` of its blocks, and its length.
     """
 
@@ -120,6 +130,9 @@ class MonitorParams:
     tested_y: float
     tested_psi: float
     tested_r: float
+    adaptive: float
+    adaptive_window: float
+    adaptive_scale: float
     o_configs: float
     o_groups: float
     o_labels: float
@@ -135,6 +148,7 @@ class MonitorParams:
     s_pending: float
     s_block: float
     s_held: float
+    s_adaptive: float
     n_state: float
 
 
@@ -201,12 +215,13 @@ H_LIMITS, H_SMAX, H_BW, H_RMAX = (_H[k] for k in ("has_limits", "steer_max", "ba
                                                   "rate_max"))
 H_ONSET, H_GMIN, H_NGRID = _H["onset"], _H["grid_min"], _H["n_grid"]
 H_STD, H_TESTED = _H["std_y"], _H["tested_y"]  # then psi, r
+H_ADAPT, H_AWIN, H_ASCALE = _H["adaptive"], _H["adaptive_window"], _H["adaptive_scale"]
 H_OCFG, H_OGRP, H_OLAB, H_OKF = (_H[k] for k in ("o_configs", "o_groups", "o_labels",
                                                  "o_kalman"))
 H_SX, H_SGRID, H_SDET, H_SRAW, H_SANG, H_SVX, H_SHIST, H_SREP, H_SPEND, H_SBLK, H_SHELD = (
     _H[k] for k in ("s_filters", "s_grid", "s_detectors", "s_raw", "s_angles", "s_speeds",
                     "s_hist", "s_reports", "s_pending", "s_block", "s_held"))
-H_NSTATE = _H["n_state"]
+H_SADAPT, H_NSTATE = _H["s_adaptive"], _H["n_state"]
 N_HEADER = len(_H)
 S_STEP, S_STOPPED, S_NOK, S_ANGLE = (_S[k] for k in ("step", "stopped", "n_ok", "angle"))
 S_TDET, S_DETB, S_DECIDED, S_LABEL = (_S[k] for k in ("t_det", "det_block", "decided",
@@ -226,15 +241,24 @@ N_SIGNALS = len(SIGNALS)
 G_NS, G_M, G_COLS, G_HIDX, G_STATES, G_CHAN, G_STRIDE = 0, 1, 2, 5, 8, 12, 13
 #: per grid point and group in ``p``: Ad (4 x 4), Bd (4), K (4 x 3), sqrt(diag S) (3)
 K_AD, K_BD, K_GAIN, K_SSTD, K_STRIDE = 0, 16, 20, 32, 35
-#: per configuration in ``p``: method (0 cusum, 1 glr), threshold, stuck level
-C_METHOD, C_H, C_Q, C_STRIDE = 0, 1, 2, 3
+#: per configuration in ``p``: method (0 cusum, 1 glr), threshold, stuck level, threshold
+#: of the adaptive law's residual
+C_METHOD, C_H, C_Q, C_HA, C_STRIDE = 0, 1, 2, 3, 4
 #: per configuration in the state's report block: false alarms, detection time, bits
 R_FALSE, R_TDET, R_FIRED, R_STUCK, R_STRIDE = 0, 1, 2, 3, 4
-#: alarm bits of a block: one per group (GROUPS order), then one per stuck test
+#: alarm bits of a block: one per group (GROUPS order), one per stuck test, the adaptive
+#: law's residual
 B_STUCK = N_GROUPS
-#: the per-block outputs in the state: time, residuals, stuck statistics, config-0 bits
+B_ADAPT = B_STUCK + N_SIGNALS
+#: bits of an isolation signature: the isolation groups (ISOLATION_GROUPS order), then the
+#: adaptive law's residual
+N_ISOLATION = len(ISOLATION_GROUPS)
+F_ADAPT = N_ISOLATION
+#: the per-block outputs in the state: time, residuals, stuck statistics, config-0 bits,
+#: the compensated offset of the adaptive law
 O_TIME, O_RES, O_STAT, O_BITS = 0, 1, 1 + N_RESIDUALS, 1 + N_RESIDUALS + N_SIGNALS
-N_BLOCK_OUT = O_BITS + 1
+O_OFFSET = O_BITS + 1
+N_BLOCK_OUT = O_OFFSET + 1
 PENDING = 2  # blocks waiting to be counted by the report (two at once when block <= 2)
 
 #: isolation codes: 0 none, then the labels :func:`classify` can give
@@ -258,13 +282,15 @@ def label_of(code: float) -> str | None:
 
 def _label_table() -> list[float]:
     """``code[fired * 2**N_SIGNALS + stuck]`` and the isolated sensor signal of each code:
-    :func:`classify` on every signature."""
+    :func:`classify` on every signature (``fired``: the isolation groups' bits, then the
+    adaptive law's residual's, :data:`F_ADAPT`)."""
     table = []
-    for fired, stuck in itertools.product(range(2 ** len(ISOLATION_GROUPS)),
+    for fired, stuck in itertools.product(range(2 ** (N_ISOLATION + 1)),
                                           range(2 ** N_SIGNALS)):
-        bits = tuple((fired >> n) & 1 for n in range(len(ISOLATION_GROUPS)))
+        bits = tuple((fired >> n) & 1 for n in range(N_ISOLATION))
         label = classify(bits,  # type: ignore[arg-type]
-                         tuple(s for n, s in enumerate(SIGNALS) if (stuck >> n) & 1))
+                         tuple(s for n, s in enumerate(SIGNALS) if (stuck >> n) & 1),
+                         bool((fired >> F_ADAPT) & 1))
         table.append(float(LABELS.index(label)))
     signal = [float(SIGNALS.index(lab.split(":")[1])) if lab and lab.startswith("sensor-")
               else -1.0 for lab in LABELS]
@@ -356,8 +382,10 @@ def pack_monitor(plant: Plant, config: DiagnosisConfig, speed_range: tuple[float
         cfg = replace(config, method=method,  # type: ignore[arg-type]
                       false_alarm_interval=interval)
         cfg_rows += [float(METHODS.index(cfg.method)),
-                     threshold(cfg.method, interval, n_channels()),
-                     stuck_level(cfg, plant, block) if block >= 2 else -math.inf]
+                     threshold(cfg.method, interval, n_channels(plant.adaptive)),
+                     stuck_level(cfg, plant, block) if block >= 2 else -math.inf,
+                     adaptive_threshold(interval, n_channels(True)) if plant.adaptive
+                     else math.inf]
     g_lo, g_hi = grid_index(min(speed_range)), grid_index(max(speed_range))
     n_grid = g_hi - g_lo + 1
     anchor = round(ANCHOR_LOOKBACK / td)
@@ -378,7 +406,9 @@ def pack_monitor(plant: Plant, config: DiagnosisConfig, speed_range: tuple[float
              "detectors": n_cfg * N_RESIDUALS * (2 + window), "raw": block * N_SIGNALS,
              "angles": nring * block, "speeds": nring, "hist": 2 * hist,
              "reports": n_cfg * R_STRIDE, "pending": PENDING * (2 + n_cfg),
-             "block": N_BLOCK_OUT, "held": N_MEASUREMENT}
+             "block": N_BLOCK_OUT, "held": N_MEASUREMENT,
+             "adaptive": (adaptive_window_blocks(config) + 1 + n_cfg) if plant.adaptive
+             else 0}
     offsets, at = {}, N_SCALARS
     for name, size in sizes.items():
         offsets[f"s_{name}"] = float(at)
@@ -392,7 +422,9 @@ def pack_monitor(plant: Plant, config: DiagnosisConfig, speed_range: tuple[float
         bandwidth=lim.bandwidth if lim else 0.0, rate_max=lim.rate_max if lim else math.inf,
         onset=math.nan if onset is None else onset, grid_min=g_lo, n_grid=n_grid,
         std_y=std[0], std_psi=std[1], std_r=std[2], tested_y=float(tested[0]),
-        tested_psi=float(tested[1]), tested_r=float(tested[2]), o_configs=o_cfg,
+        tested_psi=float(tested[1]), tested_r=float(tested[2]),
+        adaptive=float(plant.adaptive), adaptive_window=adaptive_window_blocks(config),
+        adaptive_scale=ADAPTIVE.scale, o_configs=o_cfg,
         o_groups=o_grp, o_labels=o_lab, o_kalman=o_kf, n_state=at, **offsets)
     return np.array([*astuple(header), *cfg_rows, *groups, *labels, *kalman],
                     dtype=np.float64)
@@ -416,18 +448,24 @@ def initial_state(p: FloatArray) -> FloatArray:
     return s
 
 
-def residual_names(tested: Sequence[bool]) -> tuple[list[str], list[str]]:
+def residual_names(tested: Sequence[bool], adaptive: bool = False
+                   ) -> tuple[list[str], list[str]]:
     """Names of the per-block residuals and alarm flags, in the state's output order
-    (``res_GROUP_SIGNAL``, ``res_stuck_SIGNAL`` of the tested signals; ``alarm_GROUP``,
-    ``alarm_stuck-SIGNAL``).
+    (``res_GROUP_SIGNAL``, ``res_stuck_SIGNAL`` of the tested signals, ``res_adaptive``;
+    ``alarm_GROUP``, ``alarm_stuck-SIGNAL``, ``alarm_adaptive``).
 
     Parameters
     ----------
     tested
         Which signals have a stuck test (:func:`~ohmdrive.diagnosis.monitor.stuck_tested`).
+    adaptive
+        Whether the adaptive law's residual is there (``Plant.adaptive``).
     """
     res = [f"res_{g}_{s}" for g, sig in GROUPS.items() for s in sig]
     res += [f"res_stuck_{s}" for s, on in zip(SIGNALS, tested, strict=True) if on]
     alarms = [f"alarm_{g}" for g in GROUPS]
     alarms += [f"alarm_{STUCK_PREFIX}{s}" for s, on in zip(SIGNALS, tested, strict=True) if on]
+    if adaptive:
+        res.append(f"res_{ADAPTIVE_GROUP}")
+        alarms.append(f"alarm_{ADAPTIVE_GROUP}")
     return res, alarms

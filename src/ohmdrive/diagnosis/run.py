@@ -23,7 +23,8 @@ def plant_of(s: Scenario) -> Plant:
     s
         The scenario.
     """
-    return Plant(s.model, s.params, s.tyres, s.limits, s.sensors, s.dt)
+    return Plant(s.model, s.params, s.tyres, s.limits, s.sensors, s.dt,
+                 adaptive=s.controller == "rbf-ftc")
 
 
 def speed_range(s: Scenario) -> tuple[float, float]:

@@ -94,7 +94,8 @@ def stage(t: float, z: Any, dz: Any, run: Any, pm: Any, pc: Any, pr: Any, path: 
             base[0], base[1], base[2], base[3] = m[M_POS], m[M_VEL], m[M_YAW], m[M_R]
         sense(base, bias, noise, t, srows, mem, first, read, valid)
         ms[M_POS], ms[M_VEL], ms[M_YAW], ms[M_R] = read[0], read[1], read[2], read[3]
-    monitor(t, ms, cmd, first, pmon, smon)  # the fault monitor: what the controller reads
+    monitor(t, ms, cmd, z[i_theta] if i_theta >= 0 else math.nan,  # the fault monitor
+            z[i_h] if i_h >= 0 else math.nan, first, pmon, smon)  # what the controller reads
     nominal(ms, pm, nom)
     v = law(t, z, ic, ms, ref, nom, pc, path, dz, work)
     g, o, hold = affine(t, act)

@@ -56,8 +56,10 @@ class ClosedLoop:
         Sensor faults (``[[faults]]`` of the ``sensor-*`` kinds), applied to what the
         controller reads.
     monitor : callable or None
-        Called once per step at the first stage as ``monitor(t, sensed, previous command)``;
-        returns what the controller reads over the step (``[diagnosis] reconfigure``).
+        Called once per step at the first stage as ``monitor(t, sensed, previous command,
+        theta_hat, h_hat)`` (the adaptive estimates of the step's state, NaN for a
+        controller without them); returns what the controller reads over the step
+        (``[diagnosis] reconfigure``).
     """
 
     model: VehicleModel
@@ -68,7 +70,7 @@ class ClosedLoop:
     start: Literal["rest", "on-reference"] = "rest"
     sensors: Sensors | None = None
     sensor_faults: tuple[SensorFaultKind, ...] = ()
-    monitor: Callable[[float, Measurement, float], Measurement] | None = None
+    monitor: Callable[[float, Measurement, float, float, float], Measurement] | None = None
 
     @property
     def state_names(self) -> tuple[str, ...]:
@@ -121,6 +123,9 @@ class _Dynamics:
         self.vx0 = loop.speed.speeds[0]
         self.command = math.nan  # the last step's command, for the monitor
         self.read: Measurement | None = None  # what the monitor returned at this step
+        names = loop.state_names  # the adaptive estimates the monitor reads (rbf-ftc)
+        self.i_theta = names.index("theta_hat") if "theta_hat" in names else -1
+        self.i_h = names.index("h_hat") if "h_hat" in names else -1
 
     def _speed(self, t: float) -> tuple[float, float, float]:
         if self.speed_constant:
@@ -145,7 +150,10 @@ class _Dynamics:
         ref = loop.reference.sample(t, m) if loop.reference is not None else None
         sensed = m if self.sampler is None else self.sampler.sense(m, t, first)
         if loop.monitor is not None and first:
-            self.read = loop.monitor(t, sensed, self.command)
+            self.read = loop.monitor(
+                t, sensed, self.command,
+                float(z[self.i_theta]) if self.i_theta >= 0 else math.nan,
+                float(z[self.i_h]) if self.i_h >= 0 else math.nan)
         read = sensed if self.read is None else self.read
         if first:
             loop.controller.sample(t, read, ref)
