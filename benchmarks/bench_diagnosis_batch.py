@@ -12,12 +12,17 @@ cache load):
 - ``on``: the monitor at the scenario's configuration (CUSUM, 3600 s);
 - ``campaign``: the monitor with the campaign's detector configurations (both methods at
   the 12 ROC targets: :func:`ohmdrive.diagnosis.campaign.detectors`), as
-  ``ohmdrive diagnose`` runs it.
+  ``ohmdrive diagnose`` runs it;
+- ``ekf``: the monitor of ``on`` with the extended Kalman filters (``estimator = "ekf"``)
+  in place of the steady-state ones.
 
 The three are timed in interleaved rounds, each figure the fastest of its rounds. Wall time
 includes packing (planning each lane change, the filter gains). Usage::
 
     python benchmarks/bench_diagnosis_batch.py --threads 2
+    python benchmarks/bench_diagnosis_batch.py --threads 2 --cases on,ekf   # kf against ekf
+
+``off`` is always timed (the reference of the ratios).
 """
 
 from __future__ import annotations
@@ -39,8 +44,9 @@ SWEEP = ROOT / "sweeps" / "diagnosis-realistic.toml"
 REPEATS = 3  # rounds; each figure is the fastest (the machine is shared)
 
 
-def scenarios(diagnosis: bool) -> list[Scenario]:
-    """The campaign's runs (seed = run number), with or without the monitor."""
+def scenarios(diagnosis: bool, estimator: str = "kf") -> list[Scenario]:
+    """The campaign's runs (seed = run number), with or without the monitor (its filters:
+    ``estimator``)."""
     spec = load_sweep(SWEEP)
     draws = spec.random_values() if spec.random_axes else None
     out = []
@@ -50,7 +56,8 @@ def scenarios(diagnosis: bool) -> list[Scenario]:
             data: dict[str, Any] = apply_overrides(spec.scenario_data(values, c),
                                                    {"sensors.seed": i})
             if diagnosis:
-                data["diagnosis"] = {"method": "cusum", "false_alarm_interval": 3600.0}
+                data["diagnosis"] = {"method": "cusum", "false_alarm_interval": 3600.0,
+                                     "estimator": estimator}
             else:
                 data.pop("diagnosis", None)
             out.append(parse_scenario(data, source=spec.base_source))
@@ -76,10 +83,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=REPEATS)
+    ap.add_argument("--cases", default="on,campaign,ekf",
+                    help="comma-separated cases besides off: on, campaign, ekf")
     args = ap.parse_args()
     print(f"load average at the start: {os.getloadavg()}")
     off, on = scenarios(False), scenarios(True)
-    cases = {"off": (off, []), "on": (on, []), "campaign": (on, detectors(3600.0))}
+    every = {"on": lambda: (on, []), "campaign": lambda: (on, detectors(3600.0)),
+             "ekf": lambda: (scenarios(True, "ekf"), [])}
+    cases = {"off": (off, []), **{k: every[k]() for k in args.cases.split(",")}}
     for runs, extra in cases.values():
         warm_up(runs, args.threads, extra)
     steps = sum(round(s.duration / s.dt) for s in off)

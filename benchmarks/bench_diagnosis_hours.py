@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import chi2
 
-from ohmdrive.diagnosis.calibration import CALIBRATION, threshold
+from ohmdrive.diagnosis.calibration import CALIBRATION, adaptive_threshold, threshold
 from ohmdrive.diagnosis.detection import METHODS, detect
 from ohmdrive.diagnosis.monitor import (
     Blocks,
@@ -197,7 +197,8 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
             got = list(pool.map(evaluate_one, jobs, chunksize=8))
         alarms = sum(g["alarms"] for g in got)
         hours = sum(g["seconds"] for g in got) / 3600.0
-        out[method] = {"threshold": threshold(method, args.interval, n_channels()),
+        tests = n_channels(plant_of(scenario("eval", 0)).adaptive)
+        out[method] = {"threshold": threshold(method, args.interval, tests),
                        "false_alarms": alarms, "hours": hours, "per_hour": alarms / hours,
                        "runs_with_alarms": [g for g in got if g["alarms"]],
                        "fit": CALIBRATION[method].__dict__}
@@ -265,12 +266,15 @@ def cmd_batch(args: argparse.Namespace) -> None:
     for m in METHODS:
         # one-sided 95 % upper confidence bound of a Poisson rate from k events (chi-square)
         upper = float(chi2.ppf(0.95, 2 * (alarms[m] + 1))) / 2.0 / hours
-        out[m] = {"threshold": threshold(m, args.interval, n_channels()),
+        tests = n_channels(plant_of(scenario("eval", 0)).adaptive)  # rbf-ftc: 13
+        out[m] = {"threshold": threshold(m, args.interval, tests),
+                  "adaptive_threshold": adaptive_threshold(args.interval, tests),
                   "false_alarms": alarms[m], "per_hour": alarms[m] / hours,
                   "per_hour_upper_95": upper}
         print(f"{m}: {alarms[m]} false alarms in {hours:.2f} h = {alarms[m] / hours:.3f} per "
               f"hour, one-sided 95 % upper bound {upper:.2f} per hour (threshold "
-              f"{out[m]['threshold']:.2f}, {args.runs} runs)")
+              f"{out[m]['threshold']:.2f}, adaptive residual {out[m]['adaptive_threshold']:.2f}, "
+              f"{args.runs} runs)")
     print(f"{wall:.0f} s wall, load average {min(loads):.1f}-{max(loads):.1f}")
     if args.out:
         Path(args.out).write_text(json.dumps(out, indent=1) + "\n")

@@ -29,7 +29,6 @@ from ohmdrive.diagnosis.leaves import cusum_update, glr_update
 from ohmdrive.diagnosis.monitor import diagnose
 from ohmdrive.diagnosis.packing import label_of
 from ohmdrive.diagnosis.run import plant_of
-from ohmdrive.errors import ScenarioError
 from ohmdrive.report import run_scenario, scenario_path
 from ohmdrive.scenario import Scenario, apply_overrides, parse_scenario, read_toml
 from ohmdrive.sim.batch import check_batchable, simulate_batch
@@ -132,15 +131,19 @@ def test_batch_diagnosis_equals_simulate_on_random_scenarios(structure: str) -> 
     prop()
 
 
-def test_batch_refuses_the_extended_filter() -> None:
-    """Only the steady-state filters are compiled: a monitor on the EKF is refused, naming
-    the key."""
-    base, fixed = STRUCTURES["nonlinear/rbf-ftc/sensors"]
-    s = _scenario(base, fixed, {"diagnosis": {}})
-    assert s.diagnosis is not None
-    ekf = replace(s, diagnosis=replace(s.diagnosis, estimator="ekf"))
-    with pytest.raises(ScenarioError, match=r"diagnosis\.estimator: .*steady-state"):
-        check_batchable(ekf)
+@pytest.mark.parametrize("structure", sorted(STRUCTURES))
+def test_batch_extended_filter_equals_simulate(structure: str) -> None:
+    """The compiled EKF (``[diagnosis] estimator = "ekf"``): the batch runner's report
+    equals ``metrics.json``'s (the offline NumPy EKF on the trace, the independent oracle),
+    for a steering fault on the realistic structure (magic-formula tyres) and on the
+    bicycle (linear tyres), with the extra configurations."""
+    base, fixed = STRUCTURES[structure]
+    ov = {"simulation.duration": 4.0, "faults": [{"kind": "actuator", "t": 2.0, "d": 0.01}],
+          "diagnosis": {"method": "cusum", "estimator": "ekf"}}
+    s = _scenario(base, fixed, ov)
+    assert s.diagnosis is not None and s.diagnosis.estimator == "ekf"
+    check_batchable(s)
+    _check(s)
 
 
 def test_sweep_tables_gain_the_diagnosis_columns(tmp_path: Path) -> None:

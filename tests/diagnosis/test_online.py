@@ -107,3 +107,40 @@ def test_reconfiguration_keeps_the_car_in_its_lane_with_a_stuck_yaw_rate_sensor(
     for r in runs.values():
         assert r.metrics["diagnosis"]["isolated"] == "sensor-stuck:r"  # type: ignore[index]
         assert r.metrics["diagnosis"]["detection_delay"] < 0.05  # type: ignore[index]
+
+
+def test_online_extended_filter_has_the_offline_numbers() -> None:
+    """The compiled EKF one step at a time in the closed loop (``OnlineMonitor`` with
+    ``estimator = "ekf"``) against the offline NumPy
+    :class:`~ohmdrive.diagnosis.estimators.ExtendedKalman` on the trace (the independent
+    oracle: vectorised covariance algebra, ``np.linalg.inv``): the normalised residuals to
+    1e-6 standard deviations (plus 1e-7 relative), the same alarms and report, on the
+    shipped fault (p = 0.5, d = 0.03 rad at 1.6 s) and a yaw-rate bias at 3.5 s, 5 s at
+    10 m/s. Not to the last bit: the RK4 steps are bitwise equal (the compiled
+    :func:`~ohmdrive.diagnosis.leaves.ekf_step` and ``ExtendedKalman.step``), but the
+    covariance algebra sums in another order and inverts ``S`` by Gauss-Jordan, and the
+    central-difference Jacobian (step 1e-6) amplifies the last-bit differences of the state
+    this leaves by about 1e6; measured, the residuals differ by at most 1.5e-7 (in standard
+    deviations, relative where larger than 1)."""
+    s = scenario(legacy=True, faults=({"kind": "sensor-bias", "t": 3.5, "signal": "r",
+                                       "value": 0.005},))
+    config = DiagnosisConfig(estimator="ekf")
+    monitor = OnlineMonitor(plant_of(s), config)
+    result = simulate(replace(build_closed_loop(s), monitor=monitor), s.duration, s.dt)
+    offline = diagnose(result, plant_of(s), config, onset=1.6)
+    online = monitor.report(onset=1.6)
+    np.testing.assert_array_equal(online.times, offline.times)
+    worst = 0.0
+    for name, values in offline.residuals.items():
+        got = np.asarray(online.residuals[name])
+        np.testing.assert_allclose(got, values, rtol=1e-7, atol=1e-6, err_msg=name)
+        worst = max(worst, float(np.max(np.abs(got - values) / np.maximum(1.0, np.abs(values)))))
+    print(f"largest |online - offline| / max(1, |offline|): {worst:.2e}")
+    for name, flags in offline.alarms.items():
+        np.testing.assert_array_equal(online.alarms[name], flags, err_msg=name)
+    assert online.metrics() == offline.metrics()
+    assert online.isolated == "actuator"
+    kf = diagnose(result, plant_of(s), DiagnosisConfig(), onset=1.6)
+    gap = max(float(np.max(np.abs(offline.residuals[k] - kf.residuals[k])))
+              for k in kf.residuals if k.startswith("res_all"))
+    assert gap > 1e-3  # a different filter, not the KF under another name

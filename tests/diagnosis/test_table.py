@@ -29,6 +29,8 @@ def test_defaults(tmp_path: Path) -> None:
     assert load_scenario(_write(tmp_path, BASE)).diagnosis is None
     on = load_scenario(_write(tmp_path, BASE + "\n[diagnosis]\nreconfigure = true\n"))
     assert on.diagnosis == DiagnosisConfig(reconfigure=True)
+    ekf = load_scenario(_write(tmp_path, BASE + '\n[diagnosis]\nestimator = "ekf"\n'))
+    assert ekf.diagnosis == DiagnosisConfig(estimator="ekf")
 
 
 ERRORS = {
@@ -39,6 +41,8 @@ ERRORS = {
     "negative-interval": (BASE + "\n[diagnosis]\nfalse_alarm_interval = -5.0\n",
                           "diagnosis.false_alarm_interval", "> 0"),
     "paper-plant": (PAPER + "\n[diagnosis]\n", "vehicle.model", "not support 'paper'"),
+    "unknown-estimator": (BASE + '\n[diagnosis]\nestimator = "ukf"\n', "diagnosis.estimator",
+                          "must be one of 'kf', 'ekf'"),
     "unknown-key": (BASE + "\n[diagnosis]\nthreshold = 3.0\n", "diagnosis.threshold",
                     "unknown key"),
 }

@@ -8,8 +8,11 @@ the packed parameters ``p`` and state ``s`` of :mod:`ohmdrive.diagnosis.packing`
 
 1. the nominal actuator turns the previous step's command into the nominal angle;
 2. each block of ``sample_time`` (due ``lag`` steps after its last state) is averaged;
-3. the steady-state Kalman filters of the residual bank correct and predict, their
-   innovations normalised by ``sqrt(diag S)`` (zero in the warm-up);
+3. the filters of the residual bank correct and predict, their innovations normalised by
+   ``sqrt(diag S)`` (zero in the warm-up): the steady-state Kalman filters (``kf``) or the
+   extended ones on the plant's tyre model (``ekf``: :func:`ekf_correct`,
+   :func:`ekf_predict`, the offline
+   :class:`~ohmdrive.diagnosis.estimators.ExtendedKalman`'s steps);
 4. each channel's CUSUM (B&N 1993 eq. 2.2.11) or windowed GLR (eq. 2.4.40) is updated for
    every detector configuration, with the stuck test's chi-square statistic and, with the
    adaptive controller, the windowed test of the steering offset ``h^ / theta^`` its
@@ -38,6 +41,9 @@ from ohmdrive.diagnosis.packing import (
     C_METHOD,
     C_Q,
     C_STRIDE,
+    E_Q,
+    E_R,
+    E_STRIDE,
     F_ADAPT,
     G_CHAN,
     G_COLS,
@@ -53,6 +59,7 @@ from ohmdrive.diagnosis.packing import (
     H_BLOCK,
     H_BW,
     H_DT,
+    H_EKF,
     H_GMIN,
     H_HALF,
     H_HIST,
@@ -64,6 +71,7 @@ from ohmdrive.diagnosis.packing import (
     H_NRING,
     H_NU,
     H_OCFG,
+    H_OEKF,
     H_OGRP,
     H_OKF,
     H_OLAB,
@@ -73,6 +81,7 @@ from ohmdrive.diagnosis.packing import (
     H_SADAPT,
     H_SANG,
     H_SBLK,
+    H_SCOV,
     H_SDET,
     H_SGRID,
     H_SHELD,
@@ -86,11 +95,14 @@ from ohmdrive.diagnosis.packing import (
     H_SX,
     H_TD,
     H_TESTED,
+    H_TYRES,
+    H_VEH,
     H_WARMUP,
     H_WINDOW,
     K_AD,
     K_BD,
     K_GAIN,
+    K_P,
     K_SSTD,
     K_STRIDE,
     N_GROUPS,
@@ -129,7 +141,9 @@ from ohmdrive.diagnosis.packing import (
     S_VIRTUAL,
     S_YDR,
 )
-from ohmdrive.vehicle.base import M_POS, M_R, M_VX, M_YAW, N_MEASUREMENT
+from ohmdrive.vehicle.base import M_POS, M_R, M_VX, M_YAW, N_MEASUREMENT, coefficient_values
+from ohmdrive.vehicle.bicycle import bicycle_rhs
+from ohmdrive.vehicle.nonlinear import nonlinear_rhs
 
 _Y, _VY, _PSI, _R = 0, 1, 2, 3  # STATE_NAMES positions in a group's state table
 _TOL = 1e-12  # s: the time comparisons of the offline monitor
@@ -333,6 +347,228 @@ def kf_correct(p: Any, s: Any, g: int, z: Any, vx: float, warm: bool, out: int) 
     chan = int(p[row + G_CHAN])
     for i in range(m):
         s[out + chan + i] = 0.0 if warm else e[i] / p[k + K_SSTD + i]
+    return True
+
+
+def ekf_rhs(p: Any, vy: float, psi: float, r: float, u: float, vx: float
+            ) -> tuple[float, float, float, float]:
+    """``(Y', vy', psi', r')`` of the EKF's model: the magic-formula tyres
+    (:func:`~ohmdrive.vehicle.nonlinear.nonlinear_rhs`) or the linear ones (eqs. 1-2,
+    :func:`~ohmdrive.vehicle.bicycle.bicycle_rhs`), exact kinematics.
+
+    Parameters
+    ----------
+    p
+        Packed parameters.
+    vy, psi, r
+        Lateral velocity [m/s], heading [rad], yaw rate [rad/s].
+    u
+        Road-wheel angle [rad].
+    vx
+        Longitudinal speed [m/s].
+    """
+    v = H_VEH
+    if p[H_TYRES] != 0.0:
+        d = nonlinear_rhs(vy, psi, r, u, vx, p[v], p[v + 1], p[v + 2], p[v + 3], p[v + 4],
+                          p[v + 5], p[v + 6], p[v + 7], p[v + 8], p[v + 9], p[v + 10])
+    else:
+        a22, a24, a42, a44, g1, g2 = coefficient_values(p[v], p[v + 1], p[v + 2], p[v + 3],
+                                                        p[v + 4], p[v + 5], vx)
+        d = bicycle_rhs(vy, psi, r, u, vx, a22, a24, a42, a44, g1, g2)
+    return d[1], d[2], d[3], d[4]
+
+
+def ekf_step(p: Any, x: Any, u: float, vx: float, out: Any) -> None:
+    """One RK4 step of the block length from ``x = (Y, vy, psi, r)`` with ``u`` held, into
+    ``out`` (:meth:`~ohmdrive.diagnosis.estimators.ExtendedKalman.step`, in its order of
+    operations).
+
+    Parameters
+    ----------
+    p
+        Packed parameters.
+    x
+        State (4,): ``Y`` [m] (0 for a filter without it), ``vy``, ``psi``, ``r``.
+    u
+        Road-wheel angle [rad].
+    vx
+        Longitudinal speed [m/s].
+    out
+        The state after the step (4,).
+    """
+    h = p[H_TD]
+    y0, v0, s0, r0 = x[0], x[1], x[2], x[3]
+    a0, a1, a2, a3 = ekf_rhs(p, v0, s0, r0, u, vx)
+    b0, b1, b2, b3 = ekf_rhs(p, v0 + 0.5 * h * a1, s0 + 0.5 * h * a2, r0 + 0.5 * h * a3, u, vx)
+    c0, c1, c2, c3 = ekf_rhs(p, v0 + 0.5 * h * b1, s0 + 0.5 * h * b2, r0 + 0.5 * h * b3, u, vx)
+    d0, d1, d2, d3 = ekf_rhs(p, v0 + h * c1, s0 + h * c2, r0 + h * c3, u, vx)
+    k = h / 6.0
+    out[0] = y0 + k * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+    out[1] = v0 + k * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+    out[2] = s0 + k * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+    out[3] = r0 + k * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+
+
+def ekf_predict(p: Any, s: Any, g: int, u: float, vx: float) -> None:
+    """EKF time update of group ``g``: the state by :func:`ekf_step`, the covariance
+    ``P = F P F^T + Q`` with ``F`` its central-difference Jacobian (step
+    ``1e-6 max(1, |x_i|)``), as :meth:`~ohmdrive.diagnosis.estimators.ExtendedKalman.predict`.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    g
+        Group index.
+    u
+        Block-mean nominal angle [rad].
+    vx
+        Speed [m/s] of the last correction's block.
+    """
+    row = int(p[H_OGRP]) + g * G_STRIDE
+    ns = int(p[row + G_NS])
+    off = 4 - ns  # a filter without Y: its states are vy, psi, r (Y = 0 in the step)
+    x = int(p[H_SX]) + 4 * g
+    cov = int(p[H_SCOV]) + 16 * g
+    q = int(p[H_OEKF]) + g * E_STRIDE + E_Q
+    x4 = [0.0, 0.0, 0.0, 0.0]
+    for i in range(ns):
+        x4[off + i] = s[x + i]
+    f = [[0.0] * 4 for _ in range(4)]
+    plus, minus = [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]
+    for c in range(ns):
+        eps = 1e-6 * max(1.0, abs(x4[off + c]))
+        x4[off + c] += eps
+        ekf_step(p, x4, u, vx, plus)
+        x4[off + c] = s[x + c] - eps
+        ekf_step(p, x4, u, vx, minus)
+        x4[off + c] = s[x + c]
+        for r in range(ns):
+            f[r][c] = (plus[off + r] - minus[off + r]) / (2.0 * eps)
+    ekf_step(p, x4, u, vx, plus)
+    for i in range(ns):
+        s[x + i] = plus[off + i]
+    fp = [[0.0] * 4 for _ in range(4)]
+    for r in range(ns):
+        for c in range(ns):
+            acc = 0.0
+            for k in range(ns):
+                acc += f[r][k] * s[cov + 4 * k + c]
+            fp[r][c] = acc
+    for r in range(ns):
+        for c in range(ns):
+            acc = 0.0
+            for k in range(ns):
+                acc += fp[r][k] * f[c][k]
+            s[cov + 4 * r + c] = acc + p[q + 4 * r + c]
+
+
+def invert_small(a: Any, m: int, out: Any) -> None:
+    """``out = a^-1`` of the leading ``m x m`` block (``m <= 3``) of the row-major ``a``
+    (Gauss-Jordan with partial pivoting).
+
+    Parameters
+    ----------
+    a
+        Matrix (``m x m`` leading block of a 3 x 3 row-major list, not modified).
+    m
+        Size.
+    out
+        The inverse (3 x 3 row-major list; leading block written).
+    """
+    w = [[0.0] * 6 for _ in range(3)]
+    for r in range(m):
+        for c in range(m):
+            w[r][c] = a[3 * r + c]
+        w[r][m + r] = 1.0
+    for c in range(m):
+        piv = c
+        for r in range(c + 1, m):
+            if abs(w[r][c]) > abs(w[piv][c]):
+                piv = r
+        w[c], w[piv] = w[piv], w[c]
+        d = w[c][c]
+        for k in range(2 * m):
+            w[c][k] = w[c][k] / d
+        for r in range(m):
+            if r != c:
+                fac = w[r][c]
+                for k in range(2 * m):
+                    w[r][k] = w[r][k] - fac * w[c][k]
+    for r in range(m):
+        for c in range(m):
+            out[3 * r + c] = w[r][m + c]
+
+
+def ekf_correct(p: Any, s: Any, g: int, z: Any, vx: float, first: bool, warm: bool,
+                out: int) -> bool:
+    """EKF measurement update of group ``g`` with the propagated covariance (the first
+    one from the steady-state covariance at the grid speed of ``vx``), as
+    :meth:`~ohmdrive.diagnosis.estimators.ExtendedKalman.correct`; writes its normalised
+    innovations (zero in the warm-up) at ``s[out + channel]``. False when ``vx`` is
+    outside the packed grid.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    g
+        Group index.
+    z
+        Block mean (3,): ``y`` [m], ``psi`` [rad], ``r`` [rad/s].
+    vx
+        Speed [m/s] at the block's first step.
+    first
+        Whether this is the run's first block.
+    warm
+        Whether the block is in the warm-up.
+    out
+        Offset of the residual outputs in ``s``.
+    """
+    row = int(p[H_OGRP]) + g * G_STRIDE
+    ns, m = int(p[row + G_NS]), int(p[row + G_M])
+    x = int(p[H_SX]) + 4 * g
+    cov = int(p[H_SCOV]) + 16 * g
+    if first:
+        k = kf_table(p, g, max(1, round(vx / SPEED_GRID)))
+        if k < 0:
+            return False
+        for i in range(16):
+            s[cov + i] = p[k + K_P + i]
+    rr = int(p[H_OEKF]) + g * E_STRIDE + E_R
+    hidx = [int(p[row + G_HIDX + a]) for a in range(3)]
+    smat = [0.0] * 9
+    e = [0.0, 0.0, 0.0]
+    for a in range(m):
+        for b in range(m):
+            smat[3 * a + b] = s[cov + 4 * hidx[a] + hidx[b]] + p[rr + 3 * a + b]
+        e[a] = z[int(p[row + G_COLS + a])] - s[x + hidx[a]]
+    sinv = [0.0] * 9
+    invert_small(smat, m, sinv)
+    gain = [0.0] * 12
+    for r in range(ns):
+        for a in range(m):
+            acc = 0.0
+            for b in range(m):
+                acc += s[cov + 4 * r + hidx[b]] * sinv[3 * b + a]
+            gain[3 * r + a] = acc
+    for r in range(ns):
+        acc = 0.0
+        for a in range(m):
+            acc += gain[3 * r + a] * e[a]
+        s[x + r] = s[x + r] + acc
+    new = [0.0] * 16
+    for r in range(ns):
+        for c in range(ns):
+            acc = 0.0
+            for a in range(m):
+                acc += gain[3 * r + a] * s[cov + 4 * hidx[a] + c]
+            new[4 * r + c] = s[cov + 4 * r + c] - acc
+    for i in range(16):
+        s[cov + i] = new[i]
+    chan = int(p[row + G_CHAN])
+    for a in range(m):
+        s[out + chan + a] = 0.0 if warm else e[a] / math.sqrt(smat[3 * a + a])
     return True
 
 
@@ -581,12 +817,19 @@ def monitor_block(p: Any, s: Any, j: int, k: int, offset: float) -> None:
         bits[c] = 0.0
     out = int(p[H_SBLK])
     s[out + O_TIME] = t
+    ekf = p[H_EKF] != 0.0
     for g in range(N_GROUPS):
         if j == 1:
             kf_start(p, s, g, z)
+        elif ekf:
+            ekf_predict(p, s, g, u_prev, vx_prev)
         else:
             kf_predict(p, s, g, u_prev)
-        if not kf_correct(p, s, g, z, vx, warm, out + O_RES):
+        if ekf:
+            ok = ekf_correct(p, s, g, z, vx, j == 1, warm, out + O_RES)
+        else:
+            ok = kf_correct(p, s, g, z, vx, warm, out + O_RES)
+        if not ok:
             s[S_STOPPED] = 1.0  # outside the packed speed grid: stop the monitor
             s[S_NOK] = -1.0
             return

@@ -61,6 +61,7 @@ MEASURED = ("y_meas", "psi_meas", "r_meas")  # trace columns, in SIGNALS order
 SENSOR_CHANNEL = {"y": "pos", "psi": "yaw", "r": "yaw_rate"}
 STD_FLOOR = (1e-3, 1e-4, 1e-4)  # m, rad, rad/s: the noise floor of ideal sensors
 SUPPORTED_MODELS = ("bicycle", "nonlinear")
+ESTIMATORS = ("kf", "ekf")  # the residual bank's filters: steady-state KF, extended KF
 
 
 def check_supported(model: str) -> None:
@@ -134,9 +135,9 @@ class DiagnosisConfig:
         if not math.isfinite(self.false_alarm_interval) or self.false_alarm_interval <= 0:
             raise ScenarioError(f"must be finite and > 0 s, got {self.false_alarm_interval!r}",
                                 key="false_alarm_interval")
-        if self.estimator not in ("ekf", "kf"):
-            raise ScenarioError(f"must be 'ekf' or 'kf', got {self.estimator!r}",
-                                key="estimator")
+        if self.estimator not in ESTIMATORS:
+            raise ScenarioError(f"must be one of {', '.join(map(repr, ESTIMATORS))}, got "
+                                f"{self.estimator!r}", key="estimator")
 
 
 @dataclass(frozen=True)

@@ -7,8 +7,10 @@ the sensors gave and the steering command of the previous step. Its per-step com
 the compiled leaf :func:`~ohmdrive.diagnosis.leaves.monitor_step`, the one the batch kernel
 composes: it builds the same blocks as the offline
 :func:`~ohmdrive.diagnosis.monitor.make_blocks` as soon as their data has arrived (block
-``j`` at step ``j block + block - half - 1 + lag``), runs the steady-state Kalman filters
-and the streaming detectors on them, and returns what the controller reads:
+``j`` at step ``j block + block - half - 1 + lag``), runs the residual bank's filters (the
+steady-state Kalman filters, or the extended ones with ``estimator = "ekf"``), the
+streaming detectors and the adaptive law's residual on them, and returns what the
+controller reads:
 
 - before a sensor fault is isolated, or with ``reconfigure`` off, the sensed measurement;
 - with ``reconfigure`` on, as soon as the signature collected since the first alarm is a
@@ -86,8 +88,8 @@ class OnlineMonitor:
     plant
         The nominal models of the car.
     config
-        Monitor options; ``config.reconfigure`` switches the virtual sensor on (only the
-        steady-state ``kf`` estimator is compiled).
+        Monitor options; ``config.reconfigure`` switches the virtual sensor on,
+        ``config.estimator`` chooses the filters (``kf`` or ``ekf``, both compiled).
     speed_range
         Lowest and highest speed [m/s] of the run, for the grid of filter gains (None:
         grown as the speeds arrive).

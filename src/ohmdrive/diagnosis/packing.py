@@ -52,7 +52,7 @@ from ohmdrive.diagnosis.monitor import (
     stuck_level,
     stuck_tested,
 )
-from ohmdrive.errors import ScenarioError
+from ohmdrive.params import GRAVITY
 from ohmdrive.vehicle.base import N_MEASUREMENT
 
 ANCHOR_LOOKBACK = 0.5  # s: the dead-reckoned virtual y starts this long before the alarm
@@ -96,10 +96,17 @@ class MonitorParams:
     adaptive, adaptive_window, adaptive_scale
         1 with the adaptive law's residual (rbf-ftc), its window [blocks] and
         normalisation [rad] (:func:`~ohmdrive.diagnosis.monitor.adaptive_alarms`).
-    o_configs, o_groups, o_labels, o_kalman
-        Offsets in ``p`` of the configurations, groups, isolation table and Kalman tables.
+    ekf, ekf_tyres
+        1 for the extended Kalman filters (``estimator = "ekf"``), and 1 if their model has
+        the magic-formula tyres (else the linear ones).
+    m, iz, cf, cr, lf, lr, fzf, fzr, mu, shape, curvature
+        The EKF's vehicle and tyre parameters [kg, kg m^2, N/rad, N/rad, m, m, N, N, -, -,
+        -] (:func:`~ohmdrive.vehicle.nonlinear.nonlinear_rhs`).
+    o_configs, o_groups, o_labels, o_kalman, o_ekf
+        Offsets in ``p`` of the configurations, groups, isolation table, Kalman tables and
+        the EKF's noise covariances.
     s_filters, s_grid, s_detectors, s_raw, s_angles, s_speeds, s_hist, s_reports,
-    s_pending, s_block, s_held, s_adaptive, n_state
+    s_pending, s_block, s_held, s_adaptive, s_cov, n_state
         Offsets in ``s`` of its blocks, and its length.
     """
 
@@ -133,10 +140,24 @@ class MonitorParams:
     adaptive: float
     adaptive_window: float
     adaptive_scale: float
+    ekf: float
+    ekf_tyres: float
+    m: float
+    iz: float
+    cf: float
+    cr: float
+    lf: float
+    lr: float
+    fzf: float
+    fzr: float
+    mu: float
+    shape: float
+    curvature: float
     o_configs: float
     o_groups: float
     o_labels: float
     o_kalman: float
+    o_ekf: float
     s_filters: float
     s_grid: float
     s_detectors: float
@@ -149,6 +170,7 @@ class MonitorParams:
     s_block: float
     s_held: float
     s_adaptive: float
+    s_cov: float
     n_state: float
 
 
@@ -222,6 +244,8 @@ H_SX, H_SGRID, H_SDET, H_SRAW, H_SANG, H_SVX, H_SHIST, H_SREP, H_SPEND, H_SBLK, 
     _H[k] for k in ("s_filters", "s_grid", "s_detectors", "s_raw", "s_angles", "s_speeds",
                     "s_hist", "s_reports", "s_pending", "s_block", "s_held"))
 H_SADAPT, H_NSTATE = _H["s_adaptive"], _H["n_state"]
+H_EKF, H_TYRES, H_OEKF, H_SCOV = _H["ekf"], _H["ekf_tyres"], _H["o_ekf"], _H["s_cov"]
+H_VEH = _H["m"]  # then iz, cf, cr, lf, lr, fzf, fzr, mu, shape, curvature
 N_HEADER = len(_H)
 S_STEP, S_STOPPED, S_NOK, S_ANGLE = (_S[k] for k in ("step", "stopped", "n_ok", "angle"))
 S_TDET, S_DETB, S_DECIDED, S_LABEL = (_S[k] for k in ("t_det", "det_block", "decided",
@@ -239,8 +263,11 @@ N_SIGNALS = len(SIGNALS)
 #: per group in ``p``: n states, n measured, measured columns (3), their states (3),
 #: the states Y, vy, psi, r (-1: absent), channel of its first residual
 G_NS, G_M, G_COLS, G_HIDX, G_STATES, G_CHAN, G_STRIDE = 0, 1, 2, 5, 8, 12, 13
-#: per grid point and group in ``p``: Ad (4 x 4), Bd (4), K (4 x 3), sqrt(diag S) (3)
-K_AD, K_BD, K_GAIN, K_SSTD, K_STRIDE = 0, 16, 20, 32, 35
+#: per grid point and group in ``p``: Ad (4 x 4), Bd (4), K (4 x 3), sqrt(diag S) (3), the
+#: a priori covariance P (4 x 4: the EKF's start)
+K_AD, K_BD, K_GAIN, K_SSTD, K_P, K_STRIDE = 0, 16, 20, 32, 35, 51
+#: per group in ``p`` (EKF): the process noise Q (4 x 4), the measurement noise R (3 x 3)
+E_Q, E_R, E_STRIDE = 0, 16, 25
 #: per configuration in ``p``: method (0 cusum, 1 glr), threshold, stuck level, threshold
 #: of the adaptive law's residual
 C_METHOD, C_H, C_Q, C_HA, C_STRIDE = 0, 1, 2, 3, 4
@@ -331,7 +358,7 @@ def _kalman(plant: Plant, config: DiagnosisConfig, block: int, g_min: int, n_gri
     (:meth:`~ohmdrive.diagnosis.estimators.LinearKalman.matrices`)."""
     out = np.zeros((n_grid, N_GROUPS, K_STRIDE))
     for g, signals in enumerate(GROUPS.values()):
-        f = cast(LinearKalman, make_filter(plant, config, signals, block))  # "kf": checked
+        f = cast(LinearKalman, make_filter(plant, config, signals, block))  # config: "kf"
         ns, m = len(f.states), len(signals)
         for i in range(n_grid):
             vx = max(SPEED_GRID, (g_min + i) * SPEED_GRID)
@@ -343,6 +370,22 @@ def _kalman(plant: Plant, config: DiagnosisConfig, block: int, g_min: int, n_gri
                 row[K_GAIN + 3 * r: K_GAIN + 3 * r + m] = k[r]
             row[K_BD: K_BD + ns] = bd[:, 0]
             row[K_SSTD: K_SSTD + m] = s_std
+            for r in range(ns):
+                row[K_P + 4 * r: K_P + 4 * r + ns] = p[r]
+    return out.ravel().tolist()
+
+
+def _ekf_noise(plant: Plant, config: DiagnosisConfig, block: int) -> list[float]:
+    """Each group's ``Q`` and ``R`` (:class:`~ohmdrive.diagnosis.estimators.NoiseModel`,
+    as :func:`~ohmdrive.diagnosis.monitor.make_filter` gives the filters)."""
+    out = np.zeros((N_GROUPS, E_STRIDE))
+    for g, signals in enumerate(GROUPS.values()):
+        f = make_filter(plant, replace(config, estimator="kf"), signals, block)
+        ns, m = len(f.states), len(signals)
+        for r in range(ns):
+            out[g, E_Q + 4 * r: E_Q + 4 * r + ns] = f.q_cov[r]
+        for r in range(m):
+            out[g, E_R + 3 * r: E_R + 3 * r + m] = f.r_cov[r]
     return out.ravel().tolist()
 
 
@@ -356,8 +399,8 @@ def pack_monitor(plant: Plant, config: DiagnosisConfig, speed_range: tuple[float
     plant
         The nominal models.
     config
-        Monitor options (configuration 0: its method and ``false_alarm_interval``); only
-        the steady-state ``kf`` estimator is compiled.
+        Monitor options (configuration 0: its method and ``false_alarm_interval``; its
+        ``estimator``, the steady-state ``kf`` or the ``ekf``).
     speed_range
         Lowest and highest longitudinal speed [m/s] of the run (the grid of gains).
     onset
@@ -365,15 +408,7 @@ def pack_monitor(plant: Plant, config: DiagnosisConfig, speed_range: tuple[float
     detectors
         Extra ``(method, false_alarm_interval)`` configurations run on the same residuals
         (a campaign's ROC).
-
-    Raises
-    ------
-    ScenarioError
-        For the ``ekf`` estimator (key ``diagnosis.estimator``).
     """
-    if config.estimator != "kf":
-        raise ScenarioError("the compiled monitor runs the steady-state Kalman filters "
-                            f"('kf'), not {config.estimator!r}", key="diagnosis.estimator")
     block, half, lag = block_layout(plant, config.sample_time)
     td = block * plant.dt
     configs = [(config.method, config.false_alarm_interval), *detectors]
@@ -397,18 +432,20 @@ def pack_monitor(plant: Plant, config: DiagnosisConfig, speed_range: tuple[float
     std = raw_std(plant)
     tested = stuck_tested(plant, block)
     groups, labels = _groups(), _label_table()
-    kalman = _kalman(plant, config, block, g_lo, n_grid)
+    kalman = _kalman(plant, replace(config, estimator="kf"), block, g_lo, n_grid)
+    ekf_noise = _ekf_noise(plant, config, block)
     o_cfg = N_HEADER
     o_grp = o_cfg + len(cfg_rows)
     o_lab = o_grp + len(groups)
     o_kf = o_lab + len(labels)
+    o_ekf = o_kf + len(kalman)
     sizes = {"filters": 4 * N_GROUPS, "grid": N_GROUPS,
              "detectors": n_cfg * N_RESIDUALS * (2 + window), "raw": block * N_SIGNALS,
              "angles": nring * block, "speeds": nring, "hist": 2 * hist,
              "reports": n_cfg * R_STRIDE, "pending": PENDING * (2 + n_cfg),
              "block": N_BLOCK_OUT, "held": N_MEASUREMENT,
              "adaptive": (adaptive_window_blocks(config) + 1 + n_cfg) if plant.adaptive
-             else 0}
+             else 0, "cov": 16 * N_GROUPS}
     offsets, at = {}, N_SCALARS
     for name, size in sizes.items():
         offsets[f"s_{name}"] = float(at)
@@ -424,10 +461,23 @@ def pack_monitor(plant: Plant, config: DiagnosisConfig, speed_range: tuple[float
         std_y=std[0], std_psi=std[1], std_r=std[2], tested_y=float(tested[0]),
         tested_psi=float(tested[1]), tested_r=float(tested[2]),
         adaptive=float(plant.adaptive), adaptive_window=adaptive_window_blocks(config),
-        adaptive_scale=ADAPTIVE.scale, o_configs=o_cfg,
-        o_groups=o_grp, o_labels=o_lab, o_kalman=o_kf, n_state=at, **offsets)
-    return np.array([*astuple(header), *cfg_rows, *groups, *labels, *kalman],
+        adaptive_scale=ADAPTIVE.scale, ekf=float(config.estimator == "ekf"),
+        ekf_tyres=float(plant.tyres is not None), **_vehicle(plant), o_configs=o_cfg,
+        o_groups=o_grp, o_labels=o_lab, o_kalman=o_kf, o_ekf=o_ekf, n_state=at, **offsets)
+    return np.array([*astuple(header), *cfg_rows, *groups, *labels, *kalman, *ekf_noise],
                     dtype=np.float64)
+
+
+def _vehicle(plant: Plant) -> dict[str, float]:
+    """The EKF model's parameters (:class:`MonitorParams` ``m`` ... ``curvature``): the
+    vehicle's, the axle loads of :class:`~ohmdrive.diagnosis.estimators.ExtendedKalman`'s
+    model, the tyres' (NaN without magic-formula tyres)."""
+    v, tyres = plant.params, plant.tyres
+    load = v.m * GRAVITY / v.wheelbase
+    return {"m": v.m, "iz": v.iz, "cf": v.cf, "cr": v.cr, "lf": v.lf, "lr": v.lr,
+            "fzf": load * v.lr, "fzr": load * v.lf,
+            "mu": tyres.mu if tyres else math.nan, "shape": tyres.shape if tyres else math.nan,
+            "curvature": tyres.curvature if tyres else math.nan}
 
 
 def initial_state(p: FloatArray) -> FloatArray:
