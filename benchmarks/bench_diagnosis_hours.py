@@ -21,6 +21,7 @@ The held-out measurement through the batch runner (the compiled monitor in the k
 CUSUM and GLR at the default 3600 s; nothing cached)::
 
     python benchmarks/bench_diagnosis_hours.py batch --runs 3600 --threads 2 --out fa.json
+    python benchmarks/bench_diagnosis_hours.py batch --runs 1000 --estimator ekf  # the EKF
 
 The adaptive law's residual (rbf-ftc's ``h^ / theta^``): its normalisation and tail fit
 (``ohmdrive.diagnosis.calibration.ADAPTIVE``) on the ``calib`` runs through the batch
@@ -236,7 +237,8 @@ def cmd_batch(args: argparse.Namespace) -> None:
             s = scenario("eval", i)
             runs.append(parse_scenario(apply_overrides(
                 _data("eval", i), {"diagnosis": {"method": "cusum",
-                                                 "false_alarm_interval": args.interval}}),
+                                                 "false_alarm_interval": args.interval,
+                                                 "estimator": args.estimator}}),
                 source=str(BASE)))
             seconds += tested_seconds(s, config)
         res = simulate_batch(runs, threads=args.threads, detectors=[("glr", args.interval)])
@@ -260,6 +262,7 @@ def cmd_batch(args: argparse.Namespace) -> None:
     wall = time.perf_counter() - t0
     hours = seconds / 3600.0
     out: dict[str, Any] = {"runs": args.runs, "interval": args.interval, "hours": hours,
+                           "estimator": args.estimator,
                            "wall_s": wall, "load_average": loads, "diverged": diverged,
                            "left_lane": left, "max_error": max_error,
                            "runs_with_alarms": flagged}
@@ -361,6 +364,8 @@ def main() -> None:
     b.add_argument("--chunk", type=int, default=200)
     b.add_argument("--interval", type=float, default=3600.0)
     b.add_argument("--out", default="")
+    b.add_argument("--estimator", choices=("kf", "ekf"), default="kf",
+                   help="the residual bank's filters (the thresholds are calibrated for kf)")
     ad = sub.add_parser("adaptive")
     ad.add_argument("--runs", type=int, default=150)
     ad.add_argument("--threads", type=int, default=2)

@@ -54,10 +54,11 @@ def test_actuator_fault_is_detected_and_isolated(method: str) -> None:
     Hand check: the bias reaches the wheels through the rate limit (0.4 rad/s), so the
     steering error grows as 0.4 t and the yaw-rate error as g2 0.2 t^2 (dyna:
     g2 = lf cf / Iz = 61.8 1/s^2): 0.011 rad/s after 30 ms, 7 standard deviations of the
-    block-averaged yaw-rate noise (0.005 / sqrt(10) rad/s). The GLR (threshold 23.1) crosses
-    in a sample or two: with the 10 ms sensor delay and up to one 10 ms block, 0.03-0.07 s.
+    block-averaged yaw-rate noise (0.005 / sqrt(10) rad/s). The GLR (threshold 23.3 with the
+    13 tests of rbf-ftc) crosses in a sample or two: with the 10 ms sensor delay and up to
+    one 10 ms block, 0.03-0.07 s.
     The CUSUM's statistic grows by ``x_k - 1/2`` per sample with ``x_k ~ 0.78 k^2``
-    (k: samples since the error started), so it needs about 0.26 n^3 > 37.2 (its threshold
+    (k: samples since the error started), so it needs about 0.26 n^3 > 37.6 (its threshold
     at 3600 s since the curves' calibration), n = 5-6 samples if the whole error reached the
     innovation, more since the filter's gain absorbs part of it: 0.05-0.10 s with the delay
     and the block. The fault enters every filter through the input, so all three isolation
