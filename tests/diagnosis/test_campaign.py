@@ -80,6 +80,20 @@ def test_a_campaign_writes_its_statistics(tmp_path: Path,
     assert "| sensor-stuck signal=r | 1 | 0 (0.0%)" in (out / "diagnosis.md").read_text()
 
 
+def test_a_campaign_keeps_the_base_estimator(tmp_path: Path) -> None:
+    """The campaign sets the monitor's method, interval and reconfiguration, but the
+    filters are the base scenario's: ``diagnosis.estimator = "ekf"`` runs the EKF."""
+    from ohmdrive.diagnosis.campaign import _scenario
+    from ohmdrive.sweep.spec import load_sweep
+
+    for extra, want in (("", "kf"), ('"diagnosis.estimator" = "ekf"', "ekf")):
+        spec = load_sweep(sweep(tmp_path, extra=extra))
+        draws = spec.random_values() if spec.random_axes else None
+        s, _ = _scenario(spec, draws, 1, spec.controllers[0], 0, 3600.0)
+        assert s.diagnosis is not None and s.diagnosis.estimator == want
+        assert s.diagnosis.method == "cusum" and not s.diagnosis.reconfigure
+
+
 ERRORS = {
     "unknown-method": (BASE, '"diagnosis.method" = "sprt"', "diagnosis.method",
                        "must be one of 'cusum', 'glr'"),

@@ -81,13 +81,15 @@ def case_name(fault: Fault | None) -> str:
 def _scenario(spec: SweepSpec, draws: Any, i: int, controller: str, seed_offset: int,
               interval: float) -> tuple[Scenario, dict[str, Any]]:
     """Run ``i`` of the campaign with ``controller``: its own sensor-noise seed and the
-    monitor at configuration 0 (CUSUM at ``interval``, no reconfiguration)."""
+    monitor at configuration 0 (CUSUM at ``interval``, no reconfiguration, the base
+    scenario's ``estimator``)."""
     values = copy.deepcopy(spec.axis_values(i, draws))
     data = apply_overrides(spec.scenario_data(values, controller),
                            {"sensors.seed": seed_offset + i})
+    estimator = dict(data.get("diagnosis") or {}).get("estimator", "kf")
     # the monitor observes: reconfiguration is measured elsewhere (bench_diagnosis_reconfig)
     data["diagnosis"] = {"method": "cusum", "false_alarm_interval": interval,
-                         "reconfigure": False}
+                         "reconfigure": False, "estimator": estimator}
     return parse_scenario(data, source=spec.base_source), values
 
 
