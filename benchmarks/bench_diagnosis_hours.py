@@ -28,6 +28,11 @@ The adaptive law's residual (rbf-ftc's ``h^ / theta^``): its normalisation and t
 runner, from the traced estimates (nothing cached)::
 
     python benchmarks/bench_diagnosis_hours.py adaptive --runs 150 --threads 2
+
+Which tests raised the held-out false alarms (``simulate`` of the given ``eval`` runs, the
+offline monitor per method and estimator, the alarm flags that fired and when)::
+
+    python benchmarks/bench_diagnosis_hours.py explain --runs 43,711,1097
 """
 
 from __future__ import annotations
@@ -56,6 +61,7 @@ from ohmdrive.diagnosis.monitor import (
     block_layout,
     compensated_offset,
     conclude,
+    diagnose,
     make_blocks,
     n_channels,
     n_residual_channels,
@@ -346,6 +352,23 @@ def cmd_adaptive(args: argparse.Namespace) -> None:
     print(json.dumps(out))
 
 
+def cmd_explain(args: argparse.Namespace) -> None:
+    """The alarm flags of the offline monitor (equal to the compiled one's,
+    ``tests/diagnosis/test_online.py``) on the given ``eval`` runs."""
+    for i in (int(x) for x in args.runs.split(",")):
+        s = scenario("eval", i)
+        res = simulate(build_closed_loop(s), s.duration, s.dt)
+        for est in ("kf", "ekf"):
+            for method in METHODS:
+                cfg = DiagnosisConfig(method=method, estimator=est,  # type: ignore[arg-type]
+                                      false_alarm_interval=args.interval)
+                rep = diagnose(res, plant_of(s), cfg)
+                fired = {k: np.round(rep.times[v], 3).tolist()
+                         for k, v in rep.alarms.items() if v.any()}
+                print(f"run {i} ({'curves' if i % 2 else 'lane-change'}) {est} {method}: "
+                      f"{rep.false_alarms} alarms {fired}", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -366,13 +389,16 @@ def main() -> None:
     b.add_argument("--out", default="")
     b.add_argument("--estimator", choices=("kf", "ekf"), default="kf",
                    help="the residual bank's filters (the thresholds are calibrated for kf)")
+    ex = sub.add_parser("explain")
+    ex.add_argument("--runs", required=True, help="comma-separated eval run numbers")
+    ex.add_argument("--interval", type=float, default=3600.0)
     ad = sub.add_parser("adaptive")
     ad.add_argument("--runs", type=int, default=150)
     ad.add_argument("--threads", type=int, default=2)
     ad.add_argument("--chunk", type=int, default=10)
     args = ap.parse_args()
     {"simulate": cmd_simulate, "calibrate": cmd_calibrate, "evaluate": cmd_evaluate,
-     "batch": cmd_batch, "adaptive": cmd_adaptive}[args.cmd](args)
+     "batch": cmd_batch, "adaptive": cmd_adaptive, "explain": cmd_explain}[args.cmd](args)
 
 
 if __name__ == "__main__":
