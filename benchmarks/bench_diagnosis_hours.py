@@ -42,6 +42,7 @@ import json
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -181,10 +182,13 @@ def cmd_calibrate(args: argparse.Namespace) -> None:
 
 
 def evaluate_one(job: tuple[int, str, float]) -> dict[str, Any]:
-    """One cached eval run at the thresholds of ``interval`` (the library's tail fits)."""
+    """One cached eval run at the thresholds of ``interval`` (the library's tail fits).
+
+    The cached blocks carry no adaptive estimates at the blocks' availability steps, so this
+    is the 12-test monitor without the adaptive law's residual (``batch`` has it)."""
     i, method, interval = job
     blocks, s = load("eval", i)
-    plant = plant_of(s)
+    plant = replace(plant_of(s), adaptive=False)
     cfg = DiagnosisConfig(method=method, false_alarm_interval=interval)  # type: ignore[arg-type]
     res = bank_residuals(blocks, plant, cfg)
     alarms = bank_detect(res, blocks.times, plant, cfg, blocks.block)
@@ -204,8 +208,7 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
             got = list(pool.map(evaluate_one, jobs, chunksize=8))
         alarms = sum(g["alarms"] for g in got)
         hours = sum(g["seconds"] for g in got) / 3600.0
-        tests = n_channels(plant_of(scenario("eval", 0)).adaptive)
-        out[method] = {"threshold": threshold(method, args.interval, tests),
+        out[method] = {"threshold": threshold(method, args.interval, n_channels(False)),
                        "false_alarms": alarms, "hours": hours, "per_hour": alarms / hours,
                        "runs_with_alarms": [g for g in got if g["alarms"]],
                        "fit": CALIBRATION[method].__dict__}
