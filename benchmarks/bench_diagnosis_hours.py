@@ -21,6 +21,18 @@ The held-out measurement through the batch runner (the compiled monitor in the k
 CUSUM and GLR at the default 3600 s; nothing cached)::
 
     python benchmarks/bench_diagnosis_hours.py batch --runs 3600 --threads 2 --out fa.json
+    python benchmarks/bench_diagnosis_hours.py batch --runs 1000 --estimator ekf  # the EKF
+
+The adaptive law's residual (rbf-ftc's ``h^ / theta^``): its normalisation and tail fit
+(``ohmdrive.diagnosis.calibration.ADAPTIVE``) on the ``calib`` runs through the batch
+runner, from the traced estimates (nothing cached)::
+
+    python benchmarks/bench_diagnosis_hours.py adaptive --runs 150 --threads 2
+
+Which tests raised the held-out false alarms (``simulate`` of the given ``eval`` runs, the
+offline monitor per method and estimator, the alarm flags that fired and when)::
+
+    python benchmarks/bench_diagnosis_hours.py explain --runs 43,711,1097
 """
 
 from __future__ import annotations
@@ -30,22 +42,27 @@ import json
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from scipy.stats import chi2
 
-from ohmdrive.diagnosis.calibration import CALIBRATION, threshold
+from ohmdrive.diagnosis.calibration import CALIBRATION, adaptive_threshold, threshold
 from ohmdrive.diagnosis.detection import METHODS, detect
 from ohmdrive.diagnosis.monitor import (
     Blocks,
     DiagnosisConfig,
+    adaptive_alarms,
+    adaptive_window_blocks,
     bank_detect,
     bank_residuals,
     block_count,
     block_layout,
+    compensated_offset,
     conclude,
+    diagnose,
     make_blocks,
     n_channels,
     n_residual_channels,
@@ -165,10 +182,13 @@ def cmd_calibrate(args: argparse.Namespace) -> None:
 
 
 def evaluate_one(job: tuple[int, str, float]) -> dict[str, Any]:
-    """One cached eval run at the thresholds of ``interval`` (the library's tail fits)."""
+    """One cached eval run at the thresholds of ``interval`` (the library's tail fits).
+
+    The cached blocks carry no adaptive estimates at the blocks' availability steps, so this
+    is the 12-test monitor without the adaptive law's residual (``batch`` has it)."""
     i, method, interval = job
     blocks, s = load("eval", i)
-    plant = plant_of(s)
+    plant = replace(plant_of(s), adaptive=False)
     cfg = DiagnosisConfig(method=method, false_alarm_interval=interval)  # type: ignore[arg-type]
     res = bank_residuals(blocks, plant, cfg)
     alarms = bank_detect(res, blocks.times, plant, cfg, blocks.block)
@@ -188,7 +208,7 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
             got = list(pool.map(evaluate_one, jobs, chunksize=8))
         alarms = sum(g["alarms"] for g in got)
         hours = sum(g["seconds"] for g in got) / 3600.0
-        out[method] = {"threshold": threshold(method, args.interval, n_channels()),
+        out[method] = {"threshold": threshold(method, args.interval, n_channels(False)),
                        "false_alarms": alarms, "hours": hours, "per_hour": alarms / hours,
                        "runs_with_alarms": [g for g in got if g["alarms"]],
                        "fit": CALIBRATION[method].__dict__}
@@ -226,7 +246,8 @@ def cmd_batch(args: argparse.Namespace) -> None:
             s = scenario("eval", i)
             runs.append(parse_scenario(apply_overrides(
                 _data("eval", i), {"diagnosis": {"method": "cusum",
-                                                 "false_alarm_interval": args.interval}}),
+                                                 "false_alarm_interval": args.interval,
+                                                 "estimator": args.estimator}}),
                 source=str(BASE)))
             seconds += tested_seconds(s, config)
         res = simulate_batch(runs, threads=args.threads, detectors=[("glr", args.interval)])
@@ -250,21 +271,105 @@ def cmd_batch(args: argparse.Namespace) -> None:
     wall = time.perf_counter() - t0
     hours = seconds / 3600.0
     out: dict[str, Any] = {"runs": args.runs, "interval": args.interval, "hours": hours,
+                           "estimator": args.estimator,
                            "wall_s": wall, "load_average": loads, "diverged": diverged,
                            "left_lane": left, "max_error": max_error,
                            "runs_with_alarms": flagged}
     for m in METHODS:
         # one-sided 95 % upper confidence bound of a Poisson rate from k events (chi-square)
         upper = float(chi2.ppf(0.95, 2 * (alarms[m] + 1))) / 2.0 / hours
-        out[m] = {"threshold": threshold(m, args.interval, n_channels()),
+        tests = n_channels(plant_of(scenario("eval", 0)).adaptive)  # rbf-ftc: 13
+        out[m] = {"threshold": threshold(m, args.interval, tests),
+                  "adaptive_threshold": adaptive_threshold(args.interval, tests),
                   "false_alarms": alarms[m], "per_hour": alarms[m] / hours,
                   "per_hour_upper_95": upper}
         print(f"{m}: {alarms[m]} false alarms in {hours:.2f} h = {alarms[m] / hours:.3f} per "
               f"hour, one-sided 95 % upper bound {upper:.2f} per hour (threshold "
-              f"{out[m]['threshold']:.2f}, {args.runs} runs)")
+              f"{out[m]['threshold']:.2f}, adaptive residual {out[m]['adaptive_threshold']:.2f}, "
+              f"{args.runs} runs)")
     print(f"{wall:.0f} s wall, load average {min(loads):.1f}-{max(loads):.1f}")
     if args.out:
         Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
+
+
+def adaptive_offsets(runs: list[Scenario], threads: int, config: DiagnosisConfig
+                     ) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``(times, h^ / theta^)`` per block of each run, from the batch runner's traces of the
+    estimates at each block's availability step (as the monitor samples them)."""
+    res = simulate_batch(runs, traces=range(len(runs)), threads=threads)
+    assert not (res.status & 1).any(), "a calibration run diverged"
+    out = []
+    for i, s in enumerate(runs):
+        plant = plant_of(s)
+        block, half, lag = block_layout(plant, config.sample_time)
+        n = block_count(round(s.duration / s.dt) + 1, plant, config.sample_time)
+        due = np.arange(1, n + 1) * block - half + block - 1 + lag
+        tr = res.traces[i]
+        out.append((due * s.dt, compensated_offset(tr["state.theta_hat"].to_numpy()[due],
+                                                   tr["state.h_hat"].to_numpy()[due])))
+    return out
+
+
+def cmd_adaptive(args: argparse.Namespace) -> None:
+    """Fit the adaptive residual's scale (fault-free RMS of the change of ``h^ / theta^``
+    over the window) and the tail of its test on the ``calib`` runs."""
+    config = DiagnosisConfig()
+    w = adaptive_window_blocks(config)
+    t0 = time.perf_counter()
+    loads = [os.getloadavg()[0]]
+    data: list[tuple[np.ndarray, np.ndarray]] = []
+    for a in range(0, args.runs, args.chunk):
+        runs = [scenario("calib", i) for i in range(a, min(a + args.chunk, args.runs))]
+        data += adaptive_offsets(runs, args.threads, config)
+        loads.append(os.getloadavg()[0])
+    changes = []
+    seconds = 0.0
+    for times, c in data:
+        ok = times >= config.warmup
+        cc = c[ok]
+        changes.append(cc[w:] - cc[:-w])
+        seconds += float(np.count_nonzero(ok)) * config.sample_time
+    scale = float(np.sqrt(np.mean(np.concatenate(changes) ** 2)))
+    grid = np.arange(1.0, 20.0, 0.5)
+    counts = []
+    for level in grid:
+        n = sum(int(adaptive_alarms(c, times, float(level), w, config.warmup, scale).sum())
+                for times, c in data)
+        counts.append(n)
+        if n == 0:
+            break
+    counts_a = np.array(counts, dtype=float)
+    g = grid[: len(counts_a)]
+    rate = counts_a / seconds
+    ok_ = counts_a >= 5
+    use = ok_ & (g >= np.median(g[ok_]))  # the tail: upper half of the levels with >= 5
+    b, a_ = np.polyfit(g[use], np.log(rate[use]), 1)
+    out = {"runs": len(data), "hours": seconds / 3600.0, "window_blocks": w, "scale": scale,
+           "a": float(a_), "b": float(-b), "levels": g.tolist(), "alarms": counts,
+           "fitted_levels": g[use].tolist(), "wall_s": time.perf_counter() - t0,
+           "load_average": loads}
+    print(f"scale {scale:.6g} rad; rate(h) = exp({a_:.3f} - {-b:.3f} h) per second; alarms by "
+          f"level {dict(zip(g.tolist(), counts, strict=True))}")
+    print(f"{len(data)} runs, {seconds / 3600:.2f} h tested, {out['wall_s']:.0f} s wall, "
+          f"load {min(loads):.1f}-{max(loads):.1f}")
+    print(json.dumps(out))
+
+
+def cmd_explain(args: argparse.Namespace) -> None:
+    """The alarm flags of the offline monitor (equal to the compiled one's,
+    ``tests/diagnosis/test_online.py``) on the given ``eval`` runs."""
+    for i in (int(x) for x in args.runs.split(",")):
+        s = scenario("eval", i)
+        res = simulate(build_closed_loop(s), s.duration, s.dt)
+        for est in ("kf", "ekf"):
+            for method in METHODS:
+                cfg = DiagnosisConfig(method=method, estimator=est,  # type: ignore[arg-type]
+                                      false_alarm_interval=args.interval)
+                rep = diagnose(res, plant_of(s), cfg)
+                fired = {k: np.round(rep.times[v], 3).tolist()
+                         for k, v in rep.alarms.items() if v.any()}
+                print(f"run {i} ({'curves' if i % 2 else 'lane-change'}) {est} {method}: "
+                      f"{rep.false_alarms} alarms {fired}", flush=True)
 
 
 def main() -> None:
@@ -285,9 +390,18 @@ def main() -> None:
     b.add_argument("--chunk", type=int, default=200)
     b.add_argument("--interval", type=float, default=3600.0)
     b.add_argument("--out", default="")
+    b.add_argument("--estimator", choices=("kf", "ekf"), default="kf",
+                   help="the residual bank's filters (the thresholds are calibrated for kf)")
+    ex = sub.add_parser("explain")
+    ex.add_argument("--runs", required=True, help="comma-separated eval run numbers")
+    ex.add_argument("--interval", type=float, default=3600.0)
+    ad = sub.add_parser("adaptive")
+    ad.add_argument("--runs", type=int, default=150)
+    ad.add_argument("--threads", type=int, default=2)
+    ad.add_argument("--chunk", type=int, default=10)
     args = ap.parse_args()
     {"simulate": cmd_simulate, "calibrate": cmd_calibrate, "evaluate": cmd_evaluate,
-     "batch": cmd_batch}[args.cmd](args)
+     "batch": cmd_batch, "adaptive": cmd_adaptive, "explain": cmd_explain}[args.cmd](args)
 
 
 if __name__ == "__main__":

@@ -8,10 +8,15 @@ the packed parameters ``p`` and state ``s`` of :mod:`ohmdrive.diagnosis.packing`
 
 1. the nominal actuator turns the previous step's command into the nominal angle;
 2. each block of ``sample_time`` (due ``lag`` steps after its last state) is averaged;
-3. the steady-state Kalman filters of the residual bank correct and predict, their
-   innovations normalised by ``sqrt(diag S)`` (zero in the warm-up);
+3. the filters of the residual bank correct and predict, their innovations normalised by
+   ``sqrt(diag S)`` (zero in the warm-up): the steady-state Kalman filters (``kf``) or the
+   extended ones on the plant's tyre model (``ekf``: :func:`ekf_correct`,
+   :func:`ekf_predict`, the offline
+   :class:`~ohmdrive.diagnosis.estimators.ExtendedKalman`'s steps);
 4. each channel's CUSUM (B&N 1993 eq. 2.2.11) or windowed GLR (eq. 2.4.40) is updated for
-   every detector configuration, with the stuck test's chi-square statistic;
+   every detector configuration, with the stuck test's chi-square statistic and, with the
+   adaptive controller, the windowed test of the steering offset ``h^ / theta^`` its
+   adaptive law compensates (:func:`~ohmdrive.diagnosis.monitor.adaptive_alarms`);
 5. configuration 0 decides online (detection, isolation signature, the virtual sensor of
    the reconfiguration); every configuration's report (false alarms before the onset, the
    first alarm at or after it, the isolation signature of the window after it) counts the
@@ -29,11 +34,17 @@ from typing import Any
 from ohmdrive.diagnosis.estimators import SPEED_GRID
 from ohmdrive.diagnosis.monitor import nominal_angle_step
 from ohmdrive.diagnosis.packing import (
+    B_ADAPT,
     B_STUCK,
     C_H,
+    C_HA,
     C_METHOD,
     C_Q,
     C_STRIDE,
+    E_Q,
+    E_R,
+    E_STRIDE,
+    F_ADAPT,
     G_CHAN,
     G_COLS,
     G_HIDX,
@@ -41,10 +52,14 @@ from ohmdrive.diagnosis.packing import (
     G_NS,
     G_STATES,
     G_STRIDE,
+    H_ADAPT,
     H_ANCHOR,
+    H_ASCALE,
+    H_AWIN,
     H_BLOCK,
     H_BW,
     H_DT,
+    H_EKF,
     H_GMIN,
     H_HALF,
     H_HIST,
@@ -56,14 +71,17 @@ from ohmdrive.diagnosis.packing import (
     H_NRING,
     H_NU,
     H_OCFG,
+    H_OEKF,
     H_OGRP,
     H_OKF,
     H_OLAB,
     H_ONSET,
     H_RECONF,
     H_RMAX,
+    H_SADAPT,
     H_SANG,
     H_SBLK,
+    H_SCOV,
     H_SDET,
     H_SGRID,
     H_SHELD,
@@ -77,17 +95,22 @@ from ohmdrive.diagnosis.packing import (
     H_SX,
     H_TD,
     H_TESTED,
+    H_TYRES,
+    H_VEH,
     H_WARMUP,
     H_WINDOW,
     K_AD,
     K_BD,
     K_GAIN,
+    K_P,
     K_SSTD,
     K_STRIDE,
     N_GROUPS,
+    N_ISOLATION,
     N_RESIDUALS,
     N_SIGNALS,
     O_BITS,
+    O_OFFSET,
     O_RES,
     O_STAT,
     O_TIME,
@@ -118,7 +141,9 @@ from ohmdrive.diagnosis.packing import (
     S_VIRTUAL,
     S_YDR,
 )
-from ohmdrive.vehicle.base import M_POS, M_R, M_VX, M_YAW, N_MEASUREMENT
+from ohmdrive.vehicle.base import M_POS, M_R, M_VX, M_YAW, N_MEASUREMENT, coefficient_values
+from ohmdrive.vehicle.bicycle import bicycle_rhs
+from ohmdrive.vehicle.nonlinear import nonlinear_rhs
 
 _Y, _VY, _PSI, _R = 0, 1, 2, 3  # STATE_NAMES positions in a group's state table
 _TOL = 1e-12  # s: the time comparisons of the offline monitor
@@ -325,6 +350,228 @@ def kf_correct(p: Any, s: Any, g: int, z: Any, vx: float, warm: bool, out: int) 
     return True
 
 
+def ekf_rhs(p: Any, vy: float, psi: float, r: float, u: float, vx: float
+            ) -> tuple[float, float, float, float]:
+    """``(Y', vy', psi', r')`` of the EKF's model: the magic-formula tyres
+    (:func:`~ohmdrive.vehicle.nonlinear.nonlinear_rhs`) or the linear ones (eqs. 1-2,
+    :func:`~ohmdrive.vehicle.bicycle.bicycle_rhs`), exact kinematics.
+
+    Parameters
+    ----------
+    p
+        Packed parameters.
+    vy, psi, r
+        Lateral velocity [m/s], heading [rad], yaw rate [rad/s].
+    u
+        Road-wheel angle [rad].
+    vx
+        Longitudinal speed [m/s].
+    """
+    v = H_VEH
+    if p[H_TYRES] != 0.0:
+        d = nonlinear_rhs(vy, psi, r, u, vx, p[v], p[v + 1], p[v + 2], p[v + 3], p[v + 4],
+                          p[v + 5], p[v + 6], p[v + 7], p[v + 8], p[v + 9], p[v + 10])
+    else:
+        a22, a24, a42, a44, g1, g2 = coefficient_values(p[v], p[v + 1], p[v + 2], p[v + 3],
+                                                        p[v + 4], p[v + 5], vx)
+        d = bicycle_rhs(vy, psi, r, u, vx, a22, a24, a42, a44, g1, g2)
+    return d[1], d[2], d[3], d[4]
+
+
+def ekf_step(p: Any, x: Any, u: float, vx: float, out: Any) -> None:
+    """One RK4 step of the block length from ``x = (Y, vy, psi, r)`` with ``u`` held, into
+    ``out`` (:meth:`~ohmdrive.diagnosis.estimators.ExtendedKalman.step`, in its order of
+    operations).
+
+    Parameters
+    ----------
+    p
+        Packed parameters.
+    x
+        State (4,): ``Y`` [m] (0 for a filter without it), ``vy``, ``psi``, ``r``.
+    u
+        Road-wheel angle [rad].
+    vx
+        Longitudinal speed [m/s].
+    out
+        The state after the step (4,).
+    """
+    h = p[H_TD]
+    y0, v0, s0, r0 = x[0], x[1], x[2], x[3]
+    a0, a1, a2, a3 = ekf_rhs(p, v0, s0, r0, u, vx)
+    b0, b1, b2, b3 = ekf_rhs(p, v0 + 0.5 * h * a1, s0 + 0.5 * h * a2, r0 + 0.5 * h * a3, u, vx)
+    c0, c1, c2, c3 = ekf_rhs(p, v0 + 0.5 * h * b1, s0 + 0.5 * h * b2, r0 + 0.5 * h * b3, u, vx)
+    d0, d1, d2, d3 = ekf_rhs(p, v0 + h * c1, s0 + h * c2, r0 + h * c3, u, vx)
+    k = h / 6.0
+    out[0] = y0 + k * (a0 + 2.0 * b0 + 2.0 * c0 + d0)
+    out[1] = v0 + k * (a1 + 2.0 * b1 + 2.0 * c1 + d1)
+    out[2] = s0 + k * (a2 + 2.0 * b2 + 2.0 * c2 + d2)
+    out[3] = r0 + k * (a3 + 2.0 * b3 + 2.0 * c3 + d3)
+
+
+def ekf_predict(p: Any, s: Any, g: int, u: float, vx: float) -> None:
+    """EKF time update of group ``g``: the state by :func:`ekf_step`, the covariance
+    ``P = F P F^T + Q`` with ``F`` its central-difference Jacobian (step
+    ``1e-6 max(1, |x_i|)``), as :meth:`~ohmdrive.diagnosis.estimators.ExtendedKalman.predict`.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    g
+        Group index.
+    u
+        Block-mean nominal angle [rad].
+    vx
+        Speed [m/s] of the last correction's block.
+    """
+    row = int(p[H_OGRP]) + g * G_STRIDE
+    ns = int(p[row + G_NS])
+    off = 4 - ns  # a filter without Y: its states are vy, psi, r (Y = 0 in the step)
+    x = int(p[H_SX]) + 4 * g
+    cov = int(p[H_SCOV]) + 16 * g
+    q = int(p[H_OEKF]) + g * E_STRIDE + E_Q
+    x4 = [0.0, 0.0, 0.0, 0.0]
+    for i in range(ns):
+        x4[off + i] = s[x + i]
+    f = [[0.0] * 4 for _ in range(4)]
+    plus, minus = [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]
+    for c in range(ns):
+        eps = 1e-6 * max(1.0, abs(x4[off + c]))
+        x4[off + c] += eps
+        ekf_step(p, x4, u, vx, plus)
+        x4[off + c] = s[x + c] - eps
+        ekf_step(p, x4, u, vx, minus)
+        x4[off + c] = s[x + c]
+        for r in range(ns):
+            f[r][c] = (plus[off + r] - minus[off + r]) / (2.0 * eps)
+    ekf_step(p, x4, u, vx, plus)
+    for i in range(ns):
+        s[x + i] = plus[off + i]
+    fp = [[0.0] * 4 for _ in range(4)]
+    for r in range(ns):
+        for c in range(ns):
+            acc = 0.0
+            for k in range(ns):
+                acc += f[r][k] * s[cov + 4 * k + c]
+            fp[r][c] = acc
+    for r in range(ns):
+        for c in range(ns):
+            acc = 0.0
+            for k in range(ns):
+                acc += fp[r][k] * f[c][k]
+            s[cov + 4 * r + c] = acc + p[q + 4 * r + c]
+
+
+def invert_small(a: Any, m: int, out: Any) -> None:
+    """``out = a^-1`` of the leading ``m x m`` block (``m <= 3``) of the row-major ``a``
+    (Gauss-Jordan with partial pivoting).
+
+    Parameters
+    ----------
+    a
+        Matrix (``m x m`` leading block of a 3 x 3 row-major list, not modified).
+    m
+        Size.
+    out
+        The inverse (3 x 3 row-major list; leading block written).
+    """
+    w = [[0.0] * 6 for _ in range(3)]
+    for r in range(m):
+        for c in range(m):
+            w[r][c] = a[3 * r + c]
+        w[r][m + r] = 1.0
+    for c in range(m):
+        piv = c
+        for r in range(c + 1, m):
+            if abs(w[r][c]) > abs(w[piv][c]):
+                piv = r
+        w[c], w[piv] = w[piv], w[c]
+        d = w[c][c]
+        for k in range(2 * m):
+            w[c][k] = w[c][k] / d
+        for r in range(m):
+            if r != c:
+                fac = w[r][c]
+                for k in range(2 * m):
+                    w[r][k] = w[r][k] - fac * w[c][k]
+    for r in range(m):
+        for c in range(m):
+            out[3 * r + c] = w[r][m + c]
+
+
+def ekf_correct(p: Any, s: Any, g: int, z: Any, vx: float, first: bool, warm: bool,
+                out: int) -> bool:
+    """EKF measurement update of group ``g`` with the propagated covariance (the first
+    one from the steady-state covariance at the grid speed of ``vx``), as
+    :meth:`~ohmdrive.diagnosis.estimators.ExtendedKalman.correct`; writes its normalised
+    innovations (zero in the warm-up) at ``s[out + channel]``. False when ``vx`` is
+    outside the packed grid.
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    g
+        Group index.
+    z
+        Block mean (3,): ``y`` [m], ``psi`` [rad], ``r`` [rad/s].
+    vx
+        Speed [m/s] at the block's first step.
+    first
+        Whether this is the run's first block.
+    warm
+        Whether the block is in the warm-up.
+    out
+        Offset of the residual outputs in ``s``.
+    """
+    row = int(p[H_OGRP]) + g * G_STRIDE
+    ns, m = int(p[row + G_NS]), int(p[row + G_M])
+    x = int(p[H_SX]) + 4 * g
+    cov = int(p[H_SCOV]) + 16 * g
+    if first:
+        k = kf_table(p, g, max(1, round(vx / SPEED_GRID)))
+        if k < 0:
+            return False
+        for i in range(16):
+            s[cov + i] = p[k + K_P + i]
+    rr = int(p[H_OEKF]) + g * E_STRIDE + E_R
+    hidx = [int(p[row + G_HIDX + a]) for a in range(3)]
+    smat = [0.0] * 9
+    e = [0.0, 0.0, 0.0]
+    for a in range(m):
+        for b in range(m):
+            smat[3 * a + b] = s[cov + 4 * hidx[a] + hidx[b]] + p[rr + 3 * a + b]
+        e[a] = z[int(p[row + G_COLS + a])] - s[x + hidx[a]]
+    sinv = [0.0] * 9
+    invert_small(smat, m, sinv)
+    gain = [0.0] * 12
+    for r in range(ns):
+        for a in range(m):
+            acc = 0.0
+            for b in range(m):
+                acc += s[cov + 4 * r + hidx[b]] * sinv[3 * b + a]
+            gain[3 * r + a] = acc
+    for r in range(ns):
+        acc = 0.0
+        for a in range(m):
+            acc += gain[3 * r + a] * e[a]
+        s[x + r] = s[x + r] + acc
+    new = [0.0] * 16
+    for r in range(ns):
+        for c in range(ns):
+            acc = 0.0
+            for a in range(m):
+                acc += gain[3 * r + a] * s[cov + 4 * hidx[a] + c]
+            new[4 * r + c] = s[cov + 4 * r + c] - acc
+    for i in range(16):
+        s[cov + i] = new[i]
+    chan = int(p[row + G_CHAN])
+    for a in range(m):
+        s[out + chan + a] = 0.0 if warm else e[a] / math.sqrt(smat[3 * a + a])
+    return True
+
+
 def detect_all(p: Any, s: Any, chan: int, x: float, bits: Any, bit: int) -> None:
     """Update channel ``chan``'s detector of every configuration with ``x``; set ``bit``
     of ``bits[c]`` where configuration ``c`` alarms.
@@ -356,6 +603,52 @@ def detect_all(p: Any, s: Any, chan: int, x: float, bits: Any, bit: int) -> None
             bits[c] = float(int(bits[c]) | (1 << bit))
 
 
+def fired_bits(bits: int) -> int:
+    """The isolation-signature bits of a block's alarm ``bits``: the isolation groups'
+    (``no-y``, ``no-psi``, ``no-r``), then the adaptive law's residual's at ``F_ADAPT``.
+
+    Parameters
+    ----------
+    bits
+        Alarm bits of a block (one per group, per stuck test, then the adaptive residual).
+    """
+    return ((bits >> 1) & ((1 << N_ISOLATION) - 1)) | (((bits >> B_ADAPT) & 1) << F_ADAPT)
+
+
+def adaptive_test(p: Any, s: Any, j: int, offset: float, warm: bool, bits: Any) -> None:
+    """The adaptive law's residual on block ``j`` for every configuration: keep the
+    compensated ``offset`` [rad] in the ring, alarm where ``|offset - offset[j - n]| / scale``
+    exceeds the configuration's threshold, ``n`` its blocks since its restart (at most the
+    window); :func:`~ohmdrive.diagnosis.monitor.adaptive_alarms` (its NumPy oracle).
+
+    Parameters
+    ----------
+    p, s
+        Packed parameters and state.
+    j
+        Block index (from 1).
+    offset
+        ``h^ / theta^`` at the block's availability step [rad].
+    warm
+        Whether the block is in the warm-up (not tested; the window restarts after it).
+    bits
+        Alarm bits of the block, per configuration (updated).
+    """
+    w = int(p[H_AWIN])
+    ring = int(p[H_SADAPT])
+    s[ring + j % (w + 1)] = offset
+    if warm:
+        return
+    count = ring + w + 1
+    for c in range(int(p[H_NCFG])):
+        n = int(s[count + c])
+        x = (offset - s[ring + (j - n) % (w + 1)]) / p[H_ASCALE] if n > 0 else 0.0
+        if abs(x) > p[int(p[H_OCFG]) + c * C_STRIDE + C_HA]:
+            bits[c] = float(int(bits[c]) | (1 << B_ADAPT))
+            n = 0  # restart: the next block is compared with this one
+        s[count + c] = min(n + 1, w)
+
+
 def label_code(p: Any, fired: int, stuck: int) -> int:
     """The isolation code (:data:`~ohmdrive.diagnosis.packing.LABELS`) of a signature:
     :func:`~ohmdrive.diagnosis.isolation.classify`'s table, packed.
@@ -365,7 +658,7 @@ def label_code(p: Any, fired: int, stuck: int) -> int:
     p
         Packed parameters.
     fired, stuck
-        Bits of the isolation groups that fired and of the stuck tests that fired.
+        Signature bits (:func:`fired_bits`) and bits of the stuck tests that fired.
     """
     return int(p[int(p[H_OLAB]) + fired * (1 << N_SIGNALS) + stuck])
 
@@ -380,7 +673,7 @@ def label_signal(p: Any, code: int) -> int:
     code
         Isolation code.
     """
-    return int(p[int(p[H_OLAB]) + (1 << (3 + N_SIGNALS)) + code])
+    return int(p[int(p[H_OLAB]) + (1 << (N_ISOLATION + 1 + N_SIGNALS)) + code])
 
 
 def decide(p: Any, s: Any, code: int, final: bool) -> None:
@@ -452,7 +745,7 @@ def count_block(p: Any, s: Any, entry: int) -> None:
                 s[rep + R_TDET] = t
         t_det = s[rep + R_TDET]
         if not math.isnan(t_det) and t_det - _TOL <= t <= t_det + p[H_ISO] + _TOL:
-            s[rep + R_FIRED] = float(int(s[rep + R_FIRED]) | ((bits >> 1) & 7))
+            s[rep + R_FIRED] = float(int(s[rep + R_FIRED]) | fired_bits(bits))
             s[rep + R_STUCK] = float(int(s[rep + R_STUCK]) | ((bits >> B_STUCK) & 7))
     s[S_COMMITTED] += 1.0
 
@@ -480,7 +773,7 @@ def count_ready(p: Any, s: Any, n_ok: int) -> None:
         s[S_NPEND] -= 1.0
 
 
-def monitor_block(p: Any, s: Any, j: int, k: int) -> None:
+def monitor_block(p: Any, s: Any, j: int, k: int, offset: float) -> None:
     """Filter, test and decide on block ``j``, due at step ``k``.
 
     Parameters
@@ -491,6 +784,9 @@ def monitor_block(p: Any, s: Any, j: int, k: int) -> None:
         Block index (from 1).
     k
         Step.
+    offset
+        The adaptive law's compensated offset ``h^ / theta^`` at step ``k`` [rad] (NaN
+        without the adaptive estimates).
     """
     b, nring = int(p[H_BLOCK]), int(p[H_NRING])
     t = k * p[H_DT]
@@ -521,12 +817,19 @@ def monitor_block(p: Any, s: Any, j: int, k: int) -> None:
         bits[c] = 0.0
     out = int(p[H_SBLK])
     s[out + O_TIME] = t
+    ekf = p[H_EKF] != 0.0
     for g in range(N_GROUPS):
         if j == 1:
             kf_start(p, s, g, z)
+        elif ekf:
+            ekf_predict(p, s, g, u_prev, vx_prev)
         else:
             kf_predict(p, s, g, u_prev)
-        if not kf_correct(p, s, g, z, vx, warm, out + O_RES):
+        if ekf:
+            ok = ekf_correct(p, s, g, z, vx, j == 1, warm, out + O_RES)
+        else:
+            ok = kf_correct(p, s, g, z, vx, warm, out + O_RES)
+        if not ok:
             s[S_STOPPED] = 1.0  # outside the packed speed grid: stop the monitor
             s[S_NOK] = -1.0
             return
@@ -542,6 +845,9 @@ def monitor_block(p: Any, s: Any, j: int, k: int) -> None:
             for n in range(n_cfg):
                 if stat < p[int(p[H_OCFG]) + n * C_STRIDE + C_Q] and not warm:
                     bits[n] = float(int(bits[n]) | (1 << (B_STUCK + c)))
+    if p[H_ADAPT] != 0.0:
+        adaptive_test(p, s, j, offset, warm, bits)
+    s[out + O_OFFSET] = offset
     s[out + O_BITS] = bits[0]
     s[entry] = j
     s[entry + 1] = t
@@ -601,17 +907,18 @@ def online_decision(p: Any, s: Any, j: int, t: float, bits: int) -> None:
         if t > s[S_TDET] + p[H_ISO] + _TOL:
             decide(p, s, label_code(p, int(s[S_FIRED]), int(s[S_STUCK])), True)
         else:
-            s[S_FIRED] = float(int(s[S_FIRED]) | ((bits >> 1) & 7))
+            s[S_FIRED] = float(int(s[S_FIRED]) | fired_bits(bits))
             s[S_STUCK] = float(int(s[S_STUCK]) | ((bits >> B_STUCK) & 7))
             decide(p, s, label_code(p, int(s[S_FIRED]), int(s[S_STUCK])), False)
     if int(s[S_VIRTUAL]) >= 0:
         s[S_VALUE] = virtual_value(p, s)
 
 
-def monitor_step(ms: Any, cmd: float, p: Any, s: Any) -> int:
-    """One step of the monitor: the sensed measurement ``ms`` (a measurement array) and the
-    previous step's command ``cmd`` [rad] (NaN at the first step). Returns 1 when a block
-    was processed (its outputs are in the state's block outputs).
+def monitor_step(ms: Any, cmd: float, theta: float, h: float, p: Any, s: Any) -> int:
+    """One step of the monitor: the sensed measurement ``ms`` (a measurement array), the
+    previous step's command ``cmd`` [rad] (NaN at the first step) and the adaptive
+    estimates at the step's start (NaN without them). Returns 1 when a block was processed
+    (its outputs are in the state's block outputs).
 
     Parameters
     ----------
@@ -619,6 +926,8 @@ def monitor_step(ms: Any, cmd: float, p: Any, s: Any) -> int:
         Sensed measurement (:data:`~ohmdrive.vehicle.base.MEASUREMENT_LAYOUT`).
     cmd
         Previous step's steering command [rad].
+    theta, h
+        The adaptive law's ``theta^`` [m/(s^2 rad)] and ``h^`` [m/s^2] (rbf-ftc; else NaN).
     p, s
         Packed parameters and state.
     """
@@ -650,7 +959,8 @@ def monitor_step(ms: Any, cmd: float, p: Any, s: Any) -> int:
     j, rest = (k - due) // b, (k - due) % b
     done = 0
     if rest == 0 and j >= 1:
-        monitor_block(p, s, j, k)
+        offset = h / theta if p[H_ADAPT] != 0.0 else math.nan  # compensated_offset
+        monitor_block(p, s, j, k, offset)
         done = 1
     if s[S_STOPPED] == 0.0:
         count_ready(p, s, k)
@@ -677,7 +987,8 @@ def read_virtual(ms: Any, p: Any, s: Any) -> None:
         ms[M_R] = s[S_VALUE]
 
 
-def monitor_stage(t: float, ms: Any, cmd: float, first: bool, p: Any, s: Any) -> None:
+def monitor_stage(t: float, ms: Any, cmd: float, theta: float, h: float, first: bool,
+                  p: Any, s: Any) -> None:
     """The monitor in an RK4 stage of the batch kernel: at the step's first stage one
     :func:`monitor_step` and, with ``reconfigure``, the controller's reading with the
     virtual sensor, held over the step's stages (as ``simulate`` holds the monitor's
@@ -691,6 +1002,8 @@ def monitor_stage(t: float, ms: Any, cmd: float, first: bool, p: Any, s: Any) ->
         Sensed measurement (updated with ``reconfigure``).
     cmd
         Previous step's steering command [rad].
+    theta, h
+        The adaptive estimates of the stage's state (NaN without them).
     first
         Whether this is the step's first stage.
     p, s
@@ -698,7 +1011,7 @@ def monitor_stage(t: float, ms: Any, cmd: float, first: bool, p: Any, s: Any) ->
     """
     held = int(p[H_SHELD])
     if first:
-        monitor_step(ms, cmd, p, s)
+        monitor_step(ms, cmd, theta, h, p, s)
         if p[H_RECONF] != 0.0:
             read_virtual(ms, p, s)
             for i in range(N_MEASUREMENT):
@@ -748,12 +1061,13 @@ def monitor_report(p: Any, s: Any, c: int, out: Any) -> None:
     out[3] = t_det - p[H_ONSET]  # NaN without an onset or a detection
 
 
-def no_monitor(t: float, ms: Any, cmd: float, first: bool, p: Any, s: Any) -> None:
+def no_monitor(t: float, ms: Any, cmd: float, theta: float, h: float, first: bool, p: Any,
+               s: Any) -> None:
     """The monitor leaf of a structure without diagnosis: nothing.
 
     Parameters
     ----------
-    t, ms, cmd, first, p, s
+    t, ms, cmd, theta, h, first, p, s
         As :func:`monitor_stage` (unused).
     """
 
