@@ -10,12 +10,14 @@ Two disjoint seed sets: ``calib`` (sensor seeds 100000 + i) fits the thresholds'
 
 Phases (each run's monitor input, its 10 ms blocks, is cached in .bench-cache/diagnosis-hours)::
 
-    python benchmarks/bench_diagnosis_hours.py simulate --set calib --runs 150 --workers 2
+    python benchmarks/bench_diagnosis_hours.py simulate --set calib --runs 150 --threads 2
     python benchmarks/bench_diagnosis_hours.py calibrate      # prints the tail fits
-    python benchmarks/bench_diagnosis_hours.py simulate --set eval --runs 3600 --workers 2
+    python benchmarks/bench_diagnosis_hours.py simulate --set eval --runs 3600 --threads 2
     python benchmarks/bench_diagnosis_hours.py evaluate       # false alarms per hour
 
-``simulate`` can be stopped and rerun: finished runs are kept.
+``simulate`` runs them through the batch runner (``simulate_results``, whose
+SimulationResult equals ``simulate``'s); it can be stopped and rerun: finished runs are
+kept.
 
 The held-out measurement through the batch runner (the compiled monitor in the kernel,
 CUSUM and GLR at the default 3600 s; nothing cached)::
@@ -29,7 +31,7 @@ runner, from the traced estimates (nothing cached)::
 
     python benchmarks/bench_diagnosis_hours.py adaptive --runs 150 --threads 2
 
-Which tests raised the held-out false alarms (``simulate`` of the given ``eval`` runs, the
+Which tests raised the held-out false alarms (the given ``eval`` runs, the
 offline monitor per method and estimator, the alarm flags that fired and when)::
 
     python benchmarks/bench_diagnosis_hours.py explain --runs 43,711,1097
@@ -71,12 +73,11 @@ from ohmdrive.diagnosis.run import plant_of
 from ohmdrive.scenario import (
     Scenario,
     apply_overrides,
-    build_closed_loop,
     parse_scenario,
     read_toml,
 )
-from ohmdrive.sim import simulate
-from ohmdrive.sim.batch import simulate_batch
+from ohmdrive.sim import SimulationResult
+from ohmdrive.sim.batch import simulate_batch, simulate_results
 
 ROOT = Path(__file__).resolve().parents[1]
 BASE = ROOT / "scenarios" / "diagnosis-realistic.toml"
@@ -102,22 +103,15 @@ def scenario(kind: str, i: int) -> Scenario:
     return parse_scenario(_data(kind, i), source=str(BASE))
 
 
-def run_one(job: tuple[str, int]) -> float:
-    """Simulate one run and cache its blocks; return the wall time [s]."""
-    kind, i = job
-    path = CACHE / f"{kind}-{i}.npz"
-    if path.exists():
-        return 0.0
-    t0 = time.perf_counter()
-    s = scenario(kind, i)
-    res = simulate(build_closed_loop(s), s.duration, s.dt)
+def save_blocks(kind: str, i: int, s: Scenario, res: SimulationResult) -> None:
+    """Cache the monitor input (10 ms blocks) of run ``i``, atomically."""
     b = make_blocks(res, plant_of(s), DiagnosisConfig().sample_time)
+    path = CACHE / f"{kind}-{i}.npz"
     tmp = path.with_suffix(".tmp.npz")
     np.savez(tmp, u=b.u, z=b.z, vx=b.vx, times=b.times, raw_var=b.raw_var, block=b.block,
              max_error=np.nanmax(np.abs(res["error"])), diverged=res.diverged_at is not None,
              theta_hat=res["theta_hat"][:: b.block], h_hat=res["h_hat"][:: b.block])
     os.replace(tmp, path)
-    return time.perf_counter() - t0
 
 
 def done(kind: str) -> list[int]:
@@ -133,15 +127,21 @@ def load(kind: str, i: int) -> tuple[Blocks, Scenario]:
 
 
 def cmd_simulate(args: argparse.Namespace) -> None:
+    """The runs not cached yet, through the batch runner (``simulate_results``: each run's
+    SimulationResult, equal to ``simulate``'s), ``--chunk`` at a time."""
     CACHE.mkdir(parents=True, exist_ok=True)
-    jobs = [(args.set, i) for i in range(args.runs)]
+    have = set(done(args.set))
+    todo = [i for i in range(args.runs) if i not in have]
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
-        for k, _ in enumerate(pool.map(run_one, jobs, chunksize=1)):
-            if (k + 1) % 20 == 0:
-                print(f"{k + 1}/{len(jobs)} runs, {time.perf_counter() - t0:.0f} s, load "
-                      f"{os.getloadavg()[0]:.1f}", flush=True)
-    print(f"{len(jobs)} runs in {time.perf_counter() - t0:.0f} s wall, load average "
+    for k in range(0, len(todo), args.chunk):
+        part = todo[k:k + args.chunk]
+        runs = [scenario(args.set, i) for i in part]
+        for i, s, res in zip(part, runs, simulate_results(runs, threads=args.threads),
+                             strict=True):
+            save_blocks(args.set, i, s, res)
+        print(f"{k + len(part)}/{len(todo)} runs, {time.perf_counter() - t0:.0f} s, load "
+              f"{os.getloadavg()[0]:.1f}", flush=True)
+    print(f"{len(todo)} runs in {time.perf_counter() - t0:.0f} s wall, load average "
           f"{os.getloadavg()[0]:.1f}")
 
 
@@ -360,7 +360,7 @@ def cmd_explain(args: argparse.Namespace) -> None:
     ``tests/diagnosis/test_online.py``) on the given ``eval`` runs."""
     for i in (int(x) for x in args.runs.split(",")):
         s = scenario("eval", i)
-        res = simulate(build_closed_loop(s), s.duration, s.dt)
+        (res,) = simulate_results([s], threads=1)
         for est in ("kf", "ekf"):
             for method in METHODS:
                 cfg = DiagnosisConfig(method=method, estimator=est,  # type: ignore[arg-type]
@@ -378,7 +378,8 @@ def main() -> None:
     s = sub.add_parser("simulate")
     s.add_argument("--set", choices=tuple(SEEDS), required=True)
     s.add_argument("--runs", type=int, required=True)
-    s.add_argument("--workers", type=int, default=2)
+    s.add_argument("--threads", type=int, default=2)
+    s.add_argument("--chunk", type=int, default=50, help="runs per batch")
     sub.add_parser("calibrate")
     e = sub.add_parser("evaluate")
     e.add_argument("--interval", type=float, default=3600.0)
