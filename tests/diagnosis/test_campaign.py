@@ -77,7 +77,7 @@ def test_a_campaign_writes_its_statistics(tmp_path: Path,
         assert m["false_alarms"]["hours"] == pytest.approx((2.5 + 1.0) / 3600.0, abs=1e-9)
         assert len(m["roc"]["interval"]) == len(INTERVALS)
         assert all(0.0 <= p <= 1.0 for p in m["roc"]["all"])
-    assert "| sensor-stuck signal=r | 1 | 0 (0.0%)" in (out / "diagnosis.md").read_text()
+    assert "| sensor-stuck signal=r | 1 | 0 (0.0%; <= 95.0%)" in (out / "diagnosis.md").read_text()
 
 
 def test_a_campaign_keeps_the_base_estimator(tmp_path: Path) -> None:
@@ -117,3 +117,16 @@ def test_bad_campaign_is_one_line_exit_2(tmp_path: Path, case: str,
     assert err.startswith("ohmdrive: error: ")
     assert str(path) in err and key in err and message in err
     assert not out.exists()
+
+
+def test_missed_upper_bound_is_clopper_pearsons() -> None:
+    from scipy.stats import binom
+
+    from ohmdrive.diagnosis.campaign import missed_upper_bound
+
+    # none missed: P(0 of n) = (1 - p)^n = 0.05 at the bound (the "rule of three")
+    assert missed_upper_bound(0, 300) == pytest.approx(1.0 - 0.05 ** (1.0 / 300), rel=1e-12)
+    # k missed: the p at which k or fewer misses have probability 0.05
+    p = missed_upper_bound(12, 30)
+    assert binom.cdf(12, 30, p) == pytest.approx(0.05, rel=1e-9)
+    assert missed_upper_bound(30, 30) == 1.0

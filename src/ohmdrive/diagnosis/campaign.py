@@ -45,6 +45,26 @@ NOT_ISOLATED = "not isolated"
 Row = dict[str, Any]
 
 
+def missed_upper_bound(missed: int, runs: int, level: float = 0.95) -> float:
+    """One-sided Clopper-Pearson upper bound of the missed-detection probability.
+
+    ``missed`` of ``runs`` missed: the probability ``p`` at which seeing ``missed`` or fewer
+    has probability ``1 - level`` (0 of 300 gives 1.0 %, the "rule of three").
+
+    Parameters
+    ----------
+    missed
+        Runs without a detection.
+    runs
+        Runs (> 0).
+    level
+        Confidence level.
+    """
+    from scipy.stats import beta
+
+    return 1.0 if missed >= runs else float(beta.ppf(level, missed + 1, runs - missed))
+
+
 def expected_label(fault: Fault | None) -> str | None:
     """The label a perfect monitor gives ``fault`` (None: fault-free).
 
@@ -232,8 +252,10 @@ def case_stats(rows: Sequence[Row], method: str, target: float) -> dict[str, Row
         mine = [r for r in rows if r["case"] == case]
         got = [_outcome(r, method, target) for r in mine]
         delays = [d for d, _, _ in got if d is not None]
-        out[case] = {"runs": len(mine), "missed": len(mine) - len(delays),
-                     "missed_rate": (len(mine) - len(delays)) / len(mine),
+        missed = len(mine) - len(delays)
+        out[case] = {"runs": len(mine), "missed": missed,
+                     "missed_rate": missed / len(mine),
+                     "missed_upper": missed_upper_bound(missed, len(mine)),
                      "delay_median": float(np.median(delays)) if delays else None,
                      "delay_p95": float(np.percentile(delays, 95)) if delays else None,
                      "delay_max": float(np.max(delays)) if delays else None,
@@ -344,10 +366,12 @@ def markdown(summary: Mapping[str, Any]) -> str:
                   f"False alarms: {fa['false_alarms']} in {fa['hours']:.2f} h of fault-free "
                   f"driving = {fa['per_hour']:.2f} per hour. Isolation accuracy over the "
                   f"faulted runs (a miss counts as wrong): {m['isolation_accuracy']:.1%}.", "",
-                  "| fault | runs | missed | delay median / p95 / max (s) | isolated |",
+                  "| fault | runs | missed (one-sided 95 % upper bound) | delay median / p95 / "
+                  "max (s) | isolated |",
                   "|---|---|---|---|---|"]
         for case, c in m["cases"].items():
-            lines.append(f"| {case} | {c['runs']} | {c['missed']} ({c['missed_rate']:.1%}) | "
+            lines.append(f"| {case} | {c['runs']} | {c['missed']} ({c['missed_rate']:.1%}; "
+                         f"<= {c['missed_upper']:.1%}) | "
                          f"{_s(c['delay_median'])} / {_s(c['delay_p95'])} / "
                          f"{_s(c['delay_max'])} | {c['isolated_correctly']} "
                          f"({c['isolated_correctly'] / c['runs']:.0%}) |")
