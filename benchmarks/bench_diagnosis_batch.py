@@ -31,6 +31,7 @@ import argparse
 import copy
 import os
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -41,13 +42,16 @@ from ohmdrive.sweep.spec import load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = ROOT / "sweeps" / "diagnosis-realistic.toml"
+#: Draws per road and fault: the 240-run version of the campaign its figures in
+#: docs/diagnosis.md were measured on (the shipped sweep draws 150: 2400 runs)
+SAMPLES = 15
 REPEATS = 3  # rounds; each figure is the fastest (the machine is shared)
 
 
 def scenarios(diagnosis: bool, estimator: str = "kf") -> list[Scenario]:
     """The campaign's runs (seed = run number), with or without the monitor (its filters:
     ``estimator``)."""
-    spec = load_sweep(SWEEP)
+    spec = replace(load_sweep(SWEEP), samples=SAMPLES)
     draws = spec.random_values() if spec.random_axes else None
     out = []
     for i in range(spec.n_scenarios):

@@ -16,6 +16,7 @@ import argparse
 import math
 import os
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 from unittest import mock
@@ -26,12 +27,15 @@ from ohmdrive.sweep.spec import load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = ROOT / "sweeps" / "diagnosis-realistic.toml"
+#: Draws per road and fault: the 240-run version of the campaign its figures in
+#: docs/diagnosis.md were measured on (the shipped sweep draws 150: 2400 runs)
+SAMPLES = 15
 TARGET = 3600.0
 
 
 def campaign(workers: int, silenced: bool) -> list[dict[str, Any]]:
     """The campaign's rows, with the adaptive residual silenced or not."""
-    spec = load_sweep(SWEEP)
+    spec = replace(load_sweep(SWEEP), samples=SAMPLES)
     if not silenced:
         return run_campaign(spec, workers=workers, interval=TARGET)[0]
     with mock.patch("ohmdrive.diagnosis.packing.adaptive_threshold",

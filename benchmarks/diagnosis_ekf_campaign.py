@@ -23,6 +23,9 @@ from ohmdrive.sweep.spec import load_sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 SWEEP = ROOT / "sweeps" / "diagnosis-realistic.toml"
+#: Draws per road and fault: the 240-run version of the campaign its figures in
+#: docs/diagnosis.md were measured on (the shipped sweep draws 150: 2400 runs)
+SAMPLES = 15
 
 
 def main() -> None:
@@ -30,7 +33,7 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--estimator", choices=("kf", "ekf"), default="ekf")
     args = ap.parse_args()
-    spec = load_sweep(SWEEP)
+    spec = replace(load_sweep(SWEEP), samples=SAMPLES)
     spec = replace(spec, base=apply_overrides(spec.base,
                                               {"diagnosis.estimator": args.estimator}))
     loads = [os.getloadavg()[0]]
