@@ -128,9 +128,8 @@ def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | Non
     self-contained ``report.html`` into ``out``. Every file is written atomically, after
     all simulations have succeeded. The 8 simulations run together in the batch runner
     (:func:`~ohmdrive.sim.batch.simulate_results`: what :func:`~ohmdrive.sim.simulate`
-    gives, to 1e-9) on ``workers`` threads, their kernels compiled (the first time) in up to
-    ``workers`` interpreters; the animations and the HTML report are built on ``workers``
-    processes. The progress counts finished runs.
+    gives, to 1e-9) on ``workers`` threads; the animations and the HTML report are built on
+    ``workers`` processes. The progress counts finished runs.
 
     Parameters
     ----------
@@ -156,8 +155,8 @@ def reproduce(out: str | Path, progress_factory: Callable[[int], Progress] | Non
     scenarios = [load_scenario(scenario_path(n), {"controller.kind": c}) for n, c in pairs]
     progress = progress_factory(len(pairs)) if progress_factory else None
     runs: dict[str, dict[str, Run]] = {n: {} for n in REPRODUCED}
-    results = simulate_results(scenarios, threads=workers, compile_processes=workers,
-                               progress=progress)  # counts each group of runs as it ends
+    # the progress counts each group of runs as it ends
+    results = simulate_results(scenarios, threads=workers, progress=progress)
     for (name, controller), scenario, result in zip(pairs, scenarios, results, strict=True):
         runs[name][controller] = finished_run(scenario, result)
     with ProcessPoolExecutor(max_workers=workers) as pool:

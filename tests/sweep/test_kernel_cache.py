@@ -5,7 +5,6 @@ from __future__ import annotations
 import types
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from ohmdrive.compiled import source_digest
@@ -14,7 +13,7 @@ from ohmdrive.control.ftc import rbf_ftc_law
 from ohmdrive.report import scenario_path
 from ohmdrive.scenario import load_scenario
 from ohmdrive.sim import compose
-from ohmdrive.sim.batch import _pack, simulate_batch, simulate_results
+from ohmdrive.sim.batch import _pack, simulate_batch
 
 
 def _errors_plus_one(pos: float, vel: float, ref_pos: float, ref_vel: float, ref_acc: float,
@@ -73,34 +72,3 @@ def test_structures_get_their_own_files_and_numba_caches_them(
     assert files == {f"ohmdrive_kernel_{d_bs}.py"}
     assert (tmp_path / f"ohmdrive_kernel_{d_bs}.py").read_text() == compose._TEMPLATE.read_text()
     assert any((tmp_path / "__pycache__").glob(f"ohmdrive_kernel_{d_bs}.run_group-*.nbi"))
-    assert (tmp_path / f"ohmdrive_kernel_{d_bs}.ready").exists()  # compose.warm's mark
-
-
-def test_new_structures_compile_in_other_interpreters_and_give_the_same_runs(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """Two structures new to an empty cache compile in two interpreters
-    (``compose.warm``): this process only loads them from the cache, the runs equal those
-    of a warm cache, and a second batch starts no interpreter."""
-    short = {"simulation.duration": 0.05, "fault.t": 0.02, "simulation.settle_time": 0.0}
-    runs = [load_scenario(scenario_path("paper-sine-fault"), {**short, **kind})
-            for kind in ({}, {"controller": {"kind": "backstepping"}})]
-    warm = simulate_results(runs, threads=1)  # the session's cache
-    monkeypatch.setenv("OHMDRIVE_CACHE_DIR", str(tmp_path))
-    structures = [_pack(s).structure for s in runs]
-    compose._load.cache_clear()
-    try:
-        cold = simulate_results(runs, threads=2, compile_processes=2)
-        assert {p.name for p in tmp_path.glob("*.ready")} == {
-            f"ohmdrive_kernel_{compose._digest(st)}.ready" for st in structures}
-        for st in structures:  # compiled elsewhere: loaded here
-            stats = compose.kernel(st).stats
-            assert sum(stats.cache_hits.values()) > 0
-            assert sum(stats.cache_misses.values()) == 0
-        monkeypatch.setattr(compose.subprocess, "Popen", None)  # none is started now
-        again = simulate_results(runs, threads=2, compile_processes=2)
-    finally:
-        compose._load.cache_clear()
-    for res in (cold, again):
-        for got, want in zip(res, warm, strict=True):
-            for name in want:
-                np.testing.assert_array_equal(got[name], want[name], err_msg=name)

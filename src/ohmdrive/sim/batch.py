@@ -385,7 +385,6 @@ def simulate_batch(scenarios: Sequence[Scenario], *, bounds: FailureBounds | Non
 
 
 def simulate_results(scenarios: Sequence[Scenario], *, threads: int | None = None,
-                     compile_processes: int = 1,
                      progress: Callable[[int], None] | None = None
                      ) -> list[SimulationResult]:
     """Each scenario's :class:`~ohmdrive.sim.SimulationResult`, as
@@ -398,9 +397,6 @@ def simulate_results(scenarios: Sequence[Scenario], *, threads: int | None = Non
         Validated scenarios the batch runner can run (:func:`check_batchable`).
     threads
         Worker threads (default: the CPUs available).
-    compile_processes
-        Interpreters to compile the kernels not compiled yet in (1: in this process;
-        :func:`~ohmdrive.sim.compose.warm`).
     progress
         Called with the number of runs each finished group of the batch holds.
 
@@ -423,7 +419,7 @@ def simulate_results(scenarios: Sequence[Scenario], *, threads: int | None = Non
                             "GiB): run fewer at once, or shorten them", key="traces",
                             file=scenarios[0].source if scenarios else None)
     run = _run(packed, FailureBounds(error_bound=DIVERGENCE_BOUND), range(len(packed)), 1,
-               threads, (), compile_processes, progress)
+               threads, (), progress)
     return [_result(pk, run.traces[i], run.status[i]) for i, pk in enumerate(packed)]
 
 
@@ -465,7 +461,7 @@ class _Group:
 
 def _run(packed: list[_Packed], bounds: FailureBounds | None, traces: Sequence[int],
          trace_every: int, threads: int | None, detectors: Sequence[tuple[str, float]],
-         compile_processes: int = 1, progress: Callable[[int], None] | None = None) -> _Run:
+         progress: Callable[[int], None] | None = None) -> _Run:
     """Run the packed scenarios, one kernel per structure and grid, over threads (every
     group's blocks queued at once; each scenario's packed arrays released once stacked)."""
     n = len(packed)
@@ -480,8 +476,6 @@ def _run(packed: list[_Packed], bounds: FailureBounds | None, traces: Sequence[i
     keyed: dict[tuple[C.Structure, int, float], list[int]] = {}
     for i, pk in enumerate(packed):
         keyed.setdefault((pk.structure, pk.steps, pk.dt), []).append(i)
-    C.warm([(key[0], _compile_call(key, packed[idx[0]], bvec)) for key, idx in keyed.items()],
-           compile_processes)
     n_threads = threads or default_threads()
     with ThreadPoolExecutor(max_workers=n_threads) as pool:
         groups = [_submit(pool, key, idx, packed, wanted, trace_every, bvec, n_threads)
@@ -527,17 +521,6 @@ def _submit(pool: ThreadPoolExecutor, key: tuple[C.Structure, int, float], idx: 
                           slots[a:b], trace_every, tr, g.out[a:b], g.status[a:b])
               for a, b in itertools.pairwise(edges) if b > a]
     return g
-
-
-def _compile_call(key: tuple[C.Structure, int, float], one: _Packed, bvec: FloatArray
-                  ) -> tuple[Any, ...]:
-    """The arguments of a kernel call over no scenario, of the group's types (``one``: a
-    scenario of the group): the call compiles the kernel."""
-    _structure, steps, dt = key
-    return (steps, dt,
-            *(_stack([one.arrays[name]], _PADS.get(name, 0.0))[:0] for name in _ARGUMENTS),
-            bvec, np.zeros(0, np.int64), 1, np.zeros((1, 1, 1)),
-            np.zeros((0, len(L.OUT_NAMES))), np.zeros(0, np.int64))
 
 
 def _outcomes(pmon: FloatArray, smon: FloatArray, outcomes: FloatArray, idx: list[int]

@@ -25,11 +25,9 @@ import importlib
 import importlib.util
 import math
 import os
-import pickle
-import subprocess
 import sys
 import tempfile
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -131,61 +129,6 @@ def kernel(structure: Structure) -> Callable[..., None]:
         The structure.
     """
     return _load(structure)
-
-
-def warm(calls: Sequence[tuple[Structure, tuple[Any, ...]]], processes: int = 1) -> None:
-    """Make sure the kernels of the ``calls`` are compiled into the on-disk cache.
-
-    Each call is a structure and arguments of its kernel (zero scenarios: the call only
-    compiles). With ``processes > 1`` the kernels not compiled yet in this cache folder (no
-    ``.ready`` mark) compile first in up to ``processes`` new interpreters
-    (``python -m ohmdrive.sim._warm``: started with ``subprocess``, so nothing of this
-    process is forked, and no ``__main__`` is imported again), since Numba compiles one
-    function at a time; then every call runs here, loading what they compiled (or compiling
-    what they did not: a failed worker only costs time). Each kernel is marked once
-    compiled; a mark without Numba's files only costs a compilation at the first use.
-
-    Parameters
-    ----------
-    calls
-        ``(structure, kernel arguments)`` pairs.
-    processes
-        Interpreters to compile in (1: here, one after the other).
-    """
-    todo = [c for c in calls if not _mark(c[0]).exists()]
-    n = min(processes, len(todo))
-    if n > 1:
-        workers = []
-        for k in range(n):
-            proc = subprocess.Popen([sys.executable, "-m", "ohmdrive.sim._warm"],
-                                    stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
-                                    stderr=subprocess.DEVNULL)
-            workers.append((proc, pickle.dumps(todo[k::n])))
-        for proc, payload in workers:
-            try:
-                proc.communicate(payload)
-            except OSError:  # pragma: no cover - the worker died early: compiled below
-                proc.kill()
-                proc.wait()
-    for call in todo:
-        compile_call(call)
-
-
-def compile_call(call: tuple[Structure, tuple[Any, ...]]) -> None:
-    """Run one kernel call (compiling or loading the kernel) and mark the kernel compiled.
-
-    Parameters
-    ----------
-    call
-        The structure and the arguments of a kernel call over no scenario.
-    """
-    structure, args = call
-    kernel(structure)(*args)
-    _mark(structure).touch()
-
-
-def _mark(st: Structure) -> Path:
-    return cache_dir() / f"ohmdrive_kernel_{_digest(st)}.ready"
 
 
 @functools.cache
