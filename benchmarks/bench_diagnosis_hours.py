@@ -69,7 +69,7 @@ from ohmdrive.diagnosis.monitor import (
     n_channels,
     n_residual_channels,
 )
-from ohmdrive.diagnosis.run import plant_of
+from ohmdrive.diagnosis.run import plant_of, tested_seconds
 from ohmdrive.scenario import (
     Scenario,
     apply_overrides,
@@ -218,15 +218,6 @@ def cmd_evaluate(args: argparse.Namespace) -> None:
     text = json.dumps(out, indent=1)
     if args.out:
         Path(args.out).write_text(text + "\n")
-
-
-def tested_seconds(s: Scenario, config: DiagnosisConfig) -> float:
-    """Seconds of a whole fault-free run the monitor tests: its blocks after the warm-up."""
-    plant = plant_of(s)
-    block, half, lag = block_layout(plant, config.sample_time)
-    n = block_count(round(s.duration / s.dt) + 1, plant, config.sample_time)
-    times = (np.arange(1, n + 1) * block - half + block - 1 + lag) * s.dt
-    return float(np.count_nonzero(times >= config.warmup)) * config.sample_time
 
 
 def cmd_batch(args: argparse.Namespace) -> None:

@@ -19,8 +19,7 @@ import pytest
 from scipy.stats import poisson
 
 from ohmdrive.diagnosis import DiagnosisConfig
-from ohmdrive.diagnosis.monitor import block_count, block_layout
-from ohmdrive.diagnosis.run import plant_of
+from ohmdrive.diagnosis.run import tested_seconds
 from ohmdrive.report import scenario_path
 from ohmdrive.scenario import Scenario, apply_overrides, parse_scenario, read_toml
 from ohmdrive.sim.batch import BatchResult, simulate_batch
@@ -104,14 +103,6 @@ def _held_out(i: int) -> Scenario:
     return parse_scenario(apply_overrides(read_toml(base), over), source=str(base))
 
 
-def _tested_seconds(s: Scenario, config: DiagnosisConfig) -> float:
-    plant = plant_of(s)
-    block, half, lag = block_layout(plant, config.sample_time)
-    n = block_count(round(s.duration / s.dt) + 1, plant, config.sample_time)
-    times = (np.arange(1, n + 1) * block - half + block - 1 + lag) * s.dt
-    return float(np.count_nonzero(times >= config.warmup)) * config.sample_time
-
-
 @pytest.mark.parametrize("method", ["cusum", "glr"])
 def test_thresholds_meet_the_false_alarm_target_on_held_out_seeds(method: str) -> None:
     """At most one alarm per ``INTERVAL`` of tested driving: the count of 100 held-out
@@ -121,6 +112,6 @@ def test_thresholds_meet_the_false_alarm_target_on_held_out_seeds(method: str) -
     assert res.outcomes is not None
     counts = res.metrics["false_alarms"] if method == "cusum" else res.outcomes[:, 0, 2]
     assert np.isfinite(counts).all() and not res.failed.any()
-    seconds = sum(_tested_seconds(s, DiagnosisConfig()) for s in runs)
+    seconds = sum(tested_seconds(s, DiagnosisConfig()) for s in runs)
     assert seconds > 900.0
     assert counts.sum() <= poisson.ppf(0.999, seconds / INTERVAL)

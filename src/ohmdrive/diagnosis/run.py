@@ -6,7 +6,16 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
-from ohmdrive.diagnosis.monitor import DiagnosisConfig, DiagnosisReport, Plant, diagnose
+import numpy as np
+
+from ohmdrive.diagnosis.monitor import (
+    DiagnosisConfig,
+    DiagnosisReport,
+    Plant,
+    block_count,
+    block_layout,
+    diagnose,
+)
 from ohmdrive.diagnosis.online import OnlineMonitor
 from ohmdrive.sim.result import SimulationResult
 from ohmdrive.sim.simulate import ClosedLoop
@@ -36,6 +45,24 @@ def speed_range(s: Scenario) -> tuple[float, float]:
         The scenario.
     """
     return min(s.speed.speeds), max(s.speed.speeds)
+
+
+def tested_seconds(s: Scenario, config: DiagnosisConfig) -> float:
+    """Seconds of a whole fault-free run of ``s`` that the monitor tests: its blocks after
+    the warm-up.
+
+    Parameters
+    ----------
+    s
+        The scenario.
+    config
+        Monitor options (block length and warm-up).
+    """
+    plant = plant_of(s)
+    block, half, lag = block_layout(plant, config.sample_time)
+    n = block_count(round(s.duration / s.dt) + 1, plant, config.sample_time)
+    times = (np.arange(1, n + 1) * block - half + block - 1 + lag) * s.dt
+    return float(np.count_nonzero(times >= config.warmup)) * config.sample_time
 
 
 def with_monitor(s: Scenario, loop: ClosedLoop) -> ClosedLoop:
