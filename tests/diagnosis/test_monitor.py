@@ -129,3 +129,21 @@ def test_metrics_and_trace_gain_the_diagnosis() -> None:
     assert set(np.unique(flags)) <= {0.0, 1.0}
     first = r.result.t[np.argmax(flags > 0)]
     assert first == pytest.approx(r.metrics["diagnosis"]["detected_at"], abs=2e-3)  # type: ignore[index]
+
+
+@pytest.mark.parametrize("method", ["cusum", "glr"])
+def test_the_compiled_replay_of_a_trace_is_the_offline_monitors_report(method: str) -> None:
+    """``ohmdrive simulate``'s report (the compiled monitor reading the trace step by step)
+    against the offline NumPy monitor over the same trace, the independent oracle."""
+    s = scenario(fault=True)
+    res = run(True).result
+    cfg = DiagnosisConfig(method=method)
+    compiled_rep = diagnose_scenario(s, res, cfg)
+    oracle = diagnose(res, plant_of(s), cfg, onset=res.fault_onset)
+    assert compiled_rep.metrics() == pytest.approx(oracle.metrics())
+    assert compiled_rep.isolated == oracle.isolated == "actuator"
+    got, want = compiled_rep.trace_columns(res.t), oracle.trace_columns(res.t)
+    assert list(got) == list(want)
+    for name in want:
+        np.testing.assert_allclose(got[name], want[name], rtol=1e-9, atol=1e-9,
+                                   err_msg=name)

@@ -3,6 +3,7 @@ monitor of a scenario that reconfigures."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
@@ -14,11 +15,11 @@ from ohmdrive.diagnosis.monitor import (
     Plant,
     block_count,
     block_layout,
-    diagnose,
 )
 from ohmdrive.diagnosis.online import OnlineMonitor
 from ohmdrive.sim.result import SimulationResult
 from ohmdrive.sim.simulate import ClosedLoop
+from ohmdrive.vehicle.base import Measurement
 
 if TYPE_CHECKING:
     from ohmdrive.scenario import Scenario
@@ -85,9 +86,12 @@ def diagnose_scenario(s: Scenario, result: SimulationResult,
                       config: DiagnosisConfig | None = None) -> DiagnosisReport:
     """Run the monitor (``config``, default the scenario's) over a simulation of ``s``.
 
-    The onset is the first injected fault's instant (``[fault]`` or ``[[faults]]``), None
-    without a fault. On a reconfigured run this is the online monitor's report: the monitor
-    reads the raw sensed signals, which the trace records.
+    The compiled monitor (:class:`~ohmdrive.diagnosis.online.OnlineMonitor`, the leaves the
+    batch kernel runs) reads the trace step by step as it would have read the closed loop:
+    the sensed signals of each step and the previous step's command. On a reconfigured run
+    this is the online monitor's report: the monitor reads the raw sensed signals, which
+    the trace records. The onset is the first injected fault's instant (``[fault]`` or
+    ``[[faults]]``), None without a fault.
 
     Parameters
     ----------
@@ -99,7 +103,27 @@ def diagnose_scenario(s: Scenario, result: SimulationResult,
         Monitor options (default: the scenario's).
     """
     cfg = config if config is not None else (s.diagnosis or DiagnosisConfig())
-    return diagnose(result, plant_of(s), cfg, onset=result.fault_onset)
+    monitor = OnlineMonitor(plant_of(s), cfg, speed_range(s))
+    t = result.t
+    last = t.size if result.diverged_at is None else int(np.searchsorted(
+        t, result.diverged_at + 1e-12))
+    command = result["delta_cmd"]
+    adaptive = "theta_hat" in result
+    for k in range(last):  # what the monitor read at each step's first stage
+        monitor(float(t[k]), _sensed(result, k), float(command[k - 1]) if k else math.nan,
+                float(result["theta_hat"][k]) if adaptive else math.nan,
+                float(result["h_hat"][k]) if adaptive else math.nan)
+    return monitor.report(result.fault_onset)
+
+
+def _sensed(result: SimulationResult, k: int) -> Measurement:
+    """Step ``k``'s sensed measurement as the trace records it (what the monitor reads:
+    the lateral position, yaw angle and yaw rate the sensors gave, and the speed)."""
+    nan = math.nan
+    return Measurement(pos=float(result["y_meas"][k]), vel=nan,
+                       yaw=float(result["psi_meas"][k]), yaw_rate=float(result["r_meas"][k]),
+                       vy=nan, station=nan, station_rate=nan, vx=float(result["vx"][k]),
+                       ax=nan)
 
 
 def with_diagnosis(s: Scenario, result: SimulationResult, metrics: dict[str, object]
