@@ -19,7 +19,7 @@ import pytest
 from scipy.stats import poisson
 
 from ohmdrive.diagnosis import DiagnosisConfig
-from ohmdrive.diagnosis.run import tested_seconds
+from ohmdrive.diagnosis.run import tested_seconds as monitored_seconds  # not a test
 from ohmdrive.report import scenario_path
 from ohmdrive.scenario import Scenario, apply_overrides, parse_scenario, read_toml
 from ohmdrive.sim.batch import BatchResult, simulate_batch
@@ -112,6 +112,6 @@ def test_thresholds_meet_the_false_alarm_target_on_held_out_seeds(method: str) -
     assert res.outcomes is not None
     counts = res.metrics["false_alarms"] if method == "cusum" else res.outcomes[:, 0, 2]
     assert np.isfinite(counts).all() and not res.failed.any()
-    seconds = sum(tested_seconds(s, DiagnosisConfig()) for s in runs)
+    seconds = sum(monitored_seconds(s, DiagnosisConfig()) for s in runs)
     assert seconds > 900.0
     assert counts.sum() <= poisson.ppf(0.999, seconds / INTERVAL)

@@ -13,6 +13,8 @@ import os
 import subprocess
 import sys
 
+import pytest
+
 SCRIPT = """
 import json
 from numba.core.runtime import rtsys
@@ -20,9 +22,11 @@ from ohmdrive.report import scenario_path
 from ohmdrive.scenario import load_scenario
 from ohmdrive.sim.batch import simulate_batch
 
-def counts(duration):
-    s = load_scenario(scenario_path("lane-change-nonlinear"),
-                      {"simulation.duration": duration})
+def counts(duration, monitored):
+    over = {"simulation.duration": duration}
+    if monitored:
+        over["diagnosis"] = {}
+    s = load_scenario(scenario_path("lane-change-nonlinear"), over)
     simulate_batch([s], threads=1)  # loads (or compiles) the kernel
     before = rtsys.get_allocation_stats()
     simulate_batch([s] * 3, traces=[1], trace_every=10, threads=1)
@@ -31,13 +35,18 @@ def counts(duration):
             "mi_alloc": after.mi_alloc - before.mi_alloc,
             "mi_free": after.mi_free - before.mi_free}
 
-print(json.dumps([counts(2.0), counts(4.0)]))
+print(json.dumps([counts(2.0, MONITORED), counts(4.0, MONITORED)]))
 """
 
 
-def test_the_kernel_frees_what_it_allocates_and_allocates_nothing_per_step() -> None:
+@pytest.mark.parametrize("monitored", [False, True])
+def test_the_kernel_frees_what_it_allocates_and_allocates_nothing_per_step(
+        monitored: bool) -> None:
+    """With the fault monitor too (its KF bank: the filter updates and tests of each
+    10 ms block)."""
     env = {**os.environ, "NUMBA_NRT_STATS": "1"}
-    out = subprocess.run([sys.executable, "-c", SCRIPT], env=env, check=True,
+    out = subprocess.run([sys.executable, "-c", f"MONITORED = {monitored}\n{SCRIPT}"],
+                         env=env, check=True,
                          capture_output=True, text=True).stdout
     short, long = json.loads(out.strip().splitlines()[-1])
     for c in (short, long):

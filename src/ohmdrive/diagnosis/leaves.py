@@ -793,19 +793,19 @@ def monitor_block(p: Any, s: Any, j: int, k: int, offset: float) -> None:
     warm = t < p[H_WARMUP]
     raw = int(p[H_SRAW])
     lo = k - b + 1
-    z = [0.0, 0.0, 0.0]
+    # the block's mean and summed squared deviations of y, psi, r (N_SIGNALS = 3), as
+    # scalars and tuples: a list would be allocated at every block
+    z0 = z1 = z2 = 0.0
     for i in range(b):
         row = raw + ((lo + i) % b) * N_SIGNALS
-        for c in range(N_SIGNALS):
-            z[c] += s[row + c]
-    for c in range(N_SIGNALS):
-        z[c] = z[c] / b
-    var = [0.0, 0.0, 0.0]
+        z0, z1, z2 = z0 + s[row], z1 + s[row + 1], z2 + s[row + 2]
+    z = (z0 / b, z1 / b, z2 / b)
+    v0 = v1 = v2 = 0.0
     for i in range(b):
         row = raw + ((lo + i) % b) * N_SIGNALS
-        for c in range(N_SIGNALS):
-            dev = s[row + c] - z[c]
-            var[c] += dev * dev
+        d0, d1, d2 = s[row] - z[0], s[row + 1] - z[1], s[row + 2] - z[2]
+        v0, v1, v2 = v0 + d0 * d0, v1 + d1 * d1, v2 + d2 * d2
+    var = (v0, v1, v2)
     vx = s[int(p[H_SVX]) + j % nring]
     vx_prev = s[int(p[H_SVX]) + (j - 1) % nring]
     u_prev = pairwise_sum(s, int(p[H_SANG]) + ((j - 1) % nring) * b, b) / b
