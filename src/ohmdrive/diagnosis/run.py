@@ -107,23 +107,18 @@ def diagnose_scenario(s: Scenario, result: SimulationResult,
     t = result.t
     last = t.size if result.diverged_at is None else int(np.searchsorted(
         t, result.diverged_at + 1e-12))
-    command = result["delta_cmd"]
-    adaptive = "theta_hat" in result
-    for k in range(last):  # what the monitor read at each step's first stage
-        monitor(float(t[k]), _sensed(result, k), float(command[k - 1]) if k else math.nan,
-                float(result["theta_hat"][k]) if adaptive else math.nan,
-                float(result["h_hat"][k]) if adaptive else math.nan)
-    return monitor.report(result.fault_onset)
-
-
-def _sensed(result: SimulationResult, k: int) -> Measurement:
-    """Step ``k``'s sensed measurement as the trace records it (what the monitor reads:
-    the lateral position, yaw angle and yaw rate the sensors gave, and the speed)."""
     nan = math.nan
-    return Measurement(pos=float(result["y_meas"][k]), vel=nan,
-                       yaw=float(result["psi_meas"][k]), yaw_rate=float(result["r_meas"][k]),
-                       vy=nan, station=nan, station_rate=nan, vx=float(result["vx"][k]),
-                       ax=nan)
+    command = result["delta_cmd"]
+    y, psi, r, vx = (result[c] for c in ("y_meas", "psi_meas", "r_meas", "vx"))
+    unknown = np.full(t.size, nan)  # no adaptive estimates
+    theta, h = result.get("theta_hat", unknown), result.get("h_hat", unknown)
+    for k in range(last):  # what the monitor read at each step's first stage
+        sensed = Measurement(pos=float(y[k]), vel=nan, yaw=float(psi[k]),
+                             yaw_rate=float(r[k]), vy=nan, station=nan, station_rate=nan,
+                             vx=float(vx[k]), ax=nan)
+        monitor(float(t[k]), sensed, float(command[k - 1]) if k else nan, float(theta[k]),
+                float(h[k]))
+    return monitor.report(result.fault_onset)
 
 
 def with_diagnosis(s: Scenario, result: SimulationResult, metrics: dict[str, object]

@@ -141,7 +141,7 @@ class _Dynamics:
     def begin_step(self, k: int, t: float, z: FloatArray) -> None:
         """Let the sensors sample the true state at the start of step ``k``."""
         if self.sampler is not None:
-            vx, ax, station = speed_at(self.loop.speed, t)
+            vx, ax, station = _speed_at(self.loop.speed, t)
             self.sampler.begin_step(k, self.loop.model.measure(z[: self.n_plant], vx, ax,
                                                                station))
 
@@ -150,7 +150,7 @@ class _Dynamics:
         loop = self.loop
         xp = z[: self.n_plant]
         xc = z[self.n_plant + self.n_act:]
-        vx, ax, station = speed_at(loop.speed, t)
+        vx, ax, station = _speed_at(loop.speed, t)
         m = loop.model.measure(xp, vx, ax, station)
         ref = loop.reference.sample(t, m) if loop.reference is not None else None
         sensed = m if self.sampler is None else self.sampler.sense(m, t, first)
@@ -279,16 +279,9 @@ def _diverged(z: FloatArray, stage: _Stage) -> bool:
     return abs(stage.pos - stage.ref.pos) > DIVERGENCE_BOUND
 
 
-def speed_at(speed: SpeedProfile, t: float) -> tuple[float, float, float]:
-    """``(vx, ax, station)`` of the speed profile at ``t`` (the batch kernel's ``speed_at``).
-
-    Parameters
-    ----------
-    speed
-        The speed profile.
-    t
-        Time [s].
-    """
+def _speed_at(speed: SpeedProfile, t: float) -> tuple[float, float, float]:
+    """``(vx, ax, station)`` of the speed profile at ``t``: a constant speed in closed
+    form, else the profile's own ``at`` and ``distance``."""
     if speed.is_constant:
         vx0 = speed.speeds[0]
         return vx0, 0.0, vx0 * t
