@@ -538,3 +538,37 @@ def test_a_shape_group_is_its_convex_hull() -> None:
     hull = shapely.union(*[s.shapely_object for s in group.shapes]).convex_hull
     poly = shapely.Polygon(outline)
     assert poly.is_valid and poly.symmetric_difference(hull).area < 1e-9
+
+
+def _wide_lane_with_road_works(path: Path) -> Path:
+    """Two lanes, the ego's 3.5 m and a 4.5 m one to its left; 80 m of road works (a
+    static 80 x 2 m box) in the ego lane; the goal beyond them in the ego lane."""
+    from commonroad.geometry.shape import Rectangle
+    from commonroad.scenario.obstacle import ObstacleType, StaticObstacle
+
+    b = [generate._line(0, 300, y) for y in (0.0, 3.5, 8.0)]
+    lanes = [generate._lanelet(1, b[0], b[1], adjacent_left=2,
+                               adjacent_left_same_direction=True),
+             generate._lanelet(2, b[1], b[2], adjacent_right=1,
+                               adjacent_right_same_direction=True)]
+    works = StaticObstacle(10, ObstacleType.ROAD_BOUNDARY, Rectangle(80.0, 2.0),
+                           generate._state(110.0, 1.75, 0.0, 0.0, 0))
+    pp = generate._problem(100, (10.0, 1.75, 0.0, 15.0), (250.0, 1.75), (40.0, 3.5), 0.0,
+                           (120, 200))
+    return generate._write(path, "ohmdrive-wide-lane", lanes, [works], pp)
+
+
+def test_the_pass_holds_the_measured_centre_of_a_wider_lane(tmp_path: Path) -> None:
+    """Lane centres come from the lanelets, not from multiples of one width: the left lane's
+    centre is 1.75 + 2.25 = 4.0 m from the ego lane's (one width, the route's 3.5 m, would
+    put it at 3.5 m), and the pass beside the 80 m road works holds it."""
+    run = simulate_scenario(xml_scenario(_wide_lane_with_road_works(tmp_path / "w.xml")))
+    assert run.refusal() is None
+    corridor, plan = run.plan.corridor, run.plan
+    assert corridor.lane_width == pytest.approx(3.5)
+    assert corridor.lane_offsets[1] == pytest.approx(4.0, abs=1e-9)
+    beside = (plan.s > 95.0) & (plan.s < 125.0)  # the middle of the works (70-150 m)
+    assert float(np.median(plan.d[beside])) == pytest.approx(4.0, abs=0.05)
+    # the works are one obstacle 80 m long: mapped, passed with the margin, not dropped
+    assert not run.checks["collision"] and run.checks["goal_reached"]
+    assert run.checks["min_clearance_m"] >= 0.3

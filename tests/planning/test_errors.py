@@ -125,3 +125,16 @@ def test_no_path_when_target_lane_closed_at_the_end() -> None:
     with pytest.raises(NoPathError) as exc:
         plan(ROAD, end, PlannerConfig(start_y=1.75, target_lane=1), EGO)
     assert "obstacle 0 blocks" in exc.value.message
+
+
+@pytest.mark.parametrize(("centres", "problem"), [
+    ((1.75,), "must give one centre per lane (2), got 1"),
+    ((1.75, 7.5), "must lie on the road (0 < y < 7 m), got 7.5"),
+    ((1.75, float("nan")), "must lie on the road (0 < y < 7 m), got nan"),
+    ((5.25, 1.75), "must increase from lane 0 to lane 1, got [5.25, 1.75]"),
+])
+def test_measured_lane_centres_that_do_not_fit_the_road(centres: tuple[float, ...],
+                                                        problem: str) -> None:
+    with pytest.raises(ScenarioError) as exc:
+        Road(lanes=2, lane_width=3.5, length=100.0, centres=centres)
+    assert _err(exc) == ("centres", problem)

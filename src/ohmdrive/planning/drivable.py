@@ -183,5 +183,4 @@ def count_lane_changes(path: Path, road: Road) -> int:
     road
         The road.
     """
-    lane = np.clip(np.floor(path.y / road.lane_width), 0, road.lanes - 1)
-    return int(np.count_nonzero(np.diff(lane)))
+    return int(np.count_nonzero(np.diff(road.lane_of(path.y))))

@@ -645,7 +645,7 @@ def _lateral_row(
         offsets.tobytes(),
         road.width,
         road.lane_width,
-        road.lanes,
+        tuple(float(v) for v in road.lane_lines()),
         center,
         0.5 * ego.width,
         config.edge_weight,
@@ -661,7 +661,7 @@ def _lateral_potential(
     offsets: bytes,
     width: float,
     lane_width: float,
-    lanes: int,
+    lines: tuple[float, ...],
     center: float,
     half: float,
     edge_weight: float,
@@ -675,7 +675,7 @@ def _lateral_potential(
     u_lat = edge_weight * (
         np.exp(-(y - half) / edge_scale) + np.exp(-(width - half - y) / edge_scale)
     )
-    for line in np.arange(1, lanes, dtype=np.float64) * lane_width:
+    for line in lines:
         u_lat = u_lat + line_weight * np.exp(-0.5 * ((y - line) / line_scale) ** 2)
     u_lat = u_lat + target_weight * np.abs(y - center) / lane_width
     return _frozen(u_lat)

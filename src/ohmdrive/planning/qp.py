@@ -399,8 +399,8 @@ def corridor(
 
 def _reference(raw: Plan, road: Road, x: FloatArray) -> FloatArray:
     """Lane centre of the lane the network's path is in at each knot ``x`` [m]."""
-    lane = np.clip(np.floor(np.interp(x, raw.x, raw.y) / road.lane_width), 0, road.lanes - 1)
-    result: FloatArray = (lane + 0.5) * road.lane_width
+    centres = np.array([road.lane_center(i) for i in range(road.lanes)])
+    result: FloatArray = centres[road.lane_of(np.interp(x, raw.x, raw.y))]
     return result
 
 

@@ -2,7 +2,9 @@
 
 Coordinates: ``x`` [m] along the road from its start, ``y`` [m] from the right road edge,
 positive to the left. Lane ``i`` spans ``[i * lane_width, (i + 1) * lane_width]``; lane 0 is
-the rightmost. Obstacles are axis-aligned rectangles; each one is *inflated* by half the ego
+the rightmost. A road read from a map may give its lanes' measured centre lines instead
+(``Road.centres``); the lane lines are then midway between neighbouring centres.
+Obstacles are axis-aligned rectangles; each one is *inflated* by half the ego
 length/width plus the ego margin, so that the ego becomes a point (its centre) on the lattice.
 
 A moving obstacle (``vx != 0``) is placed where it will be when the ego, moving at
@@ -14,6 +16,7 @@ below is exact for straight segments (``u`` is affine in ``x``).
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -55,17 +58,37 @@ class Road:
         Width of one lane [m] (> 0).
     length
         Length of the planned stretch [m] (> 0).
+    centres
+        Lateral positions [m] of the lanes' centre lines, lane 0 first: strictly increasing
+        and inside the road (``0 < y < lanes * lane_width``). ``None`` (the default): the
+        middle of each lane, ``(i + 0.5) * lane_width``. A road built from a map passes the
+        measured centres of its lanelets, which need not be one width apart.
     """
 
     lanes: int
     lane_width: float
     length: float
+    centres: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if isinstance(self.lanes, bool) or not isinstance(self.lanes, int) or self.lanes < 1:
             raise ScenarioError(f"must be an integer >= 1, got {self.lanes!r}", key="lanes")
         _check(self.lane_width, "lane_width")
         _check(self.length, "length")
+        if self.centres is not None:
+            self._check_centres(self.centres)
+
+    def _check_centres(self, centres: tuple[float, ...]) -> None:
+        if len(centres) != self.lanes:
+            raise ScenarioError(f"must give one centre per lane ({self.lanes}), got "
+                                f"{len(centres)}", key="centres")
+        for c in centres:
+            if not math.isfinite(c) or not 0.0 < c < self.width:
+                raise ScenarioError(f"must lie on the road (0 < y < {self.width:g} m), got "
+                                    f"{c!r}", key="centres")
+        if any(b <= a for a, b in itertools.pairwise(centres)):
+            raise ScenarioError(f"must increase from lane 0 to lane {self.lanes - 1}, got "
+                                f"{list(centres)}", key="centres")
 
     @property
     def width(self) -> float:
@@ -78,13 +101,46 @@ class Road:
         Parameters
         ----------
         lane
-            Lane index, from 0 (the lane between y = 0 and y = lane_width).
+            Lane index, from 0 (the rightmost).
         """
+        if self.centres is not None:
+            return self.centres[lane]
         return (lane + 0.5) * self.lane_width
 
     def lane_lines(self) -> FloatArray:
-        """Lateral positions [m] of the interior lane lines (``lanes - 1`` of them)."""
+        """Lateral positions [m] of the interior lane lines (``lanes - 1`` of them): one
+        lane width apart, or midway between neighbouring ``centres``."""
+        if self.centres is not None:
+            c = np.asarray(self.centres, dtype=np.float64)
+            mid: FloatArray = 0.5 * (c[:-1] + c[1:])
+            return mid
         return np.arange(1, self.lanes, dtype=np.float64) * self.lane_width
+
+    def lane_of(self, y: FloatArray) -> NDArray[np.int64]:
+        """Index of the lane that contains each lateral position ``y`` [m] (a position on a
+        lane line belongs to the lane on its left; off the road: the outermost lane).
+
+        Parameters
+        ----------
+        y
+            Lateral positions [m].
+        """
+        return np.searchsorted(self.lane_lines(), np.asarray(y, dtype=np.float64),
+                               side="right").astype(np.int64)
+
+    def lane_span(self, lane: int) -> tuple[float, float]:
+        """Lateral extent ``(lo, hi)`` [m] of ``lane``: between its lane lines, or the road
+        edge for an outermost lane.
+
+        Parameters
+        ----------
+        lane
+            Lane index, from 0 (the rightmost).
+        """
+        lines = self.lane_lines()
+        lo = 0.0 if lane == 0 else float(lines[lane - 1])
+        hi = self.width if lane == self.lanes - 1 else float(lines[lane])
+        return lo, hi
 
 
 @dataclass(frozen=True)

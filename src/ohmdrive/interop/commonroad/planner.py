@@ -616,11 +616,10 @@ def densified(polygon: FloatArray, step: float = EDGE_STEP) -> FloatArray:
     return out
 
 
-def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, length: float,
+def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, road: Road,
                     ego: Ego, labels: list[str]) -> list[Obstacle]:
-    """Planner boxes; ``labels`` receives what each one stands for."""
-    frame, w = corridor.frame, corridor.lane_width
-    width = corridor.lanes * w
+    """Planner boxes on ``road``; ``labels`` receives what each one stands for."""
+    frame, width, length = corridor.frame, road.width, road.length
     stations = np.arange(0.0, length + 1e-9, STATION_STEP)
     t_st = np.interp(stations + s0, prof.s, prof.t)
     steps = task.start.step + np.rint(t_st / task.dt).astype(np.int64)
@@ -641,10 +640,13 @@ def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, l
         s_lo, s_hi = ps.min(1) - s0, ps.max(1) - s0
         y_lo, y_hi = pd.min(1), pd.max(1)
         idx = np.array(have)
-        # (an s extent over 50 m is a polygon that straddles the reference's end or its
-        # centre of curvature: far from the road, not an obstacle on it)
+        # (an s extent over 50 m and over twice the obstacle's own size is a polygon that
+        # straddles the reference's end or its centre of curvature: far from the road, not
+        # an obstacle on it; a long obstacle, road works say, is one)
+        size = 2.0 * float(np.max(np.hypot(*(outline - outline.mean(axis=0)).T)))
         hit = (stations[idx] >= s_lo - reach) & (stations[idx] <= s_hi + reach) \
-            & (y_hi >= -side) & (y_lo <= width + side) & (s_hi - s_lo < 50.0)
+            & (y_hi >= -side) & (y_lo <= width + side) \
+            & (s_hi - s_lo < max(50.0, 2.0 * size))
         runs = _runs(idx[hit], y_lo[hit], y_hi[hit])
         for a, b, lo, hi in runs:
             xa, xb = stations[a], stations[b]
@@ -659,8 +661,9 @@ def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, l
     for lane, s_a, s_b in corridor.closed:
         xa, xb = max(s_a - s0, 0.0), min(s_b - s0, length)
         if xb > xa:
-            boxes.append(Obstacle(x=0.5 * (xa + xb), y=(lane + 0.5) * w, length=xb - xa,
-                                  width=w - 2e-3))
+            lo, hi = road.lane_span(lane)
+            boxes.append(Obstacle(x=0.5 * (xa + xb), y=0.5 * (lo + hi), length=xb - xa,
+                                  width=hi - lo - 2e-3))
             labels.append(f"lane {lane} (absent from s = {s_a:.0f} to {s_b:.0f} m)")
     return boxes
 
@@ -938,10 +941,10 @@ def _plan_path_at(task: Task, corridor: Corridor, window: GoalWindow, s0: float,
               margin=opts.margin, min_turning_radius=_turning_left(corridor, s0, length, opts,
                                                                   task))
     labels: list[str] = []
-    boxes = _obstacle_boxes(task, corridor, prof, s0, length, ego, labels)
+    road = corridor.planner_road(length)
+    boxes = _obstacle_boxes(task, corridor, prof, s0, road, ego, labels)
     w = corridor.lane_width
-    road = Road(lanes=corridor.lanes, lane_width=w, length=length)
-    start_lane = min(max(int(corridor.y_of_d(d0) // w), 0), corridor.lanes - 1)
+    start_lane = int(road.lane_of(corridor.y_of_d(d0)))
     target = window.lane if window.lane is not None else start_lane
     accel, jerk = _lateral_budgets(corridor, prof, s0, length, opts, ego.speed)
     cfg = PlannerConfig(start_y=float(corridor.y_of_d(d0)), target_lane=target,

@@ -33,6 +33,7 @@ from scipy.sparse import diags, identity
 from ohmdrive.errors import NoPathError
 from ohmdrive.interop.commonroad.frame import Frame
 from ohmdrive.interop.commonroad.reader import Lanelet, Task
+from ohmdrive.planning.road import Road
 
 FloatArray = NDArray[np.float64]
 REF_STEP = 0.5  # m, vertex spacing of the reference path
@@ -117,6 +118,33 @@ class Corridor:
             Frame offset [m].
         """
         return np.asarray(d, dtype=np.float64) + (self.spine_lane + 0.5) * self.lane_width
+
+    def lane_centres(self) -> tuple[float, ...]:
+        """Planner lateral positions [m] of the lanes' centre lines, lane 0 first.
+
+        The spine's lane is centred on the reference path; every other lane on the
+        measured median offset of its lanelets' centre lines (``lane_offsets``), which on a
+        real map need not be one ``lane_width`` from its neighbour (a lane without a
+        measured offset: one width from the spine's per lane).
+        """
+        out = []
+        for lane, d in enumerate(self.lane_offsets):
+            if lane == self.spine_lane or not math.isfinite(d):
+                d = (lane - self.spine_lane) * self.lane_width
+            out.append(float(self.y_of_d(d)))
+        return tuple(out)
+
+    def planner_road(self, length: float) -> Road:
+        """The planner's :class:`~ohmdrive.planning.road.Road` over ``length`` [m] of the
+        corridor: its lanes, ``lane_width`` and measured :meth:`lane_centres`.
+
+        Parameters
+        ----------
+        length
+            Length of the planned stretch [m].
+        """
+        return Road(lanes=self.lanes, lane_width=self.lane_width, length=length,
+                    centres=self.lane_centres())
 
     def d_of_y(self, y: FloatArray | float) -> FloatArray:
         """Frame offset ``d`` [m] of planner lateral position ``y``.
