@@ -125,6 +125,13 @@ def test_obstacle_without_shape(scenarios: dict[str, Path], tmp_path: Path,
     assert "obstacle 10: has no shape" in _refused(bad, tmp_path, capsys)
 
 
+def test_dynamic_obstacle_without_shape(scenarios: dict[str, Path], tmp_path: Path,
+                                        capsys: pytest.CaptureFixture[str]) -> None:
+    bad = _edited(scenarios["curve-slow-car"], tmp_path,
+                  r"(<dynamicObstacle id=\"20\">.*?)<shape>.*?</shape>", r"\1")
+    assert "obstacle 20: has no shape" in _refused(bad, tmp_path, capsys)
+
+
 def test_unroutable_goal(scenarios: dict[str, Path], tmp_path: Path,
                          capsys: pytest.CaptureFixture[str]) -> None:
     from commonroad.common.file_reader import CommonRoadFileReader
