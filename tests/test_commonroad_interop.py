@@ -579,3 +579,52 @@ def test_the_pass_holds_the_measured_centre_of_a_wider_lane(tmp_path: Path) -> N
     # the works are one obstacle 80 m long: mapped, passed with the margin, not dropped
     assert not run.checks["collision"] and run.checks["goal_reached"]
     assert run.checks["min_clearance_m"] >= 0.3
+
+
+def _merge_gaps(run: Any) -> tuple[float, float]:
+    """The ego's front-to-rear gap behind the main-lane car (centre 10 + 12 t, 4.5 m long)
+    when the ego's box first reaches the main lane (y > 3.5 m), and the smallest gap
+    after that, from the simulated trajectory (shapely-free: both boxes are on a straight
+    road, the ego's heading below 0.2 rad, its box's y extent taken with the heading)."""
+    t = np.asarray(run.result.t)
+    x, y, psi = (np.asarray(run.result[n]) for n in ("X", "Y", "psi"))
+    half_l, half_w = 0.5 * 4.508, 0.5 * 1.610
+    top = y + half_w * np.cos(psi) + half_l * np.abs(np.sin(psi))
+    front = x + half_l * np.cos(psi) + half_w * np.abs(np.sin(psi))
+    gap = (10.0 + 12.0 * t - 2.25) - front
+    k = int(np.flatnonzero(top > 3.5)[0])
+    return float(gap[k]), float(gap[k:].min())
+
+
+def test_the_merge_slows_down_and_merges_behind_the_car(scenarios: dict[str, Path]) -> None:
+    """The shipped merge: the car 5 m ahead on the main lane at the ego's speed blocks a
+    merge at constant speed; the plan caps the cruise speed, one lane change, behind it."""
+    from ohmdrive.interop.commonroad.run import speed_kind
+    from ohmdrive.planning import Road
+    from ohmdrive.planning.drivable import count_lane_changes
+
+    run = simulate_scenario(xml_scenario(scenarios["merge"]))
+    assert run.refusal() is None
+    assert speed_kind(run.plan).startswith("cruise capped at")
+    road = Road(lanes=2, lane_width=3.5, length=float(run.plan.path.x[-1]) + 1.0)
+    assert count_lane_changes(run.plan.path, road) == 1
+    entering, smallest = _merge_gaps(run)
+    assert entering > 0.3 and smallest >= entering - 1e-6  # behind it, falling back
+    assert run.checks["goal_reached"] and not run.checks["collision"]
+
+
+def test_a_yield_when_a_capped_cruise_misses_the_goal_window(tmp_path: Path) -> None:
+    """The same merge with the goal 30 m further and its window ending at 13 s: capped all
+    the way the ego arrives too late, so it slows to the cap for a stretch, merges behind
+    the car and accelerates again (a yield), keeping behind it to the goal."""
+    from ohmdrive.interop.commonroad.run import speed_kind
+
+    xml = generate.merge(tmp_path / "tight.xml", goal_x=150.0, steps=(80, 130))
+    run = simulate_scenario(xml_scenario(xml))
+    assert run.refusal() is None
+    assert speed_kind(run.plan).startswith("yield: cruise capped at 9 m/s for ")
+    v = np.asarray(run.plan.v)
+    assert v.min() == pytest.approx(9.0, abs=1e-6) and v[-1] > 12.0  # slowed, then resumed
+    entering, smallest = _merge_gaps(run)
+    assert entering > 0.3 and smallest > 0.3
+    assert run.checks["goal_reached"] and not run.checks["collision"]

@@ -30,6 +30,7 @@ from ohmdrive.errors import BlockedRoadError, NoPathError, ScenarioError
 from ohmdrive.planning._bits import ints_to_rows, rows_to_ints
 from ohmdrive.planning.bounds import DriveBounds
 from ohmdrive.planning.road import (
+    COLLISION_TOL,
     Ego,
     InflatedBoxes,
     Obstacle,
@@ -593,8 +594,10 @@ def _lateral_rows(
     Row 0 pulls to the target lane. With the ``"timed"`` potential, row 1 pulls to the start
     offset instead, at every station from which the target lane is occupied within one
     lane-change length (:meth:`DriveBounds.quintic_length` of the lateral distance): where
-    an inflated obstacle overlaps the target lane's goal band at the positions ``x`` the
-    ego reaches it (moving obstacles in space-time, as the branch cuts).
+    an obstacle lies in the target lane (its own extent, not inflated, overlaps the lane's
+    span between its lines) at the positions ``x`` the ego reaches it (moving obstacles in
+    space-time, as the branch cuts). An obstacle beside the lane, a closed neighbouring
+    lane say, does not hold the ego back, though its inflated box may reach into the lane.
     """
     center = road.lane_center(config.target_lane)
     target = _lateral_row(offsets, road, config, ego, center)[None, :]
@@ -603,10 +606,12 @@ def _lateral_rows(
         return target, rows
     bounds = drive_bounds(config, ego)
     reach = bounds.quintic_length(center - offsets[start])
-    band = 0.5 * (road.lane_width - ego.width)
+    lane_lo, lane_hi = road.lane_span(config.target_lane)
+    grow = 0.5 * ego.width + ego.margin + COLLISION_TOL  # what inflate() added
     blocked = False
     for i in range(boxes.count):
-        if abs(float(boxes.y0[i]) - center) > float(boxes.half_width[i]) + band:
+        y0, half = float(boxes.y0[i]), float(boxes.half_width[i]) - grow
+        if y0 + half <= lane_lo or y0 - half >= lane_hi:  # beside the target lane
             continue
         span = boxes.x_interval(i)
         if span is None:

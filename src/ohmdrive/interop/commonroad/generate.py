@@ -8,7 +8,8 @@ the tests write them to a temporary folder. All use ``dt = 0.1 s`` and 3.5 m lan
 - ``curve-slow-car``: a left curve of radius 120 m, two lanes in the ego's direction and one
   oncoming lane with a car coming; a car ahead in the ego lane at 9 m/s, the ego at 14 m/s.
 - ``merge``: an on-ramp beside the main lane that ends after 80 m; a car on the main lane
-  well ahead; the goal is on the main lane after the merge.
+  5 m ahead of the ego at the ego's speed, so that the ego must yield (slow down and merge
+  behind it); the goal is on the main lane after the merge.
 """
 
 from __future__ import annotations
@@ -160,13 +161,22 @@ def curve_slow_car(path: Path) -> Path:
                   [_car(20, slow_t), _car(21, onc_t)], pp)
 
 
-def merge(path: Path) -> Path:
+def merge(path: Path, goal_x: float = 120.0, steps: tuple[int, int] = (80, 170)) -> Path:
     """An on-ramp (lanelet 1) beside the main lane (2) for 80 m; the main lane goes on (3).
+
+    The car on the main lane starts 5 m ahead of the ego, centre to centre (about 0.5 m
+    from the ego's front to the car's rear), at the ego's 12 m/s, and drives on to the end
+    of the goal's time window: no merge at constant speed keeps the margin, so the ego has
+    to slow down and merge behind it.
 
     Parameters
     ----------
     path
         The XML file to write.
+    goal_x
+        Centre of the 40 m goal rectangle on the main lane [m].
+    steps
+        The goal's time steps (the car's trajectory runs to the last).
     """
     require("commonroad")
     lanes = [_lanelet(1, _line(0, 80, 0), _line(0, 80, LANE), adjacent_left=2,
@@ -174,9 +184,9 @@ def merge(path: Path) -> Path:
              _lanelet(2, _line(0, 80, LANE), _line(0, 80, 2 * LANE), adjacent_right=1,
                       adjacent_right_same_direction=True, successor=[3]),
              _lanelet(3, _line(80, 200, LANE), _line(80, 200, 2 * LANE), predecessor=[2])]
-    car = [(50.0 + 12.0 * DT * k, 1.5 * LANE, 0.0, 12.0) for k in range(101)]
-    pp = _problem(100, (5.0, 0.5 * LANE, 0.0, 12.0), (150.0, 1.5 * LANE), (40.0, LANE), 0.0,
-                  (80, 130))
+    car = [(10.0 + 12.0 * DT * k, 1.5 * LANE, 0.0, 12.0) for k in range(steps[1] + 1)]
+    pp = _problem(100, (5.0, 0.5 * LANE, 0.0, 12.0), (goal_x, 1.5 * LANE), (40.0, LANE), 0.0,
+                  steps)
     return _write(path, "ohmdrive-merge", lanes, [_car(30, car)], pp)
 
 

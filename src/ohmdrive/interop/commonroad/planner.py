@@ -25,6 +25,7 @@ Steps (docs/commonroad.md):
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -58,6 +59,7 @@ GAP_GAIN = 1.5  # 1/s, natural frequency of the gap-following law
 CREEP_SPEEDS = (0.6, 0.3)
 #: Cruise-speed caps tried in turn, as fractions of the initial speed (1.0: no cap)
 CRUISE_SCALES = (1.0, 0.75, 0.5, 0.3)
+YIELD_STEP = 20.0  # m, resume stations of a yield (_plan_yield) are this far apart
 WINDOW_MISSED = "no speed profile reaches the goal region in its time window"
 EDGE_TOL = 0.05  # m, a real road edge this little inside the planner's gets no box
 STEER_SHARE = 0.5  # part of the steering-rate limit the path's curvature rate may use
@@ -211,6 +213,9 @@ class CRPlan:
         Wall-clock time of the plan [s].
     cruise_cap : float
         Cap on the cruise speed that the plan needed [m/s] (``inf``: none).
+    cruise_resume : float
+        Distance from the start [m] over which ``cruise_cap`` holds (``inf``: all the
+        way; finite: a yield, the profile accelerates again after it).
     longitudinal : str
         Name of the profile's :class:`Longitudinal` limits (``"comfort"`` or
         ``"minimum-time"``).
@@ -238,6 +243,7 @@ class CRPlan:
     planning_time: float
     cruise_cap: float = math.inf
     longitudinal: str = "comfort"
+    cruise_resume: float = math.inf
 
 
 def _goal_lanelets(task: Task, goal: Goal) -> set[int]:
@@ -325,12 +331,14 @@ def _profile(s: FloatArray, sigma: FloatArray, v0: float, cap: FloatArray,
 
 def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0: float,
                 opts: PlanOptions, v_top: float = math.inf, limits: Longitudinal = COMFORT,
-                path_cap: tuple[FloatArray, FloatArray, FloatArray] | None = None
-                ) -> tuple[_Profile, bool]:
+                path_cap: tuple[FloatArray, FloatArray, FloatArray] | None = None,
+                resume: float = math.inf) -> tuple[_Profile, bool]:
     """The speed profile (and whether it is the constant initial speed); cruise speeds at
-    most ``v_top`` [m/s], within ``limits``, and, where ``path_cap`` is given (stations
-    [m], ``|kappa|`` [1/m], steering-rate speed cap [m/s] of a planned path), within the
-    lateral-acceleration limit on the path's total curvature and its steering rate."""
+    most ``v_top`` [m/s] over the first ``resume`` [m] from the start (``inf``: all the
+    way; after it the profile accelerates again, a yield), within ``limits``, and, where
+    ``path_cap`` is given (stations [m], ``|kappa|`` [1/m], steering-rate speed cap [m/s]
+    of a planned path), within the lateral-acceleration limit on the path's total
+    curvature and its steering rate."""
     frame = corridor.frame
     s = np.arange(s0, frame.length, STATION_STEP)
     sigma = np.concatenate([[0.0], np.cumsum(
@@ -340,11 +348,12 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
         goal.s_lo) else None
 
     steer = np.interp(s, frame.s, _steer_speed(frame.s, frame.kappa, opts))
+    top = np.where(s - s0 < resume, v_top, math.inf)  # the cruise cap, up to the resume
 
     def caps(a_lat: float, steer_scale: float = 1.0) -> FloatArray:
         """The speed caps at lateral limit ``a_lat``, steering-rate caps scaled."""
         out: FloatArray = np.minimum(np.interp(s, frame.s, _curve_speed(
-            frame, limits.road_share * a_lat, limits.window)), v_top)
+            frame, limits.road_share * a_lat, limits.window)), top)
         out = np.minimum(out, steer_scale * steer)
         if path_cap is not None:
             at, kappa_env, steer_cap = path_cap  # the path's curve speed at this limit
@@ -372,7 +381,7 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
     if s_target is None:
         return profile(np.minimum(cap, v0)), False
     t_goal = 0.5 * (max(goal.t_lo, 0.0) + min(goal.t_hi, goal.t_lo + 10.0))
-    v_fast = min(max(v0, 1.25 * v0 + 1.0), v_top)
+    v_fast = min(max(v0, 1.25 * v0 + 1.0), v_top if math.isinf(resume) else math.inf)
 
     def arrival(vc: float) -> tuple[_Profile, float]:
         p = profile(np.minimum(cap, vc))
@@ -620,7 +629,7 @@ def _obstacle_boxes(task: Task, corridor: Corridor, prof: _Profile, s0: float, r
                     ego: Ego, labels: list[str]) -> list[Obstacle]:
     """Planner boxes on ``road``; ``labels`` receives what each one stands for."""
     frame, width, length = corridor.frame, road.width, road.length
-    stations = np.arange(0.0, length + 1e-9, STATION_STEP)
+    stations = np.minimum(np.arange(0.0, length + 1e-9, STATION_STEP), length)  # on the road
     t_st = np.interp(stations + s0, prof.s, prof.t)
     steps = task.start.step + np.rint(t_st / task.dt).astype(np.int64)
     reach = 0.5 * ego.length + ego.margin
@@ -764,6 +773,9 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
             gap = blocked.error
         except NoPathError as exc:
             gap = exc
+        yielded = _plan_yield(task, goal, lanelets, ego_length, ego_width, opts, began)
+        if yielded is not None:
+            return yielded
         low = CRUISE_SCALES[-1] * task.start.v
         v0 = task.start.v
         message = (f"{first.message}; nor at cruise speeds capped down to {low:.3g} m/s "
@@ -780,6 +792,29 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
                                    blockers=first.blockers, start=first.start, end=first.end)
         raise NoPathError(message, key=first.key, file=task.source)
     raise first
+
+
+def _plan_yield(task: Task, goal: Goal, lanelets: set[int] | None, ego_length: float,
+                ego_width: float, opts: PlanOptions, began: float) -> CRPlan | None:
+    """A yield: slow to a cruise cap (:data:`CRUISE_SCALES` below 1), hold it over the
+    first ``r`` metres (:data:`YIELD_STEP` apart, up to the goal), then accelerate again,
+    so that traffic can pass or a gap open before the path needs it (a merge behind a car).
+    The fastest cap first, at each the earliest resume; ``None`` if none gives a path. At
+    one cap a resume that misses the goal's time window ends the search (a later one
+    arrives later still)."""
+    st = task.start
+    distance = st.v * max(goal.steps.hi - st.step, 0) * task.dt \
+        if math.isfinite(goal.steps.hi) else 200.0
+    for scale in CRUISE_SCALES[1:]:
+        for resume in np.arange(YIELD_STEP, distance + 1e-9, YIELD_STEP):
+            try:
+                return _plan_on(task, goal, lanelets, False, ego_length, ego_width, opts,
+                                began, scale * st.v, resume=float(resume))
+            except _Blocked:
+                continue
+            except NoPathError:
+                break
+    return None
 
 
 def _stopping_need(error: NoPathError, v0: float) -> str:
@@ -822,10 +857,12 @@ class _Blocked(Exception):
 
 def _plan_on(task: Task, goal: Goal, lanelets: set[int] | None, oncoming: bool,
              ego_length: float, ego_width: float, opts: PlanOptions, began: float,
-             v_top: float, limits: Longitudinal = COMFORT) -> CRPlan:
+             v_top: float, limits: Longitudinal = COMFORT, resume: float = math.inf
+             ) -> CRPlan:
     """Plan on one corridor; the speed profile and the path are iterated until the profile
     keeps ``v^2 |kappa|`` of the planned path (road and lane change together) within the
-    lateral-acceleration limit (``CURVATURE_PASSES`` passes at most)."""
+    lateral-acceleration limit (``CURVATURE_PASSES`` passes at most). The cruise cap
+    ``v_top`` holds over the first ``resume`` [m] (:func:`_speed_plan`)."""
     st = task.start
     inset = 0.5 * ego_width + opts.margin if limits.min_curvature else None
     corridor = build_corridor(task, st.v * max(goal.steps.hi - st.step, 0) * task.dt
@@ -839,12 +876,13 @@ def _plan_on(task: Task, goal: Goal, lanelets: set[int] | None, oncoming: bool,
     for _ in range(CURVATURE_PASSES):
         if v_top > 0.0:
             prof, constant = _speed_plan(task, corridor, window, s0, d0, opts, v_top, limits,
-                                         path_cap)
+                                         path_cap, resume)
         else:
             prof, constant = _gap_profile(task, corridor, window, s0, d0, ego_length,
                                           ego_width, opts), False
         plan = _plan_path_at(task, corridor, window, s0, d0, prof, constant, ego_length,
                              ego_width, opts, oncoming, began, v_top, limits)
+        plan = dataclasses.replace(plan, cruise_resume=resume)
         steer = _steer_speed(plan.s, plan.kappa, opts)
         over = (plan.v**2 * np.abs(plan.kappa) > a_lat * (1.0 + CURVATURE_TOL)) | (
             plan.v > steer * (1.0 + CURVATURE_TOL))

@@ -341,6 +341,8 @@ def plan_summary(task: Task, plan: CRPlan) -> dict[str, Any]:
         "oncoming_lanelets_used": list(c.oncoming),
         "cruise_cap_mps": None if not math.isfinite(plan.cruise_cap)
         else round(plan.cruise_cap, 3),
+        "cruise_cap_for_m": None if not math.isfinite(plan.cruise_resume)
+        else round(plan.cruise_resume, 3),
         "constant_speed": plan.constant_speed, "speed_profile": speed_kind(plan),
         "longitudinal_limits": plan.longitudinal,
         "speed_min_mps": round(float(plan.v.min()), 3),
@@ -364,6 +366,9 @@ def speed_kind(plan: CRPlan) -> str:
         kind = "gap following"
     elif plan.constant_speed:
         kind = "constant"
+    elif math.isfinite(plan.cruise_cap) and math.isfinite(plan.cruise_resume):
+        kind = (f"yield: cruise capped at {plan.cruise_cap:.3g} m/s for "
+                f"{plan.cruise_resume:.0f} m")
     elif math.isfinite(plan.cruise_cap):
         kind = f"cruise capped at {plan.cruise_cap:.3g} m/s"
     elif plan.longitudinal != "comfort":

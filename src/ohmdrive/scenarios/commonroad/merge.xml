@@ -1,5 +1,5 @@
 <?xml version='1.0' encoding='UTF-8'?>
-<commonRoad timeStepSize="0.1" commonRoadVersion="2020a" author="ohmdrive" affiliation="ohmdrive" source="ohmdrive generate.py" benchmarkID="ZAM_ohmdrivemerge-1_1_T-1" date="2026-12-15">
+<commonRoad timeStepSize="0.1" commonRoadVersion="2020a" author="ohmdrive" affiliation="ohmdrive" source="ohmdrive generate.py" benchmarkID="ZAM_ohmdrivemerge-1_1_T-1" date="2026-12-24">
   <location>
     <geoNameId>-999</geoNameId>
     <gpsLatitude>999</gpsLatitude>
@@ -1037,7 +1037,7 @@
       </time>
       <position>
         <point>
-          <x>50.0</x>
+          <x>10.0</x>
           <y>5.25</y>
         </point>
       </position>
@@ -1064,7 +1064,7 @@
         </time>
         <position>
           <point>
-            <x>51.2</x>
+            <x>11.2</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1081,7 +1081,7 @@
         </time>
         <position>
           <point>
-            <x>52.4</x>
+            <x>12.4</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1098,7 +1098,7 @@
         </time>
         <position>
           <point>
-            <x>53.6</x>
+            <x>13.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1115,7 +1115,7 @@
         </time>
         <position>
           <point>
-            <x>54.8</x>
+            <x>14.8</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1132,7 +1132,7 @@
         </time>
         <position>
           <point>
-            <x>56.0</x>
+            <x>16.0</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1149,7 +1149,7 @@
         </time>
         <position>
           <point>
-            <x>57.2</x>
+            <x>17.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1166,7 +1166,7 @@
         </time>
         <position>
           <point>
-            <x>58.4000</x>
+            <x>18.4000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1183,7 +1183,7 @@
         </time>
         <position>
           <point>
-            <x>59.6</x>
+            <x>19.6</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1200,7 +1200,7 @@
         </time>
         <position>
           <point>
-            <x>60.8</x>
+            <x>20.8</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1217,7 +1217,7 @@
         </time>
         <position>
           <point>
-            <x>62.0</x>
+            <x>22.0</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1234,7 +1234,7 @@
         </time>
         <position>
           <point>
-            <x>63.2</x>
+            <x>23.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1251,7 +1251,7 @@
         </time>
         <position>
           <point>
-            <x>64.4</x>
+            <x>24.4000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1268,7 +1268,7 @@
         </time>
         <position>
           <point>
-            <x>65.6</x>
+            <x>25.6</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1285,7 +1285,7 @@
         </time>
         <position>
           <point>
-            <x>66.8000</x>
+            <x>26.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1302,7 +1302,7 @@
         </time>
         <position>
           <point>
-            <x>68.0</x>
+            <x>28.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1319,7 +1319,7 @@
         </time>
         <position>
           <point>
-            <x>69.2</x>
+            <x>29.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1336,7 +1336,7 @@
         </time>
         <position>
           <point>
-            <x>70.4</x>
+            <x>30.4000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1353,7 +1353,7 @@
         </time>
         <position>
           <point>
-            <x>71.6</x>
+            <x>31.6</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1370,7 +1370,7 @@
         </time>
         <position>
           <point>
-            <x>72.8000</x>
+            <x>32.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1387,7 +1387,7 @@
         </time>
         <position>
           <point>
-            <x>74.0</x>
+            <x>34.0</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1404,7 +1404,7 @@
         </time>
         <position>
           <point>
-            <x>75.2</x>
+            <x>35.2</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1421,7 +1421,7 @@
         </time>
         <position>
           <point>
-            <x>76.4</x>
+            <x>36.4000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1438,7 +1438,7 @@
         </time>
         <position>
           <point>
-            <x>77.6000</x>
+            <x>37.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1455,7 +1455,7 @@
         </time>
         <position>
           <point>
-            <x>78.8000</x>
+            <x>38.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1472,7 +1472,7 @@
         </time>
         <position>
           <point>
-            <x>80.0</x>
+            <x>40.0</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1489,7 +1489,7 @@
         </time>
         <position>
           <point>
-            <x>81.2</x>
+            <x>41.2</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1506,7 +1506,7 @@
         </time>
         <position>
           <point>
-            <x>82.4</x>
+            <x>42.4000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1523,7 +1523,7 @@
         </time>
         <position>
           <point>
-            <x>83.6000</x>
+            <x>43.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1540,7 +1540,7 @@
         </time>
         <position>
           <point>
-            <x>84.8000</x>
+            <x>44.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1557,7 +1557,7 @@
         </time>
         <position>
           <point>
-            <x>86.0</x>
+            <x>46.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1574,7 +1574,7 @@
         </time>
         <position>
           <point>
-            <x>87.2</x>
+            <x>47.2</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1591,7 +1591,7 @@
         </time>
         <position>
           <point>
-            <x>88.4</x>
+            <x>48.4000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1608,7 +1608,7 @@
         </time>
         <position>
           <point>
-            <x>89.6000</x>
+            <x>49.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1625,7 +1625,7 @@
         </time>
         <position>
           <point>
-            <x>90.8000</x>
+            <x>50.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1642,7 +1642,7 @@
         </time>
         <position>
           <point>
-            <x>92.0</x>
+            <x>52.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1659,7 +1659,7 @@
         </time>
         <position>
           <point>
-            <x>93.2</x>
+            <x>53.2</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1676,7 +1676,7 @@
         </time>
         <position>
           <point>
-            <x>94.4</x>
+            <x>54.4000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1693,7 +1693,7 @@
         </time>
         <position>
           <point>
-            <x>95.6000</x>
+            <x>55.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1710,7 +1710,7 @@
         </time>
         <position>
           <point>
-            <x>96.8000</x>
+            <x>56.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1727,7 +1727,7 @@
         </time>
         <position>
           <point>
-            <x>98.0</x>
+            <x>58.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1744,7 +1744,7 @@
         </time>
         <position>
           <point>
-            <x>99.2000</x>
+            <x>59.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1761,7 +1761,7 @@
         </time>
         <position>
           <point>
-            <x>100.4</x>
+            <x>60.4000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1778,7 +1778,7 @@
         </time>
         <position>
           <point>
-            <x>101.6000</x>
+            <x>61.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1795,7 +1795,7 @@
         </time>
         <position>
           <point>
-            <x>102.8000</x>
+            <x>62.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1812,7 +1812,7 @@
         </time>
         <position>
           <point>
-            <x>104.0</x>
+            <x>64.0</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1829,7 +1829,7 @@
         </time>
         <position>
           <point>
-            <x>105.2000</x>
+            <x>65.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1846,7 +1846,7 @@
         </time>
         <position>
           <point>
-            <x>106.4</x>
+            <x>66.4</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1863,7 +1863,7 @@
         </time>
         <position>
           <point>
-            <x>107.6000</x>
+            <x>67.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1880,7 +1880,7 @@
         </time>
         <position>
           <point>
-            <x>108.8000</x>
+            <x>68.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1897,7 +1897,7 @@
         </time>
         <position>
           <point>
-            <x>110.0</x>
+            <x>70.0</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1914,7 +1914,7 @@
         </time>
         <position>
           <point>
-            <x>111.2000</x>
+            <x>71.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1931,7 +1931,7 @@
         </time>
         <position>
           <point>
-            <x>112.4</x>
+            <x>72.4</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1948,7 +1948,7 @@
         </time>
         <position>
           <point>
-            <x>113.6000</x>
+            <x>73.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1965,7 +1965,7 @@
         </time>
         <position>
           <point>
-            <x>114.8000</x>
+            <x>74.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1982,7 +1982,7 @@
         </time>
         <position>
           <point>
-            <x>116.0000</x>
+            <x>76.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -1999,7 +1999,7 @@
         </time>
         <position>
           <point>
-            <x>117.2000</x>
+            <x>77.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2016,7 +2016,7 @@
         </time>
         <position>
           <point>
-            <x>118.4</x>
+            <x>78.4</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2033,7 +2033,7 @@
         </time>
         <position>
           <point>
-            <x>119.6000</x>
+            <x>79.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2050,7 +2050,7 @@
         </time>
         <position>
           <point>
-            <x>120.8000</x>
+            <x>80.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2067,7 +2067,7 @@
         </time>
         <position>
           <point>
-            <x>122.0000</x>
+            <x>82.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2084,7 +2084,7 @@
         </time>
         <position>
           <point>
-            <x>123.2000</x>
+            <x>83.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2101,7 +2101,7 @@
         </time>
         <position>
           <point>
-            <x>124.4</x>
+            <x>84.4</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2118,7 +2118,7 @@
         </time>
         <position>
           <point>
-            <x>125.6000</x>
+            <x>85.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2135,7 +2135,7 @@
         </time>
         <position>
           <point>
-            <x>126.8000</x>
+            <x>86.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2152,7 +2152,7 @@
         </time>
         <position>
           <point>
-            <x>128.0</x>
+            <x>88.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2169,7 +2169,7 @@
         </time>
         <position>
           <point>
-            <x>129.2000</x>
+            <x>89.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2186,7 +2186,7 @@
         </time>
         <position>
           <point>
-            <x>130.4</x>
+            <x>90.4</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2203,7 +2203,7 @@
         </time>
         <position>
           <point>
-            <x>131.6000</x>
+            <x>91.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2220,7 +2220,7 @@
         </time>
         <position>
           <point>
-            <x>132.8</x>
+            <x>92.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2237,7 +2237,7 @@
         </time>
         <position>
           <point>
-            <x>134.0</x>
+            <x>94.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2254,7 +2254,7 @@
         </time>
         <position>
           <point>
-            <x>135.2000</x>
+            <x>95.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2271,7 +2271,7 @@
         </time>
         <position>
           <point>
-            <x>136.4</x>
+            <x>96.4</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2288,7 +2288,7 @@
         </time>
         <position>
           <point>
-            <x>137.6000</x>
+            <x>97.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2305,7 +2305,7 @@
         </time>
         <position>
           <point>
-            <x>138.8</x>
+            <x>98.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2322,7 +2322,7 @@
         </time>
         <position>
           <point>
-            <x>140.0</x>
+            <x>100.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2339,7 +2339,7 @@
         </time>
         <position>
           <point>
-            <x>141.2000</x>
+            <x>101.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2356,7 +2356,7 @@
         </time>
         <position>
           <point>
-            <x>142.4000</x>
+            <x>102.4000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2373,7 +2373,7 @@
         </time>
         <position>
           <point>
-            <x>143.6000</x>
+            <x>103.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2390,7 +2390,7 @@
         </time>
         <position>
           <point>
-            <x>144.8</x>
+            <x>104.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2407,7 +2407,7 @@
         </time>
         <position>
           <point>
-            <x>146.0</x>
+            <x>106.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2424,7 +2424,7 @@
         </time>
         <position>
           <point>
-            <x>147.2000</x>
+            <x>107.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2441,7 +2441,7 @@
         </time>
         <position>
           <point>
-            <x>148.4000</x>
+            <x>108.4000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2458,7 +2458,7 @@
         </time>
         <position>
           <point>
-            <x>149.6000</x>
+            <x>109.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2475,7 +2475,7 @@
         </time>
         <position>
           <point>
-            <x>150.8</x>
+            <x>110.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2492,7 +2492,7 @@
         </time>
         <position>
           <point>
-            <x>152.0</x>
+            <x>112.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2509,7 +2509,7 @@
         </time>
         <position>
           <point>
-            <x>153.2000</x>
+            <x>113.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2526,7 +2526,7 @@
         </time>
         <position>
           <point>
-            <x>154.4000</x>
+            <x>114.4000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2543,7 +2543,7 @@
         </time>
         <position>
           <point>
-            <x>155.6000</x>
+            <x>115.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2560,7 +2560,7 @@
         </time>
         <position>
           <point>
-            <x>156.8</x>
+            <x>116.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2577,7 +2577,7 @@
         </time>
         <position>
           <point>
-            <x>158.0</x>
+            <x>118.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2594,7 +2594,7 @@
         </time>
         <position>
           <point>
-            <x>159.2000</x>
+            <x>119.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2611,7 +2611,7 @@
         </time>
         <position>
           <point>
-            <x>160.4000</x>
+            <x>120.4000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2628,7 +2628,7 @@
         </time>
         <position>
           <point>
-            <x>161.6000</x>
+            <x>121.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2645,7 +2645,7 @@
         </time>
         <position>
           <point>
-            <x>162.8</x>
+            <x>122.8000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2662,7 +2662,7 @@
         </time>
         <position>
           <point>
-            <x>164.0</x>
+            <x>124.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2679,7 +2679,7 @@
         </time>
         <position>
           <point>
-            <x>165.2000</x>
+            <x>125.2000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2696,7 +2696,7 @@
         </time>
         <position>
           <point>
-            <x>166.4000</x>
+            <x>126.4000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2713,7 +2713,7 @@
         </time>
         <position>
           <point>
-            <x>167.6000</x>
+            <x>127.6000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2730,7 +2730,7 @@
         </time>
         <position>
           <point>
-            <x>168.8</x>
+            <x>128.8</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2747,7 +2747,1197 @@
         </time>
         <position>
           <point>
-            <x>170.0</x>
+            <x>130.0</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>101</exact>
+        </time>
+        <position>
+          <point>
+            <x>131.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>102</exact>
+        </time>
+        <position>
+          <point>
+            <x>132.4000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>103</exact>
+        </time>
+        <position>
+          <point>
+            <x>133.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>104</exact>
+        </time>
+        <position>
+          <point>
+            <x>134.8</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>105</exact>
+        </time>
+        <position>
+          <point>
+            <x>136.0</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>106</exact>
+        </time>
+        <position>
+          <point>
+            <x>137.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>107</exact>
+        </time>
+        <position>
+          <point>
+            <x>138.4</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>108</exact>
+        </time>
+        <position>
+          <point>
+            <x>139.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>109</exact>
+        </time>
+        <position>
+          <point>
+            <x>140.8</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>110</exact>
+        </time>
+        <position>
+          <point>
+            <x>142.0000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>111</exact>
+        </time>
+        <position>
+          <point>
+            <x>143.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>112</exact>
+        </time>
+        <position>
+          <point>
+            <x>144.4000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>113</exact>
+        </time>
+        <position>
+          <point>
+            <x>145.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>114</exact>
+        </time>
+        <position>
+          <point>
+            <x>146.8</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>115</exact>
+        </time>
+        <position>
+          <point>
+            <x>148.0000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>116</exact>
+        </time>
+        <position>
+          <point>
+            <x>149.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>117</exact>
+        </time>
+        <position>
+          <point>
+            <x>150.4000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>118</exact>
+        </time>
+        <position>
+          <point>
+            <x>151.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>119</exact>
+        </time>
+        <position>
+          <point>
+            <x>152.8</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>120</exact>
+        </time>
+        <position>
+          <point>
+            <x>154.0000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>121</exact>
+        </time>
+        <position>
+          <point>
+            <x>155.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>122</exact>
+        </time>
+        <position>
+          <point>
+            <x>156.4000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>123</exact>
+        </time>
+        <position>
+          <point>
+            <x>157.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>124</exact>
+        </time>
+        <position>
+          <point>
+            <x>158.8</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>125</exact>
+        </time>
+        <position>
+          <point>
+            <x>160.0000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>126</exact>
+        </time>
+        <position>
+          <point>
+            <x>161.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>127</exact>
+        </time>
+        <position>
+          <point>
+            <x>162.4000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>128</exact>
+        </time>
+        <position>
+          <point>
+            <x>163.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>129</exact>
+        </time>
+        <position>
+          <point>
+            <x>164.8</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>130</exact>
+        </time>
+        <position>
+          <point>
+            <x>166.0000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>131</exact>
+        </time>
+        <position>
+          <point>
+            <x>167.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>132</exact>
+        </time>
+        <position>
+          <point>
+            <x>168.4000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>133</exact>
+        </time>
+        <position>
+          <point>
+            <x>169.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>134</exact>
+        </time>
+        <position>
+          <point>
+            <x>170.8</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>135</exact>
+        </time>
+        <position>
+          <point>
+            <x>172.0000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>136</exact>
+        </time>
+        <position>
+          <point>
+            <x>173.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>137</exact>
+        </time>
+        <position>
+          <point>
+            <x>174.4000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>138</exact>
+        </time>
+        <position>
+          <point>
+            <x>175.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>139</exact>
+        </time>
+        <position>
+          <point>
+            <x>176.8</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>140</exact>
+        </time>
+        <position>
+          <point>
+            <x>178.0000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>141</exact>
+        </time>
+        <position>
+          <point>
+            <x>179.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>142</exact>
+        </time>
+        <position>
+          <point>
+            <x>180.4000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>143</exact>
+        </time>
+        <position>
+          <point>
+            <x>181.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>144</exact>
+        </time>
+        <position>
+          <point>
+            <x>182.8</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>145</exact>
+        </time>
+        <position>
+          <point>
+            <x>184.0000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>146</exact>
+        </time>
+        <position>
+          <point>
+            <x>185.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>147</exact>
+        </time>
+        <position>
+          <point>
+            <x>186.4000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>148</exact>
+        </time>
+        <position>
+          <point>
+            <x>187.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>149</exact>
+        </time>
+        <position>
+          <point>
+            <x>188.8000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>150</exact>
+        </time>
+        <position>
+          <point>
+            <x>190.0000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>151</exact>
+        </time>
+        <position>
+          <point>
+            <x>191.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>152</exact>
+        </time>
+        <position>
+          <point>
+            <x>192.4000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>153</exact>
+        </time>
+        <position>
+          <point>
+            <x>193.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>154</exact>
+        </time>
+        <position>
+          <point>
+            <x>194.8000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>155</exact>
+        </time>
+        <position>
+          <point>
+            <x>196.0000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>156</exact>
+        </time>
+        <position>
+          <point>
+            <x>197.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>157</exact>
+        </time>
+        <position>
+          <point>
+            <x>198.4000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>158</exact>
+        </time>
+        <position>
+          <point>
+            <x>199.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>159</exact>
+        </time>
+        <position>
+          <point>
+            <x>200.8000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>160</exact>
+        </time>
+        <position>
+          <point>
+            <x>202.0000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>161</exact>
+        </time>
+        <position>
+          <point>
+            <x>203.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>162</exact>
+        </time>
+        <position>
+          <point>
+            <x>204.4000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>163</exact>
+        </time>
+        <position>
+          <point>
+            <x>205.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>164</exact>
+        </time>
+        <position>
+          <point>
+            <x>206.8000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>165</exact>
+        </time>
+        <position>
+          <point>
+            <x>208.0000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>166</exact>
+        </time>
+        <position>
+          <point>
+            <x>209.2000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>167</exact>
+        </time>
+        <position>
+          <point>
+            <x>210.4000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>168</exact>
+        </time>
+        <position>
+          <point>
+            <x>211.6000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>169</exact>
+        </time>
+        <position>
+          <point>
+            <x>212.8000</x>
+            <y>5.25</y>
+          </point>
+        </position>
+        <orientation>
+          <exact>0.0</exact>
+        </orientation>
+        <velocity>
+          <exact>12.0</exact>
+        </velocity>
+      </state>
+      <state>
+        <time>
+          <exact>170</exact>
+        </time>
+        <position>
+          <point>
+            <x>214.0000</x>
             <y>5.25</y>
           </point>
         </position>
@@ -2790,7 +3980,7 @@
     <goalState>
       <time>
         <intervalStart>80</intervalStart>
-        <intervalEnd>130</intervalEnd>
+        <intervalEnd>170</intervalEnd>
       </time>
       <position>
         <rectangle>
@@ -2798,7 +3988,7 @@
           <width>3.5</width>
           <orientation>0.0</orientation>
           <center>
-            <x>150.0</x>
+            <x>120.0</x>
             <y>5.25</y>
           </center>
         </rectangle>
