@@ -479,8 +479,11 @@ def test_flensburg_refused_with_the_missing_capability() -> None:
     with pytest.raises(NoPathError, match=re.escape(
             "no speed profile reaches the goal region in its time window [9.9, 10] s")) as info:
         simulate_scenario(xml_scenario(SHARED / "DEU_Flensburg-15_1_T-1.xml"))
-    assert "not tried, a missing capability: a minimum-curvature line across the oncoming " \
-           "lane" in str(info.value)
+    # the missing capability: the steering reserve (the line across the oncoming lane is
+    # tried too, and is later still: test_commonroad_speed.py)
+    assert "missing capability, steering faster than 0.5 of the limit (the feedback's " \
+           "reserve)" in str(info.value)
+    assert "; nor across the oncoming lane: " in str(info.value)
 
 
 @settings(max_examples=50, deadline=None)

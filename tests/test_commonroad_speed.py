@@ -166,7 +166,7 @@ def test_min_curvature_line_stays_in_its_bounds_and_lowers_the_curvature(
         angle: float, radius: float, half: float) -> None:
     centre = _corner(angle, radius)
     n = centre.s.size
-    line, shift = min_curvature_line(centre, np.full(n, -half), np.full(n, half))
+    line, shift = min_curvature_line(centre, np.full(n, -half), np.full(n, half), passes=1)
     assert np.all(shift >= -half - 1e-9) and np.all(shift <= half + 1e-9)
     # its objective is at most the centre line's (shift 0 is feasible) and the KKT
     # conditions hold: the gradient vanishes where the shift is inside its bounds
@@ -196,7 +196,7 @@ def test_min_curvature_line_is_the_bounded_least_squares_minimum(
     centre = _corner(angle, radius, straight=8.0)
     n = centre.s.size
     lo, hi = np.full(n, -half), np.full(n, half)
-    _, shift = min_curvature_line(centre, lo, hi)
+    _, shift = min_curvature_line(centre, lo, hi, passes=1)  # the unweighted problem
     d2 = diags([np.ones(n - 2), -2.0 * np.ones(n - 2), np.ones(n - 2)], [0, 1, 2],
                shape=(n - 2, n))
     h = float(np.median(np.diff(centre.s)))
@@ -206,6 +206,34 @@ def test_min_curvature_line_is_the_bounded_least_squares_minimum(
     ref = lsq_linear(a, b, bounds=(lo, hi), method="bvls", tol=1e-14)
     assert np.allclose(shift, ref.x, atol=1e-7)
     assert _energy(centre, shift) == pytest.approx(_energy(centre, ref.x), rel=1e-9)
+
+
+def _bending(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """``integral kappa^2 ds`` and ``max |kappa|`` of a polyline, from the circle through
+    each three consecutive points (Menger curvature ``4 area / (a b c)``), independent of
+    the line's construction."""
+    ax, ay, bx, by = x[1:-1] - x[:-2], y[1:-1] - y[:-2], x[2:] - x[1:-1], y[2:] - y[1:-1]
+    a, b = np.hypot(ax, ay), np.hypot(bx, by)
+    c = np.hypot(x[2:] - x[:-2], y[2:] - y[:-2])
+    kappa = 2.0 * np.abs(ax * by - ay * bx) / (a * b * c)
+    return float(np.sum(kappa**2 * 0.5 * (a + b))), float(np.max(kappa))
+
+
+@pytest.mark.parametrize(("radius", "half"), [(12.0, 2.0), (20.0, 3.0), (8.0, 1.5)])
+def test_the_weighted_line_cuts_a_wide_bend_on_the_outside(radius: float, half: float) -> None:
+    """With a band of some metres the unweighted sum undercounts the curvature where the
+    points bunch up on the inside; the weighted passes measure ``sum kappa^2 l``, so the
+    line bends less, in total and at its sharpest, by the three-point curvature of its own
+    points."""
+    centre = _corner(math.pi / 2, radius, straight=20.0)
+    n = centre.s.size
+    lo, hi = np.full(n, -half), np.full(n, half)
+    one, _ = min_curvature_line(centre, lo, hi, passes=1)
+    line, shift = min_curvature_line(centre, lo, hi)
+    e1, k1 = _bending(one.x, one.y)
+    e3, k3 = _bending(line.x, line.y)
+    assert e3 < e1 and k3 < k1
+    assert np.all(shift >= lo - 1e-9) and np.all(shift <= hi + 1e-9)
 
 
 def test_min_curvature_line_keeps_pinned_shifts() -> None:
@@ -294,27 +322,36 @@ def test_toml_max_lateral_jerk_must_be_positive(scenarios: dict[str, Path], tmp_
 # --- Flensburg --------------------------------------------------------------------------
 
 @needs_shared
-def test_flensburg_needs_more_than_the_ks_steering_rate_allows() -> None:
+def test_flensburg_needs_the_steering_reserve_on_the_in_lane_line() -> None:
     # the comfort profile misses the window [9.9, 10] s; so does the minimum-time profile
-    # on the in-lane minimum-curvature line, also at CommonRoad's full steering rate
-    # 0.4 rad/s with no lateral-acceleration limit at all
+    # on the in-lane minimum-curvature line at half the 0.4 rad/s steering rate, even with
+    # no lateral-acceleration limit; at the full rate (no reserve for the feedback) it
+    # would enter in time. The line across the oncoming lane does worse: late even at the
+    # full rate
     with pytest.raises(NoPathError) as info:
         plan_scenario(xml_scenario(SHARED / "DEU_Flensburg-15_1_T-1.xml"))
     msg = info.value.message
+    latest = 10.0 - 0.3  # the window's end less TIME_MARGIN
     assert msg.startswith("no speed profile reaches the goal region in its time window "
                           "[9.9, 10] s: the minimum-time profile (in-lane minimum-curvature "
                           "line")
-    assert f"+{MIN_TIME.accel:g}/-{MIN_TIME.decel:g} m/s^2" in msg
-    found = re.search(r"even at the full steering rate 0.4 rad/s \(CommonRoad's KS bound\) "
-                      r"and no lateral limit it enters at ([\d.]+) s", msg)
-    assert found is not None and float(found.group(1)) > 10.0 - 0.3
-    # what holds it back: the steering rate where the line's curvature changes fastest
-    # (not its sharpest curvature, and not the lanelet's bounds), and the longitudinal
-    # limits it would take on top of the full steering rate
+    in_lane, across = msg.split("; nor across the oncoming lane: ")
+    assert f"+{MIN_TIME.accel:g}/-{MIN_TIME.decel:g} m/s^2" in in_lane
+    found = re.search(r"with no lateral limit it enters at ([\d.]+) s, at the full steering "
+                      r"rate 0.4 rad/s at ([\d.]+) s: missing capability, steering faster "
+                      r"than 0.5 of the limit", in_lane)
+    assert found is not None
+    assert float(found.group(1)) > latest >= float(found.group(2))
+    assert across.startswith("the minimum-time profile (minimum-curvature line across the "
+                             "oncoming lane")
+    late = re.search(r"even at the full steering rate 0.4 rad/s \(CommonRoad's KS bound\) "
+                     r"and no lateral limit it enters at ([\d.]+) s", across)
+    assert late is not None and float(late.group(1)) > latest
+    # what holds that line back: the steering rate where its curvature changes fastest
     bend = re.search(r"held back by the steering rate where the reference's curvature "
                      r"changes fastest \((\d+) m ahead: curvature ([\d.]+) 1/m changing "
                      r"at up to ([\d.]+) 1/m per m, so the full rate allows ([\d.]+) m/s "
-                     r"there", msg)
+                     r"there", across)
     assert bend is not None
     kappa, rate, v = (float(bend.group(i)) for i in (2, 3, 4))
     wheelbase = 1.156 + 1.423  # the BMW 320i (commonroad2)
@@ -322,10 +359,28 @@ def test_flensburg_needs_more_than_the_ks_steering_rate_allows() -> None:
     # (to the message's rounding; kappa' is the larger of the two sides' slopes there)
     assert wheelbase * rate * v / (1.0 + (wheelbase * kappa) ** 2) == pytest.approx(
         0.4, rel=0.15)
-    need = re.search(r"it would take about \+([\d.]+)/-([\d.]+) m/s\^2 along the road", msg)
-    assert need is not None
-    assert float(need.group(1)) > MIN_TIME.accel and float(need.group(2)) > MIN_TIME.decel
-    assert "a path outside the ego lanelet's bounds" not in msg
+
+
+@needs_shared
+def test_flensburg_plans_at_the_full_steering_rate_and_a_higher_lateral_limit() -> None:
+    # what the refusal says, planned: half of 0.8 rad/s is the KS bound's full 0.4 rad/s;
+    # with 6 m/s^2 of lateral acceleration the minimum-time profile on the in-lane line
+    # meets the window (ohmdrive does not do this by default: no steering reserve is left
+    # for the feedback, and the solution's car is CommonRoad's, steering at 0.4 rad/s)
+    from ohmdrive.interop.commonroad.planner import plan_task
+    from ohmdrive.interop.commonroad.reader import read_task
+
+    task = read_task(SHARED / "DEU_Flensburg-15_1_T-1.xml")
+    opts = PlanOptions(max_steer_rate=0.8, wheelbase=1.156 + 1.423, max_lateral_accel=6.0,
+                       min_turning_radius=1.42)
+    plan = plan_task(task, 4.508, 1.610, opts)
+    assert plan.longitudinal == "minimum-time"
+    assert plan.corridor.reference == "in-lane minimum-curvature line"
+    entry = float(np.interp(plan.goal.s_lo + 1.0, plan.s, plan.t))
+    assert entry <= 10.0 - 0.3
+    assert plan.peak_lateral_accel <= 6.0 * 1.02
+    steer = _steer_speed(plan.s, plan.kappa, opts)
+    assert float(np.max(plan.v / steer)) <= 1.02  # half of 0.8: the KS bound, not beyond
 
 
 def _three_point_curvature(xy: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray]:
@@ -349,8 +404,8 @@ def test_flensburg_line_is_less_curved_than_the_lanelet_centre_lines() -> None:
     # the data README's 0.136 1/m is a circle through centre-line points 10 m apart (a 20 m
     # chord) and averages the S-bend's right turn; at finer spacings the lanelet centre
     # lines (read with commonroad-io itself) are much sharper. The in-lane minimum-curvature
-    # line is less curved than them at every spacing, and its vertex curvature (the one the
-    # refusal names) agrees with the three-point estimate at 1 m
+    # line is less curved than them at every spacing, and its vertex curvature agrees with
+    # the three-point estimate at 1 m
     from commonroad.common.file_reader import CommonRoadFileReader
 
     from ohmdrive.interop.commonroad.planner import _goal_lanelets
@@ -383,7 +438,7 @@ def test_flensburg_line_is_less_curved_than_the_lanelet_centre_lines() -> None:
         assert peak(np.stack([line.x, line.y], axis=1), spacing) < peak(centre, spacing)
     assert peak(centre, 2.5) > 0.25  # the bend is sharp: R < 4 m at a 5 m chord
     vertex = float(np.max(np.abs(line.kappa[(line.s > s0) & (line.s < s_goal)])))
-    assert vertex == pytest.approx(0.253, abs=0.001)  # the refusal's "sharpest curvature"
+    assert vertex == pytest.approx(0.201, abs=0.001)  # the line's sharpest, at its vertices
     assert vertex == pytest.approx(peak(np.stack([line.x, line.y], axis=1), 1.0), rel=0.05)
 
 

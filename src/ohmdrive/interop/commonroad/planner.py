@@ -38,7 +38,12 @@ from numpy.typing import NDArray
 from ohmdrive.errors import BlockedRoadError, NoPathError, OhmdriveError
 from ohmdrive.interop.commonroad.frame import Frame
 from ohmdrive.interop.commonroad.reader import Goal, Task
-from ohmdrive.interop.commonroad.route import Corridor, build_corridor, lanelets_at
+from ohmdrive.interop.commonroad.route import (
+    MIN_CURVATURE_ACROSS,
+    Corridor,
+    build_corridor,
+    lanelets_at,
+)
 from ohmdrive.interop.commonroad.source import DEFAULT_LATERAL_JERK
 from ohmdrive.planning import Ego, Obstacle, Path, Plan, PlannerConfig, Road
 from ohmdrive.planning.drivable import plan_path
@@ -67,6 +72,10 @@ CURVATURE_TOL = 0.02  # relative excess of v^2 |kappa| over the limit that trigg
 CURVATURE_PASSES = 4  # speed-profile passes over the planned path's total curvature
 #: Largest scale of the minimum-time profile's longitudinal limits a refusal looks at
 MAX_LON_SCALE = 10.0
+#: The last clause of a minimum-time refusal: what ohmdrive does not plan
+NO_MIN_TIME_LINE = ("; missing capability: a minimum-time trajectory (path and speed "
+                    "optimised together within the KS limits); ohmdrive's lines minimise "
+                    "the squared curvature and its profile follows the line")
 
 
 @dataclass(frozen=True)
@@ -486,9 +495,7 @@ def _longitudinal_need(entry: Callable[[float, float, float], float], latest: fl
             f"m/s^2 along the road as well (its +{limits.accel:g}/-{limits.decel:g} "
             f"scaled together), with no steering reserve for the feedback and no lateral "
             f"limit: beyond what ohmdrive plans (the KS models of CommonRoad's three cars "
-            f"bound the braking by {KS_MAX_ACCEL:g} m/s^2); not tried, a missing "
-            "capability: a minimum-curvature line across the oncoming lane (ohmdrive's "
-            "stays within the ego lanelet)")
+            f"bound the braking by {KS_MAX_ACCEL:g} m/s^2)")
 
 
 def _station_min(s: FloatArray, at: FloatArray, value: FloatArray) -> FloatArray:
@@ -830,21 +837,43 @@ def _stopping_need(error: NoPathError, v0: float) -> str:
 
 def _plan_min_time(task: Task, goal: Goal, lanelets: set[int] | None, ego_length: float,
                    ego_width: float, opts: PlanOptions, began: float) -> CRPlan:
-    """The :data:`MIN_TIME` profile on the in-lane minimum-curvature line: the comfort
-    profile misses the goal's time window. Same-direction lanes first, then with the
-    oncoming lane; its own error (the earliest entry it reaches, the limit it would need)
-    when it fails too."""
+    """The :data:`MIN_TIME` profile on the minimum-curvature line: the comfort profile
+    misses the goal's time window. The in-lane line on the same-direction lanes first;
+    then, with the oncoming lane beside the ego's, the line across both (to pass an
+    obstacle, or to meet a window the in-lane line misses); its own error (the earliest
+    entry it reaches, the limit it would need) when both fail."""
     try:
         return _plan_on(task, goal, lanelets, False, ego_length, ego_width, opts, began,
                         math.inf, MIN_TIME)
     except _Blocked as blocked:
         if not blocked.corridor_has_oncoming:
             raise blocked.error from None
+        in_lane: NoPathError | None = None
+    except NoPathError as exc:
+        if exc.key != "goal" or not exc.message.startswith(WINDOW_MISSED):
+            raise
+        in_lane = exc
     try:
         return _plan_on(task, goal, lanelets, True, ego_length, ego_width, opts, began,
                         math.inf, MIN_TIME)
     except _Blocked as blocked:
-        raise blocked.error from None
+        if in_lane is None:
+            raise blocked.error from None
+        raise NoPathError(f"{in_lane.message}; across the oncoming lane no collision-free "
+                          f"path: {blocked.error.message}{NO_MIN_TIME_LINE}", key="goal",
+                          file=task.source) from None
+    except NoPathError as exc:
+        if in_lane is None or MIN_CURVATURE_ACROSS not in exc.message:
+            if in_lane is not None:
+                raise NoPathError(f"{in_lane.message}; no oncoming lane beside the ego's "
+                                  f"to cut across{NO_MIN_TIME_LINE}", key="goal",
+                                  file=task.source) from None
+            raise
+        tail = exc.message.split(": ", 1)[-1]  # after "... in its time window [a, b] s"
+        named = "missing capability" in in_lane.message  # the in-lane line's own need
+        raise NoPathError(f"{in_lane.message}; nor across the oncoming lane: {tail}"
+                          f"{'' if named else NO_MIN_TIME_LINE}", key="goal",
+                          file=task.source) from None
 
 
 class _Blocked(Exception):

@@ -44,8 +44,13 @@ EXTEND = 60.0  # m of road beyond the goal (or beyond the distance of a time-onl
 #: curvature does not care (straights)
 SHIFT_WEIGHT = 1e-6
 PIN_FUNNEL = 0.01  # 1/m, the funnel d_start +- PIN_FUNNEL (s - s_start)^2 of the line
+#: Half window [m] of the bounds' conservative smoothing for the minimum-curvature line
+#: (:func:`smoothed_inside`): the lanelets' vertex jitter, a few cm every few metres, would
+#: otherwise bend the line at every vertex it touches
+BOUND_WINDOW = 2.5
 CENTRE_LINE = "centre line"
 MIN_CURVATURE = "in-lane minimum-curvature line"
+MIN_CURVATURE_ACROSS = "minimum-curvature line across the oncoming lane"
 
 
 @dataclass(frozen=True, eq=False)
@@ -356,16 +361,47 @@ def spine_bounds(task: Task, frame: Frame, spine: tuple[int, ...] | list[int]
     return out[0], out[1]
 
 
-def min_curvature_line(frame: Frame, lo: FloatArray, hi: FloatArray) -> tuple[Frame, FloatArray]:
+def smoothed_inside(s: FloatArray, lo: FloatArray, hi: FloatArray, half: float
+                    ) -> tuple[FloatArray, FloatArray]:
+    """Smooth bounds inside ``lo <= a <= hi`` (at even stations ``s``): ``hi``'s running
+    minimum over ``+-half`` [m], then its running mean over ``+-half``, and the mirror image
+    for ``lo``. Each mean is over points whose running minimum includes the station itself,
+    so the result never exceeds ``hi`` (nor falls below ``lo``): a corridor inside the
+    original, without its corners.
+
+    Parameters
+    ----------
+    s
+        Stations [m], evenly spaced.
+    lo, hi
+        Lower and upper bounds at the stations [m].
+    half
+        Half window [m].
+    """
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
+
+    n = 2 * max(1, round(half / float(np.median(np.diff(s))))) + 1 if s.size > 1 else 1
+    top = uniform_filter1d(minimum_filter1d(hi, n, mode="nearest"), n, mode="nearest")
+    bottom = uniform_filter1d(maximum_filter1d(lo, n, mode="nearest"), n, mode="nearest")
+    return bottom.astype(np.float64), top.astype(np.float64)
+
+
+def min_curvature_line(frame: Frame, lo: FloatArray, hi: FloatArray, passes: int = 3
+                       ) -> tuple[Frame, FloatArray]:
     """The minimum-curvature line within ``lo <= a <= hi`` of ``frame`` (at its vertices).
 
     The points ``Q_i = P_i + a_i n_i`` (``P_i``, ``n_i``: the frame's vertices and unit
-    normals) minimise ``sum |Q_{i-1} - 2 Q_i + Q_{i+1}|^2 + SHIFT_WEIGHT h^2 sum a_i^2``
+    normals) minimise ``sum w_i |Q_{i-1} - 2 Q_i + Q_{i+1}|^2 + SHIFT_WEIGHT h^2 sum a_i^2``
     (``h``: the vertex spacing), a bounded linear least-squares problem. The second
-    difference is ``h^2`` times the curvature vector of the points, so this is the discrete
-    minimum of the integral of the squared curvature: the line that cuts the bends within
-    the bounds. Solved exactly by :func:`_bounded_least_squares` (the normal equations
-    are banded: a sparse solve per active-set step).
+    difference is ``l_i^2`` times the curvature vector of the points (``l_i``: the line's
+    own spacing there), so with ``w_i = (h / l_i)^3`` the sum is ``h^3`` times the discrete
+    integral of the squared curvature, ``sum kappa_i^2 l_i``: the line that cuts the bends
+    within the bounds. The first pass takes ``w = 1`` (``l = h``); each further pass takes
+    the spacing of the line before. Without the weights the points bunch up on the inside
+    of a bend (``l_i = h (1 - kappa a_i)``), where the sum undercounts the curvature: with a
+    bound a lane or more away a one-pass line moves to the inside and sharpens the bend.
+    Each pass is solved exactly by :func:`_bounded_least_squares` (the normal equations are
+    banded: a sparse solve per active-set step).
 
     Parameters
     ----------
@@ -373,6 +409,8 @@ def min_curvature_line(frame: Frame, lo: FloatArray, hi: FloatArray) -> tuple[Fr
         The centre line (vertices about evenly spaced).
     lo, hi
         Bounds of the shift ``a`` [m] at the vertices (``lo <= hi``; equal to pin it).
+    passes
+        Number of passes (1: the unweighted problem).
 
     Returns
     -------
@@ -385,12 +423,18 @@ def min_curvature_line(frame: Frame, lo: FloatArray, hi: FloatArray) -> tuple[Fr
     h = float(np.median(np.diff(frame.s)))
     d2 = diags([np.ones(n - 2), -2.0 * np.ones(n - 2), np.ones(n - 2)], [0, 1, 2],
                shape=(n - 2, n))
-    ax, ay = d2 @ diags(frame.nx), d2 @ diags(frame.ny)
-    hess = (ax.T @ ax + ay.T @ ay + SHIFT_WEIGHT * h**2 * identity(n)).tocsc()
-    grad0 = ax.T @ (d2 @ frame.x) + ay.T @ (d2 @ frame.y)
     mid = 0.5 * (lo + hi)
-    shift = _bounded_least_squares(hess, np.asarray(grad0, dtype=np.float64),
-                                   np.minimum(lo, mid), np.maximum(hi, mid))
+    lo_b, hi_b = np.minimum(lo, mid), np.maximum(hi, mid)
+    weight = np.ones(n - 2)
+    shift = np.zeros(n)
+    for _ in range(max(1, passes)):
+        wd2 = diags(np.sqrt(weight)) @ d2
+        ax, ay = wd2 @ diags(frame.nx), wd2 @ diags(frame.ny)
+        hess = (ax.T @ ax + ay.T @ ay + SHIFT_WEIGHT * h**2 * identity(n)).tocsc()
+        grad0 = ax.T @ (wd2 @ frame.x) + ay.T @ (wd2 @ frame.y)
+        shift = _bounded_least_squares(hess, np.asarray(grad0, dtype=np.float64), lo_b, hi_b)
+        seg = np.hypot(np.diff(frame.x + shift * frame.nx), np.diff(frame.y + shift * frame.ny))
+        weight = (h / np.maximum(0.5 * (seg[:-1] + seg[1:]), 1e-3 * h)) ** 3
     line = Frame.from_points(frame.x + shift * frame.nx, frame.y + shift * frame.ny)
     return line, shift
 
@@ -459,10 +503,12 @@ def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | N
         Add the opposite-direction lane beside the leftmost lane to the road (to overtake
         through it); the route itself uses same-direction links only.
     inset
-        None: the reference is the smoothed centre line. Otherwise the in-lane
-        minimum-curvature line, kept this far [m] inside the spine lanelet's bounds (the
-        ego's half width and margin) and through the initial state (pinned from the
-        frame's start to it, then within a parabolic funnel ``PIN_FUNNEL``).
+        None: the reference is the smoothed centre line. Otherwise the minimum-curvature
+        line, kept this far [m] inside the spine lanelet's bounds (the ego's half width
+        and margin) and through the initial state (pinned from the frame's start to it,
+        then within a parabolic funnel ``PIN_FUNNEL``). With ``oncoming`` and an oncoming
+        lane beside the spine's, its left bound is the oncoming lane's far edge instead:
+        the line may cut across the oncoming lane (``Corridor.reference`` says which).
 
     Raises
     ------
@@ -491,7 +537,11 @@ def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | N
     if inset is None:
         return corridor
     right, left = spine_bounds(task, frame, spine)
-    lo, hi = right + inset, left - inset
+    across = oncoming and bool(corridor.oncoming) and corridor.spine_lane == corridor.lanes - 2
+    if across:  # the oncoming lane's far edge, where it exists beside the spine
+        far = corridor.d_of_y(np.interp(frame.s, corridor.edge_s, corridor.edge_left))
+        left = np.where(np.isfinite(far), np.maximum(left, far), left)
+    lo, hi = smoothed_inside(frame.s, right + inset, left - inset, BOUND_WINDOW)
     s_start, d_start = frame.to_frenet(st.x, st.y)
     # pinned up to the start, then a parabolic funnel: the line leaves the ego's offset
     # with a curvature of at most about 2 PIN_FUNNEL (no kink right after the pin)
@@ -500,7 +550,7 @@ def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | N
     hi = np.minimum(hi, float(d_start) + PIN_FUNNEL * past**2)
     line, shift = min_curvature_line(frame, lo, hi)
     return dataclasses.replace(_layout(task, line, route, spine, goal_lanelets, oncoming),
-                               reference=MIN_CURVATURE,
+                               reference=MIN_CURVATURE_ACROSS if across else MIN_CURVATURE,
                                reference_shift=float(np.max(np.abs(shift))))
 
 
