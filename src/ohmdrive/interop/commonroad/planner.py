@@ -788,7 +788,9 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
         message = (f"{first.message}; nor at cruise speeds capped down to {low:.3g} m/s "
                    f"(each reached from {v0:g} m/s braking at {DECEL:g} m/s^2: "
                    f"{v0 * v0 / (2.0 * DECEL):.0f} m to stop{_stopping_need(first, v0)}); "
-                   f"nor {gap.message}")
+                   f"nor {gap.message}; nor yielding (those caps held over the first "
+                   f"{YIELD_STEP:g} m, {2 * YIELD_STEP:g} m, ... to the goal, then "
+                   "accelerating)")
         if isinstance(first, BlockedRoadError) and first.start > 0.0 \
                 and v0 * v0 / (2.0 * first.start) > MIN_TIME.decel:
             message += (f"; missing capability: a speed plan that brakes harder than "
@@ -1128,5 +1130,6 @@ def _no_path_reason(task: Task, corridor: Corridor, exc: NoPathError, labels: li
     text = f"no collision-free path on {where} ({exc.message})"
     if blocking:
         text += f" [planner boxes: {'; '.join(blocking)}]"
-    return text + ("; the speed profile is fixed before the path (no speed planning around "
-                   "traffic: ohmdrive cannot wait behind or yield to an obstacle)")
+    return text + ("; the speed profile is fixed before the path (ohmdrive tries its "
+                   f"profiles in turn: cruise caps, gap following, a yield; braking at "
+                   f"{DECEL:g} m/s^2)")
