@@ -378,7 +378,9 @@ def test_b471_refused_with_the_missing_capability(tmp_path: Path,
     path = (SHARED / "C-DEU_B471-1_3_T-1.xml").resolve()
     assert 17.0**2 / (2.0 * DECEL) > 20.5
     err = _refused(path, tmp_path, capsys)
-    assert "no speed planning around traffic" in err
+    assert "ohmdrive tries its profiles in turn: cruise caps, gap following, a yield; " \
+           "braking at 3 m/s^2" in err
+    assert "nor yielding (those caps held over the first 20 m, 40 m, ... to the goal" in err
     assert "obstacle 0 blocks the road between x=20.5 m and x=31.5 m" in err
     assert "braking at 3 m/s^2: 48 m to stop" in err
     # 17^2 / (2 x 20.5) = 7.05 m/s^2: more than the minimum-time profile's 6 m/s^2 too
