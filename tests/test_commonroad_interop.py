@@ -633,3 +633,32 @@ def test_a_yield_when_a_capped_cruise_misses_the_goal_window(tmp_path: Path) -> 
     entering, smallest = _merge_gaps(run)
     assert entering > 0.3 and smallest > 0.3
     assert run.checks["goal_reached"] and not run.checks["collision"]
+
+
+def test_lanes_much_wider_than_the_planners_keep_their_centres_on_its_road(
+        tmp_path: Path) -> None:
+    """A 2.75 m ego lane beside two 3.75 m lanes: the planner's road is 3 x 2.75 m wide, so
+    the leftmost lane's measured centre (8.375 m from the right edge) lies beyond it; the
+    centre is kept within a quarter width of the lane's middle there, and the task plans."""
+    b = [generate._line(0, 300, y) for y in (0.0, 2.75, 6.5, 10.25)]
+    lanes = [generate._lanelet(1, b[0], b[1], adjacent_left=2,
+                               adjacent_left_same_direction=True),
+             generate._lanelet(2, b[1], b[2], adjacent_right=1,
+                               adjacent_right_same_direction=True, adjacent_left=3,
+                               adjacent_left_same_direction=True),
+             generate._lanelet(3, b[2], b[3], adjacent_right=2,
+                               adjacent_right_same_direction=True)]
+    pp = generate._problem(100, (10.0, 1.375, 0.0, 15.0), (200.0, 1.375), (40.0, 2.75), 0.0,
+                           (80, 200))
+    xml = generate._write(tmp_path / "narrow.xml", "narrow-ego-lane", lanes, [], pp)
+    from ohmdrive.interop.commonroad.run import plan_scenario
+
+    _, plan = plan_scenario(xml_scenario(xml))
+    corridor = plan.corridor
+    assert corridor.lane_width == pytest.approx(2.75)
+    assert corridor.lane_offsets == pytest.approx((0.0, 3.25, 7.0), abs=1e-9)
+    w = 2.75
+    # lane 1 at its measured 2.75 + 1.875 m (0.5 m from its middle), lane 2 clamped
+    assert corridor.lane_centres() == pytest.approx((0.5 * w, 4.625, 2.5 * w + 0.25 * w),
+                                                    abs=1e-9)
+    assert main(["plan", str(xml), "--out", str(tmp_path / "out")]) == 0

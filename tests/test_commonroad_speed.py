@@ -222,9 +222,9 @@ def _bending(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
 @pytest.mark.parametrize(("radius", "half"), [(12.0, 2.0), (20.0, 3.0), (8.0, 1.5)])
 def test_the_weighted_line_cuts_a_wide_bend_on_the_outside(radius: float, half: float) -> None:
     """With a band of some metres the unweighted sum undercounts the curvature where the
-    points bunch up on the inside; the weighted passes measure ``sum kappa^2 l``, so the
-    line bends less, in total and at its sharpest, by the three-point curvature of its own
-    points."""
+    points bunch up on the inside; the weighted passes measure ``sum kappa^2 l``, so on a
+    wide 90-degree bend the line bends less, in total and at its sharpest, by the
+    three-point curvature of its own points."""
     centre = _corner(math.pi / 2, radius, straight=20.0)
     n = centre.s.size
     lo, hi = np.full(n, -half), np.full(n, half)
@@ -232,7 +232,24 @@ def test_the_weighted_line_cuts_a_wide_bend_on_the_outside(radius: float, half: 
     line, shift = min_curvature_line(centre, lo, hi)
     e1, k1 = _bending(one.x, one.y)
     e3, k3 = _bending(line.x, line.y)
-    assert e3 < e1 and k3 < k1
+    assert e3 < 0.99 * e1 and k3 < k1
+    assert np.all(shift >= lo - 1e-9) and np.all(shift <= hi + 1e-9)
+
+
+@settings(max_examples=25, deadline=None)
+@given(angle=st.floats(0.5, math.pi), radius=st.floats(5.0, 30.0), lo=st.floats(-4.0, -0.3),
+       hi=st.floats(0.3, 4.2))
+def test_the_weighted_passes_never_bend_the_line_more(angle: float, radius: float, lo: float,
+                                                      hi: float) -> None:
+    """The weights of a pass are frozen at the line before (a fixed point, not the minimum
+    of the integral: on hairpins with a wide band further passes can bend the line more),
+    so a pass is kept only if the line's own bending energy falls: never above the
+    unweighted line's (measured here by the test's own three-point curvature)."""
+    centre = _corner(angle, radius, straight=15.0)
+    n = centre.s.size
+    one, _ = min_curvature_line(centre, np.full(n, lo), np.full(n, hi), passes=1)
+    line, shift = min_curvature_line(centre, np.full(n, lo), np.full(n, hi), passes=6)
+    assert _bending(line.x, line.y)[0] <= _bending(one.x, one.y)[0] * (1.0 + 1e-12)
     assert np.all(shift >= lo - 1e-9) and np.all(shift <= hi + 1e-9)
 
 
@@ -338,10 +355,12 @@ def test_flensburg_needs_the_steering_reserve_on_the_in_lane_line() -> None:
     in_lane, across = msg.split("; nor across the oncoming lane: ")
     assert f"+{MIN_TIME.accel:g}/-{MIN_TIME.decel:g} m/s^2" in in_lane
     found = re.search(r"with no lateral limit it enters at ([\d.]+) s, at the full steering "
-                      r"rate 0.4 rad/s at ([\d.]+) s: missing capability, steering faster "
-                      r"than 0.5 of the limit", in_lane)
+                      r"rate 0.4 rad/s at ([\d.]+) s, with a lateral-acceleration limit of "
+                      r"about ([\d.]+) m/s\^2 \(estimated on this path\): missing "
+                      r"capability, steering faster than 0.5 of the limit", in_lane)
     assert found is not None
     assert float(found.group(1)) > latest >= float(found.group(2))
+    assert float(found.group(3)) > 3.0  # and more than the default lateral limit
     assert across.startswith("the minimum-time profile (minimum-curvature line across the "
                              "oncoming lane")
     late = re.search(r"even at the full steering rate 0.4 rad/s \(CommonRoad's KS bound\) "
@@ -364,21 +383,22 @@ def test_flensburg_needs_the_steering_reserve_on_the_in_lane_line() -> None:
 @needs_shared
 def test_flensburg_plans_at_the_full_steering_rate_and_a_higher_lateral_limit() -> None:
     # what the refusal says, planned: half of 0.8 rad/s is the KS bound's full 0.4 rad/s;
-    # with 6 m/s^2 of lateral acceleration the minimum-time profile on the in-lane line
-    # meets the window (ohmdrive does not do this by default: no steering reserve is left
+    # with 7 m/s^2 of lateral acceleration (the refusal's estimate on one path is lower:
+    # the profile and the path are iterated here) the minimum-time profile on the in-lane
+    # line meets the window (ohmdrive does not do this by default: no steering reserve is left
     # for the feedback, and the solution's car is CommonRoad's, steering at 0.4 rad/s)
     from ohmdrive.interop.commonroad.planner import plan_task
     from ohmdrive.interop.commonroad.reader import read_task
 
     task = read_task(SHARED / "DEU_Flensburg-15_1_T-1.xml")
-    opts = PlanOptions(max_steer_rate=0.8, wheelbase=1.156 + 1.423, max_lateral_accel=6.0,
+    opts = PlanOptions(max_steer_rate=0.8, wheelbase=1.156 + 1.423, max_lateral_accel=7.0,
                        min_turning_radius=1.42)
     plan = plan_task(task, 4.508, 1.610, opts)
     assert plan.longitudinal == "minimum-time"
     assert plan.corridor.reference == "in-lane minimum-curvature line"
     entry = float(np.interp(plan.goal.s_lo + 1.0, plan.s, plan.t))
     assert entry <= 10.0 - 0.3
-    assert plan.peak_lateral_accel <= 6.0 * 1.02
+    assert plan.peak_lateral_accel <= 7.0 * 1.02
     steer = _steer_speed(plan.s, plan.kappa, opts)
     assert float(np.max(plan.v / steer)) <= 1.02  # half of 0.8: the KS bound, not beyond
 
@@ -438,7 +458,7 @@ def test_flensburg_line_is_less_curved_than_the_lanelet_centre_lines() -> None:
         assert peak(np.stack([line.x, line.y], axis=1), spacing) < peak(centre, spacing)
     assert peak(centre, 2.5) > 0.25  # the bend is sharp: R < 4 m at a 5 m chord
     vertex = float(np.max(np.abs(line.kappa[(line.s > s0) & (line.s < s_goal)])))
-    assert vertex == pytest.approx(0.201, abs=0.001)  # the line's sharpest, at its vertices
+    assert vertex == pytest.approx(0.197, abs=0.001)  # the line's sharpest, at its vertices
     assert vertex == pytest.approx(peak(np.stack([line.x, line.y], axis=1), 1.0), rel=0.05)
 
 

@@ -17,8 +17,9 @@ EGO = Ego(length=4.5, width=1.8, speed=15.0, margin=0.3)
 def roads(draw: st.DrawFn) -> Road:
     lanes = draw(st.integers(1, 5))
     width = 3.5
-    # each centre within 0.6 m of its lane's middle: increasing, on the road
-    shifts = [draw(st.floats(-0.6, 0.6)) for _ in range(lanes)]
+    # each centre within a quarter width of its lane's middle (as a CommonRoad corridor's
+    # measured centres are kept): increasing, on the road
+    shifts = [draw(st.floats(-0.25 * width, 0.25 * width)) for _ in range(lanes)]
     return Road(lanes=lanes, lane_width=width, length=80.0,
                 centres=tuple((i + 0.5) * width + d for i, d in enumerate(shifts)))
 
@@ -60,3 +61,43 @@ def test_a_lane_change_ends_on_the_target_lanes_measured_centre(shift: float) ->
     planned = plan_path(road, [Obstacle(50.0, 1.75, 4.5, 1.8)], cfg, EGO)
     assert planned.path.y[-1] == pytest.approx(5.25 + shift, abs=0.02)
     assert planned.path.y[0] == pytest.approx(1.75, abs=1e-9)
+
+
+@settings(max_examples=200)
+@given(roads(), st.floats(-1.0, 20.0))
+def test_lane_of_is_the_nearest_centre(road: Road, y: float) -> None:
+    """Independent oracle: with lane lines midway between centres, a position's lane is
+    the one whose centre is nearest (ties at a line go to the left lane)."""
+    centres = np.array([road.lane_center(i) for i in range(road.lanes)])
+    dist = np.abs(centres - y)
+    nearest = int(np.flatnonzero(dist <= dist.min() + 1e-12)[-1])
+    assert int(road.lane_of(np.array(y))) == nearest
+
+
+def _rows(obstacle: Obstacle) -> np.ndarray:
+    """The station rows of the timed potential (1: pulled back to the start offset) for a
+    lane change from lane 0 to lane 1 of a 3-lane road with ``obstacle``."""
+    from ohmdrive.planning.network import _lateral_rows, _offsets, _stations
+    from ohmdrive.planning.road import inflate
+
+    road = Road(lanes=3, lane_width=3.5, length=120.0)
+    cfg = PlannerConfig(start_y=1.75, target_lane=1, station_step=2.0, lateral_step=0.5)
+    stations, _ = _stations(road.length, cfg.station_step, cfg.lateral_step)
+    offsets = _offsets(road.width, EGO.width, cfg.lateral_step)
+    start = int(np.abs(offsets - cfg.start_y).argmin())
+    _, rows = _lateral_rows(stations, offsets, start, road, inflate([obstacle], EGO), cfg,
+                            EGO)
+    return rows
+
+
+def test_the_timed_potential_waits_only_for_an_obstacle_in_the_target_lane() -> None:
+    """A box in lane 2 whose inflated extent (its half width + the ego's + the margin)
+    reaches into lane 1 does not hold the lane change back; one whose own extent overlaps
+    lane 1 by 1 cm does, from a lane change's length before it."""
+    grow = 0.5 * EGO.width + EGO.margin  # 1.2 m
+    beside = Obstacle(60.0, 7.0 + 0.9 + 0.01, 4.5, 1.8)  # right side 1 cm left of the line
+    assert beside.y - 0.9 - grow < 7.0 - 0.5 * (3.5 - EGO.width)  # inflated: in lane 1's band
+    assert not _rows(beside).any()
+    inside = Obstacle(60.0, 7.0 + 0.9 - 0.01, 4.5, 1.8)  # 1 cm into lane 1
+    rows = _rows(inside)
+    assert rows.any() and rows[-1] == 0  # held back before it, released past it

@@ -30,12 +30,12 @@ from ohmdrive.errors import BlockedRoadError, NoPathError, ScenarioError
 from ohmdrive.planning._bits import ints_to_rows, rows_to_ints
 from ohmdrive.planning.bounds import DriveBounds
 from ohmdrive.planning.road import (
-    COLLISION_TOL,
     Ego,
     InflatedBoxes,
     Obstacle,
     Road,
     checked_boxes,
+    inflation,
     segments_hit_box_unchecked,
 )
 
@@ -607,7 +607,7 @@ def _lateral_rows(
     bounds = drive_bounds(config, ego)
     reach = bounds.quintic_length(center - offsets[start])
     lane_lo, lane_hi = road.lane_span(config.target_lane)
-    grow = 0.5 * ego.width + ego.margin + COLLISION_TOL  # what inflate() added
+    grow = inflation(ego)[1]
     blocked = False
     for i in range(boxes.count):
         y0, half = float(boxes.y0[i]), float(boxes.half_width[i]) - grow

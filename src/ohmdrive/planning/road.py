@@ -255,6 +255,19 @@ class InflatedBoxes:
         return (min(a, b), max(a, b))
 
 
+def inflation(ego: Ego) -> tuple[float, float]:
+    """What :func:`inflate` adds to each half length and half width [m]: half the ego's
+    length or width, the margin and :data:`COLLISION_TOL`.
+
+    Parameters
+    ----------
+    ego
+        The ego footprint and margin.
+    """
+    return (0.5 * ego.length + ego.margin + COLLISION_TOL,
+            0.5 * ego.width + ego.margin + COLLISION_TOL)
+
+
 def inflate(obstacles: Sequence[Obstacle], ego: Ego) -> InflatedBoxes:
     """Inflate ``obstacles`` by half the ego length/width plus ``ego.margin``.
 
@@ -274,8 +287,7 @@ def inflate(obstacles: Sequence[Obstacle], ego: Ego) -> InflatedBoxes:
     def arr(values: list[float]) -> FloatArray:
         return np.asarray(values, dtype=np.float64)
 
-    grow_l = 0.5 * ego.length + ego.margin + COLLISION_TOL
-    grow_w = 0.5 * ego.width + ego.margin + COLLISION_TOL
+    grow_l, grow_w = inflation(ego)
     return InflatedBoxes(
         x0=arr([o.x for o in obstacles]),
         y0=arr([o.y for o in obstacles]),

@@ -432,18 +432,27 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
     shared = fastest_entry(1e3)  # no lateral limit, the profile's share of the steer rate
     full = fastest_entry(1e3, 1.0 / STEER_SHARE)  # no lateral limit, the whole steer rate
     velocity = " and the goal velocity" if goal.velocity is not None else ""
-    if shared <= latest:
+    def lateral_need(steer_scale: float) -> float:
+        """The smallest lateral limit [m/s^2] with which the fastest profile enters by
+        ``latest`` (bisection in the logarithm; it does at no limit)."""
         lo_a, hi_a = opts.max_lateral_accel, 1e3
         for _ in range(40):
             mid = math.sqrt(lo_a * hi_a)
-            lo_a, hi_a = (lo_a, mid) if fastest_entry(mid) <= latest else (mid, hi_a)
-        need = (f"it needs a lateral-acceleration limit of about {hi_a:.2f} m/s^2 "
-                "(planner.max_lateral_accel; estimated on this path, whose own curvature "
-                "changes with the speed)")
+            lo_a, hi_a = (lo_a, mid) if fastest_entry(mid, steer_scale) <= latest \
+                else (mid, hi_a)
+        return hi_a
+
+    if shared <= latest:
+        need = (f"it needs a lateral-acceleration limit of about {lateral_need(1.0):.2f} "
+                "m/s^2 (planner.max_lateral_accel; estimated on this path, whose own "
+                "curvature changes with the speed)")
     elif full <= latest:
         need = (f"with no lateral limit it enters at {shared:.2f} s, at the full steering "
-                f"rate {opts.max_steer_rate:g} rad/s at {full:.2f} s: missing capability, "
-                f"steering faster than {STEER_SHARE:g} of the limit (the feedback's reserve)")
+                f"rate {opts.max_steer_rate:g} rad/s at {full:.2f} s, with a "
+                f"lateral-acceleration limit of about {lateral_need(1.0 / STEER_SHARE):.2f} "
+                f"m/s^2 (estimated on this path): missing capability, steering faster than "
+                f"{STEER_SHARE:g} of the limit (the feedback's reserve), with that lateral "
+                "limit")
     else:
         need = (f"even at the full steering rate {opts.max_steer_rate:g} rad/s (CommonRoad's "
                 f"KS bound) and no lateral limit it enters at {full:.2f} s, "
@@ -806,23 +815,31 @@ def plan_task(task: Task, ego_length: float, ego_width: float,
 def _plan_yield(task: Task, goal: Goal, lanelets: set[int] | None, ego_length: float,
                 ego_width: float, opts: PlanOptions, began: float) -> CRPlan | None:
     """A yield: slow to a cruise cap (:data:`CRUISE_SCALES` below 1), hold it over the
-    first ``r`` metres (:data:`YIELD_STEP` apart, up to the goal), then accelerate again,
-    so that traffic can pass or a gap open before the path needs it (a merge behind a car).
-    The fastest cap first, at each the earliest resume; ``None`` if none gives a path. At
-    one cap a resume that misses the goal's time window ends the search (a later one
-    arrives later still)."""
+    first ``r`` metres (:data:`YIELD_STEP` apart, short of the goal region), then accelerate
+    again, so that traffic can pass or a gap open before the path needs it (a merge behind
+    a car). The fastest cap first, at each the earliest resume; ``None`` if none gives a
+    path. At one cap a resume that misses the goal's time window ends the search (a later
+    one arrives later still)."""
     st = task.start
-    distance = st.v * max(goal.steps.hi - st.step, 0) * task.dt \
-        if math.isfinite(goal.steps.hi) else 200.0
+    corridor = build_corridor(task, 0.0 if lanelets else 200.0, lanelets, False)
+    window = _goal_window(task, goal, corridor)
+    s0 = float(corridor.frame.to_frenet(st.x, st.y)[0])
+    if math.isfinite(window.s_lo):
+        reach = window.s_lo - s0
+    else:  # a goal in time only: the distance at the initial speed
+        reach = st.v * max(goal.steps.hi - st.step, 0) * task.dt \
+            if math.isfinite(goal.steps.hi) else 200.0
     for scale in CRUISE_SCALES[1:]:
-        for resume in np.arange(YIELD_STEP, distance + 1e-9, YIELD_STEP):
+        for resume in np.arange(YIELD_STEP, reach, YIELD_STEP):
             try:
                 return _plan_on(task, goal, lanelets, False, ego_length, ego_width, opts,
                                 began, scale * st.v, resume=float(resume))
             except _Blocked:
                 continue
-            except NoPathError:
-                break
+            except NoPathError as exc:
+                if exc.key == "goal" and exc.message.startswith(WINDOW_MISSED):
+                    break
+                continue
     return None
 
 
@@ -872,7 +889,7 @@ def _plan_min_time(task: Task, goal: Goal, lanelets: set[int] | None, ego_length
                                   file=task.source) from None
             raise
         tail = exc.message.split(": ", 1)[-1]  # after "... in its time window [a, b] s"
-        named = "missing capability" in in_lane.message  # the in-lane line's own need
+        named = "missing capability" in in_lane.message + tail  # a line named its own need
         raise NoPathError(f"{in_lane.message}; nor across the oncoming lane: {tail}"
                           f"{'' if named else NO_MIN_TIME_LINE}", key="goal",
                           file=task.source) from None

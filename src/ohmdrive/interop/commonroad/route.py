@@ -44,10 +44,6 @@ EXTEND = 60.0  # m of road beyond the goal (or beyond the distance of a time-onl
 #: curvature does not care (straights)
 SHIFT_WEIGHT = 1e-6
 PIN_FUNNEL = 0.01  # 1/m, the funnel d_start +- PIN_FUNNEL (s - s_start)^2 of the line
-#: Half window [m] of the bounds' conservative smoothing for the minimum-curvature line
-#: (:func:`smoothed_inside`): the lanelets' vertex jitter, a few cm every few metres, would
-#: otherwise bend the line at every vertex it touches
-BOUND_WINDOW = 2.5
 CENTRE_LINE = "centre line"
 MIN_CURVATURE = "in-lane minimum-curvature line"
 MIN_CURVATURE_ACROSS = "minimum-curvature line across the oncoming lane"
@@ -130,13 +126,19 @@ class Corridor:
         The spine's lane is centred on the reference path; every other lane on the
         measured median offset of its lanelets' centre lines (``lane_offsets``), which on a
         real map need not be one ``lane_width`` from its neighbour (a lane without a
-        measured offset: one width from the spine's per lane).
+        measured offset: one width from the spine's per lane). The planner's road is
+        ``lanes * lane_width`` wide, so a centre is kept within a quarter width of its
+        lane's middle there (``(lane + 0.5) * lane_width``): the centres increase and lie on
+        the planner's road, and a lane much wider than ``lane_width`` (whose part beyond
+        the planner's road is not used) gets the centre of what is left of it.
         """
         out = []
+        w = self.lane_width
         for lane, d in enumerate(self.lane_offsets):
             if lane == self.spine_lane or not math.isfinite(d):
-                d = (lane - self.spine_lane) * self.lane_width
-            out.append(float(self.y_of_d(d)))
+                d = (lane - self.spine_lane) * w
+            middle = (lane + 0.5) * w
+            out.append(min(max(float(self.y_of_d(d)), middle - 0.25 * w), middle + 0.25 * w))
         return tuple(out)
 
     def planner_road(self, length: float) -> Road:
@@ -361,31 +363,6 @@ def spine_bounds(task: Task, frame: Frame, spine: tuple[int, ...] | list[int]
     return out[0], out[1]
 
 
-def smoothed_inside(s: FloatArray, lo: FloatArray, hi: FloatArray, half: float
-                    ) -> tuple[FloatArray, FloatArray]:
-    """Smooth bounds inside ``lo <= a <= hi`` (at even stations ``s``): ``hi``'s running
-    minimum over ``+-half`` [m], then its running mean over ``+-half``, and the mirror image
-    for ``lo``. Each mean is over points whose running minimum includes the station itself,
-    so the result never exceeds ``hi`` (nor falls below ``lo``): a corridor inside the
-    original, without its corners.
-
-    Parameters
-    ----------
-    s
-        Stations [m], evenly spaced.
-    lo, hi
-        Lower and upper bounds at the stations [m].
-    half
-        Half window [m].
-    """
-    from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
-
-    n = 2 * max(1, round(half / float(np.median(np.diff(s))))) + 1 if s.size > 1 else 1
-    top = uniform_filter1d(minimum_filter1d(hi, n, mode="nearest"), n, mode="nearest")
-    bottom = uniform_filter1d(maximum_filter1d(lo, n, mode="nearest"), n, mode="nearest")
-    return bottom.astype(np.float64), top.astype(np.float64)
-
-
 def min_curvature_line(frame: Frame, lo: FloatArray, hi: FloatArray, passes: int = 3
                        ) -> tuple[Frame, FloatArray]:
     """The minimum-curvature line within ``lo <= a <= hi`` of ``frame`` (at its vertices).
@@ -398,10 +375,12 @@ def min_curvature_line(frame: Frame, lo: FloatArray, hi: FloatArray, passes: int
     integral of the squared curvature, ``sum kappa_i^2 l_i``: the line that cuts the bends
     within the bounds. The first pass takes ``w = 1`` (``l = h``); each further pass takes
     the spacing of the line before. Without the weights the points bunch up on the inside
-    of a bend (``l_i = h (1 - kappa a_i)``), where the sum undercounts the curvature: with a
-    bound a lane or more away a one-pass line moves to the inside and sharpens the bend.
-    Each pass is solved exactly by :func:`_bounded_least_squares` (the normal equations are
-    banded: a sparse solve per active-set step).
+    of a bend (``l_i = h (1 - kappa a_i)``), where the sum undercounts the curvature. The
+    weights of a pass are frozen at the line before (a fixed-point iteration, not the
+    minimum of the integral), so a pass is kept only if it lowers the integral of the
+    squared curvature of the line's own points (:func:`bending_energy`); the first pass
+    always counts. Each pass is solved exactly by :func:`_bounded_least_squares` (the
+    normal equations are banded: a sparse solve per active-set step).
 
     Parameters
     ----------
@@ -426,17 +405,39 @@ def min_curvature_line(frame: Frame, lo: FloatArray, hi: FloatArray, passes: int
     mid = 0.5 * (lo + hi)
     lo_b, hi_b = np.minimum(lo, mid), np.maximum(hi, mid)
     weight = np.ones(n - 2)
-    shift = np.zeros(n)
+    best, best_energy = np.zeros(n), math.inf
     for _ in range(max(1, passes)):
         wd2 = diags(np.sqrt(weight)) @ d2
         ax, ay = wd2 @ diags(frame.nx), wd2 @ diags(frame.ny)
         hess = (ax.T @ ax + ay.T @ ay + SHIFT_WEIGHT * h**2 * identity(n)).tocsc()
         grad0 = ax.T @ (wd2 @ frame.x) + ay.T @ (wd2 @ frame.y)
         shift = _bounded_least_squares(hess, np.asarray(grad0, dtype=np.float64), lo_b, hi_b)
-        seg = np.hypot(np.diff(frame.x + shift * frame.nx), np.diff(frame.y + shift * frame.ny))
+        qx, qy = frame.x + shift * frame.nx, frame.y + shift * frame.ny
+        energy = bending_energy(qx, qy)
+        if energy >= best_energy:
+            break
+        best, best_energy = shift, energy
+        seg = np.hypot(np.diff(qx), np.diff(qy))
         weight = (h / np.maximum(0.5 * (seg[:-1] + seg[1:]), 1e-3 * h)) ** 3
-    line = Frame.from_points(frame.x + shift * frame.nx, frame.y + shift * frame.ny)
-    return line, shift
+    line = Frame.from_points(frame.x + best * frame.nx, frame.y + best * frame.ny)
+    return line, best
+
+
+def bending_energy(x: FloatArray, y: FloatArray) -> float:
+    """``integral kappa^2 ds`` of a polyline [1/m]: each interior vertex's curvature from the
+    circle through it and its neighbours (Menger curvature ``4 area / (a b c)``), over the
+    mean of its two segments.
+
+    Parameters
+    ----------
+    x, y
+        The vertices [m] (at least 3; distinct neighbours).
+    """
+    ax, ay, bx, by = x[1:-1] - x[:-2], y[1:-1] - y[:-2], x[2:] - x[1:-1], y[2:] - y[1:-1]
+    a, b = np.hypot(ax, ay), np.hypot(bx, by)
+    c = np.hypot(x[2:] - x[:-2], y[2:] - y[:-2])
+    kappa = 2.0 * np.abs(ax * by - ay * bx) / np.maximum(a * b * c, 1e-300)
+    return float(np.sum(kappa**2 * 0.5 * (a + b)))
 
 
 def _bounded_least_squares(hess: Any, grad0: FloatArray, lo: FloatArray, hi: FloatArray,
@@ -541,7 +542,7 @@ def build_corridor(task: Task, distance_hint: float, goal_lanelets: set[int] | N
     if across:  # the oncoming lane's far edge, where it exists beside the spine
         far = corridor.d_of_y(np.interp(frame.s, corridor.edge_s, corridor.edge_left))
         left = np.where(np.isfinite(far), np.maximum(left, far), left)
-    lo, hi = smoothed_inside(frame.s, right + inset, left - inset, BOUND_WINDOW)
+    lo, hi = right + inset, left - inset
     s_start, d_start = frame.to_frenet(st.x, st.y)
     # pinned up to the start, then a parabolic funnel: the line leaves the ego's offset
     # with a curvature of at most about 2 PIN_FUNNEL (no kink right after the pin)
