@@ -878,21 +878,17 @@ def _plan_min_time(task: Task, goal: Goal, lanelets: set[int] | None, ego_length
     except _Blocked as blocked:
         if in_lane is None:
             raise blocked.error from None
-        raise NoPathError(f"{in_lane.message}; across the oncoming lane no collision-free "
-                          f"path: {blocked.error.message}{NO_MIN_TIME_LINE}", key="goal",
-                          file=task.source) from None
+        across = f"across the oncoming lane no collision-free path: {blocked.error.message}"
     except NoPathError as exc:
-        if in_lane is None or MIN_CURVATURE_ACROSS not in exc.message:
-            if in_lane is not None:
-                raise NoPathError(f"{in_lane.message}; no oncoming lane beside the ego's "
-                                  f"to cut across{NO_MIN_TIME_LINE}", key="goal",
-                                  file=task.source) from None
+        if in_lane is None:
             raise
-        tail = exc.message.split(": ", 1)[-1]  # after "... in its time window [a, b] s"
-        named = "missing capability" in in_lane.message + tail  # a line named its own need
-        raise NoPathError(f"{in_lane.message}; nor across the oncoming lane: {tail}"
-                          f"{'' if named else NO_MIN_TIME_LINE}", key="goal",
-                          file=task.source) from None
+        across = (f"nor across the oncoming lane: {exc.message.split(': ', 1)[-1]}"
+                  if MIN_CURVATURE_ACROSS in exc.message  # (after "... window [a, b] s: ")
+                  else "no oncoming lane beside the ego's to cut across")
+    message = f"{in_lane.message}; {across}"
+    if "missing capability" not in message:  # neither line named what it would need
+        message += NO_MIN_TIME_LINE
+    raise NoPathError(message, key="goal", file=task.source)
 
 
 class _Blocked(Exception):
