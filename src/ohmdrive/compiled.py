@@ -9,10 +9,12 @@ execute the same machine code. Compilation is lazy and memoized per process.
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import functools
 import hashlib
 import inspect
+import textwrap
 import types
 from collections.abc import Callable
 from typing import Any
@@ -25,6 +27,48 @@ from numba.extending import intrinsic
 
 _NATIVE = ("numpy", "numba", "math")  # functions Numba compiles itself
 
+#: Numba's options for every leaf. A leaf that allocates nothing (:func:`allocates`) runs
+#: without Numba's reference-counting runtime: with it, each array a leaf receives or slices
+#: is counted on entry and on every exit through calls into the runtime (a null test for
+#: the kernel's borrowed views, but a call that spills every live register), about a sixth
+#: of rbf-ftc's law (``benchmarks/bench_leaves.py``). Part of every kernel's cache key
+#: (:func:`ohmdrive.sim.compose.kernel`).
+LEAF_OPTIONS: tuple[tuple[str, Any], ...] = (("nogil", True), ("error_model", "numpy"))
+
+#: Calls that make a NumPy array (by the called name).
+_ALLOCATING_CALLS = frozenset({
+    "array", "asarray", "ascontiguousarray", "copy", "empty", "empty_like", "full",
+    "full_like", "ones", "ones_like", "zeros", "zeros_like", "arange", "linspace",
+    "concatenate", "stack", "outer", "dot"})
+_CONTAINERS = (ast.List, ast.ListComp, ast.Dict, ast.DictComp, ast.Set, ast.SetComp)
+
+
+@functools.cache
+def allocates(fn: Callable[..., Any]) -> bool:
+    """Whether ``fn``'s own body builds a list, dict, set or NumPy array (read from its
+    source): its compiled code, and that of what it calls (which may receive those), then
+    needs Numba's runtime.
+
+    A leaf missed here fails to compile ("NRT required but not enabled"): never silently.
+
+    Parameters
+    ----------
+    fn
+        A plain leaf function.
+    """
+    if not isinstance(fn, types.FunctionType):
+        raise TypeError(f"not a plain function: {fn!r}")
+    tree = ast.parse(textwrap.dedent(inspect.getsource(fn)))
+    for node in ast.walk(tree):
+        if isinstance(node, _CONTAINERS):
+            return True
+        if isinstance(node, ast.Call):
+            f = node.func
+            name = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
+            if name in _ALLOCATING_CALLS:
+                return True
+    return False
+
 
 def _plain_callees(fn: types.FunctionType) -> dict[str, types.FunctionType]:
     """The plain Python functions ``fn`` calls by global name (those Numba needs compiled)."""
@@ -36,9 +80,10 @@ def _plain_callees(fn: types.FunctionType) -> dict[str, types.FunctionType]:
     return out
 
 
-@functools.cache
 def compiled(fn: Callable[..., Any]) -> Any:
-    """``fn`` compiled with Numba (nopython, GIL released, NumPy error model).
+    """``fn`` compiled with Numba (nopython, GIL released, NumPy error model:
+    :data:`LEAF_OPTIONS`), without reference counting unless it or a caller on its path
+    :func:`allocates`.
 
     Parameters
     ----------
@@ -47,14 +92,23 @@ def compiled(fn: Callable[..., Any]) -> Any:
     """
     if not isinstance(fn, types.FunctionType):
         raise TypeError(f"not a plain function: {fn!r}")
-    callees = {name: compiled(f) for name, f in _plain_callees(fn).items()}
+    return _compiled(fn, False)
+
+
+@functools.cache
+def _compiled(fn: types.FunctionType, counted: bool) -> Any:
+    """``fn`` compiled with its callees; ``counted``: with Numba's runtime (a caller
+    allocates, and may pass what it built)."""
+    counted = counted or allocates(fn)
+    callees = {name: _compiled(f, counted) for name, f in _plain_callees(fn).items()}
     target = fn
     if callees:
         target = types.FunctionType(fn.__code__, {**fn.__globals__, **callees}, fn.__name__,
                                     fn.__defaults__, fn.__closure__)
         target.__module__ = fn.__module__
         target.__qualname__ = fn.__qualname__
-    return numba.njit(nogil=True, error_model="numpy")(target)
+    options: dict[str, Any] = {**dict(LEAF_OPTIONS), "_nrt": counted}
+    return numba.njit(**options)(target)
 
 
 @functools.cache

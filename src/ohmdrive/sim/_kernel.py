@@ -12,12 +12,13 @@ online.
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 import numba
 import numpy as np
 
-from ohmdrive.compiled import alive, borrowed
+from ohmdrive.compiled import borrowed
 from ohmdrive.reference import N_REFERENCE, R_ACC, R_POS, R_VEL
 from ohmdrive.sensors import N_CHANNELS
 from ohmdrive.sim.layout import (
@@ -93,9 +94,24 @@ if TYPE_CHECKING:  # bound by ohmdrive.sim.compose.kernel before the module runs
     work_size: int = 0
 
 _njit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_F = TypeVar("_F", bound=Callable[..., Any])
 
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _uncounted(inline: str) -> Callable[[_F], _F]:
+    """Numba's decorator, cached, without reference counting (``_nrt`` is not in Numba's
+    type stubs)."""
+    options: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy",
+                               "_nrt": False, "inline": inline}
+    return cast(Callable[[_F], _F], numba.njit(**options))
+
+
+#: The loop and its stage allocate nothing: no reference counting (as the leaves,
+#: :func:`ohmdrive.compiled.compiled`; each count is a call that spills the registers).
+_loop = _uncounted("never")
+_inlined = _uncounted("always")
+
+
+@_inlined
 def stage(t: float, z: Any, dz: Any, run: Any, pm: Any, pc: Any, pr: Any, path: Any,
           speed: Any, act: Any, srows: Any, bias: Any, noise: Any, mem: Any, base: Any,
           delayed: bool, first: bool, held: float, m: Any, ms: Any, ref: Any, nom: Any,
@@ -126,7 +142,7 @@ def stage(t: float, z: Any, dz: Any, run: Any, pm: Any, pc: Any, pr: Any, path: 
     rhs(z, delta, vx, station, pm, dz)
     return v, delta, held
 
-@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+@_inlined
 def record(row: Any, t: float, ref: Any, m: Any, v: float, delta: float, vx: float,
            read: Any, valid: Any, base: Any, bias: Any, nk: Any, z: Any, pm: Any,
            preview: float, nom: Any) -> None:
@@ -153,25 +169,31 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
             speed: Any, act: Any, srows: Any, bias: Any, noise: Any, z0: Any,
             pmon: Any, smon: Any, bounds: Any, slot: int, every: int, traces: Any,
             o: Any) -> int:
-    """One scenario: ``simulate``'s loop with the metrics computed online."""
-    own_z, own_zt = z0.copy(), np.empty(nz)
-    own_k1, own_k2, own_k3, own_k4 = np.zeros(nz), np.zeros(nz), np.zeros(nz), np.zeros(nz)
-    own_m, own_ms = np.empty(N_MEASUREMENT), np.empty(N_MEASUREMENT)
-    own_ref, own_nom, own_nom_t = (np.empty(N_REFERENCE), np.empty(N_NOMINAL),
-                                   np.empty(N_NOMINAL))
-    own_work, own_read = np.empty(max(work_size, 1)), np.empty(N_CHANNELS)
-    own_valid, own_base = np.empty(N_CHANNELS), np.zeros(N_CHANNELS)
-    own_mem = np.full(srows.shape[0], math.nan)
+    """One scenario: ``simulate``'s loop with the metrics computed online (the scratch
+    arrays allocated here, the loop in :func:`integrate`)."""
     lag = int(run[P_LAG])
-    own_ring = np.zeros((lag + 1, N_CHANNELS))  # the true channels of the last lag+1 steps
-    # The loop works on borrowed views (no atomic reference counts at each leaf call); the
-    # arrays themselves stay alive to the end (``alive`` below).
-    z, zt, k1, k2, k3, k4 = (borrowed(own_z), borrowed(own_zt), borrowed(own_k1),
-                             borrowed(own_k2), borrowed(own_k3), borrowed(own_k4))
-    m, ms, ref, nom = borrowed(own_m), borrowed(own_ms), borrowed(own_ref), borrowed(own_nom)
-    nom_t = borrowed(own_nom_t)
-    work, read, valid = borrowed(own_work), borrowed(own_read), borrowed(own_valid)
-    base, mem, ring = borrowed(own_base), borrowed(own_mem), borrowed(own_ring)
+    status: int = integrate(
+        steps, dt, run, pm, pc, pr, path, speed, act, srows, bias, noise, pmon, smon, bounds,
+        slot, every, traces, o, z0.copy(), np.empty(nz), np.zeros(nz), np.zeros(nz),
+        np.zeros(nz), np.zeros(nz), np.empty(N_MEASUREMENT), np.empty(N_MEASUREMENT),
+        np.empty(N_REFERENCE), np.empty(N_NOMINAL), np.empty(N_NOMINAL),
+        np.empty(max(work_size, 1)), np.empty(N_CHANNELS), np.empty(N_CHANNELS),
+        np.zeros(N_CHANNELS),
+        np.full(srows.shape[0], math.nan), np.zeros((lag + 1, N_CHANNELS)))
+    return status
+
+
+@_loop
+def integrate(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: Any,
+              speed: Any, act: Any, srows: Any, bias: Any, noise: Any, pmon: Any,
+              smon: Any, bounds: Any, slot: int, every: int, traces: Any, o: Any, z: Any,
+              zt: Any, k1: Any, k2: Any, k3: Any, k4: Any, m: Any, ms: Any, ref: Any,
+              nom: Any, nom_t: Any, work: Any, read: Any, valid: Any, base: Any, mem: Any,
+              ring: Any) -> int:
+    """The loop of :func:`run_one` on its scratch arrays (``z``: the initial state, then
+    the state; ``ring``: the true channels of the last ``lag + 1`` steps), without
+    Numba's reference counting (it allocates nothing, and the caller holds every array)."""
+    lag = int(run[P_LAG])
     noisy = noise.shape[0] > 1
     settle = run[P_SETTLE] - 1e-12
     t_fault = run[P_FAULT_T] - 1e-12
@@ -281,11 +303,6 @@ def run_one(steps: int, dt: float, run: Any, pm: Any, pc: Any, pr: Any, path: An
         o[O_H] = z[i_h] if i_h >= 0 else math.nan
     o[O_FAIL_T] = fail_t
     monitor_end(pmon, smon, o[O_DIAG:O_DIAG_END])
-    for a in (own_z, own_zt, own_k1, own_k2, own_k3, own_k4, own_m, own_ms, own_ref, own_nom,
-              own_work, own_read, own_valid, own_base, own_mem):
-        alive(a)
-    alive(own_ring)
-    alive(own_nom_t)
     return status
 
 @_njit

@@ -35,7 +35,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from ohmdrive.compiled import compiled, constants_digest, source_digest
+from ohmdrive.compiled import LEAF_OPTIONS, compiled, constants_digest, source_digest
 from ohmdrive.control.base import tracked_values
 from ohmdrive.diagnosis.leaves import no_monitor, no_monitor_end
 from ohmdrive.faults import actuator_rate, actuator_target
@@ -183,14 +183,16 @@ def _bindings(st: Structure) -> dict[str, Any]:
 
 
 def _digest(st: Structure) -> str:
-    """SHA-256 (20 hex digits) of the template, every leaf's source (with its callees')
-    and the structure's sizes: a change of any gives another kernel file."""
+    """SHA-256 (20 hex digits) of the template, every leaf's source (with its callees'),
+    the structure's sizes and the leaves' compile options: a change of any gives another
+    kernel file."""
     h = hashlib.sha256(_TEMPLATE.read_bytes())
     h.update(_template_constants().encode())
     for key, fn in sorted(_leaves(st).items()):
         h.update(key.encode() + source_digest(fn).encode())
     h.update(repr((st.n_plant, st.n_actuator, st.n_controller, st.sensing, st.estimates,
-                   st.theta, st.h, st.work, numba.__version__, sys.version_info[:2])).encode())
+                   st.theta, st.h, st.work, LEAF_OPTIONS, numba.__version__,
+                   sys.version_info[:2])).encode())
     return h.hexdigest()[:20]
 
 
