@@ -173,8 +173,9 @@ def _borrowed(typingctx: Any, array: Any) -> Any:
     decrement, and a leaf call passes and slices several arrays: in the batch kernel's inner
     loop those operations were the hottest instructions (about 10 % of the step once
     removed). A borrowed view (and every slice of it) carries no memory-info pointer, so its
-    counting is a null test.
-    The caller must keep ``array`` itself alive while the view is used (:func:`alive`).
+    counting is a null test (code compiled without Numba's runtime, as the leaves and the
+    kernel's loop, does not count at all: :func:`compiled`).
+    The caller must keep ``array`` itself alive while the view is used.
 
     Parameters
     ----------
@@ -196,26 +197,8 @@ def _borrowed(typingctx: Any, array: Any) -> Any:
     return array(array), codegen
 
 
-def _alive(typingctx: Any, array: Any) -> Any:
-    """Use ``array`` here, so that Numba keeps it alive up to this point (compiled code only).
-
-    Parameters
-    ----------
-    typingctx
-        Numba's typing context (supplied by Numba).
-    array
-        The array's type.
-    """
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return context.get_dummy_value()
-
-    return ntypes.none(array), codegen
-
-
 #: ``borrowed(array)``: a view of ``array`` without a reference to its memory (above).
 borrowed: Any = intrinsic(_borrowed)
-#: ``alive(array)``: keep ``array`` alive up to this point (above).
-alive: Any = intrinsic(_alive)
 
 
 def field_columns(cls: type[Any]) -> dict[str, int]:

@@ -1,8 +1,9 @@
 """The batch kernel's memory: every array it allocates is freed, none per step.
 
-The loop works on borrowed views (:func:`ohmdrive.compiled.borrowed`: no reference counts)
-while :func:`ohmdrive.compiled.alive` keeps their owners to the end; a mistake there
-would leak or free early. Numba's runtime counts its allocations when
+The loop runs without Numba's reference counting on the scratch arrays its caller
+allocates (``integrate`` and ``run_one`` of ``sim/_kernel.py``), on borrowed views
+(:func:`ohmdrive.compiled.borrowed`) of the batch's arrays; a mistake there would leak or
+free early. Numba's runtime counts its allocations when
 ``NUMBA_NRT_STATS=1`` is set before it starts, so the check runs in a fresh process.
 """
 
