@@ -7,7 +7,12 @@ one thread over N scenarios. Times are CPU time of the calling thread (``time.th
 so a busy machine inflates them less than wall time; a step makes four stages, so four calls
 of each leaf (the sensors once per step, the speed profile five times).
 
-Usage: ``python benchmarks/bench_leaves.py [--n N]``.
+Usage: ``python benchmarks/bench_leaves.py [--n N] [--repeat R] [--kernel-only]``
+(``--repeat``: the kernel's time is the best of R timings; ``--kernel-only``: no leaf
+timings). To compare two commits, run this file of one commit against each commit's
+sources (``PYTHONPATH=CHECKOUT/src``, each with its own ``OHMDRIVE_CACHE_DIR``), in
+alternating processes: on a shared machine one process's figure can differ from the
+next's by 30 %.
 """
 
 from __future__ import annotations
@@ -175,14 +180,18 @@ def kernel_ns_per_step(runs: list[Scenario]) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=200, help="scenarios for the kernel timing")
+    parser.add_argument("--repeat", type=int, default=1, help="best of this many kernel timings")
+    parser.add_argument("--kernel-only", action="store_true", help="no leaf timings")
     args = parser.parse_args()
     print(f"load {os.getloadavg()[0]:.1f}; CPU ns of the calling thread")
     for name, runs in (("paper plant, rbf-ftc", paper_runs(args.n, 2.0)),
                        ("realistic setup", realistic_runs(args.n, 2.0))):
-        costs = leaf_costs(runs[0])
-        step = kernel_ns_per_step(runs)
-        total = sum(ns * calls for ns, calls in costs.values())
+        step = min(kernel_ns_per_step(runs) for _ in range(max(args.repeat, 1)))
         print(f"\n{name}: kernel {step:.0f} ns/step ({1e9 / step:.3g} steps/s per thread)")
+        if args.kernel_only:
+            continue
+        costs = leaf_costs(runs[0])
+        total = sum(ns * calls for ns, calls in costs.values())
         print(f"{'leaf':18s} {'ns/call':>8s} {'calls':>6s} {'ns/step':>8s} {'share':>6s}")
         for leaf, (ns, calls) in costs.items():
             print(f"{leaf:18s} {ns:8.1f} {calls:6d} {ns * calls:8.0f} {ns * calls / step:6.0%}")
