@@ -447,12 +447,16 @@ def _speed_plan(task: Task, corridor: Corridor, goal: GoalWindow, s0: float, d0:
                 "m/s^2 (planner.max_lateral_accel; estimated on this path, whose own "
                 "curvature changes with the speed)")
     elif full <= latest:
+        whole = 1.0 / STEER_SHARE
+        if fastest_entry(opts.max_lateral_accel, whole) <= latest:
+            lateral = f"within the lateral-acceleration limit {opts.max_lateral_accel:g} m/s^2"
+        else:
+            lateral = (f"with a lateral-acceleration limit of about {lateral_need(whole):.2f} "
+                       "m/s^2 (estimated on this path)")
         need = (f"with no lateral limit it enters at {shared:.2f} s, at the full steering "
-                f"rate {opts.max_steer_rate:g} rad/s at {full:.2f} s, with a "
-                f"lateral-acceleration limit of about {lateral_need(1.0 / STEER_SHARE):.2f} "
-                f"m/s^2 (estimated on this path): missing capability, steering faster than "
-                f"{STEER_SHARE:g} of the limit (the feedback's reserve), with that lateral "
-                "limit")
+                f"rate {opts.max_steer_rate:g} rad/s at {full:.2f} s, {lateral}: missing "
+                f"capability, steering faster than {STEER_SHARE:g} of the limit (the "
+                "feedback's reserve)")
     else:
         need = (f"even at the full steering rate {opts.max_steer_rate:g} rad/s (CommonRoad's "
                 f"KS bound) and no lateral limit it enters at {full:.2f} s, "
