@@ -25,7 +25,6 @@ Steps (docs/commonroad.md):
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -929,8 +928,7 @@ def _plan_on(task: Task, goal: Goal, lanelets: set[int] | None, oncoming: bool,
             prof, constant = _gap_profile(task, corridor, window, s0, d0, ego_length,
                                           ego_width, opts), False
         plan = _plan_path_at(task, corridor, window, s0, d0, prof, constant, ego_length,
-                             ego_width, opts, oncoming, began, v_top, limits)
-        plan = dataclasses.replace(plan, cruise_resume=resume)
+                             ego_width, opts, oncoming, began, v_top, limits, resume)
         steer = _steer_speed(plan.s, plan.kappa, opts)
         over = (plan.v**2 * np.abs(plan.kappa) > a_lat * (1.0 + CURVATURE_TOL)) | (
             plan.v > steer * (1.0 + CURVATURE_TOL))
@@ -1011,8 +1009,9 @@ def _turning_left(corridor: Corridor, s0: float, length: float, opts: PlanOption
 def _plan_path_at(task: Task, corridor: Corridor, window: GoalWindow, s0: float, d0: float,
                   prof: _Profile, constant: bool, ego_length: float, ego_width: float,
                   opts: PlanOptions, oncoming: bool, began: float, v_top: float,
-                  limits: Longitudinal) -> CRPlan:
-    """The path for one speed profile (obstacles at the times the profile reaches them)."""
+                  limits: Longitudinal, resume: float = math.inf) -> CRPlan:
+    """The path for one speed profile (obstacles at the times the profile reaches them;
+    ``v_top`` and ``resume``: the profile's cruise cap and how far it holds)."""
     st = task.start
     horizon = _horizon(window, prof)
     s_end = float(np.interp(horizon, prof.t, prof.s))
@@ -1060,6 +1059,7 @@ def _plan_path_at(task: Task, corridor: Corridor, window: GoalWindow, s0: float,
                   speed=speed, v=v, t=t, horizon=horizon, constant_speed=constant,
                   peak_lateral_accel=float(np.max(v**2 * np.abs(kappa))),
                   planning_time=time.perf_counter() - began, cruise_cap=v_top,
+                  cruise_resume=resume,
                   longitudinal=limits.name)
 
 
