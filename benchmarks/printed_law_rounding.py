@@ -22,10 +22,9 @@ from ohmdrive.scenario import build_closed_loop, load_scenario
 from ohmdrive.sim import simulate
 
 
-def direct_axis(x: float, lower: float, upper: float, n: int, inv_two_b2: float, out: Any
-                ) -> None:
+def direct_axis(x: float, lower: float, upper: float, step: float, n: int,
+                inv_two_b2: float, ratio: float, out: Any) -> None:
     """``rbf_axis`` with one exponential per centre (no recurrence)."""
-    step = (upper - lower) / (n - 1) if n > 1 else 0.0
     for i in range(n):
         c = upper if i == n - 1 else lower + i * step
         if n == 1:

@@ -101,8 +101,8 @@ def _grid(lower: float, upper: float, points: int, width: float, dim: int
 _RBF_TINY = 1e-100
 
 
-def rbf_axis(x: float, lower: float, upper: float, n: int, inv_two_b2: float, out: Any
-             ) -> None:
+def rbf_axis(x: float, lower: float, upper: float, step: float, n: int, inv_two_b2: float,
+             ratio: float, out: Any) -> None:
     """``out[i] = exp(-(x - c_i)^2 / (2 b^2))``, centres ``c = linspace(lower, upper, n)``
     (scalar kernel).
 
@@ -110,7 +110,8 @@ def rbf_axis(x: float, lower: float, upper: float, n: int, inv_two_b2: float, ou
     so a 7 x 7 layer needs 2 x 7 one-dimensional factors instead of 49 exponentials. The
     factors follow a recurrence from the middle centre ``m``: ``g_{i+1} = g_i q_i`` with
     ``q_{i+1} = q_i K``, ``K = exp(-2 s^2 / (2 b^2))`` (and the mirror image downwards, whose
-    first ratio is K over the upward one), so one axis costs 3 exponentials whatever ``n``.
+    first ratio is K over the upward one), so one axis costs 2 exponentials whatever ``n``
+    (``s`` and ``K`` are constants of the grid: :func:`rbf_grid_constants`).
     Far from the grid (anchor below 1e-100) it falls back to direct evaluation. Checked
     against :meth:`RBFNetwork.activations` by the tests.
 
@@ -122,10 +123,14 @@ def rbf_axis(x: float, lower: float, upper: float, n: int, inv_two_b2: float, ou
         First centre.
     upper
         Last centre.
+    step
+        Spacing of the centres ``s = (upper - lower) / (n - 1)`` (any value when ``n = 1``).
     n
         Number of centres.
     inv_two_b2
         ``1 / (2 b^2)``.
+    ratio
+        ``K = exp(-2 s^2 / (2 b^2))``.
     out
         The ``n`` factors.
     """
@@ -133,12 +138,11 @@ def rbf_axis(x: float, lower: float, upper: float, n: int, inv_two_b2: float, ou
         d = x - 0.5 * (lower + upper)
         out[0] = math.exp(-(d * d) * inv_two_b2)
         return
-    step = (upper - lower) / (n - 1)
     mid = n // 2
     dm = x - (lower + mid * step)
     g_mid = math.exp(-(dm * dm) * inv_two_b2)
     if g_mid > _RBF_TINY:
-        k = math.exp(-2.0 * step * step * inv_two_b2)
+        k = ratio
         out[mid] = g_mid
         q0 = math.exp(step * (2.0 * dm - step) * inv_two_b2)
         q = q0
@@ -158,3 +162,25 @@ def rbf_axis(x: float, lower: float, upper: float, n: int, inv_two_b2: float, ou
             c = upper if i == n - 1 else lower + i * step
             d = x - c
             out[i] = math.exp(-(d * d) * inv_two_b2)
+
+
+def rbf_grid_constants(lower: float, upper: float, n: int, width: float
+                       ) -> tuple[float, float, float]:
+    """``(s, 1 / (2 b^2), K)`` of :func:`rbf_axis` for ``n`` centres from ``lower`` to
+    ``upper`` of width ``b``: constants of a grid, computed once (the same operations as
+    per call, so the same numbers).
+
+    Parameters
+    ----------
+    lower
+        First centre.
+    upper
+        Last centre.
+    n
+        Number of centres.
+    width
+        Width ``b`` of every centre.
+    """
+    step = (upper - lower) / (n - 1) if n > 1 else 0.0
+    inv_two_b2 = 1.0 / (2.0 * width * width)
+    return step, inv_two_b2, math.exp(-2.0 * step * step * inv_two_b2)

@@ -15,7 +15,7 @@ import pytest
 
 from ohmdrive.errors import ScenarioError
 from ohmdrive.metrics import METRIC_NAMES, compute_metrics
-from ohmdrive.rbf import RBFNetwork, rbf_axis
+from ohmdrive.rbf import RBFNetwork, rbf_axis, rbf_grid_constants
 from ohmdrive.report import scenario_path
 from ohmdrive.scenario import Scenario, build_closed_loop, load_scenario
 from ohmdrive.sim import SimulationResult, simulate
@@ -123,9 +123,9 @@ def test_decimated_trace_keeps_every_nth_sample() -> None:
 def test_separable_rbf_equals_the_network(x: float) -> None:
     net = RBFNetwork.grid(-6.0, 6.0, 7, 2.0)
     g = np.empty(7)
-    rbf_axis(x, -6.0, 6.0, 7, 1.0 / (2.0 * 2.0**2), g)
+    rbf_axis(x, -6.0, 6.0, 2.0, 7, *rbf_grid_constants(-6.0, 6.0, 7, 2.0)[1:], g)
     gr = np.empty(7)
-    rbf_axis(0.3, -6.0, 6.0, 7, 1.0 / 8.0, gr)
+    rbf_axis(0.3, -6.0, 6.0, 2.0, 7, 1.0 / 8.0, math.exp(-1.0), gr)
     h = np.outer(g, gr).ravel()
     expected = net.activations(np.array([x, 0.3]))
     np.testing.assert_allclose(h, expected, rtol=1e-12, atol=1e-300)
@@ -136,7 +136,8 @@ def test_rbf_axis_other_grids() -> None:
         net = RBFNetwork.grid(lo, hi, n, b, dim=1)
         for x in (-4.0, 0.2, 2.5):
             g = np.empty(n)
-            rbf_axis(x, lo, hi, n, 1.0 / (2.0 * b * b), g)
+            rbf_axis(x, lo, hi, *rbf_grid_constants(lo, hi, n, b)[:1], n,
+                     *rbf_grid_constants(lo, hi, n, b)[1:], g)
             np.testing.assert_allclose(g, net.activations(np.array([x])), rtol=1e-12)
 
 

@@ -67,6 +67,12 @@ class Controller(ABC):
     #: Names of the states the batch runner's ``estimates`` failure check bounds.
     estimate_states: ClassVar[tuple[str, ...]] = ()
 
+    @property
+    def leaf(self) -> ControllerLaw | None:
+        """The leaf both runners compile: :attr:`law`, or a copy of it specialised for this
+        instance (a structural size as a compile-time constant)."""
+        return type(self).law
+
     def packed(self) -> FloatArray:
         """The parameters of :attr:`law` (empty by default)."""
         return np.zeros(0)
@@ -401,7 +407,7 @@ def evaluate_law(controller: Controller, t: float, z: FloatArray, m: Measurement
     yaw_nominal
         Nominal model of the yaw channel (None: zeros).
     """
-    law = type(controller).law
+    law = controller.leaf
     if law is None:
         raise TypeError(f"{controller.kind!r} has no compiled law")
     nom = np.zeros(N_NOMINAL)

@@ -38,7 +38,9 @@ and the estimates wind up (paper-notes section 3). Two remedies, selectable:
 
 from __future__ import annotations
 
+import functools
 import math
+import types
 from dataclasses import dataclass, fields
 from typing import Any
 
@@ -47,6 +49,7 @@ import numpy as np
 from ohmdrive.compiled import field_columns, field_values
 from ohmdrive.control.base import (
     Controller,
+    ControllerLaw,
     FloatArray,
     NominalDrift,
     check_preview_time,
@@ -57,7 +60,7 @@ from ohmdrive.control.base import (
 )
 from ohmdrive.errors import ScenarioError, require_positive
 from ohmdrive.faults import SteeringLimits, actuator_rate, actuator_target
-from ohmdrive.rbf import RBFNetwork, rbf_axis
+from ohmdrive.rbf import RBFNetwork, rbf_axis, rbf_grid_constants
 from ohmdrive.reference import ReferenceSample
 from ohmdrive.vehicle.base import M_R, Measurement
 
@@ -247,6 +250,8 @@ class RBFFTCParams:
         Projection bounds and initial value of ``theta^`` [m/(s^2 rad)].
     rbf_lower, rbf_upper, rbf_points, rbf_width : float
         The RBF grid (``rbf_points`` centres per input).
+    rbf_step, rbf_inv_two_b2, rbf_ratio : float
+        Its constants (:func:`~ohmdrive.rbf.rbf_grid_constants`).
     sigma : float
         Leakage of the sigma-modification (0: off).
     aux : float
@@ -275,6 +280,9 @@ class RBFFTCParams:
     rbf_upper: float
     rbf_points: float
     rbf_width: float
+    rbf_step: float
+    rbf_inv_two_b2: float
+    rbf_ratio: float
     sigma: float
     aux: float
     aux_gain: float
@@ -287,9 +295,16 @@ class RBFFTCParams:
 
 
 _C = field_columns(RBFFTCParams)
-(C_K1, C_K2, C_R1, C_R2, C_R3, C_THMIN, C_THMAX, C_TH0, C_LO, C_HI, C_PTS, C_WIDTH, C_SIGMA,
- C_AUX, C_AUXGAIN, C_SMAX, C_RMAX, C_BW, C_NOMINAL, C_PREVIEW, C_PRINTED) = (
-    _C[f.name] for f in fields(RBFFTCParams))
+(C_K1, C_K2, C_R1, C_R2, C_R3, C_THMIN, C_THMAX, C_TH0, C_LO, C_HI, C_PTS, C_WIDTH, C_STEP,
+ C_INV, C_RATIO, C_SIGMA, C_AUX, C_AUXGAIN, C_SMAX, C_RMAX, C_BW, C_NOMINAL, C_PREVIEW,
+ C_PRINTED) = (_C[f.name] for f in fields(RBFFTCParams))
+
+#: The grid size of the compiled law: 0 reads it from the packed parameters. The leaf both
+#: runners run (:attr:`RBFFaultTolerantController.leaf`) is a copy with it set, so that
+#: Numba unrolls the ``n x n`` loops (the same operations in the same order: the same
+#: numbers, about a quarter less time per call with the grid constants packed:
+#: ``benchmarks/bench_leaves.py``).
+RBF_POINTS = 0
 
 
 def rbf_ftc_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, path: Any,
@@ -328,14 +343,14 @@ def rbf_ftc_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, p
     e1, e2, nu = error_values(pos, vel, rp, rv, ra, p[C_K1], p[C_K2])
     if p[C_NOMINAL] != 0.0:
         nu = nu - f1
-    n = int(p[C_PTS])
+    n = RBF_POINTS if RBF_POINTS > 0 else int(p[C_PTS])
     iw = ic + 2
     nw = n * n
     gx = work[:n]
     gy = work[n:2 * n]
-    inv = 1.0 / (2.0 * p[C_WIDTH] * p[C_WIDTH])
-    rbf_axis(vel, p[C_LO], p[C_HI], n, inv, gx)  # eq. (8) on the inputs [x2, r]
-    rbf_axis(m[M_R], p[C_LO], p[C_HI], n, inv, gy)
+    lo, hi, step, inv, ratio = p[C_LO], p[C_HI], p[C_STEP], p[C_INV], p[C_RATIO]
+    rbf_axis(vel, lo, hi, step, n, inv, ratio, gx)  # eq. (8) on the inputs [x2, r]
+    rbf_axis(m[M_R], lo, hi, step, n, inv, ratio, gy)
     w_dot_h = 0.0
     for i in range(n):
         row = 0.0
@@ -373,6 +388,26 @@ def rbf_ftc_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, p
         theta_hat = min(max(theta_raw, tmin), tmax)
         dz[iw + nw + 1] = -p[C_AUXGAIN] * xi + theta_hat * (d_model - v)
     return v
+
+
+@functools.cache
+def grid_law(law: ControllerLaw, points: int) -> ControllerLaw:
+    """A copy of the compiled law ``law`` (:func:`rbf_ftc_law`, or a variant of it) with
+    :data:`RBF_POINTS` bound to ``points``.
+
+    Parameters
+    ----------
+    law
+        The law (a plain function reading the global ``RBF_POINTS``).
+    points
+        Centres per input of the RBF grid.
+    """
+    if not isinstance(law, types.FunctionType):
+        raise TypeError(f"not a plain function: {law!r}")
+    copy = types.FunctionType(law.__code__, {**law.__globals__, "RBF_POINTS": points},
+                              law.__name__, law.__defaults__, law.__closure__)
+    copy.__module__, copy.__qualname__ = law.__module__, law.__qualname__
+    return copy
 
 
 class RBFFaultTolerantController(Controller):
@@ -455,6 +490,12 @@ class RBFFaultTolerantController(Controller):
                             self.yaw_nominal)
 
     @property
+    def leaf(self) -> ControllerLaw | None:
+        """:attr:`law` with this grid size as a compile-time constant (:data:`RBF_POINTS`)."""
+        law = type(self).law
+        return None if law is None else grid_law(law, self.gains.rbf_points)
+
+    @property
     def work_size(self) -> int:
         """The two axes of RBF factors (:func:`~ohmdrive.rbf.rbf_axis`)."""
         return 2 * self.gains.rbf_points
@@ -466,6 +507,7 @@ class RBFFaultTolerantController(Controller):
         return np.array(field_values(RBFFTCParams(
             g.k1, g.k2, g.r1, g.r2, g.r3, self.theta_min, self.theta_max, self.theta0,
             g.rbf_lower, g.rbf_upper, float(g.rbf_points), g.rbf_width,
+            *rbf_grid_constants(g.rbf_lower, g.rbf_upper, g.rbf_points, g.rbf_width),
             g.sigma if g.uses_sigma else 0.0, float(self.aux), g.aux_gain,
             lim.steer_max if lim else nan, lim.rate_max if lim else nan,
             lim.bandwidth if lim else nan, float(self.nominal is not None), g.preview_time,

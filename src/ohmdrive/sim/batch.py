@@ -231,7 +231,7 @@ def _pack(s: Scenario, after_fault: float | None = None,
     onset); ``detectors``: the monitor's extra configurations."""
     loop = build_closed_loop(s)
     ctrl = loop.controller
-    law = type(ctrl).law
+    law = ctrl.leaf
     if law is None:
         raise _refuse(s, "controller.kind", f"{s.controller!r} solves a QP (OSQP) at each "
                       "sample and has no compiled law: run it with `ohmdrive simulate`")
