@@ -97,8 +97,10 @@ def test_compiled_leaf_equals_the_oracle() -> None:
 
 
 @cache
-def realistic(vx: float, fault: tuple[tuple[str, Any], ...] | None) -> Run:
-    over: dict[str, Any] = {"vehicle.vx": vx, "sensors.seed": 11}
+def realistic(vx: float, fault: tuple[tuple[str, Any], ...] | None,
+              duration: float = 10.0) -> Run:
+    over: dict[str, Any] = {"vehicle.vx": vx, "sensors.seed": 11,
+                            "simulation.duration": duration}
     if fault is not None:
         over["faults"] = [dict(fault)]
     return run_scenario(_scenario(over))
@@ -126,6 +128,8 @@ def test_fault_free_run_raises_no_adaptive_alarm() -> None:
 
 
 BIAS = (("kind", "actuator"), ("t", 5.0), ("d", 0.05))
+#: Long enough for the detection (about 5.1 s) and the isolation window after it.
+BIAS_RUN = 7.0
 
 
 def test_a_steering_bias_fires_it() -> None:
@@ -139,14 +143,15 @@ def test_a_steering_bias_fires_it() -> None:
     starts at half, ``theta0_ratio``); measured: it fires at 5.144 s, the bank at 5.084 s.
     The bank sees the bias too (it enters every filter through the input), so the label is
     ``actuator``; the adaptive residual confirms it within the window."""
-    r = realistic(22.0, BIAS)
+    r = realistic(22.0, BIAS, BIAS_RUN)
     res = r.result
     diag = r.metrics["diagnosis"]
     assert diag["isolated"] == "actuator"  # type: ignore[index]
     assert diag["false_alarms"] == 0  # type: ignore[index]
     hit = res.t[res["alarm_adaptive"] > 0]
     assert hit.size > 0 and 5.0 < hit[0] < 6.0
-    s = _scenario({"vehicle.vx": 22.0, "sensors.seed": 11, "faults": [dict(BIAS)]})
+    s = _scenario({"vehicle.vx": 22.0, "sensors.seed": 11, "faults": [dict(BIAS)],
+                   "simulation.duration": BIAS_RUN})
     # batch = single run
     b = simulate_batch([s], threads=1)
     assert b.isolated()[0] == "actuator"
