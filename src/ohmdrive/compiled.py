@@ -14,6 +14,7 @@ import dataclasses
 import functools
 import hashlib
 import inspect
+import operator
 import textwrap
 import types
 from collections.abc import Callable
@@ -163,7 +164,18 @@ def field_values(obj: Any) -> tuple[Any, ...]:
     obj
         A dataclass instance whose fields are numbers.
     """
-    return tuple(getattr(obj, f.name) for f in dataclasses.fields(obj))
+    cls: type = type(obj)
+    return _fields_of(cls)(obj)
+
+
+@functools.lru_cache(maxsize=256)
+def _fields_of(cls: type) -> Callable[[Any], tuple[Any, ...]]:
+    """A function giving the fields of an instance of the dataclass ``cls`` as a tuple (the
+    field names looked up once per class, not at every call)."""
+    names = tuple(f.name for f in dataclasses.fields(cls))
+    if len(names) < 2:
+        return lambda obj: tuple(getattr(obj, name) for name in names)
+    return operator.attrgetter(*names)  # a tuple for two names or more
 
 
 def _borrowed(typingctx: Any, array: Any) -> Any:

@@ -39,7 +39,9 @@ class RBFNetwork:
             raise ScenarioError("every width must be finite and > 0", key="rbf_width")
         object.__setattr__(self, "centers", c)
         object.__setattr__(self, "widths", b)
-        object.__setattr__(self, "_inv_two_b2", 1.0 / (2.0 * b**2))
+        inv = 1.0 / (2.0 * b**2)
+        inv.flags.writeable = False
+        object.__setattr__(self, "_inv_two_b2", inv)
 
     @property
     def size(self) -> int:

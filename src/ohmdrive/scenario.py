@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
+from numpy.typing import NDArray
 
 from ohmdrive.control import Controller, OpenLoopController
 from ohmdrive.control.context import ControllerContext
@@ -664,6 +665,18 @@ def build_closed_loop(s: Scenario) -> ClosedLoop:
     s
         The scenario.
     """
+    return build_closed_loop_with_state(s)[0]
+
+
+def build_closed_loop_with_state(s: Scenario) -> tuple[ClosedLoop, NDArray[np.float64]]:
+    """:func:`build_closed_loop` and the loop's augmented initial state
+    (:meth:`~ohmdrive.sim.ClosedLoop.initial_state`, computed once: it validates the loop).
+
+    Parameters
+    ----------
+    s
+        The scenario.
+    """
     model = build_model(s.model, s.params, s.tyres)
     actuator = Actuator(faults=tuple(f for f in s.all_faults
                                      if isinstance(f, ActuatorFaultKind)), limits=s.limits)
@@ -682,6 +695,6 @@ def build_closed_loop(s: Scenario) -> ClosedLoop:
     loop = ClosedLoop(model=model, actuator=actuator, controller=controller,
                       reference=reference, speed=s.speed, start=s.start, sensors=s.sensors,
                       sensor_faults=tuple(f for f in s.faults if isinstance(f, SensorFaultKind)))
-    loop.initial_state()  # an unreachable initial state is an input error: raise it now
-    return with_monitor(s, loop)  # [diagnosis] reconfigure: the online monitor
+    z0 = loop.initial_state()  # an unreachable initial state is an input error: raise it now
+    return with_monitor(s, loop), z0  # [diagnosis] reconfigure: the online monitor
 

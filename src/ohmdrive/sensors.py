@@ -134,6 +134,81 @@ def sensed_channels(base: Any, bias: Any, noise: Any, t: float, rows: Any, memor
         valid[ch] = 1.0 if ok else 0.0
 
 
+def draw_noise(sensors: Sensors, out: NDArray[np.float64]) -> None:
+    """Fill ``out`` (shape (steps + 1, 4), C-contiguous) with the noise of each step: a
+    standard normal per channel from ``sensors.seed``'s generator, times the channel's
+    standard deviation (what :class:`SensorSampler` and the batch runner both draw).
+
+    Parameters
+    ----------
+    sensors
+        The sensors.
+    out
+        Where to draw, one row per step (``t = 0`` included).
+    """
+    std = np.array([getattr(sensors, c).std for c in CHANNELS])
+    np.random.default_rng(sensors.seed).standard_normal(out=out)
+    out *= std
+
+
+def noisy(sensors: Sensors | None) -> bool:
+    """Whether the sensors add noise on some channel (a standard deviation > 0).
+
+    Parameters
+    ----------
+    sensors
+        The sensors (None: ideal).
+    """
+    return sensors is not None and any(getattr(sensors, c).std > 0 for c in CHANNELS)
+
+
+def sensor_bias(sensors: Sensors | None) -> NDArray[np.float64]:
+    """The constant bias of each channel (:data:`CHANNELS` order).
+
+    Parameters
+    ----------
+    sensors
+        The sensors (None: ideal).
+    """
+    sensors = sensors or Sensors()
+    return np.array([getattr(sensors, c).bias for c in CHANNELS])
+
+
+def sensor_lag(sensors: Sensors | None, dt: float) -> int:
+    """The sensors' delay in whole steps of ``dt``.
+
+    Parameters
+    ----------
+    sensors
+        The sensors (None: ideal).
+    dt
+        Step [s].
+    """
+    return round((sensors or Sensors()).delay / dt)
+
+
+def sensor_fault_rows(faults: tuple[SensorFaultKind, ...]) -> NDArray[np.float64]:
+    """The packed :class:`~ohmdrive.faults.effect.SensorEffect` rows of ``faults``.
+
+    Parameters
+    ----------
+    faults
+        The sensor faults of a run.
+    """
+    return pack([f.effect().row() for f in faults], N_SENSOR_COLUMNS)
+
+
+def faulted_channels(faults: tuple[SensorFaultKind, ...]) -> tuple[int, ...]:
+    """The channels some of ``faults`` act on, sorted.
+
+    Parameters
+    ----------
+    faults
+        The sensor faults of a run.
+    """
+    return tuple(sorted({f.channel for f in faults}))
+
+
 class SensorSampler:
     """Applies :class:`Sensors` and the sensor faults along one simulation of ``steps``
     steps of ``dt``.
@@ -157,17 +232,15 @@ class SensorSampler:
 
     def __init__(self, sensors: Sensors | None, steps: int, dt: float,
                  faults: tuple[SensorFaultKind, ...] = ()) -> None:
-        sensors = sensors or Sensors()
-        rng = np.random.default_rng(sensors.seed)
-        std = np.array([getattr(sensors, c).std for c in CHANNELS])
-        self.bias = np.array([getattr(sensors, c).bias for c in CHANNELS])
-        self.noise: NDArray[np.float64] = rng.standard_normal((steps + 1, 4)) * std
-        self.lag = round(sensors.delay / dt)
+        self.bias = sensor_bias(sensors)
+        self.noise: NDArray[np.float64] = np.empty((steps + 1, N_CHANNELS))
+        draw_noise(sensors or Sensors(), self.noise)
+        self.lag = sensor_lag(sensors, dt)
         self.history = np.zeros((steps + 1, 4))
         self.k = 0
-        self.rows = pack([f.effect().row() for f in faults], N_SENSOR_COLUMNS)
+        self.rows = sensor_fault_rows(faults)
         self.memory = np.full(len(faults), np.nan)
-        self.channels = tuple(sorted({f.channel for f in faults}))
+        self.channels = faulted_channels(faults)
         self.fault_error = np.full((steps + 1, 4), np.nan)
         self.valid = np.full((steps + 1, 4), np.nan)
 

@@ -38,6 +38,7 @@ and the estimates wind up (paper-notes section 3). Two remedies, selectable:
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields
 from typing import Any
@@ -375,6 +376,21 @@ def rbf_ftc_law(t: float, z: Any, ic: int, m: Any, ref: Any, nom: Any, p: Any, p
     return v
 
 
+@functools.lru_cache(maxsize=16)
+def _network(lower: float, upper: float, points: int, width: float) -> RBFNetwork:
+    """The RBF layer of :meth:`RBFFTCGains.network`, built once per grid (a network is
+    immutable: frozen, its arrays read-only), so every controller of those gains shares it."""
+    return RBFNetwork.grid(lower, upper, points, width)
+
+
+@functools.lru_cache(maxsize=16)
+def _state_names(n_w: int, aux: bool) -> tuple[str, ...]:
+    """The controller's state names: ``theta_hat``, ``h_hat``, the weights ``w0 ..``, then
+    the auxiliary system's ``delta_model`` and ``xi`` if it is on."""
+    return ("theta_hat", "h_hat", *(f"w{j}" for j in range(n_w)),
+            *(("delta_model", "xi") if aux else ()))
+
+
 class RBFFaultTolerantController(Controller):
     """Adaptive RBF backstepping that estimates ``theta_f``, ``h_f`` and the RBF weights.
 
@@ -410,16 +426,15 @@ class RBFFaultTolerantController(Controller):
         self.yaw_nominal = yaw_nominal
         self.gains = gains
         self.preview_time = gains.preview_time
-        self.net = gains.network()
+        self.net = _network(gains.rbf_lower, gains.rbf_upper, gains.rbf_points,
+                            gains.rbf_width)
         self.theta_min = gains.theta_min_ratio * g1_nominal
         self.theta_max = gains.theta_max_ratio * g1_nominal
         self.theta0 = gains.theta0_ratio * g1_nominal
         self.actuator = actuator if gains.uses_auxiliary else None
         self.aux = self.actuator is not None
-        aux_names = ("delta_model", "xi") if self.aux else ()
         self.n_w = self.net.size
-        self.state_names = ("theta_hat", "h_hat", *(f"w{j}" for j in range(self.n_w)),
-                            *aux_names)
+        self.state_names = _state_names(self.n_w, self.aux)
 
     def initial_state(self) -> FloatArray:
         z = np.zeros(len(self.state_names))

@@ -144,6 +144,8 @@ def pack(rows: list[tuple[float, ...]] | tuple[tuple[float, ...], ...], n_column
         Row used to pad up to ``n_rows``.
     """
     n = len(rows) if n_rows is None else n_rows
+    if n == len(rows) and all(len(r) == n_columns for r in rows):
+        return np.array(rows, dtype=np.float64).reshape(n, n_columns)  # nothing to pad
     out = np.empty((n, n_columns))
     for i in range(n):
         out[i] = rows[i] if i < len(rows) else (pad if pad is not None else np.nan)

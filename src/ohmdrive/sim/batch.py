@@ -49,8 +49,17 @@ from ohmdrive.diagnosis.run import plant_of, speed_range
 from ohmdrive.errors import ScenarioError
 from ohmdrive.faults.effect import INACTIVE_ACTUATOR_ROW, INACTIVE_SENSOR_ROW, N_SENSOR_COLUMNS
 from ohmdrive.reference import PathReference
-from ohmdrive.scenario import Scenario, build_closed_loop
-from ohmdrive.sensors import N_CHANNELS, SensorSampler
+from ohmdrive.scenario import Scenario, build_closed_loop_with_state
+from ohmdrive.sensors import (
+    N_CHANNELS,
+    Sensors,
+    draw_noise,
+    faulted_channels,
+    noisy,
+    sensor_bias,
+    sensor_fault_rows,
+    sensor_lag,
+)
 from ohmdrive.sim import compose as C
 from ohmdrive.sim import layout as L
 from ohmdrive.sim.result import SimulationResult
@@ -184,9 +193,10 @@ class _Packed:
     steps: int
     dt: float
     state_names: tuple[str, ...]
-    arrays: dict[str, FloatArray]  # the per-scenario rows, by kernel argument
+    arrays: dict[str, FloatArray]  # the per-scenario rows, by kernel argument but "noise"
     loop: ClosedLoop
     channels: tuple[int, ...] | None  # the sensor-faulted channels (None: ideal sensors)
+    noise: Sensors | None  # whose noise to draw when stacked (None: no noise)
 
 
 _ARGUMENTS = ("run", "pm", "pc", "pr", "path", "speed", "act", "srows", "bias", "noise", "z0",
@@ -229,7 +239,7 @@ def _pack(s: Scenario, after_fault: float | None = None,
     """Kernel structure and per-scenario arrays of one scenario (refusing what it cannot
     run); ``after_fault``: start of the after-fault metrics (default: the first fault's
     onset); ``detectors``: the monitor's extra configurations."""
-    loop = build_closed_loop(s)
+    loop, z0 = build_closed_loop_with_state(s)
     ctrl = loop.controller
     law = type(ctrl).law
     if law is None:
@@ -237,12 +247,9 @@ def _pack(s: Scenario, after_fault: float | None = None,
                       "sample and has no compiled law: run it with `ohmdrive simulate`")
     names = loop.state_names
     n_plant, n_act = len(loop.model.state_names), len(loop.actuator.state_names)
-    sampler = None
     sensors = loop.sensors
     sensing = not ((sensors is None or sensors.ideal) and not loop.sensor_faults)
     steps = check_grid(s.duration, s.dt)
-    if sensing:
-        sampler = SensorSampler(sensors, steps, s.dt, loop.sensor_faults)
     ic = n_plant + n_act
     estimates = _matching(tuple(names), ic, tuple(ctrl.estimate_states))
     structure = C.Structure(
@@ -264,20 +271,20 @@ def _pack(s: Scenario, after_fault: float | None = None,
                       steer_max=lim.steer_max if lim else math.inf,
                       rate_max=lim.rate_max if lim else math.inf,
                       bandwidth=lim.bandwidth if lim else 0.0,
-                      lag=float(sampler.lag if sampler else 0),
+                      lag=float(sensor_lag(sensors, s.dt) if sensing else 0),
                       preview_time=ctrl.preview_time)
-    noisy = sampler is not None and bool(np.any(sampler.noise))
     arrays = {
         "run": np.array(field_values(run)), "pm": loop.model.packed(), "pc": ctrl.packed(),
         "pr": np.zeros(0) if loop.reference is None else loop.reference.packed(),
         "path": _path(s, loop), "speed": loop.speed.packed,
         "act": loop.actuator.rows,
-        "srows": sampler.rows if sampler else np.zeros((0, N_SENSOR_COLUMNS)),
-        "bias": sampler.bias if sampler else np.zeros(N_CHANNELS),
-        "noise": sampler.noise if noisy and sampler else np.zeros((1, N_CHANNELS)),
-        "z0": loop.initial_state(), "pmon": pmon, "smon": smon}
+        "srows": (sensor_fault_rows(loop.sensor_faults) if sensing
+                  else np.zeros((0, N_SENSOR_COLUMNS))),
+        "bias": sensor_bias(sensors) if sensing else np.zeros(N_CHANNELS),
+        "z0": z0, "pmon": pmon, "smon": smon}
     return _Packed(structure, steps, s.dt, names, arrays, loop,
-                   sampler.channels if sampler else None)
+                   faulted_channels(loop.sensor_faults) if sensing else None,
+                   sensors if sensing and noisy(sensors) else None)
 
 
 @functools.lru_cache(maxsize=64)
@@ -309,6 +316,9 @@ def check_batchable(scenario: Scenario) -> None:
 
 def _stack(rows: list[FloatArray], pad: tuple[float, ...] | float = 0.0) -> FloatArray:
     """Per-scenario arrays stacked along a new first axis, padded to the longest."""
+    first = rows[0].shape
+    if all(r.shape == first for r in rows) and (len(first) == 1 or first[0] > 0):
+        return np.stack(rows, dtype=np.float64)  # nothing to pad: one copy
     shape = tuple(max(r.shape[d] for r in rows) for d in range(rows[0].ndim))
     if rows[0].ndim == 2:
         shape = (max(shape[0], 1), shape[1])
@@ -318,6 +328,28 @@ def _stack(rows: list[FloatArray], pad: tuple[float, ...] | float = 0.0) -> Floa
         index: tuple[int | slice, ...] = (i, *(slice(0, n) for n in r.shape))
         out[index] = r
     return np.ascontiguousarray(out)
+
+
+def _noise(sensors: list[Sensors | None], steps: int) -> FloatArray:
+    """The stacked noise rows of a group, drawn in place (:func:`ohmdrive.sensors.draw_noise`,
+    as ``simulate``'s :class:`~ohmdrive.sensors.SensorSampler` draws them); zero for a run
+    without noise, and one row of zeros if no run has any."""
+    out = np.zeros((len(sensors), steps + 1 if any(sensors) else 1, N_CHANNELS))
+    for i, sens in enumerate(sensors):
+        if sens is not None:
+            draw_noise(sens, out[i])
+    return out
+
+
+def _stack_group(packed: list[_Packed], idx: list[int], steps: int) -> dict[str, FloatArray]:
+    """The kernel arguments of the scenarios ``idx`` (of one structure and grid), stacked;
+    their per-scenario arrays are released."""
+    args = {name: (_noise([packed[i].noise for i in idx], steps) if name == "noise" else
+                   _stack([packed[i].arrays[name] for i in idx], _PADS.get(name, 0.0)))
+            for name in _ARGUMENTS}
+    for i in idx:  # stacked: the per-scenario copies are no longer needed
+        packed[i].arrays.clear()
+    return args
 
 
 def default_threads() -> int:
@@ -499,10 +531,7 @@ def _submit(pool: ThreadPoolExecutor, key: tuple[C.Structure, int, float], idx: 
             n_threads: int) -> _Group:
     """Stack one group's arrays and queue its blocks on the pool."""
     structure, steps, dt = key
-    args = {name: _stack([packed[i].arrays[name] for i in idx], _PADS.get(name, 0.0))
-            for name in _ARGUMENTS}
-    for i in idx:  # stacked: the per-scenario copies are no longer needed
-        packed[i].arrays.clear()
+    args = _stack_group(packed, idx, steps)
     members = set(idx)
     traced = [i for i in wanted if i in members]
     slots = np.full(len(idx), -1, np.int64)
