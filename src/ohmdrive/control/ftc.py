@@ -476,12 +476,20 @@ class RBFFaultTolerantController(Controller):
 
     def packed(self) -> FloatArray:
         """The :class:`RBFFTCParams` of these gains, bounds and actuator model."""
-        g, lim = self.gains, self.actuator
-        nan = math.nan
-        return np.array(field_values(RBFFTCParams(
-            g.k1, g.k2, g.r1, g.r2, g.r3, self.theta_min, self.theta_max, self.theta0,
-            g.rbf_lower, g.rbf_upper, float(g.rbf_points), g.rbf_width,
-            g.sigma if g.uses_sigma else 0.0, float(self.aux), g.aux_gain,
-            lim.steer_max if lim else nan, lim.rate_max if lim else nan,
-            lim.bandwidth if lim else nan, float(self.nominal is not None), g.preview_time,
-            float(g.law == "printed"))), dtype=np.float64)
+        return np.array(_packed_row(self.gains, self.theta_min, self.theta_max, self.theta0,
+                                    self.actuator, self.nominal is not None), dtype=np.float64)
+
+
+@functools.lru_cache(maxsize=64)
+def _packed_row(g: RBFFTCGains, theta_min: float, theta_max: float, theta0: float,
+                lim: SteeringLimits | None, nominal: bool) -> tuple[float, ...]:
+    """The :class:`RBFFTCParams` columns of :meth:`RBFFaultTolerantController.packed` (built
+    once per distinct controller: a batch's thousands of runs share a few)."""
+    nan = math.nan
+    return field_values(RBFFTCParams(
+        g.k1, g.k2, g.r1, g.r2, g.r3, theta_min, theta_max, theta0,
+        g.rbf_lower, g.rbf_upper, float(g.rbf_points), g.rbf_width,
+        g.sigma if g.uses_sigma else 0.0, float(lim is not None), g.aux_gain,
+        lim.steer_max if lim else nan, lim.rate_max if lim else nan,
+        lim.bandwidth if lim else nan, float(nominal), g.preview_time,
+        float(g.law == "printed")))
