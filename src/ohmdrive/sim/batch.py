@@ -334,7 +334,8 @@ def _noise(sensors: list[Sensors | None], steps: int) -> FloatArray:
     """The stacked noise rows of a group, drawn in place (:func:`ohmdrive.sensors.draw_noise`,
     as ``simulate``'s :class:`~ohmdrive.sensors.SensorSampler` draws them); zero for a run
     without noise, and one row of zeros if no run has any."""
-    out = np.zeros((len(sensors), steps + 1 if any(sensors) else 1, N_CHANNELS))
+    rows = steps + 1 if any(sens is not None for sens in sensors) else 1
+    out = np.zeros((len(sensors), rows, N_CHANNELS))
     for i, sens in enumerate(sensors):
         if sens is not None:
             draw_noise(sens, out[i])
