@@ -6,8 +6,9 @@ scenario's closed loop built and turned into rows of the kernel's arguments
 time of this thread (``time.thread_time``), best of 3, for the runs of
 ``benchmarks/bench_batch.py`` (paper rbf-ftc and the realistic setup, 2 s) at N = 1000.
 
-``--share`` also times one ``simulate_batch`` of the same runs (wall clock, all CPUs, the
-kernel compiled or loaded first) and prints packing's wall time as a share of it.
+``--share`` also times ``simulate_batch`` of the same runs (wall clock, all CPUs, the kernel
+compiled or loaded first, best of 3) and prints packing's wall time (best of 3) as a share
+of it.
 
 Usage: ``python benchmarks/bench_packing.py [--n N] [--share]``.
 """
@@ -64,10 +65,12 @@ def main() -> None:
         line = f"{name:14s} packing {cpu / args.n * 1e6:8.1f} us/scenario (CPU, best of 3)"
         if args.share:
             batch.simulate_batch(runs[:2])  # compile or load the kernel
-            t0 = time.perf_counter()
-            batch.simulate_batch(runs)
-            total = time.perf_counter() - t0
-            wall = best_of(runs, 1, time.perf_counter)
+            total = float("inf")
+            for _ in range(3):
+                t0 = time.perf_counter()
+                batch.simulate_batch(runs)
+                total = min(total, time.perf_counter() - t0)
+            wall = best_of(runs, 3, time.perf_counter)
             line += (f"; simulate_batch {total:.3f} s wall, packing {wall:.3f} s wall "
                      f"= {100 * wall / total:.0f} %")
         print(line)
