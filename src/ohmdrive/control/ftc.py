@@ -410,6 +410,21 @@ def grid_law(law: ControllerLaw, points: int) -> ControllerLaw:
     return copy
 
 
+@functools.lru_cache(maxsize=16)
+def _network(lower: float, upper: float, points: int, width: float) -> RBFNetwork:
+    """The RBF layer of :meth:`RBFFTCGains.network`, built once per grid (a network is
+    immutable: frozen, its arrays read-only), so every controller of those gains shares it."""
+    return RBFNetwork.grid(lower, upper, points, width)
+
+
+@functools.lru_cache(maxsize=16)
+def _state_names(n_w: int, aux: bool) -> tuple[str, ...]:
+    """The controller's state names: ``theta_hat``, ``h_hat``, the weights ``w0 ..``, then
+    the auxiliary system's ``delta_model`` and ``xi`` if it is on."""
+    return ("theta_hat", "h_hat", *(f"w{j}" for j in range(n_w)),
+            *(("delta_model", "xi") if aux else ()))
+
+
 class RBFFaultTolerantController(Controller):
     """Adaptive RBF backstepping that estimates ``theta_f``, ``h_f`` and the RBF weights.
 
@@ -445,16 +460,15 @@ class RBFFaultTolerantController(Controller):
         self.yaw_nominal = yaw_nominal
         self.gains = gains
         self.preview_time = gains.preview_time
-        self.net = gains.network()
+        self.net = _network(gains.rbf_lower, gains.rbf_upper, gains.rbf_points,
+                            gains.rbf_width)
         self.theta_min = gains.theta_min_ratio * g1_nominal
         self.theta_max = gains.theta_max_ratio * g1_nominal
         self.theta0 = gains.theta0_ratio * g1_nominal
         self.actuator = actuator if gains.uses_auxiliary else None
         self.aux = self.actuator is not None
-        aux_names = ("delta_model", "xi") if self.aux else ()
         self.n_w = self.net.size
-        self.state_names = ("theta_hat", "h_hat", *(f"w{j}" for j in range(self.n_w)),
-                            *aux_names)
+        self.state_names = _state_names(self.n_w, self.aux)
 
     def initial_state(self) -> FloatArray:
         z = np.zeros(len(self.state_names))
@@ -502,13 +516,21 @@ class RBFFaultTolerantController(Controller):
 
     def packed(self) -> FloatArray:
         """The :class:`RBFFTCParams` of these gains, bounds and actuator model."""
-        g, lim = self.gains, self.actuator
-        nan = math.nan
-        return np.array(field_values(RBFFTCParams(
-            g.k1, g.k2, g.r1, g.r2, g.r3, self.theta_min, self.theta_max, self.theta0,
-            g.rbf_lower, g.rbf_upper, float(g.rbf_points), g.rbf_width,
-            *rbf_grid_constants(g.rbf_lower, g.rbf_upper, g.rbf_points, g.rbf_width),
-            g.sigma if g.uses_sigma else 0.0, float(self.aux), g.aux_gain,
-            lim.steer_max if lim else nan, lim.rate_max if lim else nan,
-            lim.bandwidth if lim else nan, float(self.nominal is not None), g.preview_time,
-            float(g.law == "printed"))), dtype=np.float64)
+        return np.array(_packed_row(self.gains, self.theta_min, self.theta_max, self.theta0,
+                                    self.actuator, self.nominal is not None), dtype=np.float64)
+
+
+@functools.lru_cache(maxsize=64)
+def _packed_row(g: RBFFTCGains, theta_min: float, theta_max: float, theta0: float,
+                lim: SteeringLimits | None, nominal: bool) -> tuple[float, ...]:
+    """The :class:`RBFFTCParams` columns of :meth:`RBFFaultTolerantController.packed` (built
+    once per distinct controller: a batch's thousands of runs share a few)."""
+    nan = math.nan
+    return field_values(RBFFTCParams(
+        g.k1, g.k2, g.r1, g.r2, g.r3, theta_min, theta_max, theta0,
+        g.rbf_lower, g.rbf_upper, float(g.rbf_points), g.rbf_width,
+        *rbf_grid_constants(g.rbf_lower, g.rbf_upper, g.rbf_points, g.rbf_width),
+        g.sigma if g.uses_sigma else 0.0, float(lim is not None), g.aux_gain,
+        lim.steer_max if lim else nan, lim.rate_max if lim else nan,
+        lim.bandwidth if lim else nan, float(nominal), g.preview_time,
+        float(g.law == "printed")))
