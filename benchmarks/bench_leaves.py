@@ -138,7 +138,7 @@ def leaf_costs(s: Scenario) -> dict[str, tuple[float, int]]:
         sense = compiled(sensed_channels)
         base, read, valid = np.zeros(N_CHANNELS), np.zeros(N_CHANNELS), np.zeros(N_CHANNELS)
         mem = np.full(a["srows"].shape[0], np.nan)
-        noise = np.ascontiguousarray(a["noise"][0])
+        noise = np.ascontiguousarray(B._noise([pk.noise], pk.steps)[0, 0])
 
         @numba.njit
         def sense_loop(n: int, base: Any, bias: Any, noise: Any, srows: Any, mem: Any,
@@ -162,8 +162,8 @@ def kernel_ns_per_step(runs: list[Scenario]) -> float:
     if any(p.structure != st for p in packed):
         raise SystemExit("the runs do not share one structure")
     kernel = C.kernel(st)
-    args = [B._stack([p.arrays[k] for p in packed], B._PADS.get(k, 0.0))
-            for k in B._ARGUMENTS]
+    stacked = B._stack_group(packed, list(range(len(packed))), steps)
+    args = [stacked[k] for k in B._ARGUMENTS]
     n = len(runs)
     out = np.full((n, len(L.OUT_NAMES)), np.nan)
     status = np.zeros(n, np.int64)
