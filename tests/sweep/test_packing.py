@@ -221,3 +221,21 @@ def test_packed_row_follows_the_controller() -> None:
                 act.bandwidth if act else nan, 0.0, g.preview_time,
                 float(g.law == "printed"))))
             assert np.array_equal(c.packed(), want, equal_nan=True)
+
+
+def test_packed_row_keys_on_the_limits_and_the_nominal_model() -> None:
+    """Controllers with the same gains and ``g1`` but other actuator limits get their own
+    rows (a row keyed on the gains alone would hand the first one's limits to all), and the
+    nominal model's column follows the controller."""
+    col = {f.name: i for i, f in enumerate(dataclasses.fields(RBFFTCParams))}
+    g = RBFFTCGains(antiwindup="auxiliary")
+    rows = [RBFFaultTolerantController(g, 80.0, lim).packed()
+            for lim in (None, SteeringLimits(0.5, 1.0, 50.0), SteeringLimits(0.3, 0.8, 20.0))]
+    assert math.isnan(rows[0][col["steer_max"]]) and math.isnan(rows[0][col["bandwidth"]])
+    assert [r[col["steer_max"]] for r in rows[1:]] == [0.5, 0.3]
+    assert [r[col["bandwidth"]] for r in rows[1:]] == [50.0, 20.0]
+    with_nominal = RBFFaultTolerantController(replace(g, nominal_model=True), 80.0, None,
+                                              nominal=lambda m: (0.0, 80.0))
+    without = RBFFaultTolerantController(g, 80.0, None)
+    assert (with_nominal.packed()[col["nominal_model"]],
+            without.packed()[col["nominal_model"]]) == (1.0, 0.0)

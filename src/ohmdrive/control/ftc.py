@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import functools
 import math
+import operator
 import types
 from dataclasses import dataclass, fields
 from typing import Any
@@ -204,6 +205,9 @@ class RBFFTCGains:
                 f"{self.theta_min_ratio} <= {self.theta0_ratio} <= {self.theta_max_ratio}",
                 key="theta0_ratio",
             )
+        if isinstance(self.rbf_points, bool) or not isinstance(self.rbf_points, int):
+            raise ScenarioError(f"must be an integer, got {self.rbf_points!r}",
+                                key="rbf_points")
         if self.rbf_points < 1:
             raise ScenarioError(f"must be >= 1, got {self.rbf_points}", key="rbf_points")
         check_preview_time(self.preview_time)
@@ -299,11 +303,12 @@ _C = field_columns(RBFFTCParams)
  C_INV, C_RATIO, C_SIGMA, C_AUX, C_AUXGAIN, C_SMAX, C_RMAX, C_BW, C_NOMINAL, C_PREVIEW,
  C_PRINTED) = (_C[f.name] for f in fields(RBFFTCParams))
 
-#: The grid size of the compiled law: 0 reads it from the packed parameters. The leaf both
-#: runners run (:attr:`RBFFaultTolerantController.leaf`) is a copy with it set, so that
-#: Numba unrolls the ``n x n`` loops (the same operations in the same order: the same
-#: numbers, about a quarter less time per call with the grid constants packed:
-#: ``benchmarks/bench_leaves.py``).
+#: The grid size of the compiled law: 0 reads it from the packed parameters (the law as
+#: written, compiled directly). The leaf both runners run
+#: (:attr:`RBFFaultTolerantController.leaf`) is a copy with it set (:func:`grid_law`), so
+#: that Numba unrolls the ``n x n`` loops: the same operations in the same order, the same
+#: numbers, and with the grid constants packed about 30 % less time per call
+#: (``benchmarks/bench_leaves.py``; docs/sweep.md).
 RBF_POINTS = 0
 
 
@@ -395,6 +400,12 @@ def grid_law(law: ControllerLaw, points: int) -> ControllerLaw:
     """A copy of the compiled law ``law`` (:func:`rbf_ftc_law`, or a variant of it) with
     :data:`RBF_POINTS` bound to ``points``.
 
+    The copy's globals are a snapshot of ``law``'s module at the first call for these
+    arguments (as :func:`~ohmdrive.compiled.compiled` freezes callees): patch the law
+    itself, not its module, to run a variant. The cache is unbounded on purpose: kernels
+    and compiled leaves are keyed on the function object, so a dropped copy would be
+    compiled again and split groups of equal scenarios.
+
     Parameters
     ----------
     law
@@ -404,6 +415,7 @@ def grid_law(law: ControllerLaw, points: int) -> ControllerLaw:
     """
     if not isinstance(law, types.FunctionType):
         raise TypeError(f"not a plain function: {law!r}")
+    points = operator.index(points)  # 7.0 or True would hash as 7 or 1 and be baked in
     copy = types.FunctionType(law.__code__, {**law.__globals__, "RBF_POINTS": points},
                               law.__name__, law.__defaults__, law.__closure__)
     copy.__module__, copy.__qualname__ = law.__module__, law.__qualname__
