@@ -12,7 +12,8 @@ One scenario-step is one RK4 step of one scenario. Measured in one run:
   at N = 1000 with faults of every actuator kind;
 * the first-call compile time of each structure (the kernels are compiled per process).
 
-Usage: ``python benchmarks/bench_batch.py [--quick]``.
+Usage: ``python benchmarks/bench_batch.py [--quick] [--ratio-rounds K]`` (``K``: also the
+N = 10000 / N = 1000 ratio from ``K`` rounds of the two runs back to back).
 """
 
 from __future__ import annotations
@@ -83,6 +84,15 @@ def rate(runs: list[Scenario], threads: int, repeat: int = 2) -> float:
         simulate_batch(runs, threads=threads)
         best = max(best, steps / (time.perf_counter() - t0))
     return best
+
+
+def paired_ratios(small: list[Scenario], large: list[Scenario], threads: int, rounds: int
+                  ) -> list[float]:
+    """The rate of ``large`` over that of ``small``, each run once per round, one right after
+    the other: a ratio of two rates a minute apart moves with the machine's other jobs, one
+    of two runs seconds apart less so."""
+    return [rate(large, threads, repeat=1) / rate(small, threads, repeat=1)
+            for _ in range(rounds)]
 
 
 def first_call(runs: list[Scenario]) -> float:
@@ -160,6 +170,8 @@ def numpy_batch(runs: list[Scenario]) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="shorter runs")
+    parser.add_argument("--ratio-rounds", type=int, default=0, metavar="K",
+                        help="also measure N = 10000 / N = 1000 in K paired rounds")
     args = parser.parse_args()
     q = 0.25 if args.quick else 1.0
     cpus = default_threads()
@@ -181,6 +193,11 @@ def main() -> None:
     table = dict(rows)
     print(f"\nN = 10000 / N = 1000: {table['batch N = 10000'] / table['batch N = 1000']:.2f} "
           "(target >= 0.90)")
+    if args.ratio_rounds:
+        ratios = paired_ratios(paper_runs(1000, 2.0 * q), paper_runs(10000, 2.0 * q), cpus,
+                               args.ratio_rounds)
+        print(f"  in {len(ratios)} paired rounds (N = 1000 then N = 10000, once each): "
+              f"{', '.join(f'{x:.2f}' for x in ratios)}; median {np.median(ratios):.2f}")
     print(f"paper rbf-ftc N = 1000: {table['batch N = 1000']:.3g} (target >= 6e6)")
     print(f"realistic N = 1000: {table['realistic batch N = 1000']:.3g} (target >= 2.5e6)")
 
